@@ -1,0 +1,421 @@
+//! Decoded textures: linear-light, premultiplied RGBA `f32` images.
+//!
+//! Every texture in Footprint is stored in linear light with premultiplied alpha, because
+//! averaging (box filters, pyramid parents, bilinear taps) is only meaningful on linear,
+//! premultiplied values: averaging sRGB-encoded bytes darkens edges, and averaging straight
+//! alpha bleeds the colour of transparent texels into opaque ones.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec4;
+
+use crate::wrap::WrapMode;
+
+/// The largest width or height accepted for a decoded image, in pixels.
+///
+/// A larger file is refused with [`TextureError::TooLarge`] instead of exhausting memory.
+pub const MAX_TEXTURE_SIDE_PX: u32 = 16384;
+
+/// How the stored numbers of an image relate to light.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum ColorSpace {
+    /// sRGB-encoded colour (glTF base colour, most PNG/JPEG files): decoded to linear on load.
+    Srgb,
+    /// Values are already linear (data textures, float images): used as they are.
+    Linear,
+}
+
+/// Errors from loading or building a texture.
+#[derive(Debug, thiserror::Error)]
+pub enum TextureError {
+    /// The file could not be read.
+    #[error("cannot read texture {path}: {source}")]
+    Io {
+        /// The file that failed.
+        path: PathBuf,
+        /// The underlying I/O error.
+        source: std::io::Error,
+    },
+    /// The bytes are not an image the decoder understands.
+    #[error("cannot decode texture {name}: {source}")]
+    Decode {
+        /// The file name or description of the image.
+        name: String,
+        /// The decoder's error.
+        source: image::ImageError,
+    },
+    /// The image has a zero side.
+    #[error("texture {name} is empty ({width_px}x{height_px})")]
+    Empty {
+        /// The file name or description of the image.
+        name: String,
+        /// Width in pixels.
+        width_px: u32,
+        /// Height in pixels.
+        height_px: u32,
+    },
+    /// The image is larger than [`MAX_TEXTURE_SIDE_PX`] on a side.
+    #[error("texture {name} is too large ({width_px}x{height_px}; the limit is {MAX_TEXTURE_SIDE_PX} per side)")]
+    TooLarge {
+        /// The file name or description of the image.
+        name: String,
+        /// Width in pixels.
+        width_px: u32,
+        /// Height in pixels.
+        height_px: u32,
+    },
+    /// The pixel buffer does not match the stated size.
+    #[error("texture {name}: expected {expected} values, got {actual}")]
+    BadBuffer {
+        /// The description of the image.
+        name: String,
+        /// The number of values expected (width × height × channels).
+        expected: usize,
+        /// The number of values supplied.
+        actual: usize,
+    },
+}
+
+/// sRGB transfer function, encoded value → linear light (IEC 61966-2-1).
+#[inline]
+pub fn srgb_to_linear(encoded: f32) -> f32 {
+    if encoded <= 0.04045 {
+        encoded / 12.92
+    } else {
+        ((encoded + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// sRGB transfer function, linear light → encoded value (IEC 61966-2-1).
+#[inline]
+pub fn linear_to_srgb(linear: f32) -> f32 {
+    let l = linear.clamp(0.0, 1.0);
+    if l <= 0.003_130_8 {
+        l * 12.92
+    } else {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Converts a premultiplied linear colour into straight-alpha sRGB bytes for display or PNG.
+pub fn encode_srgb8(premultiplied_linear: Vec4) -> [u8; 4] {
+    let a = premultiplied_linear.w.clamp(0.0, 1.0);
+    let straight = if a > 0.0 {
+        premultiplied_linear.truncate() / a
+    } else {
+        glam::Vec3::ZERO
+    };
+    let q = |x: f32| (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+    [
+        q(linear_to_srgb(straight.x)),
+        q(linear_to_srgb(straight.y)),
+        q(linear_to_srgb(straight.z)),
+        q(a),
+    ]
+}
+
+/// A decoded image in linear light with premultiplied alpha, row-major, row 0 at the top
+/// (v = 0 is the image's top edge, as in glTF).
+#[derive(Clone, Debug)]
+pub struct Texture {
+    width_px: u32,
+    height_px: u32,
+    texels: Vec<Vec4>,
+    name: String,
+}
+
+impl Texture {
+    /// Builds a texture from straight-alpha RGBA values in `[0, 1]` (or beyond, for float
+    /// images), row-major from the top. `space` says whether RGB is sRGB-encoded; alpha is
+    /// always linear.
+    pub fn from_straight_rgba(
+        name: impl Into<String>,
+        width_px: u32,
+        height_px: u32,
+        rgba: &[f32],
+        space: ColorSpace,
+    ) -> Result<Self, TextureError> {
+        let name = name.into();
+        check_size(&name, width_px, height_px)?;
+        let expected = width_px as usize * height_px as usize * 4;
+        if rgba.len() != expected {
+            return Err(TextureError::BadBuffer {
+                name,
+                expected,
+                actual: rgba.len(),
+            });
+        }
+        let texels = rgba
+            .chunks_exact(4)
+            .map(|p| premultiply(decode_rgb(p, space)))
+            .collect();
+        Ok(Self {
+            width_px,
+            height_px,
+            texels,
+            name,
+        })
+    }
+
+    /// Builds a texture from already linear, premultiplied texels.
+    pub fn from_linear_premultiplied(
+        name: impl Into<String>,
+        width_px: u32,
+        height_px: u32,
+        texels: Vec<Vec4>,
+    ) -> Result<Self, TextureError> {
+        let name = name.into();
+        check_size(&name, width_px, height_px)?;
+        let expected = width_px as usize * height_px as usize;
+        if texels.len() != expected {
+            return Err(TextureError::BadBuffer {
+                name,
+                expected,
+                actual: texels.len(),
+            });
+        }
+        Ok(Self {
+            width_px,
+            height_px,
+            texels,
+            name,
+        })
+    }
+
+    /// Decodes an image file (PNG or JPEG; 8 or 16 bits per channel, grey, grey+alpha, RGB or
+    /// RGBA). With [`ColorSpace::Srgb`] the colour channels are decoded to linear light.
+    pub fn load(path: &Path, space: ColorSpace) -> Result<Self, TextureError> {
+        let bytes = std::fs::read(path).map_err(|source| TextureError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::decode(&path.display().to_string(), &bytes, space)
+    }
+
+    /// Decodes an image from bytes in memory; `name` is used in errors.
+    pub fn decode(name: &str, bytes: &[u8], space: ColorSpace) -> Result<Self, TextureError> {
+        let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| TextureError::Decode {
+                name: name.to_owned(),
+                source: image::ImageError::IoError(e),
+            })?;
+        // Read the header first so a huge image is refused before its pixels are allocated.
+        let (w, h) = reader
+            .into_dimensions()
+            .map_err(|source| TextureError::Decode {
+                name: name.to_owned(),
+                source,
+            })?;
+        check_size(name, w, h)?;
+        let img = image::load_from_memory(bytes).map_err(|source| TextureError::Decode {
+            name: name.to_owned(),
+            source,
+        })?;
+        Self::from_dynamic_image(name, &img, space)
+    }
+
+    /// Converts an already decoded image.
+    pub fn from_dynamic_image(
+        name: &str,
+        img: &image::DynamicImage,
+        space: ColorSpace,
+    ) -> Result<Self, TextureError> {
+        let rgba = img.to_rgba32f();
+        Self::from_straight_rgba(name, rgba.width(), rgba.height(), rgba.as_raw(), space)
+    }
+
+    /// A one-texel texture of the given straight-alpha linear colour (glTF materials without a
+    /// texture use their base colour factor this way).
+    pub fn solid(name: impl Into<String>, straight_linear: Vec4) -> Self {
+        Self {
+            width_px: 1,
+            height_px: 1,
+            texels: vec![premultiply(straight_linear)],
+            name: name.into(),
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width_px(&self) -> u32 {
+        self.width_px
+    }
+
+    /// Height in pixels.
+    pub fn height_px(&self) -> u32 {
+        self.height_px
+    }
+
+    /// The name given on load (usually the file path), for messages and the inspector.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// All texels, row-major from the top.
+    pub fn texels(&self) -> &[Vec4] {
+        &self.texels
+    }
+
+    /// The texel at column `x`, row `y` (from the top).
+    #[inline]
+    pub fn texel(&self, x: u32, y: u32) -> Vec4 {
+        self.texels[y as usize * self.width_px as usize + x as usize]
+    }
+
+    /// The mean of all texels (premultiplied linear), in f64.
+    pub fn mean(&self) -> glam::DVec4 {
+        let sum: glam::DVec4 = self.texels.iter().map(|t| t.as_dvec4()).sum();
+        sum / self.texels.len() as f64
+    }
+
+    /// Nearest-texel lookup at `uv` (texel i covers [i, i+1)/size), with the given wrap modes.
+    pub fn nearest(&self, uv: glam::DVec2, wrap_u: WrapMode, wrap_v: WrapMode) -> Vec4 {
+        let x = wrap_u.wrap_index((uv.x * self.width_px as f64).floor(), self.width_px);
+        let y = wrap_v.wrap_index((uv.y * self.height_px as f64).floor(), self.height_px);
+        self.texel(x, y)
+    }
+
+    /// Bilinear lookup at `uv` (texel i centred at (i + 0.5)/size), with the given wrap modes.
+    pub fn bilinear(&self, uv: glam::DVec2, wrap_u: WrapMode, wrap_v: WrapMode) -> Vec4 {
+        if !uv.is_finite() {
+            return Vec4::ZERO;
+        }
+        let x = uv.x * self.width_px as f64 - 0.5;
+        let y = uv.y * self.height_px as f64 - 0.5;
+        let x0 = x.floor();
+        let y0 = y.floor();
+        let fx = (x - x0) as f32;
+        let fy = (y - y0) as f32;
+        let xa = wrap_u.wrap_index(x0, self.width_px);
+        let xb = wrap_u.wrap_index(x0 + 1.0, self.width_px);
+        let ya = wrap_v.wrap_index(y0, self.height_px);
+        let yb = wrap_v.wrap_index(y0 + 1.0, self.height_px);
+        let top = self.texel(xa, ya).lerp(self.texel(xb, ya), fx);
+        let bottom = self.texel(xa, yb).lerp(self.texel(xb, yb), fx);
+        top.lerp(bottom, fy)
+    }
+}
+
+fn check_size(name: &str, width_px: u32, height_px: u32) -> Result<(), TextureError> {
+    if width_px == 0 || height_px == 0 {
+        return Err(TextureError::Empty {
+            name: name.to_owned(),
+            width_px,
+            height_px,
+        });
+    }
+    if width_px > MAX_TEXTURE_SIDE_PX || height_px > MAX_TEXTURE_SIDE_PX {
+        return Err(TextureError::TooLarge {
+            name: name.to_owned(),
+            width_px,
+            height_px,
+        });
+    }
+    Ok(())
+}
+
+fn decode_rgb(p: &[f32], space: ColorSpace) -> Vec4 {
+    let (r, g, b) = match space {
+        ColorSpace::Srgb => (srgb_to_linear(p[0]), srgb_to_linear(p[1]), srgb_to_linear(p[2])),
+        ColorSpace::Linear => (p[0], p[1], p[2]),
+    };
+    // Non-finite values in float images would poison every average that touches them.
+    let clean = |x: f32| if x.is_finite() { x } else { 0.0 };
+    Vec4::new(clean(r), clean(g), clean(b), clean(p[3]).clamp(0.0, 1.0))
+}
+
+/// Straight alpha → premultiplied alpha.
+#[inline]
+pub fn premultiply(straight: Vec4) -> Vec4 {
+    Vec4::new(
+        straight.x * straight.w,
+        straight.y * straight.w,
+        straight.z * straight.w,
+        straight.w,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trip() {
+        for i in 0..=255 {
+            let e = i as f32 / 255.0;
+            let back = linear_to_srgb(srgb_to_linear(e));
+            assert!((back - e).abs() < 1e-5, "{i}: {back}");
+        }
+        assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
+    }
+
+    #[test]
+    fn premultiplied_on_load() {
+        let t = Texture::from_straight_rgba("t", 1, 1, &[1.0, 0.5, 0.0, 0.5], ColorSpace::Linear)
+            .unwrap();
+        assert_eq!(t.texel(0, 0), Vec4::new(0.5, 0.25, 0.0, 0.5));
+        assert_eq!(encode_srgb8(t.texel(0, 0))[3], 128);
+    }
+
+    #[test]
+    fn empty_and_huge_are_errors() {
+        assert!(matches!(
+            Texture::from_straight_rgba("e", 0, 3, &[], ColorSpace::Linear),
+            Err(TextureError::Empty { .. })
+        ));
+        assert!(matches!(
+            Texture::from_straight_rgba("h", MAX_TEXTURE_SIDE_PX + 1, 1, &[], ColorSpace::Linear),
+            Err(TextureError::TooLarge { .. })
+        ));
+    }
+
+    #[test]
+    fn decode_png_srgb_and_16_bit() {
+        let mut bytes = Vec::new();
+        let img = image::RgbaImage::from_raw(2, 1, vec![255, 128, 0, 255, 0, 0, 0, 0]).unwrap();
+        image::DynamicImage::ImageRgba8(img)
+            .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .unwrap();
+        let t = Texture::decode("mem.png", &bytes, ColorSpace::Srgb).unwrap();
+        assert!((t.texel(0, 0).y - srgb_to_linear(128.0 / 255.0)).abs() < 1e-6);
+        assert_eq!(t.texel(1, 0), Vec4::ZERO);
+        let lin = Texture::decode("mem.png", &bytes, ColorSpace::Linear).unwrap();
+        assert!((lin.texel(0, 0).y - 128.0 / 255.0).abs() < 1e-6);
+
+        let mut bytes16 = Vec::new();
+        let img16: image::ImageBuffer<image::Rgb<u16>, Vec<u16>> =
+            image::ImageBuffer::from_raw(1, 1, vec![65535u16, 32768, 0]).unwrap();
+        image::DynamicImage::ImageRgb16(img16)
+            .write_to(&mut std::io::Cursor::new(&mut bytes16), image::ImageFormat::Png)
+            .unwrap();
+        let t16 = Texture::decode("mem16.png", &bytes16, ColorSpace::Linear).unwrap();
+        assert!((t16.texel(0, 0).y - 32768.0 / 65535.0).abs() < 1e-6);
+        assert_eq!(t16.texel(0, 0).w, 1.0);
+    }
+
+    #[test]
+    fn garbage_bytes_name_the_file() {
+        let err = Texture::decode("broken.png", b"not an image", ColorSpace::Srgb).unwrap_err();
+        assert!(err.to_string().contains("broken.png"), "{err}");
+    }
+
+    #[test]
+    fn bilinear_centres_and_wraps() {
+        let t = Texture::from_straight_rgba(
+            "t",
+            2,
+            1,
+            &[0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+            ColorSpace::Linear,
+        )
+        .unwrap();
+        let c = |u: f64, w| t.bilinear(glam::DVec2::new(u, 0.5), w, WrapMode::Repeat).x;
+        assert!((c(0.25, WrapMode::Repeat) - 0.0).abs() < 1e-6);
+        assert!((c(0.5, WrapMode::Repeat) - 0.5).abs() < 1e-6);
+        assert!((c(0.75, WrapMode::Repeat) - 1.0).abs() < 1e-6);
+        // At u = 0 the repeat neighbour is the last texel; clamp keeps the first.
+        assert!((c(0.0, WrapMode::Repeat) - 0.5).abs() < 1e-6);
+        assert!((c(0.0, WrapMode::ClampToEdge) - 0.0).abs() < 1e-6);
+        assert!((c(0.0, WrapMode::MirroredRepeat) - 0.0).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,201 @@
+//! Texture coordinates outside `[0, 1)`: glTF's three wrap modes, for single lookups and for
+//! splitting an integration interval into in-range pieces.
+
+/// How a texture continues outside `[0, 1)` (glTF sampler `wrapS` / `wrapT`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum WrapMode {
+    /// The texture tiles: T(x) = T(x − ⌊x⌋). glTF's default (10497).
+    #[default]
+    Repeat,
+    /// Every other tile is mirrored: T(x) = T(1 − (x − n)) on odd tiles n (33648).
+    MirroredRepeat,
+    /// The edge texel continues forever (33071).
+    ClampToEdge,
+}
+
+impl WrapMode {
+    /// The glTF sampler constant for this mode.
+    pub fn gltf_code(self) -> u32 {
+        match self {
+            WrapMode::Repeat => 10497,
+            WrapMode::MirroredRepeat => 33648,
+            WrapMode::ClampToEdge => 33071,
+        }
+    }
+
+    /// Maps an integer texel index (given as an `f64` so that huge or negative values do not
+    /// overflow) into `0..n`. A non-finite index maps to 0.
+    #[inline]
+    pub fn wrap_index(self, index: f64, n: u32) -> u32 {
+        if !index.is_finite() {
+            return 0;
+        }
+        let n_f = n as f64;
+        let i = match self {
+            WrapMode::Repeat => index.rem_euclid(n_f),
+            WrapMode::MirroredRepeat => {
+                let m = index.rem_euclid(2.0 * n_f);
+                if m >= n_f { 2.0 * n_f - 1.0 - m } else { m }
+            }
+            WrapMode::ClampToEdge => index.clamp(0.0, n_f - 1.0),
+        };
+        (i as u32).min(n - 1)
+    }
+
+    /// Maps a coordinate into `[0, 1]` for point lookups.
+    #[inline]
+    pub fn wrap_coord(self, x: f64) -> f64 {
+        match self {
+            WrapMode::Repeat => x - x.floor(),
+            WrapMode::MirroredRepeat => {
+                let m = x.rem_euclid(2.0);
+                if m > 1.0 { 2.0 - m } else { m }
+            }
+            WrapMode::ClampToEdge => x.clamp(0.0, 1.0),
+        }
+    }
+}
+
+/// One in-range piece of a 1-D interval: the interval `[lo, hi) ⊆ [0, 1]` of the texture,
+/// counted `scale` times. The integral over the original interval is
+/// Σ scale · ∫_{lo}^{hi} T.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Piece1d {
+    /// Start in unit texture coordinates, inside `[0, 1]`.
+    pub lo: f64,
+    /// End in unit texture coordinates, inside `[0, 1]`, `hi > lo`.
+    pub hi: f64,
+    /// How many times the piece counts (whole periods, or the stretch of a clamp overhang).
+    pub scale: f64,
+}
+
+/// Splits `[a, b)` into in-range pieces under `mode`; `edge_width` is the width of one cell on
+/// the level being integrated (2^-k), used for the clamp-to-edge overhang, which integrates
+/// the edge column: ∫ over an overhang of length L = L · T(edge cell) = (L / w) · ∫ over the
+/// edge cell of width w.
+///
+/// At most three pieces carry a non-unit `scale`-free part: a partial first period, a
+/// whole-period piece `[0, 1)` with scale = the number of whole periods, and a partial last
+/// period; mirrored periods integrate the same as plain ones over a whole period, so whole
+/// periods are merged in both repeat modes. Requires finite `a < b`.
+pub fn split_interval(a: f64, b: f64, mode: WrapMode, edge_width: f64) -> Vec<Piece1d> {
+    debug_assert!(a.is_finite() && b.is_finite() && a < b);
+    let mut out = Vec::with_capacity(3);
+    match mode {
+        WrapMode::ClampToEdge => {
+            if a < 0.0 {
+                let len = b.min(0.0) - a;
+                out.push(Piece1d {
+                    lo: 0.0,
+                    hi: edge_width,
+                    scale: len / edge_width,
+                });
+            }
+            let (lo, hi) = (a.max(0.0), b.min(1.0));
+            if lo < hi {
+                out.push(Piece1d { lo, hi, scale: 1.0 });
+            }
+            if b > 1.0 {
+                let len = b - a.max(1.0);
+                out.push(Piece1d {
+                    lo: 1.0 - edge_width,
+                    hi: 1.0,
+                    scale: len / edge_width,
+                });
+            }
+        }
+        WrapMode::Repeat | WrapMode::MirroredRepeat => {
+            let first = a.floor();
+            let last = (b.ceil() - 1.0).max(first);
+            let mirror = mode == WrapMode::MirroredRepeat;
+            let local = |tile: f64, lo: f64, hi: f64| -> Piece1d {
+                let (l, h) = (lo - tile, hi - tile);
+                let odd = mirror && tile.rem_euclid(2.0) == 1.0;
+                if odd {
+                    Piece1d {
+                        lo: 1.0 - h,
+                        hi: 1.0 - l,
+                        scale: 1.0,
+                    }
+                } else {
+                    Piece1d {
+                        lo: l,
+                        hi: h,
+                        scale: 1.0,
+                    }
+                }
+            };
+            if first == last {
+                out.push(local(first, a, b));
+            } else {
+                // Partial (or whole) first period.
+                out.push(local(first, a, first + 1.0));
+                let whole = last - first - 1.0;
+                if whole > 0.0 {
+                    out.push(Piece1d {
+                        lo: 0.0,
+                        hi: 1.0,
+                        scale: whole,
+                    });
+                }
+                out.push(local(last, last, b));
+            }
+            out.retain(|p| p.hi > p.lo);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn total(pieces: &[Piece1d]) -> f64 {
+        pieces.iter().map(|p| (p.hi - p.lo) * p.scale).sum()
+    }
+
+    #[test]
+    fn index_wrapping() {
+        assert_eq!(WrapMode::Repeat.wrap_index(-1.0, 4), 3);
+        assert_eq!(WrapMode::Repeat.wrap_index(4.0, 4), 0);
+        assert_eq!(WrapMode::MirroredRepeat.wrap_index(-1.0, 4), 0);
+        assert_eq!(WrapMode::MirroredRepeat.wrap_index(4.0, 4), 3);
+        assert_eq!(WrapMode::MirroredRepeat.wrap_index(8.0, 4), 0);
+        assert_eq!(WrapMode::ClampToEdge.wrap_index(-7.0, 4), 0);
+        assert_eq!(WrapMode::ClampToEdge.wrap_index(70.0, 4), 3);
+        assert_eq!(WrapMode::Repeat.wrap_index(f64::NAN, 4), 0);
+        assert_eq!(WrapMode::Repeat.wrap_index(1e300, 4), WrapMode::Repeat.wrap_index(1e300, 4));
+    }
+
+    #[test]
+    fn pieces_preserve_length() {
+        for mode in [WrapMode::Repeat, WrapMode::MirroredRepeat] {
+            for (a, b) in [(0.2, 0.7), (-0.3, 0.4), (0.5, 3.25), (-1000.5, 1000.25), (1.0, 2.0)] {
+                let p = split_interval(a, b, mode, 0.25);
+                assert!(p.len() <= 3, "{p:?}");
+                assert!((total(&p) - (b - a)).abs() < 1e-9, "{mode:?} {a} {b} {p:?}");
+                for q in &p {
+                    assert!(0.0 <= q.lo && q.hi <= 1.0 && q.lo < q.hi, "{q:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mirror_flips_odd_tiles() {
+        let p = split_interval(1.25, 1.5, WrapMode::MirroredRepeat, 0.25);
+        assert_eq!(p, vec![Piece1d { lo: 0.5, hi: 0.75, scale: 1.0 }]);
+        let p = split_interval(-0.25, 0.0, WrapMode::MirroredRepeat, 0.25);
+        assert_eq!(p, vec![Piece1d { lo: 0.0, hi: 0.25, scale: 1.0 }]);
+    }
+
+    #[test]
+    fn clamp_overhang_uses_edge_cell() {
+        let p = split_interval(-0.5, 1.25, WrapMode::ClampToEdge, 0.125);
+        assert_eq!(p.len(), 3);
+        assert_eq!(p[0], Piece1d { lo: 0.0, hi: 0.125, scale: 4.0 });
+        assert_eq!(p[1], Piece1d { lo: 0.0, hi: 1.0, scale: 1.0 });
+        assert_eq!(p[2], Piece1d { lo: 0.875, hi: 1.0, scale: 2.0 });
+        assert!((total(&p) - 1.75).abs() < 1e-12);
+    }
+}
