@@ -4,6 +4,7 @@
 //! [`integrate`] on the texture's [`quadtree::Pyramid`] → Σ weighted colour / Σ area.
 //! See `ARCHITECTURE.md` at the repository root for the code map and invariants.
 
+pub mod quadtree;
 pub mod texture;
 pub mod wrap;
 

@@ -78,9 +78,9 @@ pub struct Piece1d {
 /// whole-period piece `[0, 1)` with scale = the number of whole periods, and a partial last
 /// period; mirrored periods integrate the same as plain ones over a whole period, so whole
 /// periods are merged in both repeat modes. Requires finite `a < b`.
-pub fn split_interval(a: f64, b: f64, mode: WrapMode, edge_width: f64) -> Vec<Piece1d> {
+pub fn split_interval(a: f64, b: f64, mode: WrapMode, edge_width: f64) -> Pieces1d {
     debug_assert!(a.is_finite() && b.is_finite() && a < b);
-    let mut out = Vec::with_capacity(3);
+    let mut out = Pieces1d::default();
     match mode {
         WrapMode::ClampToEdge => {
             if a < 0.0 {
@@ -140,10 +140,41 @@ pub fn split_interval(a: f64, b: f64, mode: WrapMode, edge_width: f64) -> Vec<Pi
                 }
                 out.push(local(last, last, b));
             }
-            out.retain(|p| p.hi > p.lo);
         }
     }
     out
+}
+
+/// Up to three [`Piece1d`]s, without a heap allocation (this runs once per fragment).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Pieces1d {
+    items: [Piece1d; 3],
+    len: usize,
+}
+
+impl Default for Piece1d {
+    fn default() -> Self {
+        Self {
+            lo: 0.0,
+            hi: 0.0,
+            scale: 0.0,
+        }
+    }
+}
+
+impl Pieces1d {
+    /// Appends a piece; empty pieces are dropped because they integrate to zero.
+    fn push(&mut self, p: Piece1d) {
+        if p.hi > p.lo && p.scale > 0.0 {
+            self.items[self.len] = p;
+            self.len += 1;
+        }
+    }
+
+    /// The pieces, in order along the axis.
+    pub fn as_slice(&self) -> &[Piece1d] {
+        &self.items[..self.len]
+    }
 }
 
 #[cfg(test)]
@@ -172,9 +203,9 @@ mod tests {
         for mode in [WrapMode::Repeat, WrapMode::MirroredRepeat] {
             for (a, b) in [(0.2, 0.7), (-0.3, 0.4), (0.5, 3.25), (-1000.5, 1000.25), (1.0, 2.0)] {
                 let p = split_interval(a, b, mode, 0.25);
-                assert!(p.len() <= 3, "{p:?}");
-                assert!((total(&p) - (b - a)).abs() < 1e-9, "{mode:?} {a} {b} {p:?}");
-                for q in &p {
+                let p = p.as_slice();
+                assert!((total(p) - (b - a)).abs() < 1e-9, "{mode:?} {a} {b} {p:?}");
+                for q in p {
                     assert!(0.0 <= q.lo && q.hi <= 1.0 && q.lo < q.hi, "{q:?}");
                 }
             }
@@ -184,18 +215,19 @@ mod tests {
     #[test]
     fn mirror_flips_odd_tiles() {
         let p = split_interval(1.25, 1.5, WrapMode::MirroredRepeat, 0.25);
-        assert_eq!(p, vec![Piece1d { lo: 0.5, hi: 0.75, scale: 1.0 }]);
+        assert_eq!(p.as_slice(), &[Piece1d { lo: 0.5, hi: 0.75, scale: 1.0 }]);
         let p = split_interval(-0.25, 0.0, WrapMode::MirroredRepeat, 0.25);
-        assert_eq!(p, vec![Piece1d { lo: 0.0, hi: 0.25, scale: 1.0 }]);
+        assert_eq!(p.as_slice(), &[Piece1d { lo: 0.0, hi: 0.25, scale: 1.0 }]);
     }
 
     #[test]
     fn clamp_overhang_uses_edge_cell() {
         let p = split_interval(-0.5, 1.25, WrapMode::ClampToEdge, 0.125);
+        let p = p.as_slice();
         assert_eq!(p.len(), 3);
         assert_eq!(p[0], Piece1d { lo: 0.0, hi: 0.125, scale: 4.0 });
         assert_eq!(p[1], Piece1d { lo: 0.0, hi: 1.0, scale: 1.0 });
         assert_eq!(p[2], Piece1d { lo: 0.875, hi: 1.0, scale: 2.0 });
-        assert!((total(&p) - 1.75).abs() < 1e-12);
+        assert!((total(p) - 1.75).abs() < 1e-12);
     }
 }

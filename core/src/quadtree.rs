@@ -1,0 +1,352 @@
+//! The full quadtree (pyramid) of a texture: one allocation, levels stored coarse to fine,
+//! each level contiguous and row-major.
+//!
+//! Level 0 is one cell (the whole texture), level λ has 2^λ × 2^λ cells of side 2^-λ in unit
+//! texture coordinates, and level N holds the texels. Every parent is the exact mean of its
+//! four children, so colour × area of a cell equals the sum over its children; this is what
+//! lets the integrator read a whole region through one coarse cell.
+//!
+//! Colours are linear light with **premultiplied alpha**: a parent's alpha is the mean alpha
+//! of its children and its colour the mean of their premultiplied colours, which is what
+//! compositing a filtered texel needs (straight-alpha averaging would let the colour of
+//! transparent texels bleed into the result).
+//!
+//! Images that are not 2^N × 2^N are mapped onto the 2^N grid by area-exact resampling: each
+//! new texel is the box average of the source over its area, so there is no padding and no
+//! seam, and the mean of level 0 equals the mean of the image.
+
+use glam::{DVec4, Vec4};
+use rayon::prelude::*;
+
+use crate::texture::Texture;
+
+/// The deepest level a pyramid may have: 2^13 = 8192 texels per side, 1.4 GB of texels.
+/// Larger images are resampled down onto this level (area-exact, so means are kept).
+pub const MAX_LEVEL: u32 = 13;
+
+/// A full quadtree of premultiplied linear RGBA cells.
+#[derive(Clone, Debug)]
+pub struct Pyramid {
+    finest_level: u32,
+    cells: Vec<Vec4>,
+    source_width_px: u32,
+    source_height_px: u32,
+}
+
+/// Index of the first cell of `level` in the single allocation: Σ_{j<level} 4^j.
+#[inline]
+pub const fn level_offset(level: u32) -> usize {
+    ((1usize << (2 * level)) - 1) / 3
+}
+
+/// The level whose grid a `width_px × height_px` image is mapped onto: the smallest N with
+/// 2^N ≥ both sides, capped at [`MAX_LEVEL`].
+pub fn finest_level_for(width_px: u32, height_px: u32) -> u32 {
+    let side = width_px.max(height_px).max(1);
+    let n = 32 - (side - 1).leading_zeros();
+    n.min(MAX_LEVEL)
+}
+
+impl Pyramid {
+    /// Builds the pyramid of a texture: area-exact resampling onto 2^N × 2^N, then each
+    /// coarser level as the mean of four children.
+    pub fn build(texture: &Texture) -> Self {
+        let n = finest_level_for(texture.width_px(), texture.height_px());
+        let side = 1u32 << n;
+        let base = resample_area_exact(
+            texture.texels(),
+            texture.width_px(),
+            texture.height_px(),
+            side,
+        );
+        Self::from_finest(n, base, texture.width_px(), texture.height_px())
+    }
+
+    /// Builds a pyramid whose finest level `n` is given directly (2^n × 2^n texels).
+    ///
+    /// # Panics
+    /// If `finest.len() != 4^n` or `n > MAX_LEVEL`; callers own that invariant.
+    pub fn from_finest_level(n: u32, finest: Vec<Vec4>) -> Self {
+        let side = 1u32 << n;
+        Self::from_finest(n, finest, side, side)
+    }
+
+    fn from_finest(n: u32, finest: Vec<Vec4>, source_width_px: u32, source_height_px: u32) -> Self {
+        assert!(n <= MAX_LEVEL, "pyramid level {n} exceeds {MAX_LEVEL}");
+        assert_eq!(finest.len(), 1usize << (2 * n), "finest level has the wrong size");
+        let total = level_offset(n + 1);
+        let mut cells = Vec::with_capacity(total);
+        cells.resize(level_offset(n), Vec4::ZERO);
+        cells.extend_from_slice(&finest);
+        drop(finest);
+        for level in (0..n).rev() {
+            let (coarse_part, fine_part) = cells.split_at_mut(level_offset(level + 1));
+            let coarse = &mut coarse_part[level_offset(level)..];
+            let fine = &fine_part[..1usize << (2 * (level + 1))];
+            let side = 1usize << level;
+            let fine_side = side * 2;
+            coarse
+                .par_chunks_mut(side)
+                .enumerate()
+                .for_each(|(row, out)| {
+                    let top = &fine[2 * row * fine_side..(2 * row + 1) * fine_side];
+                    let bottom = &fine[(2 * row + 1) * fine_side..(2 * row + 2) * fine_side];
+                    for (col, o) in out.iter_mut().enumerate() {
+                        *o = (top[2 * col] + top[2 * col + 1] + bottom[2 * col] + bottom[2 * col + 1])
+                            * 0.25;
+                    }
+                });
+        }
+        Self {
+            finest_level: n,
+            cells,
+            source_width_px,
+            source_height_px,
+        }
+    }
+
+    /// N: the finest level (texels). Levels are `0..=N`.
+    #[inline]
+    pub fn finest_level(&self) -> u32 {
+        self.finest_level
+    }
+
+    /// Width of the image the pyramid was built from, in pixels.
+    pub fn source_width_px(&self) -> u32 {
+        self.source_width_px
+    }
+
+    /// Height of the image the pyramid was built from, in pixels.
+    pub fn source_height_px(&self) -> u32 {
+        self.source_height_px
+    }
+
+    /// All cells of one level, row-major, `4^level` of them.
+    #[inline]
+    pub fn level(&self, level: u32) -> &[Vec4] {
+        &self.cells[level_offset(level)..level_offset(level + 1)]
+    }
+
+    /// One row of cells on `level`.
+    #[inline]
+    pub fn row(&self, level: u32, row: u32) -> &[Vec4] {
+        let side = 1usize << level;
+        let start = level_offset(level) + row as usize * side;
+        &self.cells[start..start + side]
+    }
+
+    /// The cell on `level` at `row` (v) and `col` (u).
+    #[inline]
+    pub fn cell(&self, level: u32, row: u32, col: u32) -> Vec4 {
+        self.cells[level_offset(level) + ((row as usize) << level) + col as usize]
+    }
+
+    /// The mean colour of the whole texture (level 0).
+    pub fn mean(&self) -> Vec4 {
+        self.cells[0]
+    }
+
+    /// Bytes held by the cells.
+    pub fn size_bytes(&self) -> usize {
+        self.cells.len() * std::mem::size_of::<Vec4>()
+    }
+
+    /// Checks the structure's invariants: sizes, finite values, and every parent equal to the
+    /// mean of its children (to f32 rounding). Returns a description of the first violation.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.cells.len() != level_offset(self.finest_level + 1) {
+            return Err(format!("cell count {} is wrong", self.cells.len()));
+        }
+        if let Some(i) = self.cells.iter().position(|c| !c.is_finite()) {
+            return Err(format!("cell {i} is not finite"));
+        }
+        for level in 0..self.finest_level {
+            let side = 1u32 << level;
+            for row in 0..side {
+                for col in 0..side {
+                    let parent = self.cell(level, row, col);
+                    let mean = (self.cell(level + 1, 2 * row, 2 * col)
+                        + self.cell(level + 1, 2 * row, 2 * col + 1)
+                        + self.cell(level + 1, 2 * row + 1, 2 * col)
+                        + self.cell(level + 1, 2 * row + 1, 2 * col + 1))
+                        * 0.25;
+                    let tol = 1e-6 * (1.0 + mean.abs().max_element());
+                    if (parent - mean).abs().max_element() > tol {
+                        return Err(format!(
+                            "level {level} cell ({row}, {col}) = {parent} is not the mean {mean} of its children"
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Resamples a `w × h` image onto a `side × side` grid so that each new texel is the exact
+/// box average of the source over the area it covers (the source being constant over each
+/// of its pixels). Separable: rows first, then columns, both in f64.
+pub fn resample_area_exact(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4> {
+    if w == side && h == side {
+        return src.to_vec();
+    }
+    let horizontal = weights_1d(w, side);
+    let vertical = weights_1d(h, side);
+    let (w, h, side_us) = (w as usize, h as usize, side as usize);
+    // Horizontal pass: h rows of `side` f64 values.
+    let mut mid = vec![DVec4::ZERO; h * side_us];
+    mid.par_chunks_mut(side_us).enumerate().for_each(|(y, out)| {
+        let row = &src[y * w..(y + 1) * w];
+        for (j, o) in out.iter_mut().enumerate() {
+            let mut acc = DVec4::ZERO;
+            for &(i, wt) in &horizontal[j] {
+                acc += row[i as usize].as_dvec4() * wt;
+            }
+            *o = acc;
+        }
+    });
+    let mut out = vec![Vec4::ZERO; side_us * side_us];
+    out.par_chunks_mut(side_us).enumerate().for_each(|(j, out_row)| {
+        for (x, o) in out_row.iter_mut().enumerate() {
+            let mut acc = DVec4::ZERO;
+            for &(i, wt) in &vertical[j] {
+                acc += mid[i as usize * side_us + x] * wt;
+            }
+            *o = acc.as_vec4();
+        }
+    });
+    out
+}
+
+/// For each of `n_out` output texels, the source pixels it overlaps and their weights
+/// (overlap length / output texel length), which sum to one.
+fn weights_1d(n_in: u32, n_out: u32) -> Vec<Vec<(u32, f64)>> {
+    // Work in units where the texture is n_in · n_out long, so every boundary is an integer
+    // and the overlaps are exact.
+    let (a, b) = (n_in as u64, n_out as u64);
+    (0..b)
+        .map(|j| {
+            let lo = j * a; // output texel j spans [j·a, (j+1)·a) in these units
+            let hi = lo + a;
+            let first = lo / b;
+            let last = (hi - 1) / b;
+            (first..=last)
+                .map(|i| {
+                    let s_lo = (i * b).max(lo);
+                    let s_hi = ((i + 1) * b).min(hi);
+                    (i as u32, (s_hi - s_lo) as f64 / a as f64)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::ColorSpace;
+
+    fn random_texture(w: u32, h: u32, seed: u64) -> Texture {
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 40) as f32) / (1u64 << 24) as f32
+        };
+        let v: Vec<f32> = (0..w * h * 4).map(|_| next()).collect();
+        Texture::from_straight_rgba("random", w, h, &v, ColorSpace::Linear).unwrap()
+    }
+
+    #[test]
+    fn layout_offsets() {
+        assert_eq!(level_offset(0), 0);
+        assert_eq!(level_offset(1), 1);
+        assert_eq!(level_offset(2), 5);
+        assert_eq!(level_offset(3), 21);
+        assert_eq!(finest_level_for(1, 1), 0);
+        assert_eq!(finest_level_for(2, 1), 1);
+        assert_eq!(finest_level_for(211, 211), 8);
+        assert_eq!(finest_level_for(256, 3), 8);
+        assert_eq!(finest_level_for(16384, 16384), MAX_LEVEL);
+    }
+
+    #[test]
+    fn parent_is_mean_of_children() {
+        let t = random_texture(64, 64, 1);
+        let p = Pyramid::build(&t);
+        assert_eq!(p.finest_level(), 6);
+        p.validate().unwrap();
+        // The finest level is the image itself.
+        assert_eq!(p.cell(6, 3, 5), t.texel(5, 3));
+    }
+
+    #[test]
+    fn validate_catches_a_wrong_parent() {
+        let t = random_texture(8, 8, 2);
+        let mut p = Pyramid::build(&t);
+        p.cells[level_offset(2) + 3] += Vec4::splat(0.01);
+        assert!(p.validate().is_err());
+    }
+
+    #[test]
+    fn area_exact_resampling_preserves_the_mean() {
+        for (w, h) in [(211, 211), (3, 5), (1, 7), (300, 20), (5, 1), (1000, 3)] {
+            let t = random_texture(w, h, (w * 31 + h) as u64);
+            let p = Pyramid::build(&t);
+            p.validate().unwrap();
+            let want = t.mean();
+            let got = p.mean().as_dvec4();
+            let err = (want - got).abs().max_element();
+            assert!(err < 1e-5, "{w}x{h}: mean {got} vs image mean {want}");
+        }
+    }
+
+    #[test]
+    fn resampling_is_a_box_average() {
+        // 3 texels onto 4: output texel j covers source [0.75 j, 0.75 (j+1)).
+        let src: Vec<Vec4> = [1.0, 2.0, 4.0].iter().map(|&x| Vec4::splat(x)).collect();
+        let w = weights_1d(3, 4);
+        assert_eq!(w[0], vec![(0, 1.0)]);
+        assert_eq!(w[1], vec![(0, 1.0 / 3.0), (1, 2.0 / 3.0)]);
+        let out = resample_area_exact(&src.repeat(1), 3, 1, 4);
+        // A row of height 1 onto height 4: each output row equals the resampled source row.
+        let row0: Vec<f32> = out[..4].iter().map(|c| c.x).collect();
+        let want = [1.0, 1.0 / 3.0 + 4.0 / 3.0, 2.0 * 2.0 / 3.0 + 4.0 / 3.0, 4.0];
+        for (g, w) in row0.iter().zip(want) {
+            assert!((g - w).abs() < 1e-6, "{row0:?}");
+        }
+        for r in 1..4 {
+            assert_eq!(&out[r * 4..r * 4 + 4], &out[..4]);
+        }
+    }
+
+    #[test]
+    fn no_black_seam_on_npot() {
+        // A constant NPOT image must stay constant everywhere, edges included (pbrt-v4 #290
+        // was a black seam from padding).
+        let v = vec![0.5f32; 211 * 97 * 4];
+        let t = Texture::from_straight_rgba("c", 211, 97, &v, ColorSpace::Linear).unwrap();
+        let p = Pyramid::build(&t);
+        let n = p.finest_level();
+        for c in p.level(n) {
+            assert!((c.x - 0.25).abs() < 1e-6 && (c.w - 0.5).abs() < 1e-6, "{c}");
+        }
+    }
+
+    #[test]
+    fn alpha_is_premultiplied_in_the_average() {
+        // An opaque red texel beside a transparent green one: the parent is half-transparent
+        // red, not a red-green mix.
+        let v = [1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0];
+        let t = Texture::from_straight_rgba("a", 2, 2, &v, ColorSpace::Linear).unwrap();
+        let p = Pyramid::build(&t);
+        assert_eq!(p.mean(), Vec4::new(0.5, 0.0, 0.0, 0.5));
+    }
+
+    #[test]
+    fn memory_is_four_thirds_of_the_base() {
+        let t = random_texture(256, 256, 3);
+        let p = Pyramid::build(&t);
+        let base = 256 * 256 * 16;
+        assert!(p.size_bytes() as f64 <= base as f64 * 4.0 / 3.0 + 16.0);
+    }
+}
