@@ -4,8 +4,11 @@
 //! [`integrate`] on the texture's [`quadtree::Pyramid`] → Σ weighted colour / Σ area.
 //! See `ARCHITECTURE.md` at the repository root for the code map and invariants.
 
+pub mod integrate;
 pub mod quadtree;
+pub mod sat;
 pub mod texture;
 pub mod wrap;
 
 pub use glam;
+pub use integrate::{Case, Integral, IntegrateError, NoTrace, Rect, Trace, Visitor, integrate};

@@ -1,0 +1,654 @@
+//! The paper's walk: the exact integral of the level-k texture over an axis-aligned
+//! rectangle (a *fragment*), read from the full quadtree.
+//!
+//! Conventions (the invariants the tests check):
+//! - u runs right (the paper's X), v runs down (the paper's Z); the cell holding (u, v) on
+//!   level λ is row ⌊v·2^λ⌋, column ⌊u·2^λ⌋.
+//! - A fragment is **half-open**, [u_min, u_max) × [v_min, v_max): a max corner lying exactly
+//!   on a cell boundary does not touch the cell beyond it (that cell would get weight zero
+//!   anyway; half-open keeps it from being read and keeps the case label honest).
+//! - The result is ∬ T_k over the fragment, *not* divided by its area, in f64.
+//! - Every whole level-k cell inside the fragment is counted exactly once, through itself or
+//!   through exactly one ancestor (the coarsest level on which that region is a whole cell).
+//!
+//! Coordinates are turned into M-bit fixed point ([`FIXED_POINT_BITS`]) for the separation
+//! level and cell indices, as in the paper; since scaling by a power of two is exact in f64,
+//! ⌊x·2^M⌋ >> (M − λ) = ⌊x·2^λ⌋ exactly, so indices never disagree with the f64 partial
+//! lengths, which are computed from the original f64 corners (the paper's fixed-point lengths
+//! would carry a 2^-M error that tiny fragments cannot afford).
+
+use std::ops::Range;
+
+use glam::{DVec4, Vec4};
+
+use crate::quadtree::Pyramid;
+use crate::wrap::{WrapMode, split_interval};
+
+/// M, the number of fractional bits of the fixed-point coordinates. 1.0 itself is 2^M, one
+/// bit more, held in a `u64`; the largest level an index can be taken on is M, far above
+/// [`crate::quadtree::MAX_LEVEL`].
+pub const FIXED_POINT_BITS: u32 = 32;
+
+const FIXED_ONE: f64 = (1u64 << FIXED_POINT_BITS) as f64;
+
+/// An axis-aligned rectangle in unit texture coordinates, half-open on its max sides.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Rect {
+    /// Left edge (inclusive).
+    pub u_min: f64,
+    /// Top edge (inclusive).
+    pub v_min: f64,
+    /// Right edge (exclusive).
+    pub u_max: f64,
+    /// Bottom edge (exclusive).
+    pub v_max: f64,
+}
+
+impl Rect {
+    /// A rectangle from its two corners.
+    pub const fn new(u_min: f64, v_min: f64, u_max: f64, v_max: f64) -> Self {
+        Self {
+            u_min,
+            v_min,
+            u_max,
+            v_max,
+        }
+    }
+
+    /// Width × height (zero or positive for a valid rectangle).
+    pub fn area(&self) -> f64 {
+        (self.u_max - self.u_min) * (self.v_max - self.v_min)
+    }
+
+    /// Width along u.
+    pub fn width(&self) -> f64 {
+        self.u_max - self.u_min
+    }
+
+    /// Height along v.
+    pub fn height(&self) -> f64 {
+        self.v_max - self.v_min
+    }
+
+    /// True when all four coordinates are finite.
+    pub fn is_finite(&self) -> bool {
+        self.u_min.is_finite() && self.v_min.is_finite() && self.u_max.is_finite() && self.v_max.is_finite()
+    }
+
+    /// Perimeter measured in level-k cells, the unit of the cells-read bound.
+    pub fn perimeter_in_cells(&self, k: u32) -> f64 {
+        2.0 * (self.width() + self.height()) * (1u64 << k) as f64
+    }
+}
+
+/// Which step of the paper computed a fragment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Case {
+    /// Zero area: the result is zero and nothing is read.
+    Empty,
+    /// 2.1: both corners in one level-k cell; formula (2).
+    SingleCell,
+    /// 2.2: inside one level-k column, spanning rows; formula (3).
+    Column,
+    /// 2.3: inside one level-k row, spanning columns; formula (3) with the axes swapped.
+    Row,
+    /// 3: straddles level-k cells on both axes: whole cells coarse to fine (6), then the
+    /// partial frame on level k.
+    General,
+}
+
+impl Case {
+    /// The paper's label: "2.1", "2.2", "2.3" or "3" ("empty" for zero area).
+    pub fn label(self) -> &'static str {
+        match self {
+            Case::Empty => "empty",
+            Case::SingleCell => "2.1",
+            Case::Column => "2.2",
+            Case::Row => "2.3",
+            Case::General => "3",
+        }
+    }
+}
+
+/// Invalid integration requests.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum IntegrateError {
+    /// A corner is NaN or infinite.
+    #[error("fragment corner is not finite: {0:?}")]
+    NonFinite(Rect),
+    /// min > max on an axis.
+    #[error("fragment has min > max: {0:?}")]
+    Inverted(Rect),
+    /// k is deeper than the tree.
+    #[error("final level k = {k} is deeper than the texture's finest level N = {finest}")]
+    LevelTooDeep {
+        /// The requested level.
+        k: u32,
+        /// The tree's finest level.
+        finest: u32,
+    },
+}
+
+/// The result of integrating one fragment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Integral {
+    /// ∬ T_k over the fragment (premultiplied linear RGBA × area in unit uv).
+    pub weighted: DVec4,
+    /// The fragment's area in unit uv.
+    pub area: f64,
+    /// Cells read from the tree (every colour fetched counts one).
+    pub cells_read: u64,
+    /// The separation level I of the largest in-range piece.
+    pub separation_level: u32,
+    /// The paper's case for the largest in-range piece.
+    pub case: Case,
+    /// How many in-range pieces the wrap split produced (1 for a fragment inside [0,1]²).
+    pub pieces: u32,
+}
+
+impl Integral {
+    const ZERO: Self = Self {
+        weighted: DVec4::ZERO,
+        area: 0.0,
+        cells_read: 0,
+        separation_level: 0,
+        case: Case::Empty,
+        pieces: 0,
+    };
+
+    /// The mean colour over the fragment (weighted / area), zero for a zero-area fragment.
+    pub fn mean(&self) -> DVec4 {
+        if self.area > 0.0 { self.weighted / self.area } else { DVec4::ZERO }
+    }
+}
+
+/// Receives what the walk reads. Every method has an empty default, so the no-op visitor
+/// [`NoTrace`] compiles away in the hot path (the walk is generic over the visitor).
+pub trait Visitor {
+    /// A new in-range piece of the fragment starts; its contributions count `scale` times.
+    #[inline]
+    fn piece(&mut self, _rect: Rect, _scale: f64) {}
+    /// A strip of whole cells on `level`, one row, columns `cols`; `colour_sum` is the sum of
+    /// their colours (each contributes colour × 4^-level).
+    #[inline]
+    fn whole_strip(&mut self, _level: u32, _row: u32, _cols: Range<u32>, _colour_sum: DVec4) {}
+    /// A level-k cell weighted by its overlap with the fragment (`overlap_area` in unit uv).
+    #[inline]
+    fn partial_cell(&mut self, _level: u32, _row: u32, _col: u32, _overlap_area: f64, _colour: Vec4) {}
+}
+
+/// The visitor that records nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoTrace;
+impl Visitor for NoTrace {}
+
+/// A strip of whole cells read on one level.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct WholeStrip {
+    /// The level the cells are on.
+    pub level: u32,
+    /// Row (v index) on that level.
+    pub row: u32,
+    /// First column.
+    pub col_start: u32,
+    /// One past the last column.
+    pub col_end: u32,
+    /// Sum of the strip's cell colours.
+    pub colour_sum: [f64; 4],
+}
+
+/// A level-k cell read with a partial weight.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PartialCell {
+    /// The level (always k).
+    pub level: u32,
+    /// Row (v index).
+    pub row: u32,
+    /// Column (u index).
+    pub col: u32,
+    /// Area of the cell's overlap with the fragment, in unit uv.
+    pub overlap_area: f64,
+    /// The cell's colour.
+    pub colour: [f32; 4],
+}
+
+/// What was read for one in-range piece.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PieceTrace {
+    /// The piece, inside [0,1]².
+    pub rect: Rect,
+    /// How many times it counts.
+    pub scale: f64,
+    /// Whole-cell strips, coarse to fine, rows in order within a level.
+    pub whole_strips: Vec<WholeStrip>,
+    /// Partial cells on level k.
+    pub partial_cells: Vec<PartialCell>,
+}
+
+/// A recording visitor: everything the walk read, for the viewer's overlays and `--trace`.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Trace {
+    /// One entry per in-range piece.
+    pub pieces: Vec<PieceTrace>,
+}
+
+impl Trace {
+    /// Σ over pieces of scale × (Σ strips colour_sum · 4^-level + Σ partial overlap · colour):
+    /// equals the integral's weighted colour.
+    pub fn weighted_sum(&self) -> DVec4 {
+        self.pieces
+            .iter()
+            .map(|p| {
+                let whole: DVec4 = p
+                    .whole_strips
+                    .iter()
+                    .map(|s| DVec4::from_array(s.colour_sum) * cell_area(s.level))
+                    .sum();
+                let partial: DVec4 = p
+                    .partial_cells
+                    .iter()
+                    .map(|c| Vec4::from_array(c.colour).as_dvec4() * c.overlap_area)
+                    .sum();
+                (whole + partial) * p.scale
+            })
+            .sum()
+    }
+
+    /// Number of cells in the trace (equals `cells_read`).
+    pub fn cells(&self) -> u64 {
+        self.pieces
+            .iter()
+            .map(|p| {
+                p.whole_strips.iter().map(|s| (s.col_end - s.col_start) as u64).sum::<u64>()
+                    + p.partial_cells.len() as u64
+            })
+            .sum()
+    }
+
+    fn current(&mut self) -> &mut PieceTrace {
+        if self.pieces.is_empty() {
+            self.pieces.push(PieceTrace {
+                rect: Rect::new(0.0, 0.0, 1.0, 1.0),
+                scale: 1.0,
+                whole_strips: Vec::new(),
+                partial_cells: Vec::new(),
+            });
+        }
+        self.pieces.last_mut().expect("a piece exists")
+    }
+}
+
+impl Visitor for Trace {
+    fn piece(&mut self, rect: Rect, scale: f64) {
+        self.pieces.push(PieceTrace {
+            rect,
+            scale,
+            whole_strips: Vec::new(),
+            partial_cells: Vec::new(),
+        });
+    }
+    fn whole_strip(&mut self, level: u32, row: u32, cols: Range<u32>, colour_sum: DVec4) {
+        self.current().whole_strips.push(WholeStrip {
+            level,
+            row,
+            col_start: cols.start,
+            col_end: cols.end,
+            colour_sum: colour_sum.to_array(),
+        });
+    }
+    fn partial_cell(&mut self, level: u32, row: u32, col: u32, overlap_area: f64, colour: Vec4) {
+        self.current().partial_cells.push(PartialCell {
+            level,
+            row,
+            col,
+            overlap_area,
+            colour: colour.to_array(),
+        });
+    }
+}
+
+#[inline]
+fn cell_area(level: u32) -> f64 {
+    let side = 1.0 / (1u64 << level) as f64;
+    side * side
+}
+
+/// Checks a request and returns `Ok(false)` for a zero-area fragment.
+fn check(rect: &Rect, k: u32, finest: u32) -> Result<bool, IntegrateError> {
+    if !rect.is_finite() {
+        return Err(IntegrateError::NonFinite(*rect));
+    }
+    if rect.u_min > rect.u_max || rect.v_min > rect.v_max {
+        return Err(IntegrateError::Inverted(*rect));
+    }
+    if k > finest {
+        return Err(IntegrateError::LevelTooDeep { k, finest });
+    }
+    Ok(rect.u_min < rect.u_max && rect.v_min < rect.v_max)
+}
+
+/// Integrates the level-k texture over `rect`, which may reach outside [0,1)² on any side:
+/// the rectangle is split into in-range pieces under the wrap modes (at most three per axis,
+/// whole periods merged) and each piece is walked with [`integrate_in_range`].
+pub fn integrate<V: Visitor>(
+    pyramid: &Pyramid,
+    rect: Rect,
+    k: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    visitor: &mut V,
+) -> Result<Integral, IntegrateError> {
+    if !check(&rect, k, pyramid.finest_level())? {
+        return Ok(Integral::ZERO);
+    }
+    let inside = rect.u_min >= 0.0 && rect.u_max <= 1.0 && rect.v_min >= 0.0 && rect.v_max <= 1.0;
+    if inside {
+        visitor.piece(rect, 1.0);
+        let walk = walk(pyramid, &rect, k, visitor);
+        return Ok(Integral {
+            weighted: walk.weighted,
+            area: rect.area(),
+            cells_read: walk.cells_read,
+            separation_level: walk.separation_level,
+            case: walk.case,
+            pieces: 1,
+        });
+    }
+    let edge = 1.0 / (1u64 << k) as f64;
+    let us = split_interval(rect.u_min, rect.u_max, wrap_u, edge);
+    let vs = split_interval(rect.v_min, rect.v_max, wrap_v, edge);
+    let mut out = Integral {
+        area: rect.area(),
+        ..Integral::ZERO
+    };
+    let mut largest = -1.0;
+    for pv in vs.as_slice() {
+        for pu in us.as_slice() {
+            let piece = Rect::new(pu.lo, pv.lo, pu.hi, pv.hi);
+            let scale = pu.scale * pv.scale;
+            visitor.piece(piece, scale);
+            let walk = walk(pyramid, &piece, k, visitor);
+            out.weighted += walk.weighted * scale;
+            out.cells_read += walk.cells_read;
+            out.pieces += 1;
+            if piece.area() * scale > largest {
+                largest = piece.area() * scale;
+                out.separation_level = walk.separation_level;
+                out.case = walk.case;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Integrates the level-k texture over a rectangle that must lie inside [0,1]².
+pub fn integrate_in_range<V: Visitor>(
+    pyramid: &Pyramid,
+    rect: Rect,
+    k: u32,
+    visitor: &mut V,
+) -> Result<Integral, IntegrateError> {
+    if !check(&rect, k, pyramid.finest_level())? {
+        return Ok(Integral::ZERO);
+    }
+    if rect.u_min < 0.0 || rect.v_min < 0.0 || rect.u_max > 1.0 || rect.v_max > 1.0 {
+        return integrate(pyramid, rect, k, WrapMode::ClampToEdge, WrapMode::ClampToEdge, visitor);
+    }
+    visitor.piece(rect, 1.0);
+    let walk = walk(pyramid, &rect, k, visitor);
+    Ok(Integral {
+        weighted: walk.weighted,
+        area: rect.area(),
+        cells_read: walk.cells_read,
+        separation_level: walk.separation_level,
+        case: walk.case,
+        pieces: 1,
+    })
+}
+
+struct Walk {
+    weighted: DVec4,
+    cells_read: u64,
+    separation_level: u32,
+    case: Case,
+}
+
+/// Fixed-point form of a corner pair on one axis: the first and the last M-bit unit the
+/// half-open interval [lo, hi) touches.
+#[inline]
+fn fixed_span(lo: f64, hi: f64) -> (u64, u64) {
+    let first = (lo * FIXED_ONE).floor() as u64;
+    // The last unit strictly below hi: ⌈hi·2^M⌉ − 1 (hi > lo ≥ 0, so this is ≥ first).
+    let last = (hi * FIXED_ONE).ceil() as u64 - 1;
+    (first, last)
+}
+
+/// I_D: the first level on which the two corners lie in different cells along one axis
+/// (leading zeros of the XOR of the M-bit fractions, plus one); M + 1 if they never differ.
+#[inline]
+fn first_differing_level(first: u64, last: u64) -> u32 {
+    let xor = first ^ last;
+    if xor == 0 {
+        FIXED_POINT_BITS + 1
+    } else {
+        xor.leading_zeros() - (64 - FIXED_POINT_BITS) + 1
+    }
+}
+
+/// Sums a contiguous run of cells of one row in f64.
+#[inline]
+fn sum_cells(cells: &[Vec4]) -> DVec4 {
+    // Four f32 lanes summed into an f64 vector: exact enough for 1e-5 over a million cells.
+    cells.iter().fold(DVec4::ZERO, |acc, c| acc + c.as_dvec4())
+}
+
+/// Overlap of level-`k` cell `index` (side `cell`) with [lo, hi).
+#[inline]
+fn overlap(index: u32, cell: f64, lo: f64, hi: f64) -> f64 {
+    let a = index as f64 * cell;
+    (hi.min(a + cell) - lo.max(a)).max(0.0)
+}
+
+/// The walk over one in-range, non-empty piece.
+fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Walk {
+    let shift = FIXED_POINT_BITS - k;
+    let (fu0, fu1) = fixed_span(r.u_min, r.u_max);
+    let (fv0, fv1) = fixed_span(r.v_min, r.v_max);
+    // Step 1: the separation level.
+    let i_du = first_differing_level(fu0, fu1);
+    let i_dv = first_differing_level(fv0, fv1);
+    let separation_level = i_du.max(i_dv);
+    // The level-k cells the corners fall in (formulas (4) and (5), half-open max corner).
+    let col_first = (fu0 >> shift) as u32;
+    let col_last = (fu1 >> shift) as u32;
+    let row_first = (fv0 >> shift) as u32;
+    let row_last = (fv1 >> shift) as u32;
+    let cell = 1.0 / (1u64 << k) as f64;
+
+    // Step 2: on at least one axis the fragment stays inside one level-k cell.
+    if i_du > k && i_dv > k {
+        // 2.1, formula (2).
+        let c = pyramid.cell(k, row_first, col_first);
+        let area = r.area();
+        visitor.partial_cell(k, row_first, col_first, area, c);
+        return Walk {
+            weighted: c.as_dvec4() * area,
+            cells_read: 1,
+            separation_level,
+            case: Case::SingleCell,
+        };
+    }
+    if i_du > k {
+        // 2.2, formula (3): one column, rows row_first..=row_last. The first and last rows
+        // carry their covered lengths L_A and L_C, the rows between the whole 2^-k.
+        let width = r.width();
+        let mut acc = DVec4::ZERO;
+        for row in row_first..=row_last {
+            let length = overlap(row, cell, r.v_min, r.v_max);
+            let c = pyramid.cell(k, row, col_first);
+            visitor.partial_cell(k, row, col_first, width * length, c);
+            acc += c.as_dvec4() * length;
+        }
+        return Walk {
+            weighted: acc * width,
+            cells_read: (row_last - row_first + 1) as u64,
+            separation_level,
+            case: Case::Column,
+        };
+    }
+    if i_dv > k {
+        // 2.3: the same with the axes swapped; the cells of one row are contiguous.
+        let height = r.height();
+        let cells = &pyramid.row(k, row_first)[col_first as usize..=col_last as usize];
+        let mut acc = DVec4::ZERO;
+        for (col, c) in (col_first..=col_last).zip(cells) {
+            let length = overlap(col, cell, r.u_min, r.u_max);
+            visitor.partial_cell(k, row_first, col, height * length, *c);
+            acc += c.as_dvec4() * length;
+        }
+        return Walk {
+            weighted: acc * height,
+            cells_read: (col_last - col_first + 1) as u64,
+            separation_level,
+            case: Case::Row,
+        };
+    }
+
+    // Step 3.1: whole cells, coarse to fine. P2(i) is the rectangle of level-i cells wholly
+    // inside the fragment, in the ceil form: rows ⌈v_min·2^i⌉ … ⌊v_max·2^i⌋ − 1 (and the same
+    // for columns), so that sides lying on cell boundaries count their cells as whole. P1(i)
+    // is P2(i−1) seen on level i; level i reads only the ring P2(i) \ P1(i), row by row.
+    //
+    // The walk may start on any level as long as P1 is empty there; it starts on the first
+    // level whose cells are no larger than the fragment's shorter side, because no whole cell
+    // can exist above it. For an unaligned fragment this level is ≥ I + 1, the paper's start;
+    // for an aligned one it can be coarser, which is what makes the whole texture one read.
+    let mut weighted = DVec4::ZERO;
+    let mut cells_read = 0u64;
+    let min_side = r.width().min(r.height());
+    let start = ((-min_side.log2()).ceil().max(0.0) as u32).min(k);
+    // P2 of the previous level, inclusive bounds (row0, row1, col0, col1), if non-empty.
+    let mut previous: Option<[u32; 4]> = None;
+    let mut whole_k: Option<[u32; 4]> = None;
+    for level in start..=k {
+        let scale = (1u64 << level) as f64;
+        let r0 = (r.v_min * scale).ceil();
+        let r1 = (r.v_max * scale).floor() - 1.0;
+        let c0 = (r.u_min * scale).ceil();
+        let c1 = (r.u_max * scale).floor() - 1.0;
+        if r0 > r1 || c0 > c1 {
+            previous = None;
+            continue;
+        }
+        let p2 = [r0 as u32, r1 as u32, c0 as u32, c1 as u32];
+        let mut level_sum = DVec4::ZERO;
+        let mut read = |row: u32, cols: Range<u32>, acc: &mut DVec4, n: &mut u64| {
+            if cols.start < cols.end {
+                let s = sum_cells(&pyramid.row(level, row)[cols.start as usize..cols.end as usize]);
+                visitor.whole_strip(level, row, cols.clone(), s);
+                *acc += s;
+                *n += (cols.end - cols.start) as u64;
+            }
+        };
+        match previous {
+            None => {
+                for row in p2[0]..=p2[1] {
+                    read(row, p2[2]..p2[3] + 1, &mut level_sum, &mut cells_read);
+                }
+            }
+            Some(p) => {
+                // P1 on this level: the children of P2(i−1).
+                let p1 = [2 * p[0], 2 * p[1] + 1, 2 * p[2], 2 * p[3] + 1];
+                for row in p2[0]..=p2[1] {
+                    if row < p1[0] || row > p1[1] {
+                        // Strips A and C (above and below P1): the whole row of P2.
+                        read(row, p2[2]..p2[3] + 1, &mut level_sum, &mut cells_read);
+                    } else {
+                        // Strips D and B (left and right of P1).
+                        read(row, p2[2]..p1[2], &mut level_sum, &mut cells_read);
+                        read(row, p1[3] + 1..p2[3] + 1, &mut level_sum, &mut cells_read);
+                    }
+                }
+            }
+        }
+        // Formula (6): the ring's colour sum times the cell area 2^-2i.
+        weighted += level_sum * cell_area(level);
+        previous = Some(p2);
+        if level == k {
+            whole_k = Some(p2);
+        }
+    }
+
+    // Step 3.2: partial cells on level k, between P2(k) and the fragment's edges (the four
+    // corner cells and four edge strips), each weighted by its overlap area.
+    let cell_row = |row: u32| overlap(row, cell, r.v_min, r.v_max);
+    let cell_col = |col: u32| overlap(col, cell, r.u_min, r.u_max);
+    let mut partial = DVec4::ZERO;
+    for row in row_first..=row_last {
+        let length_v = cell_row(row);
+        let row_cells = pyramid.row(k, row);
+        let mut visit = |cols: Range<u32>, acc: &mut DVec4, n: &mut u64| {
+            for col in cols {
+                let c = row_cells[col as usize];
+                let area = length_v * cell_col(col);
+                visitor.partial_cell(k, row, col, area, c);
+                *acc += c.as_dvec4() * area;
+                *n += 1;
+            }
+        };
+        match whole_k {
+            Some(w) if row >= w[0] && row <= w[1] => {
+                visit(col_first..w[2], &mut partial, &mut cells_read);
+                visit(w[3] + 1..col_last + 1, &mut partial, &mut cells_read);
+            }
+            _ => visit(col_first..col_last + 1, &mut partial, &mut cells_read),
+        }
+    }
+    Walk {
+        weighted: weighted + partial,
+        cells_read,
+        separation_level,
+        case: Case::General,
+    }
+}
+
+/// The brute-force oracle: Σ over every level-k cell the rectangle touches (wrapped cell by
+/// cell with [`WrapMode::wrap_index`]) of colour × overlap area, in f64. Costs the fragment's
+/// area in cells; for tests and benchmarks only.
+pub fn integrate_brute_force(
+    pyramid: &Pyramid,
+    rect: Rect,
+    k: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> Result<DVec4, IntegrateError> {
+    if !check(&rect, k, pyramid.finest_level())? {
+        return Ok(DVec4::ZERO);
+    }
+    let n = 1u32 << k;
+    let scale = n as f64;
+    let cell = 1.0 / scale;
+    let rows = (rect.v_min * scale).floor() as i64..(rect.v_max * scale).ceil() as i64;
+    let cols = (rect.u_min * scale).floor() as i64..(rect.u_max * scale).ceil() as i64;
+    let mut acc = DVec4::ZERO;
+    for row in rows {
+        let top = row as f64 * cell;
+        let len_v = rect.v_max.min(top + cell) - rect.v_min.max(top);
+        if len_v <= 0.0 {
+            continue;
+        }
+        let wrow = wrap_v.wrap_index(row as f64, n);
+        let mut row_acc = DVec4::ZERO;
+        for col in cols.clone() {
+            let left = col as f64 * cell;
+            let len_u = rect.u_max.min(left + cell) - rect.u_min.max(left);
+            if len_u <= 0.0 {
+                continue;
+            }
+            let wcol = wrap_u.wrap_index(col as f64, n);
+            row_acc += pyramid.cell(k, wrow, wcol).as_dvec4() * len_u;
+        }
+        acc += row_acc * len_v;
+    }
+    Ok(acc)
+}
