@@ -4,9 +4,13 @@
 //! [`integrate`] on the texture's [`quadtree::Pyramid`] → Σ weighted colour / Σ area.
 //! See `ARCHITECTURE.md` at the repository root for the code map and invariants.
 
+pub mod bvh;
+pub mod camera;
 pub mod integrate;
 pub mod quadtree;
+pub mod render;
 pub mod sat;
+pub mod scene;
 pub mod texture;
 pub mod wrap;
 

@@ -1,0 +1,1133 @@
+//! The progressive multithreaded tracer: framebuffer, texture-filter hook, passes, tiles,
+//! generations, cancellation and progress, behind an API that a viewer polls without
+//! blocking.
+//!
+//! A job renders coarse to fine: passes with blocks of 8, 4 and 2 pixels (one ray per block,
+//! filling the block, so the image is complete after every pass), then the full-resolution
+//! pass, then optional jittered passes accumulated for geometric anti-aliasing. Each pass is
+//! split into square tiles that rayon renders in parallel. Starting a new job bumps the
+//! generation number; workers check it before every tile, so the old job stops within one
+//! tile's time and can no longer write into the framebuffer.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::Instant;
+
+use glam::{DVec2, UVec2, Vec2, Vec3, Vec4};
+use rayon::prelude::*;
+
+use crate::bvh::{Bvh, Hit};
+use crate::camera::{Camera, Ray};
+use crate::scene::{AlphaMode, Material, Scene, TextureBinding};
+use crate::texture::Texture;
+
+/// The mesh index stored in [`PixelHit`] for a pixel whose ray hit nothing.
+pub const NO_HIT: u32 = u32::MAX;
+
+/// What a pixel's (centre) ray hit: the data the viewer's inspector and heat maps need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelHit {
+    /// Index into [`Scene::meshes`], or [`NO_HIT`].
+    pub mesh: u32,
+    /// Triangle index within the mesh (meaningless when `mesh` is [`NO_HIT`]).
+    pub triangle: u32,
+    /// Barycentric weights of the triangle's second and third corner.
+    pub barycentric: Vec2,
+    /// The base-colour texture coordinate looked up (after KHR_texture_transform), or zero for
+    /// untextured materials.
+    pub uv: Vec2,
+    /// Ray parameter of the hit (distance along the unnormalised camera ray).
+    pub t: f32,
+}
+
+impl PixelHit {
+    /// A pixel that saw only background.
+    pub const MISS: Self = Self {
+        mesh: NO_HIT,
+        triangle: 0,
+        barycentric: Vec2::ZERO,
+        uv: Vec2::ZERO,
+        t: f32::INFINITY,
+    };
+
+    /// Whether the ray hit geometry.
+    pub fn is_hit(&self) -> bool {
+        self.mesh != NO_HIT
+    }
+}
+
+/// Per-pixel statistics reported by a texture filter (zero for the point filters; the
+/// footprint filters of issue 4 fill them).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FilterStats {
+    /// The pyramid level (k) the filter integrated on; 0 for filters without levels.
+    pub k: f32,
+    /// How many axis-aligned fragments the footprint was cut into.
+    pub fragments: u32,
+    /// How many texels or pyramid cells were read.
+    pub cells_read: u32,
+}
+
+/// One image with its per-pixel hit data and filter statistics, row-major from the top.
+#[derive(Clone, Debug)]
+pub struct Framebuffer {
+    width_px: u32,
+    height_px: u32,
+    /// Increases every time pixels change, so a viewer can upload only when it moved.
+    version: u64,
+    /// Linear-light premultiplied RGBA.
+    color: Vec<Vec4>,
+    hits: Vec<PixelHit>,
+    stats: Vec<FilterStats>,
+}
+
+impl Framebuffer {
+    /// A framebuffer filled with `background`.
+    pub fn new(width_px: u32, height_px: u32, background: Vec4) -> Self {
+        let n = width_px as usize * height_px as usize;
+        Self {
+            width_px,
+            height_px,
+            version: 0,
+            color: vec![background; n],
+            hits: vec![PixelHit::MISS; n],
+            stats: vec![FilterStats::default(); n],
+        }
+    }
+
+    /// Width in pixels.
+    pub fn width_px(&self) -> u32 {
+        self.width_px
+    }
+
+    /// Height in pixels.
+    pub fn height_px(&self) -> u32 {
+        self.height_px
+    }
+
+    /// The change counter (see [`Renderer::framebuffer_if_newer`]).
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// All colours, linear premultiplied, row-major from the top.
+    pub fn colors(&self) -> &[Vec4] {
+        &self.color
+    }
+
+    /// All pixel hits, row-major from the top.
+    pub fn hits(&self) -> &[PixelHit] {
+        &self.hits
+    }
+
+    /// All filter statistics, row-major from the top.
+    pub fn stats(&self) -> &[FilterStats] {
+        &self.stats
+    }
+
+    #[inline]
+    fn index(&self, x: u32, y: u32) -> usize {
+        y as usize * self.width_px as usize + x as usize
+    }
+
+    /// The colour of pixel (`x`, `y`).
+    pub fn color(&self, x: u32, y: u32) -> Vec4 {
+        self.color[self.index(x, y)]
+    }
+
+    /// The hit of pixel (`x`, `y`).
+    pub fn hit(&self, x: u32, y: u32) -> PixelHit {
+        self.hits[self.index(x, y)]
+    }
+
+    /// The filter statistics of pixel (`x`, `y`).
+    pub fn stat(&self, x: u32, y: u32) -> FilterStats {
+        self.stats[self.index(x, y)]
+    }
+
+    /// The image as straight-alpha sRGB bytes (for PNG export and display).
+    pub fn to_srgb8(&self) -> image::RgbaImage {
+        let bytes = self
+            .color
+            .iter()
+            .flat_map(|&c| crate::texture::encode_srgb8(c))
+            .collect();
+        image::RgbaImage::from_raw(self.width_px, self.height_px, bytes)
+            .expect("the buffer holds width × height RGBA pixels by construction")
+    }
+}
+
+/// Everything a texture filter may use to compute one texture value for one ray hit.
+///
+/// The point filters use only `texture`, `uv` and the wrap modes; footprint filters also use
+/// the pixel's corner rays ([`SampleRequest::corner_rays`]) and the hit triangle's positions
+/// and uvs ([`SampleRequest::triangle_positions`], [`SampleRequest::triangle_uvs`]) to
+/// project the pixel footprint into uv space.
+pub struct SampleRequest<'a> {
+    /// The scene being rendered.
+    pub scene: &'a Scene,
+    /// The camera the rays come from.
+    pub camera: &'a Camera,
+    /// The hit being shaded.
+    pub hit: &'a Hit,
+    /// The ray that produced the hit.
+    pub ray: Ray,
+    /// The material of the hit mesh.
+    pub material: &'a Material,
+    /// Its base-colour texture binding (uv set, wrap modes, transform).
+    pub binding: &'a TextureBinding,
+    /// The texture itself.
+    pub texture: &'a Texture,
+    /// The uv at the hit, transformed by the binding's KHR_texture_transform.
+    pub uv: DVec2,
+    /// The top-left corner of the region this sample stands for, in continuous pixel
+    /// coordinates (jittered passes shift it by the jitter).
+    pub region_origin_px: Vec2,
+    /// The side of that region in pixels: the pass's block size (1 at full resolution).
+    pub block_px: u32,
+    /// The image width in pixels.
+    pub width_px: u32,
+    /// The image height in pixels.
+    pub height_px: u32,
+}
+
+impl SampleRequest<'_> {
+    /// The rays through the region's four corners (top-left, top-right, bottom-right,
+    /// bottom-left); in coarse passes the region is the whole block, so the footprint covers
+    /// what the block shows.
+    pub fn corner_rays(&self) -> [Ray; 4] {
+        let (r, u, b) = self.camera.basis();
+        let o = self.region_origin_px;
+        let s = self.block_px as f32;
+        let (w, h) = (self.width_px, self.height_px);
+        [
+            self.camera.ray_with_basis(r, u, b, o.x, o.y, w, h),
+            self.camera.ray_with_basis(r, u, b, o.x + s, o.y, w, h),
+            self.camera.ray_with_basis(r, u, b, o.x + s, o.y + s, w, h),
+            self.camera.ray_with_basis(r, u, b, o.x, o.y + s, w, h),
+        ]
+    }
+
+    /// World-space corners of the hit triangle.
+    pub fn triangle_positions(&self) -> [Vec3; 3] {
+        self.scene.meshes[self.hit.triangle.mesh as usize]
+            .triangle_positions(self.hit.triangle.triangle)
+    }
+
+    /// The hit triangle's corner uvs in the binding's uv set, transformed by its
+    /// KHR_texture_transform, in f64 (the same space as [`SampleRequest::uv`]).
+    pub fn triangle_uvs(&self) -> [DVec2; 3] {
+        let mesh = &self.scene.meshes[self.hit.triangle.mesh as usize];
+        mesh.triangle_uvs(self.hit.triangle.triangle, self.binding.tex_coord)
+            .map(|uv| self.binding.transform.apply(uv.as_dvec2()))
+    }
+}
+
+/// A filter's answer: the texture value (linear premultiplied) and its statistics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterSample {
+    /// Filtered texture colour, linear premultiplied RGBA.
+    pub color: Vec4,
+    /// Statistics for the heat maps.
+    pub stats: FilterStats,
+}
+
+/// How a texture is filtered at a hit. Implementations must be deterministic (the renderer
+/// promises the same image for the same seed) and cheap to share across threads.
+pub trait TextureFilter: Send + Sync {
+    /// A short name for messages and stats.
+    fn name(&self) -> &str;
+
+    /// Filters `request.texture` for one hit.
+    fn sample(&self, request: &SampleRequest<'_>) -> FilterSample;
+}
+
+/// The texture filters selectable by name (`--filter`, the viewer's menu). New filters are
+/// added here and in [`FilterKind::build`] only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FilterKind {
+    /// Bilinear interpolation of the four nearest texels on level 0.
+    Bilinear,
+    /// The single nearest texel on level 0.
+    Nearest,
+}
+
+impl FilterKind {
+    /// Every filter, in menu order.
+    pub const ALL: &'static [FilterKind] = &[FilterKind::Bilinear, FilterKind::Nearest];
+
+    /// The name used on the command line and in stats.
+    pub fn name(self) -> &'static str {
+        match self {
+            FilterKind::Bilinear => "bilinear",
+            FilterKind::Nearest => "nearest",
+        }
+    }
+
+    /// Parses a name as written by [`FilterKind::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|k| k.name() == name)
+    }
+
+    /// The filter implementation.
+    pub fn build(self) -> Arc<dyn TextureFilter> {
+        match self {
+            FilterKind::Bilinear => Arc::new(PointFilter::Bilinear),
+            FilterKind::Nearest => Arc::new(PointFilter::Nearest),
+        }
+    }
+}
+
+/// Single-lookup filters on the full-resolution texture (no footprint).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointFilter {
+    /// See [`Texture::nearest`].
+    Nearest,
+    /// See [`Texture::bilinear`].
+    Bilinear,
+}
+
+impl TextureFilter for PointFilter {
+    fn name(&self) -> &str {
+        match self {
+            PointFilter::Nearest => "nearest",
+            PointFilter::Bilinear => "bilinear",
+        }
+    }
+
+    fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+        let (color, cells) = match self {
+            PointFilter::Nearest => (
+                r.texture.nearest(r.uv, r.binding.wrap_u, r.binding.wrap_v),
+                1,
+            ),
+            PointFilter::Bilinear => (
+                r.texture.bilinear(r.uv, r.binding.wrap_u, r.binding.wrap_v),
+                4,
+            ),
+        };
+        FilterSample {
+            color,
+            stats: FilterStats {
+                k: 0.0,
+                fragments: 0,
+                cells_read: cells,
+            },
+        }
+    }
+}
+
+/// How hits are lit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Shading {
+    /// Base colour as is: what filtering is judged on.
+    #[default]
+    Unlit,
+    /// Lambert with the scene's directional light plus ambient.
+    Lambert,
+}
+
+/// What a render job should produce.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Image width in pixels (≥ 1).
+    pub width_px: u32,
+    /// Image height in pixels (≥ 1).
+    pub height_px: u32,
+    /// The view.
+    pub camera: Camera,
+    /// Lighting.
+    pub shading: Shading,
+    /// Block sizes of the coarse passes before the full-resolution one, largest first; each
+    /// must divide [`RenderSettings::tile_px`].
+    pub coarse_blocks_px: Vec<u32>,
+    /// Full-resolution samples per pixel (≥ 1): the first through pixel centres, the others
+    /// jittered and averaged.
+    pub samples_per_pixel: u32,
+    /// Seed of the jitter sequence: the same seed gives the same image.
+    pub seed: u64,
+    /// Side of the square tiles handed to worker threads, in pixels.
+    pub tile_px: u32,
+}
+
+impl RenderSettings {
+    /// The defaults: coarse passes at 1/8, 1/4 and 1/2, one sample per pixel, 32-pixel tiles.
+    pub fn new(width_px: u32, height_px: u32, camera: Camera) -> Self {
+        Self {
+            width_px: width_px.max(1),
+            height_px: height_px.max(1),
+            camera,
+            shading: Shading::Unlit,
+            coarse_blocks_px: vec![8, 4, 2],
+            samples_per_pixel: 1,
+            seed: 0,
+            tile_px: 32,
+        }
+    }
+
+    /// The passes of a job, in order.
+    pub fn passes(&self) -> Vec<Pass> {
+        let mut out: Vec<Pass> = self
+            .coarse_blocks_px
+            .iter()
+            .filter(|&&b| b > 1 && self.tile_px.is_multiple_of(b))
+            .map(|&b| Pass {
+                block_px: b,
+                sample_index: 0,
+            })
+            .collect();
+        for s in 0..self.samples_per_pixel.max(1) {
+            out.push(Pass {
+                block_px: 1,
+                sample_index: s,
+            });
+        }
+        out
+    }
+}
+
+/// One pass of a job.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Pass {
+    /// One ray per block of this many pixels squared (1 = full resolution).
+    pub block_px: u32,
+    /// For full-resolution passes, which sample (0 = pixel centres, later ones jittered).
+    pub sample_index: u32,
+}
+
+impl Pass {
+    /// The number of rays this pass traces for an image of the given size.
+    pub fn ray_count(&self, width_px: u32, height_px: u32) -> u64 {
+        width_px.div_ceil(self.block_px) as u64 * height_px.div_ceil(self.block_px) as u64
+    }
+}
+
+/// Progress of the current job, for polling.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Progress {
+    /// The job's generation (0 before the first job).
+    pub generation: u64,
+    /// Index of the pass being rendered (or the last one, when done).
+    pub pass_index: usize,
+    /// Number of passes in the job.
+    pub pass_count: usize,
+    /// Block size of the pass being rendered.
+    pub block_px: u32,
+    /// Fraction of the job's rays traced, 0 to 1.
+    pub fraction_done: f32,
+    /// The job ran to the end.
+    pub finished: bool,
+    /// The job was cancelled (by [`Renderer::cancel`] or a newer job).
+    pub cancelled: bool,
+}
+
+/// Timing of one finished pass.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PassStats {
+    /// The pass.
+    pub pass: Pass,
+    /// Wall-clock seconds from the pass's start to its last tile.
+    pub elapsed_secs: f64,
+    /// Primary rays traced.
+    pub rays: u64,
+}
+
+/// What a job did: per-pass timings.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct JobReport {
+    /// The job's generation.
+    pub generation: u64,
+    /// Finished passes, in order.
+    pub passes: Vec<PassStats>,
+    /// Seconds from the job's start to its end (or cancellation).
+    pub elapsed_secs: f64,
+    /// Whether all passes finished.
+    pub finished: bool,
+}
+
+impl JobReport {
+    /// Total primary rays over all finished passes.
+    pub fn rays(&self) -> u64 {
+        self.passes.iter().map(|p| p.rays).sum()
+    }
+}
+
+/// The result of tracing and shading one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadedSample {
+    /// Linear premultiplied colour (opaque unless the background is not).
+    pub color: Vec4,
+    /// The hit, or [`PixelHit::MISS`].
+    pub hit: PixelHit,
+    /// The filter's statistics (zero for misses and untextured materials).
+    pub stats: FilterStats,
+}
+
+/// Traces and shades one sample: the ray through `sample_px` (continuous pixel coordinates),
+/// standing for the square region of `block_px` pixels whose top-left is `region_origin_px`.
+/// This is the whole path of one pixel; the tile loop and the inspector both call it.
+#[allow(clippy::too_many_arguments)]
+pub fn shade_sample(
+    scene: &Scene,
+    bvh: &Bvh,
+    settings: &RenderSettings,
+    filter: &dyn TextureFilter,
+    sample_px: Vec2,
+    region_origin_px: Vec2,
+    block_px: u32,
+) -> ShadedSample {
+    let camera = &settings.camera;
+    let ray = camera.ray_through(
+        sample_px.x,
+        sample_px.y,
+        settings.width_px,
+        settings.height_px,
+    );
+    shade_ray(
+        scene,
+        bvh,
+        settings,
+        filter,
+        ray,
+        region_origin_px,
+        block_px,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn shade_ray(
+    scene: &Scene,
+    bvh: &Bvh,
+    settings: &RenderSettings,
+    filter: &dyn TextureFilter,
+    ray: Ray,
+    region_origin_px: Vec2,
+    block_px: u32,
+) -> ShadedSample {
+    let Some(hit) = bvh.closest_hit(scene, &ray) else {
+        return ShadedSample {
+            color: scene.background,
+            hit: PixelHit::MISS,
+            stats: FilterStats::default(),
+        };
+    };
+    let mesh = &scene.meshes[hit.triangle.mesh as usize];
+    let material = &scene.materials[mesh.material];
+    let factor = crate::texture::premultiply(material.base_color_factor);
+    let (texel, uv, stats) = match &material.base_color_texture {
+        Some(binding) => {
+            let uv = binding.transform.apply(mesh.uv_at(
+                hit.triangle.triangle,
+                binding.tex_coord,
+                hit.barycentric,
+            ));
+            let request = SampleRequest {
+                scene,
+                camera: &settings.camera,
+                hit: &hit,
+                ray,
+                material,
+                binding,
+                texture: &scene.textures[binding.texture],
+                uv,
+                region_origin_px,
+                block_px,
+                width_px: settings.width_px,
+                height_px: settings.height_px,
+            };
+            let s = filter.sample(&request);
+            (s.color, uv.as_vec2(), s.stats)
+        }
+        None => (Vec4::ONE, Vec2::ZERO, FilterStats::default()),
+    };
+    // Premultiplied times premultiplied is premultiplied: (c₁a₁)(c₂a₂) has alpha a₁a₂.
+    let surface = texel * factor;
+    let mut color = match material.alpha_mode {
+        // OPAQUE ignores alpha, and a MASK hit is opaque by construction (holes were
+        // skipped by the tracer), so both show the straight colour.
+        AlphaMode::Opaque | AlphaMode::Mask { .. } => {
+            let straight = if surface.w > 0.0 {
+                surface.truncate() / surface.w
+            } else {
+                Vec3::ZERO
+            };
+            straight.extend(1.0)
+        }
+        // BLEND is composited over the background only (no further geometry is traced).
+        AlphaMode::Blend => surface + scene.background * (1.0 - surface.w),
+    };
+    if settings.shading == Shading::Lambert {
+        let mut n = mesh.normal_at(hit.triangle.triangle, hit.barycentric);
+        if n.dot(ray.direction) > 0.0 {
+            n = -n;
+        }
+        let light = &scene.light;
+        let lit = light.ambient + light.color * n.dot(-light.direction).max(0.0);
+        color = (color.truncate() * lit).extend(color.w);
+    }
+    ShadedSample {
+        color,
+        hit: PixelHit {
+            mesh: hit.triangle.mesh,
+            triangle: hit.triangle.triangle,
+            barycentric: hit.barycentric,
+            uv,
+            t: hit.t,
+        },
+        stats,
+    }
+}
+
+/// A deterministic jitter in [0, 1)² for pixel (`x`, `y`) and sample `s` (sample 0 is the
+/// centre), from a hash so that tiles can be rendered in any order and on any thread.
+fn jitter(seed: u64, x: u32, y: u32, s: u32) -> Vec2 {
+    if s == 0 {
+        return Vec2::splat(0.5);
+    }
+    let mut h = seed ^ ((x as u64) << 40) ^ ((y as u64) << 20) ^ s as u64;
+    // splitmix64 finaliser.
+    let mut next = || {
+        h = h.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = h;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let a = (next() >> 40) as f32 / (1u64 << 24) as f32;
+    let b = (next() >> 40) as f32 / (1u64 << 24) as f32;
+    Vec2::new(a, b)
+}
+
+/// One rendered tile of one pass, before it is copied into the framebuffer.
+struct TileResult {
+    origin: UVec2,
+    size: UVec2,
+    samples: Vec<ShadedSample>,
+}
+
+fn render_tile(
+    scene: &Scene,
+    bvh: &Bvh,
+    settings: &RenderSettings,
+    filter: &dyn TextureFilter,
+    pass: Pass,
+    origin: UVec2,
+) -> TileResult {
+    let size = UVec2::new(
+        settings.tile_px.min(settings.width_px - origin.x),
+        settings.tile_px.min(settings.height_px - origin.y),
+    );
+    let b = pass.block_px;
+    let blocks = UVec2::new(size.x.div_ceil(b), size.y.div_ceil(b));
+    let mut samples = Vec::with_capacity((blocks.x * blocks.y) as usize);
+    let (right, up, back) = settings.camera.basis();
+    for by in 0..blocks.y {
+        for bx in 0..blocks.x {
+            let x = origin.x + bx * b;
+            let y = origin.y + by * b;
+            let region = Vec2::new(x as f32, y as f32);
+            let offset = if b == 1 {
+                jitter(settings.seed, x, y, pass.sample_index)
+            } else {
+                Vec2::splat(b as f32 * 0.5)
+            };
+            let sample_px = region + offset;
+            let ray = settings.camera.ray_with_basis(
+                right,
+                up,
+                back,
+                sample_px.x,
+                sample_px.y,
+                settings.width_px,
+                settings.height_px,
+            );
+            // A jittered sample's footprint is its pixel shifted by the jitter, so that the
+            // footprint stays centred on the ray.
+            let region_origin = if b == 1 {
+                sample_px - Vec2::splat(0.5)
+            } else {
+                region
+            };
+            samples.push(shade_ray(
+                scene,
+                bvh,
+                settings,
+                filter,
+                ray,
+                region_origin,
+                b,
+            ));
+        }
+    }
+    TileResult {
+        origin,
+        size,
+        samples,
+    }
+}
+
+struct State {
+    framebuffer: Framebuffer,
+    /// Running sums of the full-resolution samples of the current job.
+    accumulated: Vec<Vec4>,
+    progress: Progress,
+    report: JobReport,
+}
+
+struct Shared {
+    scene: Arc<Scene>,
+    bvh: Arc<Bvh>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    generation: AtomicU64,
+    state: Mutex<State>,
+    changed: Condvar,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        // A worker that panicked cannot leave the state half-written in a way that matters
+        // (pixels are plain values), so a poisoned lock is still usable.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// Runs render jobs in the background and lets a caller poll progress and pixels.
+///
+/// ```no_run
+/// # use std::sync::Arc;
+/// # use footprint_core::{scene::Scene, bvh::Bvh, render::*};
+/// let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+/// let bvh = Arc::new(Bvh::build(&scene));
+/// let renderer = Renderer::new(scene.clone(), bvh);
+/// let camera = scene.camera(0, 16.0 / 9.0).unwrap();
+/// renderer.start(RenderSettings::new(320, 180, camera), FilterKind::Bilinear.build());
+/// let report = renderer.wait();
+/// let image = renderer.with_framebuffer(|fb| fb.to_srgb8());
+/// # let _ = (report, image);
+/// ```
+pub struct Renderer {
+    shared: Arc<Shared>,
+}
+
+impl Renderer {
+    /// A renderer for `scene` with its `bvh`, on rayon's global thread pool.
+    pub fn new(scene: Arc<Scene>, bvh: Arc<Bvh>) -> Self {
+        Self::with_pool(scene, bvh, None)
+    }
+
+    /// A renderer that runs its tiles on `pool` (e.g. one thread, to measure rays per core).
+    pub fn with_pool(
+        scene: Arc<Scene>,
+        bvh: Arc<Bvh>,
+        pool: Option<Arc<rayon::ThreadPool>>,
+    ) -> Self {
+        let background = scene.background;
+        Self {
+            shared: Arc::new(Shared {
+                scene,
+                bvh,
+                pool,
+                generation: AtomicU64::new(0),
+                state: Mutex::new(State {
+                    framebuffer: Framebuffer::new(1, 1, background),
+                    accumulated: Vec::new(),
+                    progress: Progress::default(),
+                    report: JobReport::default(),
+                }),
+                changed: Condvar::new(),
+            }),
+        }
+    }
+
+    /// The scene being rendered.
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.shared.scene
+    }
+
+    /// Cancels any running job and starts a new one; returns its generation. Returns at once.
+    pub fn start(&self, settings: RenderSettings, filter: Arc<dyn TextureFilter>) -> u64 {
+        let generation = self.shared.generation.fetch_add(1, Ordering::SeqCst) + 1;
+        let passes = settings.passes();
+        {
+            let mut st = self.shared.lock();
+            let (w, h) = (settings.width_px, settings.height_px);
+            if st.framebuffer.width_px != w || st.framebuffer.height_px != h {
+                let version = st.framebuffer.version + 1;
+                st.framebuffer = Framebuffer::new(w, h, self.shared.scene.background);
+                st.framebuffer.version = version;
+            }
+            st.accumulated = vec![Vec4::ZERO; w as usize * h as usize];
+            st.progress = Progress {
+                generation,
+                pass_index: 0,
+                pass_count: passes.len(),
+                block_px: passes.first().map_or(1, |p| p.block_px),
+                fraction_done: 0.0,
+                finished: false,
+                cancelled: false,
+            };
+            st.report = JobReport {
+                generation,
+                ..Default::default()
+            };
+        }
+        let shared = Arc::clone(&self.shared);
+        std::thread::spawn(move || {
+            let job = || run_job(&shared, generation, &settings, filter.as_ref(), &passes);
+            match &shared.pool {
+                Some(pool) => pool.install(job),
+                None => job(),
+            }
+        });
+        generation
+    }
+
+    /// Cancels the running job (if any); it stops within one tile.
+    pub fn cancel(&self) {
+        self.shared.generation.fetch_add(1, Ordering::SeqCst);
+        let mut st = self.shared.lock();
+        if !st.progress.finished {
+            st.progress.cancelled = true;
+        }
+        drop(st);
+        self.shared.changed.notify_all();
+    }
+
+    /// The current job's progress. Never blocks for longer than a tile copy.
+    pub fn progress(&self) -> Progress {
+        self.shared.lock().progress
+    }
+
+    /// Calls `f` with the framebuffer (briefly holding the lock workers copy tiles under).
+    pub fn with_framebuffer<R>(&self, f: impl FnOnce(&Framebuffer) -> R) -> R {
+        f(&self.shared.lock().framebuffer)
+    }
+
+    /// A copy of the framebuffer if its version is newer than `version`.
+    pub fn framebuffer_if_newer(&self, version: u64) -> Option<Framebuffer> {
+        let st = self.shared.lock();
+        (st.framebuffer.version > version).then(|| st.framebuffer.clone())
+    }
+
+    /// Blocks until the current job finishes or is cancelled, and returns its report.
+    pub fn wait(&self) -> JobReport {
+        let mut st = self.shared.lock();
+        while !st.progress.finished && !st.progress.cancelled && st.progress.generation != 0 {
+            st = self
+                .shared
+                .changed
+                .wait(st)
+                .unwrap_or_else(|e| e.into_inner());
+        }
+        st.report.clone()
+    }
+
+    /// The report of the current (or last) job so far.
+    pub fn report(&self) -> JobReport {
+        self.shared.lock().report.clone()
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        // Stop the background job: nobody can read its pixels any more.
+        self.shared.generation.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
+fn run_job(
+    shared: &Shared,
+    generation: u64,
+    settings: &RenderSettings,
+    filter: &dyn TextureFilter,
+    passes: &[Pass],
+) {
+    let job_start = Instant::now();
+    let (w, h) = (settings.width_px, settings.height_px);
+    let total_rays: u64 = passes.iter().map(|p| p.ray_count(w, h)).sum();
+    let mut rays_before = 0u64;
+    let tile = settings.tile_px.max(1);
+    let tiles: Vec<UVec2> = (0..h.div_ceil(tile))
+        .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| UVec2::new(tx * tile, ty * tile)))
+        .collect();
+    let current = || shared.generation.load(Ordering::SeqCst) == generation;
+    for (pass_index, &pass) in passes.iter().enumerate() {
+        let pass_start = Instant::now();
+        {
+            let mut st = shared.lock();
+            if st.progress.generation != generation {
+                return;
+            }
+            st.progress.pass_index = pass_index;
+            st.progress.block_px = pass.block_px;
+        }
+        let rays_done = AtomicU64::new(0);
+        tiles.par_iter().for_each(|&origin| {
+            if !current() {
+                return;
+            }
+            let result = render_tile(&shared.scene, &shared.bvh, settings, filter, pass, origin);
+            let mut st = shared.lock();
+            // Checked again under the lock: a job cancelled while this tile rendered must not
+            // overwrite the pixels of its successor.
+            if !current() {
+                return;
+            }
+            write_tile(&mut st, &result, pass);
+            let done = rays_done.fetch_add(result.samples.len() as u64, Ordering::Relaxed)
+                + result.samples.len() as u64;
+            st.progress.fraction_done = ((rays_before + done) as f64 / total_rays as f64) as f32;
+        });
+        if !current() {
+            let mut st = shared.lock();
+            if st.progress.generation == generation {
+                st.progress.cancelled = true;
+                st.report.elapsed_secs = job_start.elapsed().as_secs_f64();
+            }
+            drop(st);
+            shared.changed.notify_all();
+            return;
+        }
+        rays_before += pass.ray_count(w, h);
+        let mut st = shared.lock();
+        st.report.passes.push(PassStats {
+            pass,
+            elapsed_secs: pass_start.elapsed().as_secs_f64(),
+            rays: pass.ray_count(w, h),
+        });
+        drop(st);
+        shared.changed.notify_all();
+    }
+    let mut st = shared.lock();
+    if st.progress.generation == generation && current() {
+        st.progress.finished = true;
+        st.progress.fraction_done = 1.0;
+        st.report.finished = true;
+        st.report.elapsed_secs = job_start.elapsed().as_secs_f64();
+    }
+    drop(st);
+    shared.changed.notify_all();
+}
+
+fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
+    let State {
+        framebuffer: fb,
+        accumulated,
+        ..
+    } = st;
+    let b = pass.block_px;
+    let blocks_x = tile.size.x.div_ceil(b);
+    for y in 0..tile.size.y {
+        for x in 0..tile.size.x {
+            let s = &tile.samples[((y / b) * blocks_x + x / b) as usize];
+            let i = fb.index(tile.origin.x + x, tile.origin.y + y);
+            if b == 1 {
+                let n = pass.sample_index as f32 + 1.0;
+                if pass.sample_index == 0 {
+                    accumulated[i] = s.color;
+                } else {
+                    accumulated[i] += s.color;
+                }
+                fb.color[i] = accumulated[i] / n;
+                // Hits and stats describe the pixel-centre sample, which the inspector
+                // reproduces; jittered samples only refine the colour.
+                if pass.sample_index == 0 {
+                    fb.hits[i] = s.hit;
+                    fb.stats[i] = s.stats;
+                }
+            } else {
+                fb.color[i] = s.color;
+                fb.hits[i] = s.hit;
+                fb.stats[i] = s.stats;
+            }
+        }
+    }
+    fb.version += 1;
+}
+
+/// Renders a whole job on the calling thread's pool and returns the framebuffer and report:
+/// the convenience the command line, tests and benchmarks use.
+pub fn render_blocking(
+    scene: Arc<Scene>,
+    bvh: Arc<Bvh>,
+    settings: RenderSettings,
+    filter: Arc<dyn TextureFilter>,
+) -> (Framebuffer, JobReport) {
+    let renderer = Renderer::new(scene, bvh);
+    renderer.start(settings, filter);
+    let report = renderer.wait();
+    let fb = renderer.with_framebuffer(Clone::clone);
+    (fb, report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setup(name: &str) -> (Arc<Scene>, Arc<Bvh>) {
+        let scene = Arc::new(Scene::load(name).unwrap());
+        let bvh = Arc::new(Bvh::build(&scene));
+        (scene, bvh)
+    }
+
+    #[test]
+    fn passes_go_coarse_to_fine_then_jitter() {
+        let cam = Camera::look_at(Vec3::Z, Vec3::ZERO, 1.0, 1.0);
+        let mut s = RenderSettings::new(10, 10, cam);
+        s.samples_per_pixel = 3;
+        let p: Vec<(u32, u32)> = s
+            .passes()
+            .iter()
+            .map(|p| (p.block_px, p.sample_index))
+            .collect();
+        assert_eq!(p, vec![(8, 0), (4, 0), (2, 0), (1, 0), (1, 1), (1, 2)]);
+        assert_eq!(
+            Pass {
+                block_px: 4,
+                sample_index: 0
+            }
+            .ray_count(10, 9),
+            9
+        );
+        assert_eq!(jitter(1, 2, 3, 0), Vec2::splat(0.5));
+        assert_eq!(jitter(1, 2, 3, 1), jitter(1, 2, 3, 1));
+        assert_ne!(jitter(1, 2, 3, 1), jitter(2, 2, 3, 1));
+    }
+
+    #[test]
+    fn full_job_is_deterministic_and_matches_shade_sample() {
+        let (scene, bvh) = setup("builtin:room");
+        let cam = scene.camera(0, 2.0).unwrap();
+        let mut settings = RenderSettings::new(64, 32, cam);
+        settings.samples_per_pixel = 2;
+        settings.seed = 7;
+        settings.tile_px = 16;
+        let filter = FilterKind::Bilinear.build();
+        let (a, report) =
+            render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
+        assert!(report.finished);
+        assert_eq!(report.passes.len(), 5);
+        assert_eq!(report.rays(), 8 * 4 + 16 * 8 + 32 * 16 + 2 * 64 * 32);
+        let (b, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
+        assert_eq!(a.colors(), b.colors());
+        // The stored hit is the pixel-centre sample's.
+        let s = shade_sample(
+            &scene,
+            &bvh,
+            &settings,
+            filter.as_ref(),
+            Vec2::new(20.5, 10.5),
+            Vec2::new(20.0, 10.0),
+            1,
+        );
+        assert_eq!(a.hit(20, 10), s.hit);
+        assert!(a.hits().iter().filter(|h| h.is_hit()).count() > 64 * 32 / 2);
+        // A different seed changes the jittered average but not the hits.
+        settings.seed = 8;
+        let (c, _) = render_blocking(scene, bvh, settings, filter);
+        assert_ne!(a.colors(), c.colors());
+        assert_eq!(a.hits(), c.hits());
+    }
+
+    #[test]
+    fn coarse_pass_fills_blocks_completely() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut settings = RenderSettings::new(40, 24, cam);
+        settings.coarse_blocks_px = vec![8];
+        let filter = FilterKind::Nearest.build();
+        let mut fb = Framebuffer::new(40, 24, Vec4::ZERO);
+        let mut st = State {
+            framebuffer: fb.clone(),
+            accumulated: vec![Vec4::ZERO; 40 * 24],
+            progress: Progress::default(),
+            report: JobReport::default(),
+        };
+        let pass = Pass {
+            block_px: 8,
+            sample_index: 0,
+        };
+        for ty in 0..1 {
+            for tx in 0..2 {
+                let t = render_tile(
+                    &scene,
+                    &bvh,
+                    &settings,
+                    filter.as_ref(),
+                    pass,
+                    UVec2::new(tx * 32, ty * 32),
+                );
+                write_tile(&mut st, &t, pass);
+            }
+        }
+        fb = st.framebuffer;
+        for y in 0..24 {
+            for x in 0..40 {
+                assert_eq!(fb.color(x, y), fb.color(x / 8 * 8, y / 8 * 8), "({x}, {y})");
+                assert_eq!(fb.color(x, y).w, 1.0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_new_job_cancels_the_old_one() {
+        let (scene, bvh) = setup("builtin:sweep");
+        let renderer = Renderer::new(scene.clone(), bvh);
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut big = RenderSettings::new(1600, 1600, cam.clone());
+        big.samples_per_pixel = 64;
+        let g1 = renderer.start(big, FilterKind::Bilinear.build());
+        let small = RenderSettings::new(32, 32, cam);
+        let g2 = renderer.start(small, FilterKind::Nearest.build());
+        assert_eq!(g2, g1 + 1);
+        let report = renderer.wait();
+        assert!(report.finished);
+        assert_eq!(report.generation, g2);
+        let p = renderer.progress();
+        assert!(p.finished && !p.cancelled && p.fraction_done == 1.0);
+        assert_eq!(renderer.with_framebuffer(|fb| fb.width_px()), 32);
+        let v = renderer.with_framebuffer(|fb| fb.version());
+        assert!(renderer.framebuffer_if_newer(v).is_none());
+        assert!(renderer.framebuffer_if_newer(v - 1).is_some());
+        // Cancelling a long job ends it without finishing.
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut big = RenderSettings::new(2000, 2000, cam);
+        big.samples_per_pixel = 64;
+        renderer.start(big, FilterKind::Bilinear.build());
+        renderer.cancel();
+        let r = renderer.wait();
+        assert!(!r.finished);
+        assert!(renderer.progress().cancelled);
+    }
+
+    #[test]
+    fn alpha_modes_and_lambert_shade_as_documented() {
+        let (scene, bvh) = setup("builtin:room");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut settings = RenderSettings::new(32, 32, cam);
+        let filter = PointFilter::Nearest;
+        let unlit = shade_sample(
+            &scene,
+            &bvh,
+            &settings,
+            &filter,
+            Vec2::splat(16.0),
+            Vec2::splat(15.5),
+            1,
+        );
+        settings.shading = Shading::Lambert;
+        let lit = shade_sample(
+            &scene,
+            &bvh,
+            &settings,
+            &filter,
+            Vec2::splat(16.0),
+            Vec2::splat(15.5),
+            1,
+        );
+        assert_eq!(unlit.hit, lit.hit);
+        assert_eq!(unlit.color.w, 1.0);
+        assert_ne!(unlit.color, lit.color);
+    }
+}

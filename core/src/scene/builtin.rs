@@ -1,0 +1,443 @@
+//! The built-in scenes, `builtin:NAME`, made entirely by this code: procedural meshes and
+//! textures, no files.
+//!
+//! - `checker`: a ground plane running to the horizon under a checkerboard, with panels of
+//!   fine text at an oblique and a frontal angle: magnification close by, extreme
+//!   anisotropic minification towards the horizon, all in one view (the default scene).
+//! - `sweep`: a grid of planes, tilt growing by row and in-plane texture rotation by column,
+//!   to sweep anisotropy against angle.
+//! - `room`: a small furnished interior (tiled floor, wallpaper, a poster with text, a
+//!   Siemens star, a patterned cube on a wooden plinth, an alpha-masked grille).
+
+use std::sync::Arc;
+
+use glam::{Quat, Vec2, Vec3, Vec4};
+
+use super::procedural;
+use super::{
+    AlphaMode, DirectionalLight, Material, Mesh, NamedCamera, Scene, SceneError, TextureBinding,
+    UvTransform,
+};
+use crate::camera::Camera;
+use crate::texture::Texture;
+use crate::wrap::WrapMode;
+
+/// The prefix that selects a built-in scene instead of a file.
+pub const BUILTIN_PREFIX: &str = "builtin:";
+
+/// The names of the built-in scenes, the default first.
+pub const BUILTIN_NAMES: &[&str] = &["checker", "sweep", "room"];
+
+/// Builds the built-in scene `name` (without the `builtin:` prefix).
+pub fn builtin(name: &str) -> Result<Scene, SceneError> {
+    let scene = match name {
+        "checker" => checker(),
+        "sweep" => sweep(),
+        "room" => room(),
+        _ => {
+            return Err(SceneError::UnknownBuiltin {
+                name: name.to_owned(),
+            });
+        }
+    };
+    Ok(scene)
+}
+
+/// Accumulates quads and boxes into meshes, one per material.
+struct Builder {
+    scene: Scene,
+}
+
+impl Builder {
+    fn new(name: &str, background_srgb: [f32; 3]) -> Self {
+        let bg = background_srgb.map(crate::texture::srgb_to_linear);
+        Self {
+            scene: Scene {
+                name: format!("{BUILTIN_PREFIX}{name}"),
+                background: Vec4::new(bg[0], bg[1], bg[2], 1.0),
+                light: DirectionalLight::default(),
+                ..Default::default()
+            },
+        }
+    }
+
+    fn texture(&mut self, t: Texture) -> usize {
+        self.scene.textures.push(Arc::new(t));
+        self.scene.textures.len() - 1
+    }
+
+    fn material(
+        &mut self,
+        name: &str,
+        texture: usize,
+        wrap: WrapMode,
+        transform: UvTransform,
+        alpha_mode: AlphaMode,
+    ) -> usize {
+        self.scene.materials.push(Material {
+            name: name.to_owned(),
+            base_color_factor: Vec4::ONE,
+            base_color_texture: Some(TextureBinding {
+                texture,
+                tex_coord: 0,
+                wrap_u: wrap,
+                wrap_v: wrap,
+                transform,
+            }),
+            alpha_mode,
+            double_sided: true,
+        });
+        self.scene.materials.len() - 1
+    }
+
+    fn mesh(&mut self, name: &str, material: usize) -> &mut Mesh {
+        self.scene.meshes.push(Mesh {
+            name: name.to_owned(),
+            material,
+            ..Default::default()
+        });
+        self.scene.meshes.last_mut().expect("just pushed")
+    }
+
+    fn camera(&mut self, name: &str, position: Vec3, target: Vec3, vertical_fov_deg: f32) {
+        self.scene.cameras.push(NamedCamera {
+            name: name.to_owned(),
+            camera: Camera::look_at(position, target, vertical_fov_deg.to_radians(), 16.0 / 9.0),
+        });
+    }
+}
+
+/// Appends the quad `origin + right·s + down·t`, s, t ∈ [0, 1], to `mesh`, with uv = (s·u_max,
+/// t·v_max) so that the texture's top row is at `origin`'s edge, as in glTF. The normal is
+/// down × right, facing whoever sees `right` going right and `down` going down.
+fn quad(mesh: &mut Mesh, origin: Vec3, right: Vec3, down: Vec3, uv_max: Vec2) {
+    let base = mesh.positions.len() as u32;
+    let normal = down.cross(right).normalize_or_zero();
+    for (s, t) in [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)] {
+        mesh.positions.push(origin + right * s + down * t);
+        mesh.normals.push(normal);
+        mesh.tex_coords[0].push(Vec2::new(s * uv_max.x, t * uv_max.y));
+    }
+    // Counter-clockwise seen from the side the normal points to, as glTF's front faces are.
+    mesh.triangles.push([base, base + 3, base + 2]);
+    mesh.triangles.push([base, base + 2, base + 1]);
+}
+
+/// Appends an axis-aligned box of half size `half`, turned by `yaw_rad` about +Y, centred at
+/// `centre`, with the whole texture (times `uv_max`) on each face, faces pointing outwards.
+fn cuboid(mesh: &mut Mesh, centre: Vec3, half: Vec3, yaw_rad: f32, uv_max: Vec2) {
+    let rot = Quat::from_rotation_y(yaw_rad);
+    let p = |x: f32, y: f32, z: f32| centre + rot * (Vec3::new(x, y, z) * half);
+    let v = |x: f32, y: f32, z: f32| rot * (Vec3::new(x, y, z) * half * 2.0);
+    // Each face: top-left corner, right and down edges, seen from outside.
+    let faces = [
+        (p(-1.0, 1.0, 1.0), v(1.0, 0.0, 0.0), v(0.0, -1.0, 0.0)), // +z
+        (p(1.0, 1.0, -1.0), v(-1.0, 0.0, 0.0), v(0.0, -1.0, 0.0)), // −z
+        (p(1.0, 1.0, 1.0), v(0.0, 0.0, -1.0), v(0.0, -1.0, 0.0)), // +x
+        (p(-1.0, 1.0, -1.0), v(0.0, 0.0, 1.0), v(0.0, -1.0, 0.0)), // −x
+        (p(-1.0, 1.0, -1.0), v(1.0, 0.0, 0.0), v(0.0, 0.0, 1.0)), // +y
+        (p(-1.0, -1.0, 1.0), v(1.0, 0.0, 0.0), v(0.0, 0.0, -1.0)), // −y
+    ];
+    for (origin, right, down) in faces {
+        quad(mesh, origin, right, down, uv_max);
+    }
+}
+
+fn checker() -> Scene {
+    let mut b = Builder::new("checker", [0.62, 0.74, 0.9]);
+    let checks = b.texture(procedural::checkerboard(
+        128,
+        8,
+        [0.95, 0.95, 0.92, 1.0],
+        [0.1, 0.1, 0.12, 1.0],
+    ));
+    let text = b.texture(procedural::text_page(512, 256));
+    let ground = b.material(
+        "ground checkerboard",
+        checks,
+        WrapMode::Repeat,
+        UvTransform::IDENTITY,
+        AlphaMode::Opaque,
+    );
+    let panel = b.material(
+        "text panel",
+        text,
+        WrapMode::ClampToEdge,
+        UvTransform::IDENTITY,
+        AlphaMode::Opaque,
+    );
+    // The ground runs 400 m ahead; one texture repeat (8×8 checks) covers 4 m, so a check is
+    // half a metre and thousands of checks crowd into the rows below the horizon.
+    let m = b.mesh("ground", ground);
+    quad(
+        m,
+        Vec3::new(-200.0, 0.0, -400.0),
+        Vec3::new(400.0, 0.0, 0.0),
+        Vec3::new(0.0, 0.0, 420.0),
+        Vec2::new(100.0, 105.0),
+    );
+    // An oblique panel receding to the left: text under strong anisotropy.
+    let angle = 70f32.to_radians();
+    let m = b.mesh("oblique text panel", panel);
+    quad(
+        m,
+        Vec3::new(-1.6, 1.8, 1.0),
+        Vec3::new(angle.cos(), 0.0, -angle.sin()) * 6.0,
+        Vec3::new(0.0, -1.8, 0.0) * 1.0,
+        Vec2::ONE,
+    );
+    // A frontal panel further away: isotropic minification of the same text.
+    let m = b.mesh("frontal text panel", panel);
+    quad(
+        m,
+        Vec3::new(0.6, 1.9, -7.0),
+        Vec3::new(2.8, 0.0, 0.0),
+        Vec3::new(0.0, -1.4, 0.0),
+        Vec2::ONE,
+    );
+    b.camera(
+        "horizon",
+        Vec3::new(0.0, 1.3, 4.0),
+        Vec3::new(0.0, 0.6, -6.0),
+        55.0,
+    );
+    b.camera(
+        "low",
+        Vec3::new(0.5, 0.3, 3.0),
+        Vec3::new(-0.5, 0.4, -6.0),
+        50.0,
+    );
+    b.scene
+}
+
+/// Row tilts (degrees, the plane's top leaning away from the camera) of `builtin:sweep`.
+pub(crate) const SWEEP_TILTS_DEG: [f32; 4] = [0.0, 45.0, 70.0, 80.0];
+/// Column in-plane texture rotations (degrees) of `builtin:sweep`.
+pub(crate) const SWEEP_ROTATIONS_DEG: [f32; 6] = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0];
+
+fn sweep() -> Scene {
+    let mut b = Builder::new("sweep", [0.18, 0.18, 0.2]);
+    let checks = b.texture(procedural::checkerboard(
+        128,
+        8,
+        [0.95, 0.95, 0.95, 1.0],
+        [0.05, 0.05, 0.08, 1.0],
+    ));
+    let star = b.texture(procedural::siemens_star(256, 48));
+    let spacing = 1.3;
+    for (row, tilt_deg) in SWEEP_TILTS_DEG.iter().enumerate() {
+        for (col, rot_deg) in SWEEP_ROTATIONS_DEG.iter().enumerate() {
+            // The last column shows the Siemens star so that a radial frequency sweep sits
+            // beside the checkers at every tilt.
+            let last = col + 1 == SWEEP_ROTATIONS_DEG.len();
+            let material = b.material(
+                &format!("tilt {tilt_deg}° rotation {rot_deg}°"),
+                if last { star } else { checks },
+                if last {
+                    WrapMode::ClampToEdge
+                } else {
+                    WrapMode::Repeat
+                },
+                UvTransform {
+                    offset: Vec2::ZERO,
+                    rotation_rad: if last { 0.0 } else { rot_deg.to_radians() },
+                    scale: if last { Vec2::ONE } else { Vec2::splat(3.0) },
+                },
+                AlphaMode::Opaque,
+            );
+            let tilt = tilt_deg.to_radians();
+            let centre = Vec3::new(
+                (col as f32 - 2.5) * spacing,
+                row as f32 * spacing + 0.65,
+                0.0,
+            );
+            let up = Vec3::new(0.0, tilt.cos(), -tilt.sin()) * 0.5;
+            let right = Vec3::X * 0.5;
+            let m = b.mesh(&format!("plane r{row} c{col}"), material);
+            quad(m, centre - right + up, right * 2.0, -up * 2.0, Vec2::ONE);
+        }
+    }
+    b.camera(
+        "front",
+        Vec3::new(0.0, 2.6, 7.5),
+        Vec3::new(0.0, 2.6, 0.0),
+        45.0,
+    );
+    b.camera(
+        "low",
+        Vec3::new(0.0, 0.0, 6.0),
+        Vec3::new(0.0, 2.0, 0.0),
+        50.0,
+    );
+    b.scene
+}
+
+fn room() -> Scene {
+    let mut b = Builder::new("room", [0.02, 0.02, 0.03]);
+    let tiles = b.texture(procedural::floor_tiles(256, 4));
+    let paper = b.texture(procedural::wallpaper(128));
+    let plaster = b.texture(procedural::plaster(64));
+    let text = b.texture(procedural::text_page(512, 256));
+    let star = b.texture(procedural::siemens_star(256, 36));
+    let dots = b.texture(procedural::dots(256));
+    let wood = b.texture(procedural::wood(256));
+    let grille = b.texture(procedural::grille(256, 8));
+    let id = UvTransform::IDENTITY;
+    let opaque = AlphaMode::Opaque;
+    let floor = b.material("floor tiles", tiles, WrapMode::Repeat, id, opaque);
+    let wall = b.material("wallpaper", paper, WrapMode::MirroredRepeat, id, opaque);
+    let plain = b.material("plaster", plaster, WrapMode::Repeat, id, opaque);
+    let poster = b.material("poster", text, WrapMode::ClampToEdge, id, opaque);
+    let chart = b.material("star chart", star, WrapMode::ClampToEdge, id, opaque);
+    let pattern = b.material("dotted cube", dots, WrapMode::Repeat, id, opaque);
+    let plinth = b.material("wooden plinth", wood, WrapMode::Repeat, id, opaque);
+    let mask = b.material(
+        "grille",
+        grille,
+        WrapMode::Repeat,
+        id,
+        AlphaMode::Mask { cutoff: 0.5 },
+    );
+
+    quad(
+        b.mesh("floor", floor),
+        Vec3::new(-3.0, 0.0, -3.0),
+        Vec3::X * 6.0,
+        Vec3::Z * 6.0,
+        Vec2::splat(3.0),
+    );
+    quad(
+        b.mesh("ceiling", plain),
+        Vec3::new(-3.0, 3.0, 3.0),
+        Vec3::X * 6.0,
+        Vec3::NEG_Z * 6.0,
+        Vec2::splat(6.0),
+    );
+    quad(
+        b.mesh("back wall", wall),
+        Vec3::new(-3.0, 3.0, -3.0),
+        Vec3::X * 6.0,
+        Vec3::NEG_Y * 3.0,
+        Vec2::new(6.0, 3.0),
+    );
+    quad(
+        b.mesh("left wall", wall),
+        Vec3::new(-3.0, 3.0, 3.0),
+        Vec3::NEG_Z * 6.0,
+        Vec3::NEG_Y * 3.0,
+        Vec2::new(6.0, 3.0),
+    );
+    quad(
+        b.mesh("right wall", plain),
+        Vec3::new(3.0, 3.0, -3.0),
+        Vec3::Z * 6.0,
+        Vec3::NEG_Y * 3.0,
+        Vec2::new(6.0, 3.0),
+    );
+    quad(
+        b.mesh("front wall", plain),
+        Vec3::new(3.0, 3.0, 3.0),
+        Vec3::NEG_X * 6.0,
+        Vec3::NEG_Y * 3.0,
+        Vec2::new(6.0, 3.0),
+    );
+    // Posters hang 2 cm in front of their walls so the walls never win a depth tie.
+    quad(
+        b.mesh("poster", poster),
+        Vec3::new(-1.6, 2.5, -2.98),
+        Vec3::X * 2.6,
+        Vec3::NEG_Y * 1.3,
+        Vec2::ONE,
+    );
+    quad(
+        b.mesh("star chart", chart),
+        Vec3::new(-2.98, 2.4, 0.8),
+        Vec3::NEG_Z * 1.3,
+        Vec3::NEG_Y * 1.3,
+        Vec2::ONE,
+    );
+    cuboid(
+        b.mesh("plinth", plinth),
+        Vec3::new(-0.9, 0.35, -1.2),
+        Vec3::new(0.7, 0.35, 0.5),
+        0.2,
+        Vec2::ONE,
+    );
+    cuboid(
+        b.mesh("dotted cube", pattern),
+        Vec3::new(-0.9, 0.95, -1.2),
+        Vec3::splat(0.25),
+        0.6,
+        Vec2::ONE,
+    );
+    quad(
+        b.mesh("grille", mask),
+        Vec3::new(0.7, 1.5, -1.6),
+        Vec3::X * 1.6,
+        Vec3::NEG_Y * 1.5,
+        Vec2::new(2.0, 2.0),
+    );
+    b.camera(
+        "doorway",
+        Vec3::new(2.3, 1.6, 2.6),
+        Vec3::new(-0.9, 0.9, -1.6),
+        60.0,
+    );
+    b.camera(
+        "poster",
+        Vec3::new(-0.3, 1.7, 0.5),
+        Vec3::new(-0.3, 1.85, -3.0),
+        50.0,
+    );
+    b.scene
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_builds_with_textures_cameras_and_outward_quads() {
+        for name in BUILTIN_NAMES {
+            let s = builtin(name).unwrap();
+            assert!(s.triangle_count() > 0, "{name}");
+            assert!(!s.cameras.is_empty(), "{name}");
+            for m in &s.meshes {
+                let mat = &s.materials[m.material];
+                let binding = mat.base_color_texture.as_ref().unwrap();
+                assert!(binding.texture < s.textures.len());
+                assert_eq!(m.positions.len(), m.tex_coords[0].len());
+                assert_eq!(m.positions.len(), m.normals.len());
+            }
+        }
+        assert!(matches!(
+            builtin("nope"),
+            Err(SceneError::UnknownBuiltin { .. })
+        ));
+        assert!(
+            Scene::load("builtin:nope")
+                .unwrap_err()
+                .to_string()
+                .contains("nope")
+        );
+    }
+
+    #[test]
+    fn quad_winding_matches_its_normal_and_uv_orientation() {
+        let mut m = Mesh::default();
+        quad(
+            &mut m,
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::X,
+            Vec3::NEG_Y,
+            Vec2::ONE,
+        );
+        let [a, b, c] = m.triangle_positions(0);
+        assert_eq!((b - a).cross(c - a).normalize(), Vec3::Z);
+        assert_eq!(m.normals[0], Vec3::Z);
+        // The top-left corner carries uv (0, 0): the texture's top row is at the top.
+        assert_eq!(m.tex_coords[0][0], Vec2::ZERO);
+        assert_eq!(m.positions[3], Vec3::ZERO);
+        assert_eq!(m.tex_coords[0][3], Vec2::new(0.0, 1.0));
+    }
+}

@@ -1,0 +1,523 @@
+//! glTF 2.0 loading with our own URI resolution.
+//!
+//! `gltf::import` would resolve URIs itself, including absolute paths and `..`, so the file is
+//! parsed with `Gltf::from_slice` and every buffer and image is resolved here: `data:` URIs
+//! are decoded from base64, relative paths are percent-decoded and must stay inside the
+//! file's folder, and anything else (absolute paths, other schemes) is refused with an error
+//! that names the URI.
+
+use std::collections::HashMap;
+use std::path::{Component, Path, PathBuf};
+use std::sync::Arc;
+
+use base64::Engine as _;
+use glam::{Mat4, Vec2, Vec3, Vec4};
+
+use super::{
+    AlphaMode, Material, Mesh, NamedCamera, Scene, SceneError, TextureBinding, UvTransform,
+};
+use crate::camera::Camera;
+use crate::texture::{ColorSpace, Texture};
+use crate::wrap::WrapMode;
+
+/// Reads and loads a `.gltf` or `.glb` file.
+pub(super) fn load_path(path: &Path) -> Result<Scene, SceneError> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    load_bytes(path, &bytes)
+}
+
+/// Loads a glTF document from memory; `path` is used for messages and to resolve URIs.
+pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|source| SceneError::Gltf {
+        path: path.to_owned(),
+        source,
+    })?;
+    let folder = path.parent().unwrap_or(Path::new("")).to_owned();
+    let ctx = Ctx { path, folder };
+    let buffers = ctx.load_buffers(&gltf)?;
+    let document = &gltf.document;
+
+    let mut scene = Scene {
+        name: path.display().to_string(),
+        background: Vec4::new(0.05, 0.05, 0.06, 1.0),
+        ..Default::default()
+    };
+
+    // Only images used as base colour are decoded (as sRGB); normal and metallic-roughness
+    // maps are never shown by an unlit tracer, and decoding them would double load time.
+    let mut texture_of_image: HashMap<usize, usize> = HashMap::new();
+    for (i, mat) in document.materials().enumerate() {
+        let pbr = mat.pbr_metallic_roughness();
+        let binding = match pbr.base_color_texture() {
+            Some(info) => {
+                let image_index = info.texture().source().index();
+                let texture = match texture_of_image.get(&image_index) {
+                    Some(&t) => t,
+                    None => {
+                        let tex = ctx.load_image(&buffers, info.texture().source())?;
+                        scene.textures.push(Arc::new(tex));
+                        let t = scene.textures.len() - 1;
+                        texture_of_image.insert(image_index, t);
+                        t
+                    }
+                };
+                let sampler = info.texture().sampler();
+                let (transform, tex_coord) = match info.texture_transform() {
+                    Some(tt) => (
+                        UvTransform {
+                            offset: Vec2::from(tt.offset()),
+                            rotation_rad: tt.rotation(),
+                            scale: Vec2::from(tt.scale()),
+                        },
+                        tt.tex_coord().unwrap_or(info.tex_coord()),
+                    ),
+                    None => (UvTransform::IDENTITY, info.tex_coord()),
+                };
+                Some(TextureBinding {
+                    texture,
+                    tex_coord,
+                    wrap_u: wrap_mode(sampler.wrap_s()),
+                    wrap_v: wrap_mode(sampler.wrap_t()),
+                    transform,
+                })
+            }
+            None => None,
+        };
+        let alpha_mode = match mat.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask {
+                cutoff: mat.alpha_cutoff().unwrap_or(0.5),
+            },
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        };
+        scene.materials.push(Material {
+            name: mat
+                .name()
+                .map_or_else(|| format!("material {i}"), str::to_owned),
+            base_color_factor: Vec4::from(pbr.base_color_factor()),
+            base_color_texture: binding,
+            alpha_mode,
+            double_sided: mat.double_sided(),
+        });
+    }
+    // Primitives without a material use glTF's default material, stored last.
+    let default_material = scene.materials.len();
+    scene.materials.push(Material::default());
+
+    let roots: Vec<gltf::Node> = match document
+        .default_scene()
+        .or_else(|| document.scenes().next())
+    {
+        Some(s) => s.nodes().collect(),
+        // A file without scenes still has nodes; treat the parentless ones as roots.
+        None => {
+            let mut is_child = vec![false; document.nodes().len()];
+            for n in document.nodes() {
+                for c in n.children() {
+                    is_child[c.index()] = true;
+                }
+            }
+            document.nodes().filter(|n| !is_child[n.index()]).collect()
+        }
+    };
+    let mut stack: Vec<(gltf::Node, Mat4, usize)> =
+        roots.into_iter().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    while let Some((node, parent, depth)) = stack.pop() {
+        // Validation rejects cycles, but a depth limit keeps a hostile file from looping.
+        if depth > 256 {
+            return Err(SceneError::BadMesh {
+                path: path.to_owned(),
+                mesh: node.name().unwrap_or("?").to_owned(),
+                reason: "node hierarchy deeper than 256".to_owned(),
+            });
+        }
+        let world_from_node = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        if let Some(mesh) = node.mesh() {
+            ctx.add_mesh(
+                &mut scene,
+                &buffers,
+                &mesh,
+                world_from_node,
+                default_material,
+            )?;
+        }
+        if let Some(cam) = node.camera()
+            && let gltf::camera::Projection::Perspective(p) = cam.projection()
+        {
+            let position = world_from_node.transform_point3(Vec3::ZERO);
+            let forward = world_from_node
+                .transform_vector3(Vec3::NEG_Z)
+                .normalize_or(Vec3::NEG_Z);
+            let up = world_from_node
+                .transform_vector3(Vec3::Y)
+                .normalize_or(Vec3::Y);
+            scene.cameras.push(NamedCamera {
+                name: cam
+                    .name()
+                    .or(node.name())
+                    .map_or_else(|| format!("camera {}", cam.index()), str::to_owned),
+                camera: Camera {
+                    position,
+                    target: position + forward,
+                    up,
+                    vertical_fov_rad: p.yfov(),
+                    aspect: p.aspect_ratio().unwrap_or(16.0 / 9.0),
+                },
+            });
+        }
+        for child in node.children() {
+            stack.push((child, world_from_node, depth + 1));
+        }
+    }
+    // Cameras from a file look one unit ahead; move their targets to the scene's centre depth
+    // so orbiting turns around something visible.
+    if let Some((lo, hi)) = scene.bounds() {
+        let centre = (lo + hi) * 0.5;
+        for c in &mut scene.cameras {
+            let forward = c.camera.forward();
+            let distance = (centre - c.camera.position).dot(forward).max(1e-3);
+            c.camera.target = c.camera.position + forward * distance;
+        }
+    }
+    Ok(scene)
+}
+
+fn wrap_mode(mode: gltf::texture::WrappingMode) -> WrapMode {
+    match mode {
+        gltf::texture::WrappingMode::ClampToEdge => WrapMode::ClampToEdge,
+        gltf::texture::WrappingMode::MirroredRepeat => WrapMode::MirroredRepeat,
+        gltf::texture::WrappingMode::Repeat => WrapMode::Repeat,
+    }
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    folder: PathBuf,
+}
+
+impl Ctx<'_> {
+    fn load_buffers(&self, gltf: &gltf::Gltf) -> Result<Vec<Vec<u8>>, SceneError> {
+        let mut out = Vec::new();
+        for buffer in gltf.document.buffers() {
+            let data = match buffer.source() {
+                gltf::buffer::Source::Bin => {
+                    gltf.blob.clone().ok_or_else(|| SceneError::BadBuffer {
+                        path: self.path.to_owned(),
+                        index: buffer.index(),
+                        reason: "refers to the GLB binary chunk, but the file has none".to_owned(),
+                    })?
+                }
+                gltf::buffer::Source::Uri(uri) => self.read_uri(uri)?,
+            };
+            if data.len() < buffer.length() {
+                return Err(SceneError::BadBuffer {
+                    path: self.path.to_owned(),
+                    index: buffer.index(),
+                    reason: format!(
+                        "declares {} bytes but holds {}",
+                        buffer.length(),
+                        data.len()
+                    ),
+                });
+            }
+            out.push(data);
+        }
+        Ok(out)
+    }
+
+    fn load_image(&self, buffers: &[Vec<u8>], image: gltf::Image) -> Result<Texture, SceneError> {
+        let index = image.index();
+        let (bytes, name) = match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let buf = &buffers[view.buffer().index()];
+                let end = view.offset() + view.length();
+                let bytes = buf
+                    .get(view.offset()..end)
+                    .ok_or_else(|| SceneError::BadBuffer {
+                        path: self.path.to_owned(),
+                        index: view.buffer().index(),
+                        reason: format!("image {index}'s view ends at {end}, past the buffer"),
+                    })?;
+                (
+                    bytes.to_vec(),
+                    format!("{} image {index}", self.path.display()),
+                )
+            }
+            gltf::image::Source::Uri { uri, .. } => {
+                let name = if uri.starts_with("data:") {
+                    format!("{} image {index}", self.path.display())
+                } else {
+                    format!("{} ({uri})", self.path.display())
+                };
+                (self.read_uri(uri)?, name)
+            }
+        };
+        Texture::decode(&name, &bytes, ColorSpace::Srgb).map_err(|source| SceneError::Texture {
+            path: self.path.to_owned(),
+            image: index,
+            source,
+        })
+    }
+
+    fn refuse(&self, uri: &str, reason: &'static str) -> SceneError {
+        SceneError::RefusedUri {
+            path: self.path.to_owned(),
+            uri: uri.to_owned(),
+            reason,
+        }
+    }
+
+    /// Reads the bytes behind a URI: a base64 `data:` URI or a relative path inside the file's
+    /// folder.
+    fn read_uri(&self, uri: &str) -> Result<Vec<u8>, SceneError> {
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let bad = |reason: String| SceneError::BadDataUri {
+                path: self.path.to_owned(),
+                uri_start: uri.chars().take(40).collect(),
+                reason,
+            };
+            let (header, payload) = rest
+                .split_once(',')
+                .ok_or_else(|| bad("no ',' before the payload".to_owned()))?;
+            if !header.ends_with(";base64") {
+                return Err(bad("only base64 data URIs are supported".to_owned()));
+            }
+            return base64::engine::general_purpose::STANDARD
+                .decode(payload.trim())
+                .map_err(|e| bad(e.to_string()));
+        }
+        let relative = resolve_relative_uri(uri).map_err(|reason| self.refuse(uri, reason))?;
+        let resolved = self.folder.join(&relative);
+        std::fs::read(&resolved).map_err(|source| SceneError::UriIo {
+            path: self.path.to_owned(),
+            uri: uri.to_owned(),
+            resolved,
+            source,
+        })
+    }
+
+    fn add_mesh(
+        &self,
+        scene: &mut Scene,
+        buffers: &[Vec<u8>],
+        mesh: &gltf::Mesh,
+        world_from_node: Mat4,
+        default_material: usize,
+    ) -> Result<(), SceneError> {
+        let mesh_name = mesh
+            .name()
+            .map_or_else(|| format!("mesh {}", mesh.index()), str::to_owned);
+        let bad = |reason: String| SceneError::BadMesh {
+            path: self.path.to_owned(),
+            mesh: mesh_name.clone(),
+            reason,
+        };
+        // Normals transform with the inverse transpose so non-uniform scales keep them
+        // perpendicular; a mirrored node (negative determinant) also flips winding, which
+        // only matters for the geometric normal and is handled there.
+        let normal_from_node = world_from_node.inverse().transpose();
+        let mirrored = world_from_node.determinant() < 0.0;
+        for (p, prim) in mesh.primitives().enumerate() {
+            let reader = prim.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+            let positions: Vec<Vec3> = match reader.read_positions() {
+                Some(it) => it
+                    .map(|q| world_from_node.transform_point3(Vec3::from(q)))
+                    .collect(),
+                None => return Err(bad(format!("primitive {p} has no POSITION"))),
+            };
+            let n = positions.len();
+            let normals: Vec<Vec3> = reader
+                .read_normals()
+                .map(|it| {
+                    it.map(|q| {
+                        normal_from_node
+                            .transform_vector3(Vec3::from(q))
+                            .normalize_or_zero()
+                    })
+                    .collect()
+                })
+                .unwrap_or_default();
+            let read_uv = |set: u32| -> Vec<Vec2> {
+                reader
+                    .read_tex_coords(set)
+                    .map(|it| it.into_f32().map(Vec2::from).collect())
+                    .unwrap_or_default()
+            };
+            let tex_coords = [read_uv(0), read_uv(1)];
+            for (what, len) in [
+                ("NORMAL", normals.len()),
+                ("TEXCOORD_0", tex_coords[0].len()),
+                ("TEXCOORD_1", tex_coords[1].len()),
+            ] {
+                if len != 0 && len != n {
+                    return Err(bad(format!(
+                        "primitive {p}: {what} has {len} entries but POSITION has {n}"
+                    )));
+                }
+            }
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(it) => it.into_u32().collect(),
+                None => (0..n as u32).collect(),
+            };
+            if let Some(&i) = indices.iter().find(|&&i| i as usize >= n) {
+                return Err(bad(format!(
+                    "primitive {p}: index {i} out of range ({n} vertices)"
+                )));
+            }
+            let mut triangles: Vec<[u32; 3]> = match prim.mode() {
+                gltf::mesh::Mode::Triangles => indices
+                    .chunks_exact(3)
+                    .map(|c| [c[0], c[1], c[2]])
+                    .collect(),
+                gltf::mesh::Mode::TriangleStrip => (2..indices.len())
+                    .map(|i| {
+                        // Odd triangles of a strip swap two corners to keep the winding.
+                        if i % 2 == 0 {
+                            [indices[i - 2], indices[i - 1], indices[i]]
+                        } else {
+                            [indices[i - 1], indices[i - 2], indices[i]]
+                        }
+                    })
+                    .collect(),
+                gltf::mesh::Mode::TriangleFan => (2..indices.len())
+                    .map(|i| [indices[0], indices[i - 1], indices[i]])
+                    .collect(),
+                // Points and lines have no area to texture.
+                _ => continue,
+            };
+            if mirrored {
+                for t in &mut triangles {
+                    t.swap(1, 2);
+                }
+            }
+            let material = prim.material().index().unwrap_or(default_material);
+            scene.meshes.push(Mesh {
+                name: if mesh.primitives().len() > 1 {
+                    format!("{mesh_name} #{p}")
+                } else {
+                    mesh_name.clone()
+                },
+                material,
+                positions,
+                normals,
+                tex_coords,
+                triangles,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Checks a non-`data:` URI and turns it into a relative path inside the glTF's folder.
+///
+/// Returns the reason for refusal otherwise. The URI is percent-decoded first, because a
+/// `%2e%2e` is the same escape as `..`.
+pub(crate) fn resolve_relative_uri(uri: &str) -> Result<PathBuf, &'static str> {
+    // A scheme is letters, digits, '+', '-' or '.' before a ':' (RFC 3986); one letter
+    // followed by ':' is a Windows drive letter, which is just as absolute.
+    if let Some((scheme, _)) = uri.split_once(':')
+        && !scheme.is_empty()
+        && scheme
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "+-.".contains(c))
+    {
+        return Err(if scheme.len() == 1 {
+            "absolute paths are not allowed"
+        } else {
+            "remote and non-file URLs are not allowed; only relative paths and data: URIs"
+        });
+    }
+    let decoded = percent_decode(uri).ok_or("malformed percent-encoding")?;
+    if decoded.starts_with('/') || decoded.starts_with('\\') || Path::new(&decoded).has_root() {
+        return Err("absolute paths are not allowed");
+    }
+    if decoded.is_empty() {
+        return Err("empty URI");
+    }
+    // Walk the components so that "a/../b" is accepted but "a/../../b" is not.
+    let mut out = PathBuf::new();
+    let mut depth = 0usize;
+    for part in decoded.split(['/', '\\']) {
+        match part {
+            "" | "." => {}
+            ".." => {
+                if depth == 0 {
+                    return Err("the path leaves the glTF file's folder");
+                }
+                depth -= 1;
+                out.pop();
+            }
+            p => {
+                if Path::new(p)
+                    .components()
+                    .any(|c| !matches!(c, Component::Normal(_)))
+                {
+                    return Err("absolute paths are not allowed");
+                }
+                depth += 1;
+                out.push(p);
+            }
+        }
+    }
+    if depth == 0 {
+        return Err("the path names the glTF file's folder, not a file");
+    }
+    Ok(out)
+}
+
+fn percent_decode(s: &str) -> Option<String> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = s.get(i + 1..i + 3)?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn relative_uris_resolve_and_escapes_are_refused() {
+        assert_eq!(
+            resolve_relative_uri("a.bin").unwrap(),
+            PathBuf::from("a.bin")
+        );
+        assert_eq!(
+            resolve_relative_uri("tex/My%20Image.png").unwrap(),
+            PathBuf::from("tex/My Image.png")
+        );
+        assert_eq!(
+            resolve_relative_uri("x/../b.png").unwrap(),
+            PathBuf::from("b.png")
+        );
+        for bad in [
+            "../secret.bin",
+            "a/../../b.bin",
+            "%2e%2e/b.bin",
+            "/etc/passwd",
+            "\\\\server\\share\\x.bin",
+            "C:/x.bin",
+            "http://example.com/x.bin",
+            "https://example.com/x.bin",
+            "file:///etc/passwd",
+            "",
+            ".",
+            "%zz",
+        ] {
+            assert!(resolve_relative_uri(bad).is_err(), "{bad:?} was accepted");
+        }
+    }
+}
