@@ -72,7 +72,10 @@ impl Rect {
 
     /// True when all four coordinates are finite.
     pub fn is_finite(&self) -> bool {
-        self.u_min.is_finite() && self.v_min.is_finite() && self.u_max.is_finite() && self.v_max.is_finite()
+        self.u_min.is_finite()
+            && self.v_min.is_finite()
+            && self.u_max.is_finite()
+            && self.v_max.is_finite()
     }
 
     /// Perimeter measured in level-k cells, the unit of the cells-read bound.
@@ -158,7 +161,11 @@ impl Integral {
 
     /// The mean colour over the fragment (weighted / area), zero for a zero-area fragment.
     pub fn mean(&self) -> DVec4 {
-        if self.area > 0.0 { self.weighted / self.area } else { DVec4::ZERO }
+        if self.area > 0.0 {
+            self.weighted / self.area
+        } else {
+            DVec4::ZERO
+        }
     }
 }
 
@@ -174,7 +181,15 @@ pub trait Visitor {
     fn whole_strip(&mut self, _level: u32, _row: u32, _cols: Range<u32>, _colour_sum: DVec4) {}
     /// A level-k cell weighted by its overlap with the fragment (`overlap_area` in unit uv).
     #[inline]
-    fn partial_cell(&mut self, _level: u32, _row: u32, _col: u32, _overlap_area: f64, _colour: Vec4) {}
+    fn partial_cell(
+        &mut self,
+        _level: u32,
+        _row: u32,
+        _col: u32,
+        _overlap_area: f64,
+        _colour: Vec4,
+    ) {
+    }
 }
 
 /// The visitor that records nothing.
@@ -259,7 +274,10 @@ impl Trace {
         self.pieces
             .iter()
             .map(|p| {
-                p.whole_strips.iter().map(|s| (s.col_end - s.col_start) as u64).sum::<u64>()
+                p.whole_strips
+                    .iter()
+                    .map(|s| (s.col_end - s.col_start) as u64)
+                    .sum::<u64>()
                     + p.partial_cells.len() as u64
             })
             .sum()
@@ -392,7 +410,14 @@ pub fn integrate_in_range<V: Visitor>(
         return Ok(Integral::ZERO);
     }
     if rect.u_min < 0.0 || rect.v_min < 0.0 || rect.u_max > 1.0 || rect.v_max > 1.0 {
-        return integrate(pyramid, rect, k, WrapMode::ClampToEdge, WrapMode::ClampToEdge, visitor);
+        return integrate(
+            pyramid,
+            rect,
+            k,
+            WrapMode::ClampToEdge,
+            WrapMode::ClampToEdge,
+            visitor,
+        );
     }
     visitor.piece(rect, 1.0);
     let walk = walk(pyramid, &rect, k, visitor);

@@ -73,7 +73,11 @@ impl Pyramid {
 
     fn from_finest(n: u32, finest: Vec<Vec4>, source_width_px: u32, source_height_px: u32) -> Self {
         assert!(n <= MAX_LEVEL, "pyramid level {n} exceeds {MAX_LEVEL}");
-        assert_eq!(finest.len(), 1usize << (2 * n), "finest level has the wrong size");
+        assert_eq!(
+            finest.len(),
+            1usize << (2 * n),
+            "finest level has the wrong size"
+        );
         let total = level_offset(n + 1);
         let mut cells = Vec::with_capacity(total);
         cells.resize(level_offset(n), Vec4::ZERO);
@@ -92,7 +96,10 @@ impl Pyramid {
                     let top = &fine[2 * row * fine_side..(2 * row + 1) * fine_side];
                     let bottom = &fine[(2 * row + 1) * fine_side..(2 * row + 2) * fine_side];
                     for (col, o) in out.iter_mut().enumerate() {
-                        *o = (top[2 * col] + top[2 * col + 1] + bottom[2 * col] + bottom[2 * col + 1])
+                        *o = (top[2 * col]
+                            + top[2 * col + 1]
+                            + bottom[2 * col]
+                            + bottom[2 * col + 1])
                             * 0.25;
                     }
                 });
@@ -195,26 +202,30 @@ pub fn resample_area_exact(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4>
     let (w, h, side_us) = (w as usize, h as usize, side as usize);
     // Horizontal pass: h rows of `side` f64 values.
     let mut mid = vec![DVec4::ZERO; h * side_us];
-    mid.par_chunks_mut(side_us).enumerate().for_each(|(y, out)| {
-        let row = &src[y * w..(y + 1) * w];
-        for (j, o) in out.iter_mut().enumerate() {
-            let mut acc = DVec4::ZERO;
-            for &(i, wt) in &horizontal[j] {
-                acc += row[i as usize].as_dvec4() * wt;
+    mid.par_chunks_mut(side_us)
+        .enumerate()
+        .for_each(|(y, out)| {
+            let row = &src[y * w..(y + 1) * w];
+            for (j, o) in out.iter_mut().enumerate() {
+                let mut acc = DVec4::ZERO;
+                for &(i, wt) in &horizontal[j] {
+                    acc += row[i as usize].as_dvec4() * wt;
+                }
+                *o = acc;
             }
-            *o = acc;
-        }
-    });
+        });
     let mut out = vec![Vec4::ZERO; side_us * side_us];
-    out.par_chunks_mut(side_us).enumerate().for_each(|(j, out_row)| {
-        for (x, o) in out_row.iter_mut().enumerate() {
-            let mut acc = DVec4::ZERO;
-            for &(i, wt) in &vertical[j] {
-                acc += mid[i as usize * side_us + x] * wt;
+    out.par_chunks_mut(side_us)
+        .enumerate()
+        .for_each(|(j, out_row)| {
+            for (x, o) in out_row.iter_mut().enumerate() {
+                let mut acc = DVec4::ZERO;
+                for &(i, wt) in &vertical[j] {
+                    acc += mid[i as usize * side_us + x] * wt;
+                }
+                *o = acc.as_vec4();
             }
-            *o = acc.as_vec4();
-        }
-    });
+        });
     out
 }
 
@@ -247,9 +258,13 @@ mod tests {
     use crate::texture::ColorSpace;
 
     fn random_texture(w: u32, h: u32, seed: u64) -> Texture {
-        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 40) as f32) / (1u64 << 24) as f32
         };
         let v: Vec<f32> = (0..w * h * 4).map(|_| next()).collect();
@@ -336,7 +351,9 @@ mod tests {
     fn alpha_is_premultiplied_in_the_average() {
         // An opaque red texel beside a transparent green one: the parent is half-transparent
         // red, not a red-green mix.
-        let v = [1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0];
+        let v = [
+            1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0,
+        ];
         let t = Texture::from_straight_rgba("a", 2, 2, &v, ColorSpace::Linear).unwrap();
         let p = Pyramid::build(&t);
         assert_eq!(p.mean(), Vec4::new(0.5, 0.0, 0.0, 0.5));

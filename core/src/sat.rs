@@ -8,7 +8,7 @@
 
 use glam::DVec4;
 
-use crate::integrate::{IntegrateError, Integral, Case, Rect};
+use crate::integrate::{Case, Integral, IntegrateError, Rect};
 use crate::quadtree::Pyramid;
 use crate::wrap::{WrapMode, split_interval};
 

@@ -29,20 +29,20 @@ pub enum ColorSpace {
 #[derive(Debug, thiserror::Error)]
 pub enum TextureError {
     /// The file could not be read.
-    #[error("cannot read texture {path}: {source}")]
+    #[error("cannot read texture {path}: {cause}")]
     Io {
         /// The file that failed.
         path: PathBuf,
-        /// The underlying I/O error.
-        source: std::io::Error,
+        /// The underlying I/O error (part of the message, so it is not also a `source`).
+        cause: std::io::Error,
     },
     /// The bytes are not an image the decoder understands.
-    #[error("cannot decode texture {name}: {source}")]
+    #[error("cannot decode texture {name}: {cause}")]
     Decode {
         /// The file name or description of the image.
         name: String,
-        /// The decoder's error.
-        source: image::ImageError,
+        /// The decoder's error (part of the message, so it is not also a `source`).
+        cause: image::ImageError,
     },
     /// The image has a zero side.
     #[error("texture {name} is empty ({width_px}x{height_px})")]
@@ -55,7 +55,9 @@ pub enum TextureError {
         height_px: u32,
     },
     /// The image is larger than [`MAX_TEXTURE_SIDE_PX`] on a side.
-    #[error("texture {name} is too large ({width_px}x{height_px}; the limit is {MAX_TEXTURE_SIDE_PX} per side)")]
+    #[error(
+        "texture {name} is too large ({width_px}x{height_px}; the limit is {MAX_TEXTURE_SIDE_PX} per side)"
+    )]
     TooLarge {
         /// The file name or description of the image.
         name: String,
@@ -185,9 +187,9 @@ impl Texture {
     /// Decodes an image file (PNG or JPEG; 8 or 16 bits per channel, grey, grey+alpha, RGB or
     /// RGBA). With [`ColorSpace::Srgb`] the colour channels are decoded to linear light.
     pub fn load(path: &Path, space: ColorSpace) -> Result<Self, TextureError> {
-        let bytes = std::fs::read(path).map_err(|source| TextureError::Io {
+        let bytes = std::fs::read(path).map_err(|cause| TextureError::Io {
             path: path.to_owned(),
-            source,
+            cause,
         })?;
         Self::decode(&path.display().to_string(), &bytes, space)
     }
@@ -198,19 +200,19 @@ impl Texture {
             .with_guessed_format()
             .map_err(|e| TextureError::Decode {
                 name: name.to_owned(),
-                source: image::ImageError::IoError(e),
+                cause: image::ImageError::IoError(e),
             })?;
         // Read the header first so a huge image is refused before its pixels are allocated.
         let (w, h) = reader
             .into_dimensions()
-            .map_err(|source| TextureError::Decode {
+            .map_err(|cause| TextureError::Decode {
                 name: name.to_owned(),
-                source,
+                cause,
             })?;
         check_size(name, w, h)?;
-        let img = image::load_from_memory(bytes).map_err(|source| TextureError::Decode {
+        let img = image::load_from_memory(bytes).map_err(|cause| TextureError::Decode {
             name: name.to_owned(),
-            source,
+            cause,
         })?;
         Self::from_dynamic_image(name, &img, space)
     }
@@ -316,7 +318,11 @@ fn check_size(name: &str, width_px: u32, height_px: u32) -> Result<(), TextureEr
 
 fn decode_rgb(p: &[f32], space: ColorSpace) -> Vec4 {
     let (r, g, b) = match space {
-        ColorSpace::Srgb => (srgb_to_linear(p[0]), srgb_to_linear(p[1]), srgb_to_linear(p[2])),
+        ColorSpace::Srgb => (
+            srgb_to_linear(p[0]),
+            srgb_to_linear(p[1]),
+            srgb_to_linear(p[2]),
+        ),
         ColorSpace::Linear => (p[0], p[1], p[2]),
     };
     // Non-finite values in float images would poison every average that touches them.
@@ -374,7 +380,10 @@ mod tests {
         let mut bytes = Vec::new();
         let img = image::RgbaImage::from_raw(2, 1, vec![255, 128, 0, 255, 0, 0, 0, 0]).unwrap();
         image::DynamicImage::ImageRgba8(img)
-            .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )
             .unwrap();
         let t = Texture::decode("mem.png", &bytes, ColorSpace::Srgb).unwrap();
         assert!((t.texel(0, 0).y - srgb_to_linear(128.0 / 255.0)).abs() < 1e-6);
@@ -386,7 +395,10 @@ mod tests {
         let img16: image::ImageBuffer<image::Rgb<u16>, Vec<u16>> =
             image::ImageBuffer::from_raw(1, 1, vec![65535u16, 32768, 0]).unwrap();
         image::DynamicImage::ImageRgb16(img16)
-            .write_to(&mut std::io::Cursor::new(&mut bytes16), image::ImageFormat::Png)
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes16),
+                image::ImageFormat::Png,
+            )
             .unwrap();
         let t16 = Texture::decode("mem16.png", &bytes16, ColorSpace::Linear).unwrap();
         assert!((t16.texel(0, 0).y - 32768.0 / 65535.0).abs() < 1e-6);

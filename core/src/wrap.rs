@@ -2,7 +2,9 @@
 //! splitting an integration interval into in-range pieces.
 
 /// How a texture continues outside `[0, 1)` (glTF sampler `wrapS` / `wrapT`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
 pub enum WrapMode {
     /// The texture tiles: T(x) = T(x − ⌊x⌋). glTF's default (10497).
     #[default]
@@ -195,13 +197,22 @@ mod tests {
         assert_eq!(WrapMode::ClampToEdge.wrap_index(-7.0, 4), 0);
         assert_eq!(WrapMode::ClampToEdge.wrap_index(70.0, 4), 3);
         assert_eq!(WrapMode::Repeat.wrap_index(f64::NAN, 4), 0);
-        assert_eq!(WrapMode::Repeat.wrap_index(1e300, 4), WrapMode::Repeat.wrap_index(1e300, 4));
+        assert_eq!(
+            WrapMode::Repeat.wrap_index(1e300, 4),
+            WrapMode::Repeat.wrap_index(1e300, 4)
+        );
     }
 
     #[test]
     fn pieces_preserve_length() {
         for mode in [WrapMode::Repeat, WrapMode::MirroredRepeat] {
-            for (a, b) in [(0.2, 0.7), (-0.3, 0.4), (0.5, 3.25), (-1000.5, 1000.25), (1.0, 2.0)] {
+            for (a, b) in [
+                (0.2, 0.7),
+                (-0.3, 0.4),
+                (0.5, 3.25),
+                (-1000.5, 1000.25),
+                (1.0, 2.0),
+            ] {
                 let p = split_interval(a, b, mode, 0.25);
                 let p = p.as_slice();
                 assert!((total(p) - (b - a)).abs() < 1e-9, "{mode:?} {a} {b} {p:?}");
@@ -215,9 +226,23 @@ mod tests {
     #[test]
     fn mirror_flips_odd_tiles() {
         let p = split_interval(1.25, 1.5, WrapMode::MirroredRepeat, 0.25);
-        assert_eq!(p.as_slice(), &[Piece1d { lo: 0.5, hi: 0.75, scale: 1.0 }]);
+        assert_eq!(
+            p.as_slice(),
+            &[Piece1d {
+                lo: 0.5,
+                hi: 0.75,
+                scale: 1.0
+            }]
+        );
         let p = split_interval(-0.25, 0.0, WrapMode::MirroredRepeat, 0.25);
-        assert_eq!(p.as_slice(), &[Piece1d { lo: 0.0, hi: 0.25, scale: 1.0 }]);
+        assert_eq!(
+            p.as_slice(),
+            &[Piece1d {
+                lo: 0.0,
+                hi: 0.25,
+                scale: 1.0
+            }]
+        );
     }
 
     #[test]
@@ -225,9 +250,30 @@ mod tests {
         let p = split_interval(-0.5, 1.25, WrapMode::ClampToEdge, 0.125);
         let p = p.as_slice();
         assert_eq!(p.len(), 3);
-        assert_eq!(p[0], Piece1d { lo: 0.0, hi: 0.125, scale: 4.0 });
-        assert_eq!(p[1], Piece1d { lo: 0.0, hi: 1.0, scale: 1.0 });
-        assert_eq!(p[2], Piece1d { lo: 0.875, hi: 1.0, scale: 2.0 });
+        assert_eq!(
+            p[0],
+            Piece1d {
+                lo: 0.0,
+                hi: 0.125,
+                scale: 4.0
+            }
+        );
+        assert_eq!(
+            p[1],
+            Piece1d {
+                lo: 0.0,
+                hi: 1.0,
+                scale: 1.0
+            }
+        );
+        assert_eq!(
+            p[2],
+            Piece1d {
+                lo: 0.875,
+                hi: 1.0,
+                scale: 2.0
+            }
+        );
         assert!((total(p) - 1.75).abs() < 1e-12);
     }
 }

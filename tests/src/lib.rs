@@ -1,1 +1,56 @@
-//! Integration tests live in `tests/`; this library is empty on purpose.
+//! Shared helpers for Footprint's integration tests: finding the real `footprint` binary,
+//! running it, and making scratch files.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `footprint` binary built by this `cargo test` run (it sits beside the `deps` folder
+/// that holds the test executables; the `footprint` package's own integration test makes
+/// cargo build it).
+pub fn footprint_bin() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target profile folder");
+    let bin = dir.join(format!("footprint{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} is missing: run the tests with `cargo test --workspace` so the binary is built",
+        bin.display()
+    );
+    bin
+}
+
+/// Runs `footprint` with `args` and returns its output.
+pub fn run(args: &[&str]) -> Output {
+    Command::new(footprint_bin())
+        .args(args)
+        .current_dir(workspace_root())
+        .output()
+        .expect("run footprint")
+}
+
+/// The workspace root (the parent of this crate).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_owned()
+}
+
+/// The shared sample models folder (`../shared/assets` beside the repository).
+pub fn shared_assets() -> PathBuf {
+    workspace_root().join("../shared/assets")
+}
+
+/// A fresh scratch folder for one test.
+pub fn scratch_dir(test_name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "footprint-tests-{}-{test_name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
