@@ -53,13 +53,17 @@ impl Pyramid {
     pub fn build(texture: &Texture) -> Self {
         let n = finest_level_for(texture.width_px(), texture.height_px());
         let side = 1u32 << n;
-        let base = resample_area_exact(
+        // One allocation for all levels; the finest level is written in place (no copy of
+        // a 256 MB base level through a temporary).
+        let mut cells = vec![Vec4::ZERO; level_offset(n + 1)];
+        resample_area_exact_into(
             texture.texels(),
             texture.width_px(),
             texture.height_px(),
             side,
+            &mut cells[level_offset(n)..],
         );
-        Self::from_finest(n, base, texture.width_px(), texture.height_px())
+        Self::from_cells(n, cells, texture.width_px(), texture.height_px())
     }
 
     /// Builds a pyramid whose finest level `n` is given directly (2^n × 2^n texels).
@@ -73,16 +77,18 @@ impl Pyramid {
 
     fn from_finest(n: u32, finest: Vec<Vec4>, source_width_px: u32, source_height_px: u32) -> Self {
         assert!(n <= MAX_LEVEL, "pyramid level {n} exceeds {MAX_LEVEL}");
-        assert_eq!(
-            finest.len(),
-            1usize << (2 * n),
-            "finest level has the wrong size"
-        );
-        let total = level_offset(n + 1);
-        let mut cells = Vec::with_capacity(total);
+        assert_eq!(finest.len(), 1usize << (2 * n), "finest level has the wrong size");
+        let mut cells = Vec::with_capacity(level_offset(n + 1));
         cells.resize(level_offset(n), Vec4::ZERO);
         cells.extend_from_slice(&finest);
-        drop(finest);
+        Self::from_cells(n, cells, source_width_px, source_height_px)
+    }
+
+    /// Fills levels N−1 … 0 of `cells` (whose finest level is already written) as the means
+    /// of their children.
+    fn from_cells(n: u32, mut cells: Vec<Vec4>, source_width_px: u32, source_height_px: u32) -> Self {
+        assert!(n <= MAX_LEVEL, "pyramid level {n} exceeds {MAX_LEVEL}");
+        assert_eq!(cells.len(), level_offset(n + 1), "cell count does not match N");
         for level in (0..n).rev() {
             let (coarse_part, fine_part) = cells.split_at_mut(level_offset(level + 1));
             let coarse = &mut coarse_part[level_offset(level)..];
@@ -194,8 +200,16 @@ impl Pyramid {
 /// box average of the source over the area it covers (the source being constant over each
 /// of its pixels). Separable: rows first, then columns, both in f64.
 pub fn resample_area_exact(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4> {
+    let mut out = vec![Vec4::ZERO; side as usize * side as usize];
+    resample_area_exact_into(src, w, h, side, &mut out);
+    out
+}
+
+/// [`resample_area_exact`] writing into `out` (`side²` texels).
+fn resample_area_exact_into(src: &[Vec4], w: u32, h: u32, side: u32, out: &mut [Vec4]) {
     if w == side && h == side {
-        return src.to_vec();
+        out.copy_from_slice(src);
+        return;
     }
     let horizontal = weights_1d(w, side);
     let vertical = weights_1d(h, side);
@@ -214,7 +228,6 @@ pub fn resample_area_exact(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4>
                 *o = acc;
             }
         });
-    let mut out = vec![Vec4::ZERO; side_us * side_us];
     out.par_chunks_mut(side_us)
         .enumerate()
         .for_each(|(j, out_row)| {
@@ -226,7 +239,6 @@ pub fn resample_area_exact(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4>
                 *o = acc.as_vec4();
             }
         });
-    out
 }
 
 /// For each of `n_out` output texels, the source pixels it overlaps and their weights
