@@ -3,6 +3,9 @@
 
 use std::process::Command;
 
+/// Every public subcommand; each must appear in `footprint --help`.
+const SUBCOMMANDS: &[&str] = &["integrate"];
+
 #[test]
 fn help_lists_the_subcommands() {
     let out = Command::new(env!("CARGO_BIN_EXE_footprint"))
@@ -11,7 +14,7 @@ fn help_lists_the_subcommands() {
         .expect("run footprint --help");
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for sub in ["integrate"] {
+    for sub in SUBCOMMANDS {
         assert!(text.contains(sub), "--help does not mention {sub}:\n{text}");
     }
 }

@@ -77,7 +77,11 @@ impl Pyramid {
 
     fn from_finest(n: u32, finest: Vec<Vec4>, source_width_px: u32, source_height_px: u32) -> Self {
         assert!(n <= MAX_LEVEL, "pyramid level {n} exceeds {MAX_LEVEL}");
-        assert_eq!(finest.len(), 1usize << (2 * n), "finest level has the wrong size");
+        assert_eq!(
+            finest.len(),
+            1usize << (2 * n),
+            "finest level has the wrong size"
+        );
         let mut cells = Vec::with_capacity(level_offset(n + 1));
         cells.resize(level_offset(n), Vec4::ZERO);
         cells.extend_from_slice(&finest);
@@ -86,9 +90,18 @@ impl Pyramid {
 
     /// Fills levels N−1 … 0 of `cells` (whose finest level is already written) as the means
     /// of their children.
-    fn from_cells(n: u32, mut cells: Vec<Vec4>, source_width_px: u32, source_height_px: u32) -> Self {
+    fn from_cells(
+        n: u32,
+        mut cells: Vec<Vec4>,
+        source_width_px: u32,
+        source_height_px: u32,
+    ) -> Self {
         assert!(n <= MAX_LEVEL, "pyramid level {n} exceeds {MAX_LEVEL}");
-        assert_eq!(cells.len(), level_offset(n + 1), "cell count does not match N");
+        assert_eq!(
+            cells.len(),
+            level_offset(n + 1),
+            "cell count does not match N"
+        );
         for level in (0..n).rev() {
             let (coarse_part, fine_part) = cells.split_at_mut(level_offset(level + 1));
             let coarse = &mut coarse_part[level_offset(level)..];

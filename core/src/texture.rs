@@ -184,8 +184,9 @@ impl Texture {
         })
     }
 
-    /// Decodes an image file (PNG or JPEG; 8 or 16 bits per channel, grey, grey+alpha, RGB or
-    /// RGBA). With [`ColorSpace::Srgb`] the colour channels are decoded to linear light.
+    /// Decodes an image file (PNG or JPEG with 8 or 16 bits per channel, grey, grey+alpha, RGB
+    /// or RGBA; OpenEXR and Radiance HDR as float). With [`ColorSpace::Srgb`] the colour
+    /// channels of integer formats are decoded to linear light.
     pub fn load(path: &Path, space: ColorSpace) -> Result<Self, TextureError> {
         let bytes = std::fs::read(path).map_err(|cause| TextureError::Io {
             path: path.to_owned(),
@@ -217,12 +218,18 @@ impl Texture {
         Self::from_dynamic_image(name, &img, space)
     }
 
-    /// Converts an already decoded image.
+    /// Converts an already decoded image. Float images (EXR, HDR, 32-bit float) hold linear
+    /// values by definition, so they are never sRGB-decoded whatever `space` says.
     pub fn from_dynamic_image(
         name: &str,
         img: &image::DynamicImage,
         space: ColorSpace,
     ) -> Result<Self, TextureError> {
+        let is_float = matches!(
+            img.color(),
+            image::ColorType::Rgb32F | image::ColorType::Rgba32F
+        );
+        let space = if is_float { ColorSpace::Linear } else { space };
         let rgba = img.to_rgba32f();
         Self::from_straight_rgba(name, rgba.width(), rgba.height(), rgba.as_raw(), space)
     }
@@ -403,6 +410,22 @@ mod tests {
         let t16 = Texture::decode("mem16.png", &bytes16, ColorSpace::Linear).unwrap();
         assert!((t16.texel(0, 0).y - 32768.0 / 65535.0).abs() < 1e-6);
         assert_eq!(t16.texel(0, 0).w, 1.0);
+    }
+
+    #[test]
+    fn float_exr_is_linear_and_keeps_values_above_one() {
+        let img: image::Rgba32FImage =
+            image::ImageBuffer::from_raw(1, 1, vec![2.5f32, 0.5, 0.25, 1.0]).unwrap();
+        let mut bytes = Vec::new();
+        image::DynamicImage::ImageRgba32F(img)
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::OpenExr,
+            )
+            .unwrap();
+        // Asked for sRGB, a float file is still read as linear.
+        let t = Texture::decode("mem.exr", &bytes, ColorSpace::Srgb).unwrap();
+        assert_eq!(t.texel(0, 0), Vec4::new(2.5, 0.5, 0.25, 1.0));
     }
 
     #[test]
