@@ -6,7 +6,10 @@
 
 pub mod bvh;
 pub mod camera;
+pub mod footprint;
+pub mod fragments;
 pub mod integrate;
+pub mod lod;
 pub mod quadtree;
 pub mod render;
 pub mod sat;

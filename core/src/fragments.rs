@@ -1,0 +1,485 @@
+//! Cutting a footprint quad into axis-aligned rectangles (*fragments*), which the quadtree
+//! walk integrates exactly; and the exact box integral over the quad itself, to measure what
+//! the cut loses.
+//!
+//! The paper's companion method for the cut is not available, so these are ours:
+//! - [`FragmentMode::BoundingBox`]: one rectangle, the quad's bounding box. Cheapest; for a
+//!   footprint at 45° it covers twice the quad's area, and the extra area blurs.
+//! - [`FragmentMode::Slabs`]`(n)`: n equal slabs across one axis, each as wide as the quad is
+//!   within that slab (so the union covers the quad and hugs its slanted sides); the axis is
+//!   the one whose slabs lose the least area.
+//! - [`FragmentMode::CellSlabs`]: slabs whose boundaries lie on the level-k cell rows (or
+//!   columns), one per row the quad crosses (coarsened to at most [`MAX_SLABS`]), so no walk
+//!   starts or ends inside a whole cell across the slab.
+//!
+//! Every mode covers the quad: Σ fragment area ≥ quad area, with equality only for an
+//! axis-aligned rectangle. The pixel colour is Σ weighted / Σ area over the fragments, so the
+//! excess area is the cut's error (it adds texture from outside the footprint).
+
+use glam::{DVec2, DVec4};
+
+use crate::integrate::Rect;
+use crate::quadtree::Pyramid;
+use crate::wrap::WrapMode;
+
+/// The most slabs a cut makes (`slabs:N` accepts 1 to this; cell slabs are coarsened to it).
+pub const MAX_SLABS: u32 = 64;
+
+/// How a footprint quad is cut into fragments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum FragmentMode {
+    /// One fragment: the bounding box (`bbox`).
+    BoundingBox,
+    /// n equal slabs along the axis that loses least area (`slabs:N`).
+    Slabs(u32),
+    /// Slabs aligned to level-k cell rows or columns (`cells`).
+    CellSlabs,
+}
+
+impl Default for FragmentMode {
+    /// `slabs:4`: see docs/benchmarks.md ("Filters (issue 4)") for the measurement that
+    /// chose it.
+    fn default() -> Self {
+        FragmentMode::Slabs(4)
+    }
+}
+
+/// A `--fragments` value that is not `bbox`, `slabs:N` (1 ≤ N ≤ [`MAX_SLABS`]) or `cells`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("fragments {0:?} is not bbox, slabs:N (N from 1 to 64) or cells")]
+pub struct FragmentModeError(pub String);
+
+impl FragmentMode {
+    /// Parses `bbox`, `slabs:N` or `cells`.
+    pub fn parse(text: &str) -> Result<Self, FragmentModeError> {
+        let err = || FragmentModeError(text.to_owned());
+        match text {
+            "bbox" => Ok(Self::BoundingBox),
+            "cells" => Ok(Self::CellSlabs),
+            _ => {
+                let n: u32 = text
+                    .strip_prefix("slabs:")
+                    .ok_or_else(err)?
+                    .parse()
+                    .map_err(|_| err())?;
+                if (1..=MAX_SLABS).contains(&n) {
+                    Ok(Self::Slabs(n))
+                } else {
+                    Err(err())
+                }
+            }
+        }
+    }
+
+    /// The name as [`FragmentMode::parse`] reads it.
+    pub fn name(&self) -> String {
+        match self {
+            Self::BoundingBox => "bbox".to_owned(),
+            Self::Slabs(n) => format!("slabs:{n}"),
+            Self::CellSlabs => "cells".to_owned(),
+        }
+    }
+}
+
+/// Cuts the quad (or any simple polygon) into fragments, appending them to `out` (which is
+/// cleared first, so a caller can reuse one buffer per thread). `k` is the final level (for
+/// [`FragmentMode::CellSlabs`]). A polygon without area gives its (possibly zero-area)
+/// bounding box. Non-finite points give no fragments.
+pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
+    out.clear();
+    if polygon.is_empty() || !polygon.iter().all(|p| p.is_finite()) {
+        return;
+    }
+    let bbox = bounding_box(polygon);
+    let n_slabs = match mode {
+        FragmentMode::BoundingBox => {
+            out.push(bbox);
+            return;
+        }
+        FragmentMode::Slabs(n) => n.clamp(1, MAX_SLABS),
+        FragmentMode::CellSlabs => 0,
+    };
+    // Slabs stacked along v (each spanning a v-interval, as wide in u as the polygon there),
+    // or along u; keep the one with less area.
+    let along_v = boundaries(bbox.v_min, bbox.v_max, n_slabs, k);
+    let along_u = boundaries(bbox.u_min, bbox.u_max, n_slabs, k);
+    let area_v = slabs_area(polygon, Axis::V, &along_v);
+    let area_u = slabs_area(polygon, Axis::U, &along_u);
+    let (axis, bounds) = match (area_v, area_u) {
+        (Some(av), Some(au)) if au < av => (Axis::U, along_u),
+        (Some(_), _) => (Axis::V, along_v),
+        (None, Some(_)) => (Axis::U, along_u),
+        (None, None) => {
+            out.push(bbox);
+            return;
+        }
+    };
+    for w in bounds.as_slice().windows(2) {
+        if let Some((lo, hi)) = extent_in_strip(polygon, axis, w[0], w[1]) {
+            out.push(match axis {
+                Axis::V => Rect::new(lo, w[0], hi, w[1]),
+                Axis::U => Rect::new(w[0], lo, w[1], hi),
+            });
+        }
+    }
+    if out.is_empty() {
+        out.push(bbox);
+    }
+}
+
+/// The bounding box of a polygon.
+pub fn bounding_box(polygon: &[DVec2]) -> Rect {
+    let mut r = Rect::new(
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for p in polygon {
+        r.u_min = r.u_min.min(p.x);
+        r.v_min = r.v_min.min(p.y);
+        r.u_max = r.u_max.max(p.x);
+        r.v_max = r.v_max.max(p.y);
+    }
+    r
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Axis {
+    U,
+    V,
+}
+
+/// Up to [`MAX_SLABS`] + 1 slab boundaries, without a heap allocation.
+struct Bounds {
+    items: [f64; MAX_SLABS as usize + 1],
+    len: usize,
+}
+
+impl Bounds {
+    fn as_slice(&self) -> &[f64] {
+        &self.items[..self.len]
+    }
+}
+
+/// Slab boundaries over [lo, hi]: `n` equal slabs, or (n = 0) the level-k cell boundaries
+/// inside, on the finest level ≤ k that gives at most [`MAX_SLABS`] slabs.
+fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
+    let mut b = Bounds {
+        items: [0.0; MAX_SLABS as usize + 1],
+        len: 0,
+    };
+    if hi <= lo {
+        return b;
+    }
+    if n > 0 {
+        for i in 0..=n {
+            b.items[i as usize] = if i == n {
+                hi
+            } else {
+                lo + (hi - lo) * i as f64 / n as f64
+            };
+        }
+        b.len = n as usize + 1;
+        return b;
+    }
+    let mut level = k;
+    let (first, last) = loop {
+        let s = (1u64 << level) as f64;
+        // Cell boundaries strictly inside (lo, hi).
+        let first = (lo * s).floor() + 1.0;
+        let last = (hi * s).ceil() - 1.0;
+        if last - first + 2.0 <= MAX_SLABS as f64 || level == 0 {
+            break (first / s, last / s);
+        }
+        level -= 1;
+    };
+    let s = (1u64 << level) as f64;
+    b.items[0] = lo;
+    b.len = 1;
+    let mut x = first;
+    while x <= last && b.len < MAX_SLABS as usize {
+        b.items[b.len] = x;
+        b.len += 1;
+        x += 1.0 / s;
+    }
+    b.items[b.len] = hi;
+    b.len += 1;
+    b
+}
+
+fn slabs_area(polygon: &[DVec2], axis: Axis, bounds: &Bounds) -> Option<f64> {
+    if bounds.len < 2 {
+        return None;
+    }
+    let mut area = 0.0;
+    for w in bounds.as_slice().windows(2) {
+        if let Some((lo, hi)) = extent_in_strip(polygon, axis, w[0], w[1]) {
+            area += (hi - lo) * (w[1] - w[0]);
+        }
+    }
+    Some(area)
+}
+
+/// The range of the other coordinate over the part of the polygon whose `axis` coordinate
+/// lies in [lo, hi]: the extremes of a linear function over the clipped polygon sit at its
+/// vertices, which are the polygon's vertices inside the strip and its edges' crossings of
+/// the strip's two lines.
+fn extent_in_strip(polygon: &[DVec2], axis: Axis, lo: f64, hi: f64) -> Option<(f64, f64)> {
+    let split = |p: DVec2| match axis {
+        Axis::V => (p.y, p.x),
+        Axis::U => (p.x, p.y),
+    };
+    let (mut min, mut max) = (f64::INFINITY, f64::NEG_INFINITY);
+    let n = polygon.len();
+    for i in 0..n {
+        let (a, oa) = split(polygon[i]);
+        let (b, ob) = split(polygon[(i + 1) % n]);
+        if (lo..=hi).contains(&a) {
+            min = min.min(oa);
+            max = max.max(oa);
+        }
+        for c in [lo, hi] {
+            if (a - c) * (b - c) < 0.0 {
+                let t = (c - a) / (b - a);
+                let o = oa + (ob - oa) * t;
+                min = min.min(o);
+                max = max.max(o);
+            }
+        }
+    }
+    (min <= max).then_some((min, max))
+}
+
+/// A polygon with a small fixed capacity (a quad clipped by a few lines stays small).
+#[derive(Clone, Copy)]
+struct Poly {
+    pts: [DVec2; 16],
+    len: usize,
+}
+
+impl Poly {
+    fn from_slice(p: &[DVec2]) -> Self {
+        let mut out = Self {
+            pts: [DVec2::ZERO; 16],
+            len: p.len().min(16),
+        };
+        out.pts[..out.len].copy_from_slice(&p[..out.len]);
+        out
+    }
+
+    /// Sutherland–Hodgman against the half-plane where `coord(p) ≥ c` (`keep_above`) or
+    /// `≤ c`. Correct for any simple subject polygon against a convex clip region.
+    fn clip(&self, axis: Axis, c: f64, keep_above: bool) -> Self {
+        let coord = |p: DVec2| if axis == Axis::U { p.x } else { p.y };
+        let inside = |p: DVec2| {
+            if keep_above {
+                coord(p) >= c
+            } else {
+                coord(p) <= c
+            }
+        };
+        let mut out = Self {
+            pts: [DVec2::ZERO; 16],
+            len: 0,
+        };
+        let mut push = |p: DVec2| {
+            if out.len < 16 {
+                out.pts[out.len] = p;
+                out.len += 1;
+            }
+        };
+        for i in 0..self.len {
+            let (a, b) = (self.pts[i], self.pts[(i + 1) % self.len]);
+            let (ia, ib) = (inside(a), inside(b));
+            if ia {
+                push(a);
+            }
+            if ia != ib {
+                let t = (c - coord(a)) / (coord(b) - coord(a));
+                let mut p = a + (b - a) * t;
+                // Put the crossing exactly on the line, so adjacent cells share it.
+                if axis == Axis::U {
+                    p.x = c;
+                } else {
+                    p.y = c;
+                }
+                push(p);
+            }
+        }
+        out
+    }
+
+    fn area(&self) -> f64 {
+        crate::footprint::polygon_area(&self.pts[..self.len]).abs()
+    }
+}
+
+/// The exact box integral over a polygon of the level-`level` texture: Σ over level cells of
+/// colour × area(cell ∩ polygon), with the wrap modes applied per cell (clamp-to-edge
+/// continues the edge cells, as in [`crate::integrate::integrate`]). Returns the weighted
+/// colour (not divided by area) and the polygon's area, or `None` when the polygon's
+/// bounding box spans more than `max_cells` cells or a point is not finite.
+///
+/// This is the oracle the fragment cuts are measured against: its cost grows with the
+/// footprint's area in cells, which is what the quadtree avoids. For the `builtin:checker`
+/// ground (128² texels, 8×8 checks, so each level-3 cell is one check of one colour) it is
+/// the closed-form box integral of the checkerboard over the quad at any level ≥ 3.
+pub fn exact_polygon_integral(
+    pyramid: &Pyramid,
+    polygon: &[DVec2],
+    level: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    max_cells: u64,
+) -> Option<(DVec4, f64)> {
+    if polygon.len() < 3 || polygon.len() > 8 || !polygon.iter().all(|p| p.is_finite()) {
+        return None;
+    }
+    let level = level.min(pyramid.finest_level());
+    let n = 1u32 << level;
+    let s = n as f64;
+    let b = bounding_box(polygon);
+    let (r0, r1) = ((b.v_min * s).floor(), (b.v_max * s).ceil());
+    let (c0, c1) = ((b.u_min * s).floor(), (b.u_max * s).ceil());
+    if (r1 - r0) * (c1 - c0) > max_cells as f64 {
+        return None;
+    }
+    let poly = Poly::from_slice(polygon);
+    let mut weighted = DVec4::ZERO;
+    let mut row = r0;
+    while row < r1 {
+        let strip = poly
+            .clip(Axis::V, row / s, true)
+            .clip(Axis::V, (row + 1.0) / s, false);
+        if strip.len >= 3 {
+            let rb = bounding_box(&strip.pts[..strip.len]);
+            let mut col = (rb.u_min * s).floor();
+            let col_end = (rb.u_max * s).ceil();
+            while col < col_end {
+                let cell = strip
+                    .clip(Axis::U, col / s, true)
+                    .clip(Axis::U, (col + 1.0) / s, false);
+                if cell.len >= 3 {
+                    let a = cell.area();
+                    if a > 0.0 {
+                        let (ri, ci) = (wrap_v.wrap_index(row, n), wrap_u.wrap_index(col, n));
+                        weighted += pyramid.cell(level, ri, ci).as_dvec4() * a;
+                    }
+                }
+                col += 1.0;
+            }
+        }
+        row += 1.0;
+    }
+    let area = crate::footprint::polygon_area(polygon).abs();
+    Some((weighted, area))
+}
+
+/// Σ area over fragments.
+pub fn total_area(fragments: &[Rect]) -> f64 {
+    fragments.iter().map(Rect::area).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn diamond() -> [DVec2; 4] {
+        [
+            DVec2::new(0.5, 0.3),
+            DVec2::new(0.7, 0.5),
+            DVec2::new(0.5, 0.7),
+            DVec2::new(0.3, 0.5),
+        ]
+    }
+
+    #[test]
+    fn modes_parse_and_name_round_trip() {
+        for m in [
+            FragmentMode::BoundingBox,
+            FragmentMode::Slabs(7),
+            FragmentMode::CellSlabs,
+        ] {
+            assert_eq!(FragmentMode::parse(&m.name()), Ok(m));
+        }
+        for bad in ["slabs:0", "slabs:65", "slabs:x", "box", ""] {
+            assert!(FragmentMode::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_diamond_loses_half_to_its_box_and_less_to_slabs() {
+        let q = diamond();
+        let quad_area = crate::footprint::polygon_area(&q).abs();
+        assert!((quad_area - 0.08).abs() < 1e-12);
+        let mut out = Vec::new();
+        cut(&q, FragmentMode::BoundingBox, 8, &mut out);
+        assert!((total_area(&out) - 0.16).abs() < 1e-12);
+        let mut prev = f64::INFINITY;
+        for n in [1, 2, 4, 8, 16, 64] {
+            cut(&q, FragmentMode::Slabs(n), 8, &mut out);
+            assert_eq!(out.len(), n as usize);
+            let a = total_area(&out);
+            // An even number n of slabs over a diamond exceeds its area by 2/n of it (a
+            // triangle at each slanted end of each slab); one slab is the bounding box.
+            let want = if n == 1 { 2.0 } else { 1.0 + 2.0 / n as f64 } * quad_area;
+            assert!((a - want).abs() < 1e-12, "{n}: {a}");
+            assert!(a <= prev);
+            prev = a;
+        }
+        cut(&q, FragmentMode::CellSlabs, 4, &mut out);
+        // Level 4 rows inside v ∈ [0.3, 0.7]: boundaries at 5/16 … 11/16 → 8 slabs.
+        assert_eq!(out.len(), 8);
+        assert!(total_area(&out) >= quad_area);
+        // The diamond is symmetric, so either axis may win; the inner boundaries lie on
+        // level-4 cell lines of whichever it is.
+        for r in &out[1..] {
+            let (su, sv) = (r.u_min * 16.0, r.v_min * 16.0);
+            assert!(su == su.round() || sv == sv.round(), "{r:?}");
+        }
+    }
+
+    #[test]
+    fn cell_slabs_are_capped() {
+        let q = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(1.0, 0.01),
+            DVec2::new(1.0, 0.02),
+            DVec2::new(0.0, 0.01),
+        ];
+        let mut out = Vec::new();
+        cut(&q, FragmentMode::CellSlabs, 12, &mut out);
+        assert!(out.len() <= MAX_SLABS as usize && !out.is_empty());
+        assert!(total_area(&out) >= crate::footprint::polygon_area(&q).abs() * (1.0 - 1e-12));
+    }
+
+    #[test]
+    fn degenerate_and_nan_polygons_do_not_panic() {
+        let mut out = Vec::new();
+        let line = [DVec2::ZERO, DVec2::X, DVec2::X, DVec2::ZERO];
+        for m in [
+            FragmentMode::BoundingBox,
+            FragmentMode::Slabs(4),
+            FragmentMode::CellSlabs,
+        ] {
+            cut(&line, m, 5, &mut out);
+            assert!(total_area(&out) == 0.0);
+            cut(&[DVec2::splat(0.5); 4], m, 5, &mut out);
+            assert!(total_area(&out) == 0.0);
+            cut(&[DVec2::NAN; 4], m, 5, &mut out);
+            assert!(out.is_empty());
+        }
+    }
+
+    #[test]
+    fn exact_polygon_integral_of_a_constant_is_its_area() {
+        let tex = crate::texture::Texture::solid("grey", glam::Vec4::new(0.5, 0.5, 0.5, 1.0));
+        let p = Pyramid::build(&tex);
+        let q = diamond();
+        let (w, a) =
+            exact_polygon_integral(&p, &q, 0, WrapMode::Repeat, WrapMode::Repeat, 100).unwrap();
+        assert!((a - 0.08).abs() < 1e-12);
+        assert!((w.w - 0.08).abs() < 1e-12 && (w.x - 0.04).abs() < 1e-9);
+    }
+}

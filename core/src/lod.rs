@@ -1,0 +1,154 @@
+//! Choosing the final level k: how deep the quadtree walk goes for one footprint.
+//!
+//! The walk is an exact box integral of the level-k texture T_k, so k decides only how much
+//! detail *inside* the footprint survives (T_k is T_N box-blurred over 2^(N−k) texels): k = N
+//! is the exact box over the texels, coarser k costs fewer reads (they grow with the
+//! footprint's perimeter in level-k cells).
+//!
+//! **Auto**: k = ⌊N − log₂(w) + bias⌋ clamped to 0…N, where w is the footprint's minor width
+//! (area / longer axis) in level-N texels. With bias 0 the footprint is 1 to 2 level-k cells
+//! across its narrow side; each +1 of bias doubles that (and roughly doubles the reads). A
+//! second bound keeps the longer axis at most [`AUTO_MAX_MAJOR_CELLS`] level-k cells, so a
+//! needle-thin footprint at a grazing angle cannot cost thousands of reads; that bound wins
+//! only beyond an anisotropy of 2^(8 − bias).
+//!
+//! **Fixed**: the same k for every pixel (clamped to the texture's N).
+
+use crate::footprint::Footprint;
+
+/// The default bias of the automatic choice: 2^bias … 2^(bias+1) level-k cells across the
+/// footprint's narrow side. See docs/benchmarks.md ("Filters (issue 4)") for the error/cost
+/// curve it was chosen from.
+pub const DEFAULT_LOD_BIAS: f64 = 1.0;
+
+/// The automatic choice never lets the footprint's longer axis span more level-k cells.
+pub const AUTO_MAX_MAJOR_CELLS: f64 = 256.0;
+
+/// How k is chosen (`--k auto|N|bias:B`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum LodChoice {
+    /// From the footprint's minor width with this bias (`auto` is bias
+    /// [`DEFAULT_LOD_BIAS`], `bias:B` any other).
+    Auto {
+        /// Levels finer than the base choice (may be negative or fractional).
+        bias: f64,
+    },
+    /// This level for every footprint (`N`).
+    Fixed(u32),
+}
+
+impl Default for LodChoice {
+    fn default() -> Self {
+        LodChoice::Auto {
+            bias: DEFAULT_LOD_BIAS,
+        }
+    }
+}
+
+/// A `--k` value that is not `auto`, a level or `bias:B`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "k {0:?} is not auto, a level from 0 to 13, or bias:B with a finite number B from -16 to 16"
+)]
+pub struct LodChoiceError(pub String);
+
+impl LodChoice {
+    /// Parses `auto`, a level `N` (0 to [`crate::quadtree::MAX_LEVEL`]) or `bias:B`.
+    pub fn parse(text: &str) -> Result<Self, LodChoiceError> {
+        let err = || LodChoiceError(text.to_owned());
+        if text == "auto" {
+            return Ok(Self::default());
+        }
+        if let Some(b) = text.strip_prefix("bias:") {
+            let bias: f64 = b.parse().map_err(|_| err())?;
+            if !bias.is_finite() || bias.abs() > 16.0 {
+                return Err(err());
+            }
+            return Ok(Self::Auto { bias });
+        }
+        match text.parse::<u32>() {
+            Ok(k) if k <= crate::quadtree::MAX_LEVEL => Ok(Self::Fixed(k)),
+            _ => Err(err()),
+        }
+    }
+
+    /// The name as [`LodChoice::parse`] reads it.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Auto { bias } if *bias == DEFAULT_LOD_BIAS => "auto".to_owned(),
+            Self::Auto { bias } => format!("bias:{bias}"),
+            Self::Fixed(k) => k.to_string(),
+        }
+    }
+
+    /// The final level for `footprint` on a pyramid whose finest level is `finest`.
+    pub fn choose(&self, footprint: &Footprint, finest: u32) -> u32 {
+        match *self {
+            Self::Fixed(k) => k.min(finest),
+            Self::Auto { bias } => {
+                let (major, minor) = footprint.major_minor_in_cells(finest);
+                auto_level(major, minor, finest, bias)
+            }
+        }
+    }
+}
+
+/// The automatic level for a footprint of `major` × `minor` level-N texels (see the module
+/// docs). Zero or non-finite widths (point footprints) give N.
+pub fn auto_level(major: f64, minor: f64, finest: u32, bias: f64) -> u32 {
+    let n = finest as f64;
+    let by_minor = if minor > 0.0 && minor.is_finite() {
+        n - minor.log2() + bias
+    } else {
+        n
+    };
+    let by_major = if major > 0.0 && major.is_finite() {
+        n - (major / AUTO_MAX_MAJOR_CELLS).log2()
+    } else {
+        n
+    };
+    let k = by_minor.min(by_major).floor();
+    if k.is_nan() {
+        return finest;
+    }
+    k.clamp(0.0, n) as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+
+    #[test]
+    fn choices_parse_and_name_round_trip() {
+        for c in [
+            LodChoice::default(),
+            LodChoice::Fixed(7),
+            LodChoice::Auto { bias: -1.5 },
+        ] {
+            assert_eq!(LodChoice::parse(&c.name()), Ok(c));
+        }
+        for bad in ["", "14", "-1", "bias:", "bias:nan", "bias:100", "auto:1"] {
+            assert!(LodChoice::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn auto_puts_two_to_the_bias_cells_across_the_minor_width() {
+        // 8 × 8 texels on a 2^7 texture: bias 0 gives k = 7 − 3 = 4, one level-4 cell across.
+        let f = Footprint::parallelogram(DVec2::splat(0.5), DVec2::X / 16.0, DVec2::Y / 16.0);
+        assert_eq!(LodChoice::Auto { bias: 0.0 }.choose(&f, 7), 4);
+        assert_eq!(LodChoice::Auto { bias: 2.0 }.choose(&f, 7), 6);
+        assert_eq!(LodChoice::Auto { bias: 9.0 }.choose(&f, 7), 7);
+        assert_eq!(LodChoice::Auto { bias: -9.0 }.choose(&f, 7), 0);
+        assert_eq!(LodChoice::Fixed(12).choose(&f, 7), 7);
+        // A point footprint integrates the texels.
+        assert_eq!(
+            LodChoice::default().choose(&Footprint::point(DVec2::ZERO), 9),
+            9
+        );
+        // A needle 1 texel wide and 4096 long: the major bound takes over.
+        let needle = Footprint::parallelogram(DVec2::ZERO, DVec2::X, DVec2::Y / 4096.0);
+        assert_eq!(LodChoice::Auto { bias: 0.0 }.choose(&needle, 12), 8);
+    }
+}
