@@ -11,42 +11,27 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use footprint_core::NoTrace;
-use footprint_core::glam::Vec4;
 use footprint_core::integrate::{Rect, integrate, integrate_brute_force};
 use footprint_core::quadtree::Pyramid;
 use footprint_core::sat::Sat;
+use footprint_core::testing::{Lcg, random_opaque_texture};
 use footprint_core::texture::Texture;
 use footprint_core::wrap::WrapMode;
 
 const FRAGMENTS: usize = 32;
 
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn texture(side: u32) -> Texture {
-    let mut rng = Lcg(42);
-    let texels = (0..side * side)
-        .map(|_| Vec4::new(rng.next() as f32, rng.next() as f32, rng.next() as f32, 1.0))
-        .collect();
-    Texture::from_linear_premultiplied("random", side, side, texels).expect("valid size")
+    random_opaque_texture(side, side, 42)
 }
 
 /// Fragments `cells` level-k cells on a side, at random unaligned positions inside [0,1)².
 fn fragments(k: u32, cells: u32, seed: u64) -> Vec<Rect> {
-    let mut rng = Lcg(seed);
+    let mut rng = Lcg::new(seed);
     let side = cells as f64 / (1u64 << k) as f64;
     (0..FRAGMENTS)
         .map(|_| {
-            let u = rng.next() * (1.0 - side);
-            let v = rng.next() * (1.0 - side);
+            let u = rng.next_f64() * (1.0 - side);
+            let v = rng.next_f64() * (1.0 - side);
             // Slightly under a whole number of cells so the edges are never aligned.
             Rect::new(u, v, u + side * 0.999, v + side * 0.999)
         })

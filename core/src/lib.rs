@@ -11,6 +11,7 @@ pub mod quadtree;
 pub mod render;
 pub mod sat;
 pub mod scene;
+pub mod testing;
 pub mod texture;
 pub mod wrap;
 

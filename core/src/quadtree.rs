@@ -280,21 +280,8 @@ fn weights_1d(n_in: u32, n_out: u32) -> Vec<Vec<(u32, f64)>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::random_texture;
     use crate::texture::ColorSpace;
-
-    fn random_texture(w: u32, h: u32, seed: u64) -> Texture {
-        let mut state = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 40) as f32) / (1u64 << 24) as f32
-        };
-        let v: Vec<f32> = (0..w * h * 4).map(|_| next()).collect();
-        Texture::from_straight_rgba("random", w, h, &v, ColorSpace::Linear).unwrap()
-    }
 
     #[test]
     fn layout_offsets() {

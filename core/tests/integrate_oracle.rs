@@ -11,22 +11,11 @@ use footprint_core::integrate::{
 };
 use footprint_core::quadtree::Pyramid;
 use footprint_core::sat::Sat;
+use footprint_core::testing::random_texture;
 use footprint_core::texture::{ColorSpace, Texture};
 use footprint_core::wrap::WrapMode;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
-
-fn random_texture(w: u32, h: u32, seed: u64) -> Texture {
-    let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        ((state >> 40) as f32) / (1u64 << 24) as f32
-    };
-    let v: Vec<f32> = (0..w * h * 4).map(|_| next()).collect();
-    Texture::from_straight_rgba("random", w, h, &v, ColorSpace::Linear).unwrap()
-}
 
 fn rel_err(got: DVec4, want: DVec4) -> f64 {
     let scale = want.abs().max_element().max(1e-300);

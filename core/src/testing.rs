@@ -1,0 +1,60 @@
+//! Deterministic random inputs for tests and benchmarks (one generator for the whole
+//! workspace, so a seed means the same texture everywhere).
+
+use glam::Vec4;
+
+use crate::texture::{ColorSpace, Texture};
+
+/// A 64-bit linear congruential generator (Knuth's MMIX constants): tiny, fast and
+/// reproducible across platforms, which is all tests need.
+#[derive(Clone, Debug)]
+pub struct Lcg(u64);
+
+impl Lcg {
+    /// A generator started from `seed` (any value, zero included).
+    pub fn new(seed: u64) -> Self {
+        let mut g = Self(seed ^ 0x9E37_79B9_7F4A_7C15);
+        g.next_u64();
+        g
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        self.0
+    }
+
+    /// A uniform value in [0, 1) with 53 random bits.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A uniform value in [0, 1) with 24 random bits.
+    pub fn next_f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// A `w × h` texture of uniform random straight-alpha RGBA (linear), alpha included, so
+/// premultiplication is exercised too.
+pub fn random_texture(w: u32, h: u32, seed: u64) -> Texture {
+    let mut rng = Lcg::new(seed);
+    let values: Vec<f32> = (0..w as usize * h as usize * 4)
+        .map(|_| rng.next_f32())
+        .collect();
+    Texture::from_straight_rgba("random", w, h, &values, ColorSpace::Linear)
+        .expect("random texture sizes are valid")
+}
+
+/// A `w × h` opaque texture of uniform random linear RGB.
+pub fn random_opaque_texture(w: u32, h: u32, seed: u64) -> Texture {
+    let mut rng = Lcg::new(seed);
+    let texels = (0..w as usize * h as usize)
+        .map(|_| Vec4::new(rng.next_f32(), rng.next_f32(), rng.next_f32(), 1.0))
+        .collect();
+    Texture::from_linear_premultiplied("random", w, h, texels)
+        .expect("random texture sizes are valid")
+}
