@@ -14,6 +14,7 @@ pub mod quadtree;
 pub mod render;
 pub mod sat;
 pub mod scene;
+pub mod testing;
 pub mod texture;
 pub mod wrap;
 
