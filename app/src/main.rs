@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cmd_integrate;
+mod cmd_render;
 
 /// Exact texture filtering over pixel footprints with a full quadtree.
 #[derive(Parser, Debug)]
@@ -22,12 +23,16 @@ enum Command {
     /// Integrate a texture over one axis-aligned rectangle with the quadtree walk and print
     /// one JSON object (weighted_rgba, area, mean_rgba, cells_read, separation_level, case).
     Integrate(cmd_integrate::Args),
+    /// Trace a scene (built-in or glTF) to an sRGB PNG, progressively and on all cores;
+    /// optionally write timing stats as JSON.
+    Render(cmd_render::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Integrate(args) => cmd_integrate::run(&args),
+        Command::Render(args) => cmd_render::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -35,6 +35,9 @@ pub struct Hit {
     /// Barycentric weights of the triangle's second and third corner; the first has
     /// 1 − x − y.
     pub barycentric: Vec2,
+    /// Whether the ray sees the triangle's front (its corners counter-clockwise, glTF's
+    /// convention).
+    pub front_facing: bool,
 }
 
 /// A triangle prepared for intersection: one corner and two edges.
@@ -55,8 +58,9 @@ impl PreparedTriangle {
         }
     }
 
-    /// Möller–Trumbore: `Some((t, u, v))` for a hit with `t_min < t < t_max`, where u and v
-    /// are the weights of the second and third corner. Both faces are hit.
+    /// Möller–Trumbore: `Some((t, u, v, front_facing))` for a hit with `t_min < t < t_max`,
+    /// where u and v are the weights of the second and third corner. Both faces are hit; the
+    /// determinant's sign tells which (it is −d · (e1 × e2), positive for a front face).
     #[inline(always)]
     fn intersect(
         &self,
@@ -64,7 +68,7 @@ impl PreparedTriangle {
         direction: Vec3A,
         t_min: f32,
         t_max: f32,
-    ) -> Option<(f32, f32, f32)> {
+    ) -> Option<(f32, f32, f32, bool)> {
         let p = direction.cross(self.e2);
         let det = self.e1.dot(p);
         // A zero determinant is a ray parallel to the plane (or a degenerate triangle): there
@@ -84,7 +88,7 @@ impl PreparedTriangle {
             return None;
         }
         let t = self.e2.dot(q) * inv_det;
-        (t > t_min && t < t_max).then_some((t, u, v))
+        (t > t_min && t < t_max).then_some((t, u, v, det > 0.0))
     }
 }
 
@@ -200,14 +204,13 @@ impl Bvh {
         self.build_secs
     }
 
-    /// The closest hit of `ray`, skipping the holes of alpha-masked materials of `scene`
-    /// (which must be the scene the BVH was built from).
+    /// The closest hit of `ray` that `scene` (the scene the BVH was built from) lets through:
+    /// holes of alpha-masked materials and the back faces of single-sided materials are
+    /// skipped, as glTF renders them.
     #[inline]
     pub fn closest_hit(&self, scene: &Scene, ray: &Ray) -> Option<Hit> {
-        if scene.has_masked_materials() {
-            self.closest_hit_where(ray, |hit| {
-                !scene.is_masked_out(hit.triangle.mesh, hit.triangle.triangle, hit.barycentric)
-            })
+        if scene.needs_any_hit_test() {
+            self.closest_hit_where(ray, |hit| scene.is_visible(hit))
         } else {
             self.closest_hit_where(ray, |_| true)
         }
@@ -230,7 +233,8 @@ impl Bvh {
         let mut hit = RayHit::none();
         let o_ray = obvhs::ray::Ray::new(origin, direction, T_MIN, f32::INFINITY);
         bvh.ray_traverse(o_ray, &mut hit, |r, id| {
-            let Some((t, u, v)) = self.triangles[id].intersect(origin, direction, r.tmin, r.tmax)
+            let Some((t, u, v, front_facing)) =
+                self.triangles[id].intersect(origin, direction, r.tmin, r.tmax)
             else {
                 return f32::INFINITY;
             };
@@ -238,6 +242,7 @@ impl Bvh {
                 triangle: self.refs[id],
                 t,
                 barycentric: Vec2::new(u, v),
+                front_facing,
             };
             if accept(&candidate) {
                 best = Some(candidate);
@@ -264,11 +269,12 @@ impl Bvh {
         let mut best: Option<Hit> = None;
         for (i, tri) in self.triangles.iter().enumerate() {
             let t_max = best.map_or(f32::INFINITY, |b| b.t);
-            if let Some((t, u, v)) = tri.intersect(origin, direction, T_MIN, t_max) {
+            if let Some((t, u, v, front_facing)) = tri.intersect(origin, direction, T_MIN, t_max) {
                 let candidate = Hit {
                     triangle: self.refs[i],
                     t,
                     barycentric: Vec2::new(u, v),
+                    front_facing,
                 };
                 if accept(&candidate) {
                     best = Some(candidate);
@@ -287,7 +293,7 @@ mod tests {
 
     /// A scene of `n` random triangles in the cube [−1, 1]³, from a simple deterministic
     /// generator so the property test shrinks over the seed.
-    fn soup(seed: u64, n: usize) -> Scene {
+    fn soup(seed: u64, n: usize, double_sided: bool) -> Scene {
         let mut state = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
@@ -308,7 +314,10 @@ mod tests {
         }
         Scene {
             meshes: vec![mesh],
-            materials: vec![Default::default()],
+            materials: vec![crate::scene::Material {
+                double_sided,
+                ..Default::default()
+            }],
             ..Default::default()
         }
     }
@@ -330,16 +339,17 @@ mod tests {
         fn bvh_matches_brute_force_on_random_rays(
             seed in any::<u64>(),
             n in 1usize..300,
+            double_sided in any::<bool>(),
             rays in prop::collection::vec(
                 (prop::array::uniform3(-2.0f32..2.0), prop::array::uniform3(-1.0f32..1.0)), 64),
         ) {
-            let scene = soup(seed, n);
+            let scene = soup(seed, n, double_sided);
             let bvh = Bvh::build(&scene);
             prop_assert_eq!(bvh.triangle_count(), n);
             for (o, d) in rays {
                 let ray = Ray { origin: Vec3::from(o), direction: Vec3::from(d) };
                 let fast = bvh.closest_hit(&scene, &ray);
-                let slow = bvh.closest_hit_brute_force(&ray, |_| true);
+                let slow = bvh.closest_hit_brute_force(&ray, |h| scene.is_visible(h));
                 prop_assert!(same_hit(fast, slow), "ray {:?}: bvh {:?} brute {:?}", ray, fast, slow);
             }
             // A ray aimed straight at a triangle's centroid must hit something, so the test
@@ -347,7 +357,7 @@ mod tests {
             let [a, b, c] = scene.meshes[0].triangle_positions(0);
             let centroid = (a + b + c) / 3.0;
             let aimed = Ray { origin: centroid + Vec3::new(0.1, 0.2, 5.0), direction: centroid - (centroid + Vec3::new(0.1, 0.2, 5.0)) };
-            let aimed_fast = bvh.closest_hit(&scene, &aimed);
+            let aimed_fast = bvh.closest_hit_where(&aimed, |_| true);
             prop_assert!(aimed_fast.is_some());
             prop_assert!(same_hit(aimed_fast, bvh.closest_hit_brute_force(&aimed, |_| true)));
         }
@@ -363,9 +373,7 @@ mod tests {
             for j in 0..24 {
                 for i in 0..40 {
                     let ray = cam.ray_through(i as f32 * 4.0 + 0.3, j as f32 * 3.7 + 0.2, 160, 90);
-                    let accept = |h: &Hit| {
-                        !scene.is_masked_out(h.triangle.mesh, h.triangle.triangle, h.barycentric)
-                    };
+                    let accept = |h: &Hit| scene.is_visible(h);
                     let fast = bvh.closest_hit(&scene, &ray);
                     let slow = bvh.closest_hit_brute_force(&ray, accept);
                     assert!(same_hit(fast, slow), "{name} {ray:?}: {fast:?} vs {slow:?}");
@@ -425,6 +433,15 @@ mod tests {
             )
             .is_none()
         );
+        assert!(hit.front_facing);
+        // Seen from behind, the single-sided default material lets the ray through.
+        let behind = Ray {
+            origin: Vec3::new(0.5, 1.0, -3.0),
+            direction: Vec3::Z,
+        };
+        assert!(bvh.closest_hit(&scene, &behind).is_none());
+        let back = bvh.closest_hit_where(&behind, |_| true).unwrap();
+        assert!(!back.front_facing);
         let empty = Bvh::build(&Scene::default());
         assert!(empty.closest_hit(&Scene::default(), &ray).is_none());
     }

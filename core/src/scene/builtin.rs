@@ -365,8 +365,8 @@ fn room() -> Scene {
     );
     cuboid(
         b.mesh("dotted cube", pattern),
-        Vec3::new(-0.9, 0.95, -1.2),
-        Vec3::splat(0.25),
+        Vec3::new(-0.9, 1.02, -1.2),
+        Vec3::splat(0.32),
         0.6,
         Vec2::ONE,
     );

@@ -441,11 +441,23 @@ impl Scene {
         }
     }
 
-    /// Whether any material is alpha-masked (so the tracer needs the any-hit test).
-    pub fn has_masked_materials(&self) -> bool {
+    /// Whether any material is alpha-masked or single-sided, so the tracer must ask
+    /// [`Scene::is_visible`] about every candidate hit.
+    pub fn needs_any_hit_test(&self) -> bool {
         self.materials
             .iter()
-            .any(|m| matches!(m.alpha_mode, AlphaMode::Mask { .. }))
+            .any(|m| matches!(m.alpha_mode, AlphaMode::Mask { .. }) || !m.double_sided)
+    }
+
+    /// Whether a candidate hit is seen: not the back of a single-sided material and not a
+    /// hole of an alpha-masked one.
+    #[inline]
+    pub fn is_visible(&self, hit: &crate::bvh::Hit) -> bool {
+        let material = self.material_of(hit.triangle.mesh);
+        if !hit.front_facing && !material.double_sided {
+            return false;
+        }
+        !self.is_masked_out(hit.triangle.mesh, hit.triangle.triangle, hit.barycentric)
     }
 }
 

@@ -88,7 +88,13 @@ fn mix(a: Srgba, b: Srgba, t: f32) -> Srgba {
 pub(super) fn checkerboard(size_px: u32, checks: u32, a: Srgba, b: Srgba) -> Texture {
     let mut c = Canvas::new(size_px, size_px, a);
     let cell = (size_px / checks).max(1);
-    c.paint(|x, y| if (x / cell + y / cell).is_multiple_of(2) { a } else { b });
+    c.paint(|x, y| {
+        if (x / cell + y / cell).is_multiple_of(2) {
+            a
+        } else {
+            b
+        }
+    });
     c.into_texture(&format!("procedural checkerboard {checks}x{checks}"))
 }
 
@@ -149,7 +155,11 @@ pub(super) fn wallpaper(size_px: u32) -> Texture {
         let b = x % band;
         let base: Srgba = [0.55, 0.66, 0.62, 1.0];
         let light: Srgba = [0.82, 0.86, 0.8, 1.0];
-        let mut col = if (x / band).is_multiple_of(2) { base } else { light };
+        let mut col = if (x / band).is_multiple_of(2) {
+            base
+        } else {
+            light
+        };
         if b == band / 2 || b == band / 2 + 2 {
             col = [0.72, 0.58, 0.3, 1.0];
         }

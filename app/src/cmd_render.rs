@@ -1,0 +1,348 @@
+//! `footprint render`: trace a scene to an sRGB PNG, with optional JSON stats.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use footprint_core::bvh::Bvh;
+use footprint_core::render::{FilterKind, RenderSettings, Renderer, Shading};
+use footprint_core::scene::Scene;
+
+/// Image size `WIDTHxHEIGHT` in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Size {
+    width_px: u32,
+    height_px: u32,
+}
+
+/// The largest accepted side, so a typo cannot ask for a terabyte framebuffer.
+const MAX_SIDE_PX: u32 = 16384;
+
+fn parse_size(s: &str) -> Result<Size, String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("size {s:?} is not WIDTHxHEIGHT (e.g. 1280x720)"))?;
+    let side = |v: &str| -> Result<u32, String> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("size {s:?}: {v:?} is not a whole number"))?;
+        if n == 0 || n > MAX_SIDE_PX {
+            return Err(format!(
+                "size {s:?}: each side must be 1 to {MAX_SIDE_PX} pixels"
+            ));
+        }
+        Ok(n)
+    };
+    Ok(Size {
+        width_px: side(w)?,
+        height_px: side(h)?,
+    })
+}
+
+/// The `--filter` parser: the names come from [`FilterKind::ALL`], so a filter added there
+/// appears in `--help` and is accepted without touching this file.
+pub fn filter_parser() -> impl clap::builder::TypedValueParser<Value = FilterKind> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(FilterKind::ALL.iter().map(|k| k.name())).map(|name| {
+        // PossibleValuesParser has already rejected every name FilterKind does not know.
+        FilterKind::from_name(&name).unwrap_or(FilterKind::Bilinear)
+    })
+}
+
+fn parse_passes(s: &str) -> Result<u32, String> {
+    match s.parse::<u32>() {
+        Ok(n) if (1..=4096).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "passes {s:?} must be a whole number from 1 to 4096"
+        )),
+    }
+}
+
+/// Arguments of `footprint render`.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "\
+The image is rendered progressively: coarse passes at 1/8, 1/4 and 1/2 resolution, then the
+full-resolution pass through pixel centres, then (with --passes N > 1) N-1 jittered passes
+averaged for geometric anti-aliasing. Shading is unlit base colour. The PNG is sRGB with
+straight alpha, written atomically (temporary file, then rename).
+
+Exit status: 0 on success, 2 on an unknown scene, a broken file or a bad argument.")]
+pub struct Args {
+    /// The scene: builtin:checker (default), builtin:sweep, builtin:room, or a .gltf/.glb file.
+    #[arg(default_value = "builtin:checker")]
+    scene: String,
+    /// Texture filter.
+    #[arg(long, default_value = "bilinear", value_parser = filter_parser())]
+    filter: FilterKind,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    size: Size,
+    /// Which of the scene's cameras to use (0 = the first; a scene without cameras is framed
+    /// from its bounds with camera 0).
+    #[arg(long, default_value_t = 0)]
+    camera: usize,
+    /// Full-resolution samples per pixel: 1 = pixel centres only; more adds jittered passes.
+    #[arg(long, default_value = "1", value_parser = parse_passes)]
+    passes: u32,
+    /// Output PNG file.
+    #[arg(short = 'o', long = "output", default_value = "render.png")]
+    output: PathBuf,
+    /// Also write timing and size statistics as JSON to this file.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Overwrite the output (and stats) files if they exist.
+    #[arg(long)]
+    force: bool,
+    /// Lambert shading with the scene's directional light instead of unlit base colour.
+    #[arg(long)]
+    lambert: bool,
+    /// Seed of the jitter sequence (same seed, same image).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// The stats file's content.
+#[derive(serde::Serialize)]
+struct Stats {
+    scene: String,
+    filter: &'static str,
+    width_px: u32,
+    height_px: u32,
+    camera: usize,
+    triangles: usize,
+    meshes: usize,
+    textures: usize,
+    threads: usize,
+    scene_load_secs: f64,
+    bvh_build_secs: f64,
+    render_secs: f64,
+    rays: u64,
+    rays_per_sec: f64,
+    passes: Vec<PassLine>,
+}
+
+#[derive(serde::Serialize)]
+struct PassLine {
+    block_px: u32,
+    sample_index: u32,
+    elapsed_secs: f64,
+    rays: u64,
+    rays_per_sec: f64,
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    // Refuse early, before minutes of rendering, when the result could not be written.
+    for path in std::iter::once(&args.output).chain(args.stats.as_ref()) {
+        if !args.force && path.exists() {
+            bail!(
+                "{} already exists (use --force to overwrite it)",
+                path.display()
+            );
+        }
+    }
+    let load_start = Instant::now();
+    let scene = Scene::load(&args.scene).with_context(|| format!("scene {}", args.scene))?;
+    let scene_load_secs = load_start.elapsed().as_secs_f64();
+    let scene = Arc::new(scene);
+    let bvh = Arc::new(Bvh::build(&scene));
+
+    let Size {
+        width_px,
+        height_px,
+    } = args.size;
+    let aspect = width_px as f32 / height_px as f32;
+    let Some(camera) = scene.camera(args.camera, aspect) else {
+        bail!(
+            "scene {} has no camera {} (it has {}; cameras are numbered from 0)",
+            args.scene,
+            args.camera,
+            scene.cameras.len().max(1)
+        );
+    };
+    let mut settings = RenderSettings::new(width_px, height_px, camera);
+    settings.samples_per_pixel = args.passes;
+    settings.seed = args.seed;
+    settings.shading = if args.lambert {
+        Shading::Lambert
+    } else {
+        Shading::Unlit
+    };
+
+    let renderer = Renderer::new(Arc::clone(&scene), Arc::clone(&bvh));
+    renderer.start(settings, args.filter.build());
+    let report = wait_with_progress(&renderer);
+    if !report.finished {
+        bail!("rendering {} was cancelled", args.scene);
+    }
+    let image = renderer.with_framebuffer(|fb| fb.to_srgb8());
+    write_atomically(&args.output, args.force, |file| {
+        image::DynamicImage::ImageRgba8(image)
+            .write_to(file, image::ImageFormat::Png)
+            .map_err(anyhow::Error::from)
+    })?;
+
+    let rays = report.rays();
+    let stats = Stats {
+        scene: args.scene.clone(),
+        filter: args.filter.name(),
+        width_px,
+        height_px,
+        camera: args.camera,
+        triangles: bvh.triangle_count(),
+        meshes: scene.meshes.len(),
+        textures: scene.textures.len(),
+        threads: rayon::current_num_threads(),
+        scene_load_secs,
+        bvh_build_secs: bvh.build_secs(),
+        render_secs: report.elapsed_secs,
+        rays,
+        rays_per_sec: rays as f64 / report.elapsed_secs.max(1e-9),
+        passes: report
+            .passes
+            .iter()
+            .map(|p| PassLine {
+                block_px: p.pass.block_px,
+                sample_index: p.pass.sample_index,
+                elapsed_secs: p.elapsed_secs,
+                rays: p.rays,
+                rays_per_sec: p.rays as f64 / p.elapsed_secs.max(1e-9),
+            })
+            .collect(),
+    };
+    if let Some(path) = &args.stats {
+        let json = serde_json::to_vec_pretty(&stats)?;
+        write_atomically(path, args.force, |file| {
+            file.write_all(&json)?;
+            file.write_all(b"\n")?;
+            Ok(())
+        })?;
+    }
+    eprintln!(
+        "footprint: wrote {} ({width_px}x{height_px}, {} triangles, {:.3} s, {:.2} M rays/s)",
+        args.output.display(),
+        stats.triangles,
+        report.elapsed_secs,
+        stats.rays_per_sec / 1e6
+    );
+    Ok(())
+}
+
+/// Polls the renderer until the job ends, drawing a progress line on stderr once the render
+/// has taken longer than half a second (short renders stay silent). On a terminal the line is
+/// redrawn in place; otherwise one line per pass is printed.
+fn wait_with_progress(renderer: &Renderer) -> footprint_core::render::JobReport {
+    let start = Instant::now();
+    let tty = std::io::stderr().is_terminal();
+    let mut last_pass = usize::MAX;
+    let mut shown = false;
+    loop {
+        let p = renderer.progress();
+        if p.finished || p.cancelled {
+            break;
+        }
+        if start.elapsed() > Duration::from_millis(500) {
+            let width = 30;
+            let filled = (p.fraction_done * width as f32) as usize;
+            let line = format!(
+                "render: pass {}/{} (block {} px) [{}{}] {:3.0}%",
+                p.pass_index + 1,
+                p.pass_count,
+                p.block_px,
+                "#".repeat(filled.min(width)),
+                " ".repeat(width - filled.min(width)),
+                p.fraction_done * 100.0
+            );
+            if tty {
+                eprint!("\r{line}");
+                shown = true;
+            } else if p.pass_index != last_pass {
+                eprintln!("{line}");
+            }
+            last_pass = p.pass_index;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    if shown {
+        eprintln!();
+    }
+    renderer.wait()
+}
+
+/// Writes `path` through a temporary file in the same folder and a rename, so a reader never
+/// sees a half-written file. Without `force`, an existing file is never replaced.
+fn write_atomically(
+    path: &Path,
+    force: bool,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let folder = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .with_context(|| format!("output {} has no file name", path.display()))?;
+    let tmp = folder.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| -> anyhow::Result<()> {
+        let file = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", tmp.display()))?;
+        let mut w = std::io::BufWriter::new(file);
+        write(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        if force {
+            std::fs::rename(&tmp, path)?;
+        } else {
+            // A hard link fails if the target exists, so a file created meanwhile by someone
+            // else is not replaced; the temporary name is removed below either way.
+            std::fs::hard_link(&tmp, path).or_else(|e| {
+                if e.kind() == std::io::ErrorKind::AlreadyExists {
+                    Err(anyhow::anyhow!(
+                        "{} already exists (use --force to overwrite it)",
+                        path.display()
+                    ))
+                } else {
+                    // File systems without hard links: fall back to checking, then renaming.
+                    if path.exists() {
+                        bail!(
+                            "{} already exists (use --force to overwrite it)",
+                            path.display()
+                        );
+                    }
+                    std::fs::rename(&tmp, path).map_err(anyhow::Error::from)
+                }
+            })?;
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_file(&tmp);
+    result.with_context(|| format!("cannot write {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_and_bad_ones_name_the_problem() {
+        assert_eq!(
+            parse_size("160x90"),
+            Ok(Size {
+                width_px: 160,
+                height_px: 90
+            })
+        );
+        assert!(parse_size("160").unwrap_err().contains("WIDTHxHEIGHT"));
+        assert!(parse_size("0x90").unwrap_err().contains("1 to"));
+        assert!(parse_size("ax90").unwrap_err().contains("\"a\""));
+        assert!(parse_passes("0").is_err());
+    }
+}
