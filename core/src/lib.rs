@@ -6,6 +6,7 @@
 
 pub mod bvh;
 pub mod camera;
+pub mod filter;
 pub mod footprint;
 pub mod fragments;
 pub mod integrate;

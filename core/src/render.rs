@@ -166,6 +166,9 @@ impl Framebuffer {
 pub struct SampleRequest<'a> {
     /// The scene being rendered.
     pub scene: &'a Scene,
+    /// Its BVH, for filters that trace rays of their own (the `reference` filter's
+    /// sub-pixel samples).
+    pub bvh: &'a Bvh,
     /// The camera the rays come from.
     pub camera: &'a Camera,
     /// The hit being shaded.
@@ -251,17 +254,41 @@ pub enum FilterKind {
     Bilinear,
     /// The single nearest texel on level 0.
     Nearest,
+    /// The paper's exact box integral over the pixel footprint's fragments
+    /// ([`crate::filter`]).
+    Quadtree,
+    /// GPU-style trilinear mipmapping, level of detail from the footprint's longer axis.
+    Trilinear,
+    /// pbrt-v4's elliptical weighted average over two levels, maximum anisotropy 8.
+    Ewa,
+    /// A summed-area table over the same fragments as `quadtree` (exactness cross-check).
+    Sat,
+    /// n × n stratified sub-pixel rays, each bilinear on level 0: the ground truth.
+    Reference,
 }
 
 impl FilterKind {
     /// Every filter, in menu order.
-    pub const ALL: &'static [FilterKind] = &[FilterKind::Bilinear, FilterKind::Nearest];
+    pub const ALL: &'static [FilterKind] = &[
+        FilterKind::Bilinear,
+        FilterKind::Nearest,
+        FilterKind::Quadtree,
+        FilterKind::Trilinear,
+        FilterKind::Ewa,
+        FilterKind::Sat,
+        FilterKind::Reference,
+    ];
 
     /// The name used on the command line and in stats.
     pub fn name(self) -> &'static str {
         match self {
             FilterKind::Bilinear => "bilinear",
             FilterKind::Nearest => "nearest",
+            FilterKind::Quadtree => "quadtree",
+            FilterKind::Trilinear => "trilinear",
+            FilterKind::Ewa => "ewa",
+            FilterKind::Sat => "sat",
+            FilterKind::Reference => "reference",
         }
     }
 
@@ -270,11 +297,25 @@ impl FilterKind {
         Self::ALL.iter().copied().find(|k| k.name() == name)
     }
 
-    /// The filter implementation.
+    /// The filter implementation with the default [`crate::filter::FilterOptions`].
     pub fn build(self) -> Arc<dyn TextureFilter> {
+        self.build_with(&crate::filter::FilterOptions::default())
+    }
+
+    /// The filter implementation; the footprint filters take `options` (k, fragments,
+    /// reference samples), the point filters ignore them.
+    pub fn build_with(self, options: &crate::filter::FilterOptions) -> Arc<dyn TextureFilter> {
+        use crate::filter::{FootprintFilter, Method};
+        let footprint =
+            |m| -> Arc<dyn TextureFilter> { Arc::new(FootprintFilter::new(m, *options)) };
         match self {
             FilterKind::Bilinear => Arc::new(PointFilter::Bilinear),
             FilterKind::Nearest => Arc::new(PointFilter::Nearest),
+            FilterKind::Quadtree => footprint(Method::Quadtree),
+            FilterKind::Trilinear => footprint(Method::Trilinear),
+            FilterKind::Ewa => footprint(Method::Ewa),
+            FilterKind::Sat => footprint(Method::Sat),
+            FilterKind::Reference => footprint(Method::Reference),
         }
     }
 }
@@ -524,6 +565,7 @@ fn shade_ray(
             ));
             let request = SampleRequest {
                 scene,
+                bvh,
                 camera: &settings.camera,
                 hit: &hit,
                 ray,

@@ -1,0 +1,713 @@
+//! The footprint filters: every one takes the same [`Footprint`] (the pixel's quad in uv).
+//!
+//! - `quadtree` (this project's method): the quad is cut into fragments
+//!   ([`crate::fragments`]), each fragment's weighted colour is the paper's exact walk over
+//!   the level-k texture ([`crate::integrate`]), k chosen per pixel ([`crate::lod`]); the
+//!   colour is Σ weighted / Σ area.
+//! - `sat`: the same fragments and k, integrated with a summed-area table of level k: an
+//!   independent exactness cross-check (and the classic constant-time baseline).
+//! - `trilinear`: GPU-style: level of detail from the footprint's longer axis, bilinear on
+//!   the two nearest pyramid levels, blended.
+//! - `ewa`: pbrt-v4's elliptical weighted average: a Gaussian over the ellipse of the two
+//!   footprint axes (the shorter grown to at most [`EWA_MAX_ANISOTROPY`]), on the two levels
+//!   around the shorter axis's level, blended.
+//! - `reference`: n × n stratified samples over the pixel, each bilinear on the full-resolution
+//!   texture. In the renderer every sample is its own ray (so the ground truth knows nothing
+//!   of footprints); for a bare footprint (batch lookups) the samples are spread over the quad
+//!   with area weights.
+//!
+//! A footprint of zero area (a point, e.g. from a degenerate triangle) is a point lookup in
+//! every filter: the footprint methods take the level-N texel that holds it (the limit of the
+//! box integral as the box shrinks), trilinear and EWA do bilinear on level N.
+//!
+//! Pyramids (and summed-area tables) are built once per texture and shared by all threads,
+//! see [`PyramidCache`].
+
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock, RwLock};
+
+use glam::{DVec2, DVec4, Vec2, Vec4};
+
+use crate::footprint::{Footprint, clamp_anisotropy};
+use crate::fragments::{FragmentMode, cut};
+use crate::integrate::{Integral, NoTrace, Rect, Trace, integrate};
+use crate::lod::LodChoice;
+use crate::quadtree::Pyramid;
+use crate::render::{FilterSample, FilterStats, SampleRequest, TextureFilter};
+use crate::sat::Sat;
+use crate::texture::Texture;
+use crate::wrap::WrapMode;
+
+/// pbrt-v4's default maximum anisotropy for EWA.
+pub const EWA_MAX_ANISOTROPY: f64 = 8.0;
+
+/// The default number of reference samples per pixel axis (16 × 16 = 256 rays per pixel).
+pub const DEFAULT_REFERENCE_SAMPLES_PER_AXIS: u32 = 16;
+
+/// Summed-area tables are built for levels up to this (a level-12 table of f64 RGBA takes
+/// 512 MiB); deeper requests use this level.
+pub const SAT_MAX_LEVEL: u32 = 12;
+
+/// The footprint filters (the point filters `nearest` and `bilinear` live in
+/// [`crate::render::PointFilter`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The paper's walk over fragments of the footprint.
+    Quadtree,
+    /// Summed-area table over the same fragments.
+    Sat,
+    /// GPU-style trilinear mipmapping.
+    Trilinear,
+    /// pbrt-v4's EWA.
+    Ewa,
+    /// Stratified supersampling with bilinear lookups on the full-resolution texture.
+    Reference,
+}
+
+impl Method {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Quadtree => "quadtree",
+            Method::Sat => "sat",
+            Method::Trilinear => "trilinear",
+            Method::Ewa => "ewa",
+            Method::Reference => "reference",
+        }
+    }
+}
+
+/// Options shared by the footprint filters (`--k`, `--fragments`, reference samples).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FilterOptions {
+    /// How the final level k is chosen (`quadtree`, `sat`).
+    pub lod: LodChoice,
+    /// How the footprint is cut into fragments (`quadtree`, `sat`).
+    pub fragments: FragmentMode,
+    /// Reference samples per pixel axis (`reference`), at least 1.
+    pub reference_samples_per_axis: u32,
+}
+
+impl Default for FilterOptions {
+    fn default() -> Self {
+        Self {
+            lod: LodChoice::default(),
+            fragments: FragmentMode::default(),
+            reference_samples_per_axis: DEFAULT_REFERENCE_SAMPLES_PER_AXIS,
+        }
+    }
+}
+
+/// A texture with its pyramid and (lazily) its summed-area tables.
+#[derive(Debug)]
+pub struct PreparedTexture {
+    texture: Arc<Texture>,
+    pyramid: Pyramid,
+    sats: Vec<OnceLock<Sat>>,
+}
+
+impl PreparedTexture {
+    /// Builds the pyramid of `texture` (the tables come on first use).
+    pub fn new(texture: Arc<Texture>) -> Self {
+        let pyramid = Pyramid::build(&texture);
+        let sats = (0..=pyramid.finest_level().min(SAT_MAX_LEVEL))
+            .map(|_| OnceLock::new())
+            .collect();
+        Self {
+            texture,
+            pyramid,
+            sats,
+        }
+    }
+
+    /// The full-resolution texture.
+    pub fn texture(&self) -> &Texture {
+        &self.texture
+    }
+
+    /// Its full quadtree.
+    pub fn pyramid(&self) -> &Pyramid {
+        &self.pyramid
+    }
+
+    /// The summed-area table of `level` (clamped to [`SAT_MAX_LEVEL`]), built on first use.
+    pub fn sat(&self, level: u32) -> &Sat {
+        let level = level.min(self.sats.len() as u32 - 1);
+        self.sats[level as usize].get_or_init(|| Sat::new(&self.pyramid, level))
+    }
+}
+
+type CacheEntry = (Arc<Texture>, Arc<OnceLock<Arc<PreparedTexture>>>);
+
+/// Pyramids per texture, each built once (by the first thread that needs it, the others
+/// wait for it) and shared. Keyed by the texture's `Arc` (the cache holds a clone, so the
+/// address cannot be reused by another texture while the entry lives).
+#[derive(Debug)]
+pub struct PyramidCache {
+    id: u64,
+    entries: RwLock<Vec<CacheEntry>>,
+}
+
+impl Default for PyramidCache {
+    fn default() -> Self {
+        static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+        Self {
+            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
+            entries: RwLock::new(Vec::new()),
+        }
+    }
+}
+
+thread_local! {
+    /// The last few prepared textures this thread used, per cache: the hot path then takes
+    /// no lock and touches no shared counter.
+    static RECENT: RefCell<Vec<(u64, Arc<PreparedTexture>)>> = const { RefCell::new(Vec::new()) };
+    /// A reusable fragment buffer.
+    static FRAGMENTS: RefCell<Vec<Rect>> = const { RefCell::new(Vec::new()) };
+}
+
+const RECENT_CAPACITY: usize = 8;
+
+impl PyramidCache {
+    /// The prepared texture for `texture`, building it on first use.
+    pub fn get(&self, texture: &Arc<Texture>) -> Arc<PreparedTexture> {
+        let hit = RECENT.with_borrow(|recent| {
+            recent
+                .iter()
+                .find(|(id, p)| *id == self.id && Arc::ptr_eq(&p.texture, texture))
+                .map(|(_, p)| Arc::clone(p))
+        });
+        if let Some(p) = hit {
+            return p;
+        }
+        let slot = self.slot(texture);
+        let prepared =
+            Arc::clone(slot.get_or_init(|| Arc::new(PreparedTexture::new(Arc::clone(texture)))));
+        RECENT.with_borrow_mut(|recent| {
+            if recent.len() >= RECENT_CAPACITY {
+                recent.remove(0);
+            }
+            recent.push((self.id, Arc::clone(&prepared)));
+        });
+        prepared
+    }
+
+    fn slot(&self, texture: &Arc<Texture>) -> Arc<OnceLock<Arc<PreparedTexture>>> {
+        let find = |entries: &Vec<CacheEntry>| {
+            entries
+                .iter()
+                .find(|(t, _)| Arc::ptr_eq(t, texture))
+                .map(|(_, s)| Arc::clone(s))
+        };
+        if let Some(s) = find(&self.entries.read().unwrap_or_else(|e| e.into_inner())) {
+            return s;
+        }
+        let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
+        if let Some(s) = find(&entries) {
+            return s;
+        }
+        let s = Arc::new(OnceLock::new());
+        entries.push((Arc::clone(texture), Arc::clone(&s)));
+        s
+    }
+}
+
+/// One fragment's contribution, for the inspector.
+#[derive(Clone, Debug)]
+pub struct FragmentDetail {
+    /// The fragment.
+    pub rect: Rect,
+    /// Its integral on level k.
+    pub integral: Integral,
+    /// What the walk read.
+    pub trace: Trace,
+}
+
+/// A footprint filter with its options and its pyramid cache.
+#[derive(Debug)]
+pub struct FootprintFilter {
+    method: Method,
+    options: FilterOptions,
+    cache: PyramidCache,
+}
+
+impl FootprintFilter {
+    /// A filter of `method` with `options`.
+    pub fn new(method: Method, options: FilterOptions) -> Self {
+        Self {
+            method,
+            options,
+            cache: PyramidCache::default(),
+        }
+    }
+
+    /// The method.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// The options.
+    pub fn options(&self) -> &FilterOptions {
+        &self.options
+    }
+
+    /// The pyramid cache (shared by every call of this filter).
+    pub fn cache(&self) -> &PyramidCache {
+        &self.cache
+    }
+
+    /// Filters `prepared` over `footprint`. For [`Method::Reference`] this is the
+    /// footprint form (area-weighted stratified samples over the quad); the renderer's
+    /// reference traces rays instead (see [`TextureFilter::sample`]).
+    pub fn filter_footprint(
+        &self,
+        prepared: &PreparedTexture,
+        footprint: &Footprint,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+    ) -> FilterSample {
+        let footprint = if footprint.uv.iter().all(|p| p.is_finite()) {
+            *footprint
+        } else {
+            Footprint::point(if footprint.centre_uv.is_finite() {
+                footprint.centre_uv
+            } else {
+                DVec2::ZERO
+            })
+        };
+        match self.method {
+            Method::Quadtree | Method::Sat => FRAGMENTS.with_borrow_mut(|buf| {
+                self.fragments_filter(prepared, &footprint, wrap_u, wrap_v, buf)
+            }),
+            Method::Trilinear => trilinear(prepared.pyramid(), &footprint, wrap_u, wrap_v),
+            Method::Ewa => ewa(prepared.pyramid(), &footprint, wrap_u, wrap_v),
+            Method::Reference => reference_over_quad(
+                prepared.texture(),
+                &footprint,
+                self.options.reference_samples_per_axis,
+                wrap_u,
+                wrap_v,
+            ),
+        }
+    }
+
+    fn fragments_filter(
+        &self,
+        prepared: &PreparedTexture,
+        footprint: &Footprint,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+        buf: &mut Vec<Rect>,
+    ) -> FilterSample {
+        let pyramid = prepared.pyramid();
+        let finest = pyramid.finest_level();
+        if footprint.area_uv() <= 0.0 {
+            return point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v);
+        }
+        let mut k = self.options.lod.choose(footprint, finest);
+        if self.method == Method::Sat {
+            k = k.min(SAT_MAX_LEVEL);
+        }
+        cut(&footprint.uv, self.options.fragments, k, buf);
+        let mut weighted = DVec4::ZERO;
+        let mut area = 0.0;
+        let mut cells = 0u64;
+        for r in buf.iter() {
+            let result = match self.method {
+                Method::Sat => prepared.sat(k).integrate(*r, wrap_u, wrap_v),
+                _ => integrate(pyramid, *r, k, wrap_u, wrap_v, &mut NoTrace),
+            };
+            // Fragments of a finite quad are finite and ordered, so the walk cannot fail;
+            // a fragment it refused would only lose its share of the area.
+            if let Ok(i) = result {
+                weighted += i.weighted;
+                area += i.area;
+                cells += i.cells_read;
+            }
+        }
+        if !positive(area) || !weighted.is_finite() {
+            return point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v);
+        }
+        FilterSample {
+            color: (weighted / area).as_vec4(),
+            stats: FilterStats {
+                k: k as f32,
+                fragments: buf.len() as u32,
+                cells_read: cells.min(u32::MAX as u64) as u32,
+            },
+        }
+    }
+
+    /// The quadtree filter with the walk's trace per fragment, for the inspector; the colour
+    /// equals [`FootprintFilter::filter_footprint`]'s for [`Method::Quadtree`].
+    pub fn quadtree_details(
+        &self,
+        prepared: &PreparedTexture,
+        footprint: &Footprint,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+    ) -> (u32, Vec<FragmentDetail>) {
+        let pyramid = prepared.pyramid();
+        let k = self.options.lod.choose(footprint, pyramid.finest_level());
+        let mut rects = Vec::new();
+        if footprint.area_uv() > 0.0 {
+            cut(&footprint.uv, self.options.fragments, k, &mut rects);
+        }
+        let details = rects
+            .into_iter()
+            .filter_map(|rect| {
+                let mut trace = Trace::default();
+                let integral = integrate(pyramid, rect, k, wrap_u, wrap_v, &mut trace).ok()?;
+                Some(FragmentDetail {
+                    rect,
+                    integral,
+                    trace,
+                })
+            })
+            .collect();
+        (k, details)
+    }
+}
+
+/// `x > 0`, false for NaN.
+fn positive(x: f64) -> bool {
+    x > 0.0
+}
+
+/// The level-N cell holding `uv`: the box integral's limit for a vanishing footprint.
+fn point_cell(pyramid: &Pyramid, uv: DVec2, wrap_u: WrapMode, wrap_v: WrapMode) -> FilterSample {
+    let n = pyramid.finest_level();
+    let side = 1u32 << n;
+    let col = wrap_u.wrap_index((uv.x * side as f64).floor(), side);
+    let row = wrap_v.wrap_index((uv.y * side as f64).floor(), side);
+    FilterSample {
+        color: pyramid.cell(n, row, col),
+        stats: FilterStats {
+            k: n as f32,
+            fragments: 0,
+            cells_read: 1,
+        },
+    }
+}
+
+/// Bilinear interpolation on one pyramid level (cell centres at (i + 0.5)/2^level).
+pub fn bilinear_on_level(
+    pyramid: &Pyramid,
+    level: u32,
+    uv: DVec2,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> Vec4 {
+    let side = 1u32 << level;
+    if !uv.is_finite() {
+        return pyramid.cell(level, 0, 0);
+    }
+    let x = uv.x * side as f64 - 0.5;
+    let y = uv.y * side as f64 - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+    let xa = wrap_u.wrap_index(x0, side);
+    let xb = wrap_u.wrap_index(x0 + 1.0, side);
+    let ya = wrap_v.wrap_index(y0, side);
+    let yb = wrap_v.wrap_index(y0 + 1.0, side);
+    let c = |r, col| pyramid.cell(level, r, col);
+    let top = c(ya, xa).lerp(c(ya, xb), fx);
+    let bottom = c(yb, xa).lerp(c(yb, xb), fx);
+    top.lerp(bottom, fy)
+}
+
+fn trilinear(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> FilterSample {
+    let n = pyramid.finest_level();
+    let (a, b) = f.axes_uv();
+    // GPU rule: ρ = the longer axis in level-N texels, λ = log₂ ρ levels above N.
+    let rho = a.length().max(b.length()) * (1u64 << n) as f64;
+    let lambda = if rho > 0.0 { rho.log2() } else { 0.0 };
+    let (color, k, cells) = if !positive(lambda) {
+        (
+            bilinear_on_level(pyramid, n, f.centre_uv, wrap_u, wrap_v),
+            n as f32,
+            4,
+        )
+    } else if lambda >= n as f64 {
+        (pyramid.mean(), 0.0, 1)
+    } else {
+        let fine = n - lambda.floor() as u32;
+        let t = (lambda - lambda.floor()) as f32;
+        let c0 = bilinear_on_level(pyramid, fine, f.centre_uv, wrap_u, wrap_v);
+        let c1 = bilinear_on_level(pyramid, fine - 1, f.centre_uv, wrap_u, wrap_v);
+        (c0.lerp(c1, t), (n as f64 - lambda) as f32, 8)
+    };
+    FilterSample {
+        color,
+        stats: FilterStats {
+            k,
+            fragments: 0,
+            cells_read: cells,
+        },
+    }
+}
+
+fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> FilterSample {
+    let n = pyramid.finest_level();
+    let (mut d0, mut d1) = f.axes_uv();
+    if d0.length_squared() < d1.length_squared() {
+        std::mem::swap(&mut d0, &mut d1);
+    }
+    if d1.length() > 0.0 {
+        clamp_anisotropy(&mut d0, &mut d1, EWA_MAX_ANISOTROPY);
+    }
+    let shorter = d1.length();
+    if !positive(shorter) {
+        return FilterSample {
+            color: bilinear_on_level(pyramid, n, f.centre_uv, wrap_u, wrap_v),
+            stats: FilterStats {
+                k: n as f32,
+                fragments: 0,
+                cells_read: 4,
+            },
+        };
+    }
+    // pbrt counts levels from the finest (0) up; ours count from the coarsest.
+    let lod = (n as f64 + shorter.log2()).max(0.0);
+    let ilod = lod.floor();
+    let t = (lod - ilod) as f32;
+    let mut cells = 0u32;
+    let mut at = |pbrt_level: f64| -> Vec4 {
+        if pbrt_level >= n as f64 {
+            cells += 1;
+            return pyramid.mean();
+        }
+        let level = n - pbrt_level as u32;
+        ewa_on_level(
+            pyramid,
+            level,
+            f.centre_uv,
+            d0,
+            d1,
+            wrap_u,
+            wrap_v,
+            &mut cells,
+        )
+    };
+    let c0 = at(ilod);
+    let c1 = at(ilod + 1.0);
+    FilterSample {
+        color: c0.lerp(c1, t),
+        stats: FilterStats {
+            k: (n as f64 - lod).max(0.0) as f32,
+            fragments: 0,
+            cells_read: cells,
+        },
+    }
+}
+
+/// pbrt-v4's `MIPMap::EWA` on one level: the ellipse of the axes `d0`, `d1` (plus one texel
+/// of reconstruction filter), a truncated Gaussian exp(−2r²) − exp(−2) over the texels inside.
+#[allow(clippy::too_many_arguments)]
+fn ewa_on_level(
+    pyramid: &Pyramid,
+    level: u32,
+    uv: DVec2,
+    d0: DVec2,
+    d1: DVec2,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    cells: &mut u32,
+) -> Vec4 {
+    let side = 1u32 << level;
+    let res = side as f64;
+    let st = uv * res - 0.5;
+    let (d0, d1) = (d0 * res, d1 * res);
+    let mut a = d0.y * d0.y + d1.y * d1.y + 1.0;
+    let mut b = -2.0 * (d0.x * d0.y + d1.x * d1.y);
+    let mut c = d0.x * d0.x + d1.x * d1.x + 1.0;
+    let inv_f = 1.0 / (a * c - b * b * 0.25);
+    a *= inv_f;
+    b *= inv_f;
+    c *= inv_f;
+    let det = -b * b + 4.0 * a * c;
+    let inv_det = 1.0 / det;
+    let (u_sqrt, v_sqrt) = ((det * c).max(0.0).sqrt(), (a * det).max(0.0).sqrt());
+    let s0 = (st.x - 2.0 * inv_det * u_sqrt).ceil();
+    let s1 = (st.x + 2.0 * inv_det * u_sqrt).floor();
+    let t0 = (st.y - 2.0 * inv_det * v_sqrt).ceil();
+    let t1 = (st.y + 2.0 * inv_det * v_sqrt).floor();
+    if !(s0.is_finite() && s1.is_finite() && t0.is_finite() && t1.is_finite())
+        || (s1 - s0 + 1.0) * (t1 - t0 + 1.0) > 1e6
+    {
+        return bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v);
+    }
+    let cutoff = (-2.0f64).exp();
+    let mut sum = DVec4::ZERO;
+    let mut sum_w = 0.0;
+    let mut it = t0;
+    while it <= t1 {
+        let tt = it - st.y;
+        let row = wrap_v.wrap_index(it, side);
+        let mut is = s0;
+        while is <= s1 {
+            let ss = is - st.x;
+            let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
+            if r2 < 1.0 {
+                let w = (-2.0 * r2).exp() - cutoff;
+                sum += pyramid
+                    .cell(level, row, wrap_u.wrap_index(is, side))
+                    .as_dvec4()
+                    * w;
+                sum_w += w;
+                *cells += 1;
+            }
+            is += 1.0;
+        }
+        it += 1.0;
+    }
+    if sum_w > 0.0 {
+        (sum / sum_w).as_vec4()
+    } else {
+        bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v)
+    }
+}
+
+/// A deterministic value in [0, 1) from a few integers (splitmix64).
+fn hash01(a: u64, b: u64, c: u64) -> f64 {
+    let mut z = a
+        .wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        .wrapping_add(b.wrapping_mul(0xbf58_476d_1ce4_e5b9))
+        .wrapping_add(c.wrapping_mul(0x94d0_49bb_1331_11eb));
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Stratified samples over the quad (bilinear in its corners), each bilinear on the texture
+/// and weighted by the local area of the quad's parametrisation, so the estimate is the box
+/// integral over the quad, not over its parameter square.
+fn reference_over_quad(
+    texture: &Texture,
+    f: &Footprint,
+    per_axis: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> FilterSample {
+    let n = per_axis.max(1);
+    let [p0, p1, p2, p3] = f.uv;
+    let mut sum = DVec4::ZERO;
+    let mut sum_w = 0.0;
+    let seed = f.centre_uv.x.to_bits() ^ f.centre_uv.y.to_bits().rotate_left(32);
+    for j in 0..n {
+        for i in 0..n {
+            let s = (i as f64 + hash01(seed, (j * n + i) as u64, 1)) / n as f64;
+            let t = (j as f64 + hash01(seed, (j * n + i) as u64, 2)) / n as f64;
+            let p = (p0 * (1.0 - s) + p1 * s) * (1.0 - t) + (p3 * (1.0 - s) + p2 * s) * t;
+            let ds = (p1 - p0) * (1.0 - t) + (p2 - p3) * t;
+            let dt = (p3 - p0) * (1.0 - s) + (p2 - p1) * s;
+            let w = ds.perp_dot(dt).abs();
+            sum += texture.bilinear(p, wrap_u, wrap_v).as_dvec4() * w;
+            sum_w += w;
+        }
+    }
+    let color = if sum_w > 0.0 {
+        (sum / sum_w).as_vec4()
+    } else {
+        texture.bilinear(f.centre_uv, wrap_u, wrap_v)
+    };
+    FilterSample {
+        color,
+        stats: FilterStats {
+            k: 0.0,
+            fragments: 0,
+            cells_read: 4 * n * n,
+        },
+    }
+}
+
+impl FootprintFilter {
+    /// The renderer's reference: n × n stratified rays over the pixel's region, each hit on a
+    /// surface with the same texture looked up bilinearly at its own uv. Samples that miss or
+    /// hit another texture are left out, so the value is the texture's ground truth on this
+    /// surface (coverage is the renderer's business, not the texture filter's).
+    fn reference_rays(&self, r: &SampleRequest<'_>) -> FilterSample {
+        let n = self.options.reference_samples_per_axis.max(1);
+        let block = r.block_px as f32;
+        let o = r.region_origin_px;
+        let seed = (o.x.to_bits() as u64) | ((o.y.to_bits() as u64) << 32);
+        let (right, up, back) = r.camera.basis();
+        let mut sum = DVec4::ZERO;
+        let mut count = 0u32;
+        for j in 0..n {
+            for i in 0..n {
+                let idx = (j * n + i) as u64;
+                let jx = hash01(seed, idx, 1) as f32;
+                let jy = hash01(seed, idx, 2) as f32;
+                let px = o + Vec2::new(i as f32 + jx, j as f32 + jy) * (block / n as f32);
+                let ray =
+                    r.camera
+                        .ray_with_basis(right, up, back, px.x, px.y, r.width_px, r.height_px);
+                let Some(hit) = r.bvh.closest_hit(r.scene, &ray) else {
+                    continue;
+                };
+                let mesh = &r.scene.meshes[hit.triangle.mesh as usize];
+                let Some(binding) = &r.scene.materials[mesh.material].base_color_texture else {
+                    continue;
+                };
+                if binding.texture != r.binding.texture {
+                    continue;
+                }
+                let uv = binding.transform.apply(mesh.uv_at(
+                    hit.triangle.triangle,
+                    binding.tex_coord,
+                    hit.barycentric,
+                ));
+                sum += r
+                    .texture
+                    .bilinear(uv, binding.wrap_u, binding.wrap_v)
+                    .as_dvec4();
+                count += 1;
+            }
+        }
+        let color = if count > 0 {
+            (sum / count as f64).as_vec4()
+        } else {
+            r.texture.bilinear(r.uv, r.binding.wrap_u, r.binding.wrap_v)
+        };
+        FilterSample {
+            color,
+            stats: FilterStats {
+                k: 0.0,
+                fragments: 0,
+                cells_read: 4 * count.max(1),
+            },
+        }
+    }
+}
+
+/// The footprint of a render request: the pixel's (or block's) corner rays on the hit
+/// triangle's plane.
+pub fn request_footprint(r: &SampleRequest<'_>) -> Footprint {
+    Footprint::project(
+        &r.corner_rays(),
+        &r.ray,
+        r.block_px as f64,
+        r.triangle_positions(),
+        r.triangle_uvs(),
+        r.uv,
+    )
+}
+
+impl TextureFilter for FootprintFilter {
+    fn name(&self) -> &str {
+        self.method.name()
+    }
+
+    fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+        if self.method == Method::Reference {
+            return self.reference_rays(r);
+        }
+        let footprint = request_footprint(r);
+        let prepared = self.cache.get(&r.scene.textures[r.binding.texture]);
+        self.filter_footprint(&prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v)
+    }
+}
