@@ -1,0 +1,307 @@
+//! The footprint filters on `builtin:checker` and on random textures: the whole-texture mean,
+//! SAT against the walk, the closed-form box integral of the checkerboard, no NaN.
+
+use std::sync::Arc;
+
+use footprint_core::bvh::Bvh;
+use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::footprint::Footprint;
+use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
+use footprint_core::lod::LodChoice;
+use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+use footprint_core::scene::Scene;
+use footprint_core::texture::Texture;
+use footprint_core::wrap::WrapMode;
+use glam::{DVec2, Vec4};
+use proptest::prelude::*;
+
+const ALL_METHODS: [Method; 5] = [
+    Method::Quadtree,
+    Method::Sat,
+    Method::Trilinear,
+    Method::Ewa,
+    Method::Reference,
+];
+
+fn random_texture(seed: u64, w: u32, h: u32) -> Arc<Texture> {
+    let mut s = seed | 1;
+    let mut next = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let texels = (0..w * h)
+        .map(|_| {
+            let a = next();
+            Vec4::new(next() * a, next() * a, next() * a, a)
+        })
+        .collect();
+    Arc::new(Texture::from_linear_premultiplied("random", w, h, texels).unwrap())
+}
+
+fn checker_scene() -> (Arc<Scene>, Arc<Bvh>) {
+    let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+    let bvh = Arc::new(Bvh::build(&scene));
+    (scene, bvh)
+}
+
+/// The ground's checkerboard texture (128² texels, 8×8 checks).
+fn checkerboard(scene: &Scene) -> Arc<Texture> {
+    let t = scene
+        .textures
+        .iter()
+        .find(|t| t.name().contains("checkerboard"))
+        .expect("builtin:checker has a checkerboard");
+    assert_eq!((t.width_px(), t.height_px()), (128, 128));
+    Arc::clone(t)
+}
+
+#[test]
+fn every_filter_returns_the_mean_over_the_whole_texture() {
+    let (scene, _) = checker_scene();
+    for (texture, reference_tolerance) in [
+        // Stratified jitter near the check edges, where bilinear blends two checks: ~1e-2.
+        (checkerboard(&scene), 0.02),
+        // Random texels: 16 × 16 samples of white noise average to the mean only roughly.
+        (random_texture(7, 64, 64), 0.05),
+    ] {
+        let prepared = PreparedTexture::new(Arc::clone(&texture));
+        let mean = texture.mean().as_vec4();
+        let whole = Footprint::parallelogram(DVec2::splat(0.5), DVec2::X, DVec2::Y);
+        for method in ALL_METHODS {
+            for fragments in [
+                FragmentMode::BoundingBox,
+                FragmentMode::Slabs(4),
+                FragmentMode::CellSlabs,
+            ] {
+                let options = FilterOptions {
+                    fragments,
+                    ..FilterOptions::default()
+                };
+                let f = FootprintFilter::new(method, options);
+                let s = f.filter_footprint(&prepared, &whole, WrapMode::Repeat, WrapMode::Repeat);
+                let err = (s.color - mean).abs().max_element();
+                let tol = if method == Method::Reference {
+                    reference_tolerance
+                } else {
+                    1e-5
+                };
+                assert!(
+                    err <= tol,
+                    "{method:?} {fragments:?}: {} vs {mean} ({err})",
+                    s.color
+                );
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn sat_and_quadtree_agree_on_the_same_fragments(
+        seed in 1u64..500, w in 1u32..70, h in 1u32..70,
+        cx in -1.5f64..2.5, cy in -1.5f64..2.5,
+        ax in -0.6f64..0.6, ay in -0.6f64..0.6, bx in -0.6f64..0.6, by in -0.6f64..0.6,
+        k in prop_oneof![Just(LodChoice::default()), (0u32..8).prop_map(LodChoice::Fixed)],
+        fragments in prop_oneof![Just(FragmentMode::BoundingBox), (1u32..9).prop_map(FragmentMode::Slabs), Just(FragmentMode::CellSlabs)],
+        wrap in prop_oneof![Just(WrapMode::Repeat), Just(WrapMode::MirroredRepeat), Just(WrapMode::ClampToEdge)],
+    ) {
+        let prepared = PreparedTexture::new(random_texture(seed, w, h));
+        let fp = Footprint::parallelogram(DVec2::new(cx, cy), DVec2::new(ax, ay), DVec2::new(bx, by));
+        let options = FilterOptions { lod: k, fragments, ..FilterOptions::default() };
+        let q = FootprintFilter::new(Method::Quadtree, options).filter_footprint(&prepared, &fp, wrap, wrap);
+        let s = FootprintFilter::new(Method::Sat, options).filter_footprint(&prepared, &fp, wrap, wrap);
+        prop_assert!(q.color.is_finite());
+        prop_assert_eq!(q.stats.k, s.stats.k);
+        prop_assert_eq!(q.stats.fragments, s.stats.fragments);
+        let err = (q.color - s.color).abs().max_element();
+        prop_assert!(err <= 1e-5, "{} vs {} ({err})", q.color, s.color);
+    }
+}
+
+/// Footprints of the ground pixels of `builtin:checker` at `w`×`h`, from the camera's corner
+/// rays, with the hit uv.
+fn ground_footprints(scene: &Scene, bvh: &Bvh, w: u32, h: u32) -> Vec<Footprint> {
+    let cam = scene.camera(0, w as f32 / h as f32).unwrap();
+    let mut out = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let centre = cam.ray_through(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let Some(hit) = bvh.closest_hit(scene, &centre) else {
+                continue;
+            };
+            let mesh = &scene.meshes[hit.triangle.mesh as usize];
+            if mesh.name != "ground" {
+                continue;
+            }
+            let binding = scene.materials[mesh.material]
+                .base_color_texture
+                .clone()
+                .unwrap();
+            let uvs = mesh
+                .triangle_uvs(hit.triangle.triangle, binding.tex_coord)
+                .map(|uv| binding.transform.apply(uv.as_dvec2()));
+            let hit_uv = binding.transform.apply(mesh.uv_at(
+                hit.triangle.triangle,
+                binding.tex_coord,
+                hit.barycentric,
+            ));
+            out.push(Footprint::project(
+                &cam.pixel_corner_rays(x, y, 1, w, h),
+                &centre,
+                1.0,
+                mesh.triangle_positions(hit.triangle.triangle),
+                uvs,
+                hit_uv,
+            ));
+        }
+    }
+    out
+}
+
+/// The closed form: each level-3 cell of the 8×8 checkerboard is one check of one colour, so
+/// the exact box integral over the quad is Σ check colour × area(check ∩ quad).
+///
+/// The decomposition error the test allows: fragments cover the quad (area A) plus an excess
+/// E, and the filter returns (A·exact + E·outside) / (A + E), so it differs from the exact
+/// mean by at most E / (A + E) × (brightest − darkest check), plus f32 noise.
+#[test]
+fn quadtree_pixels_match_the_checkerboard_closed_form_within_the_cut_error() {
+    let (scene, bvh) = checker_scene();
+    let texture = checkerboard(&scene);
+    let prepared = PreparedTexture::new(Arc::clone(&texture));
+    let (lo, hi) = texture.texels().iter().fold(
+        (Vec4::splat(f32::MAX), Vec4::splat(f32::MIN)),
+        |(lo, hi), t| (lo.min(*t), hi.max(*t)),
+    );
+    let range = (hi - lo).max_element() as f64;
+    let footprints = ground_footprints(&scene, &bvh, 64, 36);
+    assert!(footprints.len() > 600, "{} ground pixels", footprints.len());
+    for fragments in [
+        FragmentMode::BoundingBox,
+        FragmentMode::Slabs(8),
+        FragmentMode::CellSlabs,
+    ] {
+        let options = FilterOptions {
+            lod: LodChoice::Fixed(7),
+            fragments,
+            ..FilterOptions::default()
+        };
+        let filter = FootprintFilter::new(Method::Quadtree, options);
+        let (mut checked, mut worst_excess) = (0, 0.0f64);
+        let mut rects = Vec::new();
+        for fp in &footprints {
+            let Some((weighted, area)) = exact_polygon_integral(
+                prepared.pyramid(),
+                &fp.uv,
+                3,
+                WrapMode::Repeat,
+                WrapMode::Repeat,
+                1 << 18,
+            ) else {
+                continue;
+            };
+            if area <= 0.0 {
+                continue;
+            }
+            let exact = (weighted / area).as_vec4();
+            let q = filter.filter_footprint(&prepared, fp, WrapMode::Repeat, WrapMode::Repeat);
+            cut(&fp.uv, fragments, 7, &mut rects);
+            let total = total_area(&rects);
+            let excess = (total - area) / total;
+            worst_excess = worst_excess.max(excess);
+            let bound = excess * range + 2e-5;
+            let err = (q.color - exact).abs().max_element() as f64;
+            assert!(
+                err <= bound,
+                "{fragments:?} {fp:?}: {} vs {exact}: {err} > {bound}",
+                q.color
+            );
+            checked += 1;
+        }
+        assert!(
+            checked > 500,
+            "{fragments:?}: only {checked} footprints checked"
+        );
+        // The cut matters: the box loses visibly more than slabs on a receding plane.
+        eprintln!("{fragments:?}: worst excess area {worst_excess:.4} over {checked} footprints");
+    }
+}
+
+#[test]
+fn rendering_with_every_filter_gives_finite_colours_and_fills_stats() {
+    let (scene, bvh) = checker_scene();
+    for cam in 0..scene.cameras.len() {
+        let camera = scene.camera(cam, 16.0 / 9.0).unwrap();
+        for &kind in FilterKind::ALL {
+            let mut settings = RenderSettings::new(48, 27, camera.clone());
+            settings.coarse_blocks_px = vec![4];
+            let options = FilterOptions {
+                reference_samples_per_axis: 3,
+                ..FilterOptions::default()
+            };
+            let (fb, report) = render_blocking(
+                Arc::clone(&scene),
+                Arc::clone(&bvh),
+                settings,
+                kind.build_with(&options),
+            );
+            assert!(report.finished);
+            assert!(fb.colors().iter().all(|c| c.is_finite()), "{kind:?}: NaN");
+            let hits = fb.hits().iter().filter(|h| h.is_hit()).count();
+            assert!(hits > 48 * 27 / 3);
+            if kind == FilterKind::Quadtree {
+                for (h, s) in fb.hits().iter().zip(fb.stats()) {
+                    if h.is_hit() {
+                        assert!(s.fragments >= 1 && s.cells_read >= 1 && s.k <= 9.0, "{s:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn grazing_and_degenerate_footprints_never_give_nan() {
+    let prepared = PreparedTexture::new(random_texture(3, 100, 37));
+    let cases = [
+        Footprint::point(DVec2::new(0.3, 0.9)),
+        Footprint::parallelogram(
+            DVec2::new(0.5, 0.5),
+            DVec2::new(1e5, 0.0),
+            DVec2::new(0.0, 1e-9),
+        ),
+        Footprint::parallelogram(
+            DVec2::new(-7.5, 3.25),
+            DVec2::new(300.0, 200.0),
+            DVec2::new(300.0, 200.0),
+        ),
+        Footprint::parallelogram(
+            DVec2::new(0.5, 0.5),
+            DVec2::new(1e-12, 0.0),
+            DVec2::new(0.0, 1e-12),
+        ),
+        Footprint::parallelogram(DVec2::NAN, DVec2::X, DVec2::Y),
+        Footprint {
+            uv: [DVec2::NAN; 4],
+            centre_uv: DVec2::new(0.1, 0.1),
+            kind: footprint_core::footprint::FootprintKind::Exact,
+        },
+    ];
+    for method in ALL_METHODS {
+        let f = FootprintFilter::new(method, FilterOptions::default());
+        for fp in &cases {
+            for wrap in [
+                WrapMode::Repeat,
+                WrapMode::MirroredRepeat,
+                WrapMode::ClampToEdge,
+            ] {
+                let s = f.filter_footprint(&prepared, fp, wrap, wrap);
+                assert!(s.color.is_finite(), "{method:?} {fp:?}: {}", s.color);
+            }
+        }
+    }
+}
