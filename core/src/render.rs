@@ -380,15 +380,17 @@ pub struct RenderSettings {
     pub camera: Camera,
     /// Lighting.
     pub shading: Shading,
-    /// Block sizes of the coarse passes before the full-resolution one, largest first; each
-    /// must divide [`RenderSettings::tile_px`].
+    /// Block sizes of the coarse passes before the full-resolution one, largest first (sizes
+    /// of 0 or 1 are ignored).
     pub coarse_blocks_px: Vec<u32>,
     /// Full-resolution samples per pixel (≥ 1): the first through pixel centres, the others
     /// jittered and averaged.
     pub samples_per_pixel: u32,
     /// Seed of the jitter sequence: the same seed gives the same image.
     pub seed: u64,
-    /// Side of the square tiles handed to worker threads, in pixels.
+    /// Side of the square tiles handed to worker threads, in blocks of the pass (pixels at
+    /// full resolution), so every tile of every pass traces about the same number of rays
+    /// and cancellation latency stays one such tile.
     pub tile_px: u32,
 }
 
@@ -412,7 +414,7 @@ impl RenderSettings {
         let mut out: Vec<Pass> = self
             .coarse_blocks_px
             .iter()
-            .filter(|&&b| b > 1 && self.tile_px.is_multiple_of(b))
+            .filter(|&&b| b > 1)
             .map(|&b| Pass {
                 block_px: b,
                 sample_index: 0,
@@ -641,6 +643,11 @@ fn jitter(seed: u64, x: u32, y: u32, s: u32) -> Vec2 {
     Vec2::new(a, b)
 }
 
+/// The side of a pass's tiles in pixels: `tile_px` blocks.
+fn tile_side_px(settings: &RenderSettings, pass: Pass) -> u32 {
+    settings.tile_px.max(1).saturating_mul(pass.block_px.max(1))
+}
+
 /// One rendered tile of one pass, before it is copied into the framebuffer.
 struct TileResult {
     origin: UVec2,
@@ -656,9 +663,10 @@ fn render_tile(
     pass: Pass,
     origin: UVec2,
 ) -> TileResult {
+    let side_px = tile_side_px(settings, pass);
     let size = UVec2::new(
-        settings.tile_px.min(settings.width_px - origin.x),
-        settings.tile_px.min(settings.height_px - origin.y),
+        side_px.min(settings.width_px - origin.x),
+        side_px.min(settings.height_px - origin.y),
     );
     let b = pass.block_px;
     let blocks = UVec2::new(size.x.div_ceil(b), size.y.div_ceil(b));
@@ -889,10 +897,6 @@ fn run_job(
     let (w, h) = (settings.width_px, settings.height_px);
     let total_rays: u64 = passes.iter().map(|p| p.ray_count(w, h)).sum();
     let mut rays_before = 0u64;
-    let tile = settings.tile_px.max(1);
-    let tiles: Vec<UVec2> = (0..h.div_ceil(tile))
-        .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| UVec2::new(tx * tile, ty * tile)))
-        .collect();
     let current = || shared.generation.load(Ordering::SeqCst) == generation;
     for (pass_index, &pass) in passes.iter().enumerate() {
         let pass_start = Instant::now();
@@ -904,6 +908,10 @@ fn run_job(
             st.progress.pass_index = pass_index;
             st.progress.block_px = pass.block_px;
         }
+        let tile = tile_side_px(settings, pass);
+        let tiles: Vec<UVec2> = (0..h.div_ceil(tile))
+            .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| UVec2::new(tx * tile, ty * tile)))
+            .collect();
         let rays_done = AtomicU64::new(0);
         tiles.par_iter().for_each(|&origin| {
             if !current() {
@@ -1090,18 +1098,20 @@ mod tests {
             block_px: 8,
             sample_index: 0,
         };
-        for ty in 0..1 {
-            for tx in 0..2 {
-                let t = render_tile(
-                    &scene,
-                    &bvh,
-                    &settings,
-                    filter.as_ref(),
-                    pass,
-                    UVec2::new(tx * 32, ty * 32),
-                );
-                write_tile(&mut st, &t, pass);
-            }
+        // Tiles are 4 blocks of 8 pixels wide: two cover the 40-pixel width, the second
+        // clipped to one block.
+        settings.tile_px = 4;
+        for tx in 0..2 {
+            let t = render_tile(
+                &scene,
+                &bvh,
+                &settings,
+                filter.as_ref(),
+                pass,
+                UVec2::new(tx * 32, 0),
+            );
+            assert_eq!(t.size, UVec2::new(if tx == 0 { 32 } else { 8 }, 24));
+            write_tile(&mut st, &t, pass);
         }
         fb = st.framebuffer;
         for y in 0..24 {
