@@ -7,6 +7,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::FilterOptions;
+use footprint_core::fragments::FragmentMode;
+use footprint_core::lod::LodChoice;
+use footprint_core::metrics::{Aov, heat_map};
 use footprint_core::render::{FilterKind, RenderSettings, Renderer, Shading};
 use footprint_core::scene::Scene;
 
@@ -69,6 +73,13 @@ full-resolution pass through pixel centres, then (with --passes N > 1) N-1 jitte
 averaged for geometric anti-aliasing. Shading is unlit base colour. The PNG is sRGB with
 straight alpha, written atomically (temporary file, then rename).
 
+Filters: nearest and bilinear look up level 0 at the hit; quadtree integrates the texture
+exactly over the pixel's footprint (its four corner rays on the hit triangle's plane), cut
+into fragments (--fragments) and walked down to level k (--k); sat does the same with a
+summed-area table; trilinear and ewa (pbrt-v4's, max anisotropy 8) are the usual mipmap
+filters on the same footprint; reference traces N x N stratified sub-pixel rays
+(--reference-samples), each bilinear on level 0: the ground truth.
+
 Exit status: 0 on success, 2 on an unknown scene, a broken file or a bad argument.")]
 pub struct Args {
     /// The scene: builtin:checker (default), builtin:sweep, builtin:room, or a .gltf/.glb file.
@@ -102,6 +113,37 @@ pub struct Args {
     /// Seed of the jitter sequence (same seed, same image).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Final level k of the quadtree and sat filters: auto (from the footprint's minor
+    /// width, default bias), a fixed level N, or bias:B (auto with bias B levels finer).
+    #[arg(long, default_value = "auto", value_parser = parse_k)]
+    k: LodChoice,
+    /// How the quadtree and sat filters cut the footprint into axis-aligned fragments:
+    /// bbox (its bounding box), slabs:N (N slabs along the axis that loses least area) or
+    /// cells (slabs on level-k cell rows or columns).
+    #[arg(long, default_value = "slabs:4", value_parser = parse_fragments)]
+    fragments: FragmentMode,
+    /// Sub-pixel samples per axis of the reference filter (N × N rays per pixel).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=64))]
+    reference_samples: u32,
+    /// Write a heat map of a per-pixel filter statistic instead of colour: k (the final
+    /// level), fragments, or cells (cells read, log scale). Dark blue is the image's
+    /// smallest value, yellow its largest; misses are black.
+    #[arg(long, value_parser = aov_parser())]
+    aov: Option<Aov>,
+}
+
+fn parse_k(s: &str) -> Result<LodChoice, String> {
+    LodChoice::parse(s).map_err(|e| e.to_string())
+}
+
+fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
+    FragmentMode::parse(s).map_err(|e| e.to_string())
+}
+
+fn aov_parser() -> impl clap::builder::TypedValueParser<Value = Aov> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(Aov::ALL.iter().map(|a| a.name()))
+        .map(|name| Aov::from_name(&name).unwrap_or(Aov::K))
 }
 
 /// The stats file's content.
@@ -122,6 +164,16 @@ struct Stats {
     rays: u64,
     rays_per_sec: f64,
     passes: Vec<PassLine>,
+    /// The --k choice (quadtree and sat).
+    k: String,
+    /// The --fragments choice (quadtree and sat).
+    fragments: String,
+    /// Mean over pixels that hit geometry of the filter's cells (texels) read.
+    mean_cells_read: f64,
+    /// Mean over pixels that hit geometry of the final level k.
+    mean_k: f64,
+    /// Mean over pixels that hit geometry of the number of fragments.
+    mean_fragments: f64,
 }
 
 #[derive(serde::Serialize)]
@@ -173,12 +225,30 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
 
     let renderer = Renderer::new(Arc::clone(&scene), Arc::clone(&bvh));
-    renderer.start(settings, args.filter.build());
+    let options = FilterOptions {
+        lod: args.k,
+        fragments: args.fragments,
+        reference_samples_per_axis: args.reference_samples,
+    };
+    renderer.start(settings, args.filter.build_with(&options));
     let report = wait_with_progress(&renderer);
     if !report.finished {
         bail!("rendering {} was cancelled", args.scene);
     }
-    let image = renderer.with_framebuffer(|fb| fb.to_srgb8());
+    let (image, means) = renderer.with_framebuffer(|fb| {
+        let image = match args.aov {
+            Some(aov) => {
+                let (img, (lo, hi)) = heat_map(fb, aov);
+                eprintln!(
+                    "footprint: heat map of {}: {lo} (dark blue) to {hi} (yellow)",
+                    aov.name()
+                );
+                img
+            }
+            None => fb.to_srgb8(),
+        };
+        (image, stat_means(fb))
+    });
     write_atomically(&args.output, args.force, |file| {
         image::DynamicImage::ImageRgba8(image)
             .write_to(file, image::ImageFormat::Png)
@@ -201,6 +271,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         render_secs: report.elapsed_secs,
         rays,
         rays_per_sec: rays as f64 / report.elapsed_secs.max(1e-9),
+        k: args.k.name(),
+        fragments: args.fragments.name(),
+        mean_cells_read: means[0],
+        mean_k: means[1],
+        mean_fragments: means[2],
         passes: report
             .passes
             .iter()
@@ -229,6 +304,21 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         stats.rays_per_sec / 1e6
     );
     Ok(())
+}
+
+/// Means of cells read, k and fragments over the pixels that hit geometry.
+fn stat_means(fb: &footprint_core::render::Framebuffer) -> [f64; 3] {
+    let mut sum = [0.0; 3];
+    let mut n = 0usize;
+    for (h, s) in fb.hits().iter().zip(fb.stats()) {
+        if h.is_hit() {
+            sum[0] += s.cells_read as f64;
+            sum[1] += s.k as f64;
+            sum[2] += s.fragments as f64;
+            n += 1;
+        }
+    }
+    sum.map(|v| v / n.max(1) as f64)
 }
 
 /// Polls the renderer until the job ends, drawing a progress line on stderr once the render

@@ -11,6 +11,7 @@ pub mod footprint;
 pub mod fragments;
 pub mod integrate;
 pub mod lod;
+pub mod metrics;
 pub mod quadtree;
 pub mod render;
 pub mod sat;

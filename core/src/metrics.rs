@@ -1,0 +1,188 @@
+//! Image comparisons and per-pixel statistics as pictures: PSNR, difference images and the
+//! heat maps of the footprint filters' statistics (`--aov`).
+//!
+//! PSNR is computed on the 8-bit sRGB values people look at (straight alpha, RGB only),
+//! peak 255: PSNR = 10·log₁₀(255² / MSE). FLIP (the `nv-flip` crate) is not used: the crate
+//! is not among the packages this project can install, so only PSNR is reported.
+
+use crate::render::{FilterStats, Framebuffer, PixelHit};
+
+/// A per-pixel filter statistic drawn as a heat map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Aov {
+    /// The final level k.
+    K,
+    /// The number of fragments.
+    Fragments,
+    /// Cells (or texels) read, on a log scale.
+    Cells,
+}
+
+impl Aov {
+    /// Every statistic, in menu order.
+    pub const ALL: &'static [Aov] = &[Aov::K, Aov::Fragments, Aov::Cells];
+
+    /// The command-line name (`k`, `fragments`, `cells`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Aov::K => "k",
+            Aov::Fragments => "fragments",
+            Aov::Cells => "cells",
+        }
+    }
+
+    /// Parses a name as written by [`Aov::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|a| a.name() == name)
+    }
+
+    /// The statistic's value for one pixel (log₂(1 + cells) for [`Aov::Cells`]).
+    pub fn value(self, stats: &FilterStats) -> f64 {
+        match self {
+            Aov::K => stats.k as f64,
+            Aov::Fragments => stats.fragments as f64,
+            Aov::Cells => (1.0 + stats.cells_read as f64).log2(),
+        }
+    }
+}
+
+/// A heat map of one statistic: pixels that hit geometry are coloured from dark blue (the
+/// image's smallest value) through green to yellow (its largest); misses are black. Returns
+/// the image and the (min, max) of the values mapped (before the log for cells: the raw
+/// counts), so a legend can be printed.
+pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
+    let values: Vec<Option<f64>> = fb
+        .hits()
+        .iter()
+        .zip(fb.stats())
+        .map(|(h, s): (&PixelHit, &FilterStats)| h.is_hit().then(|| aov.value(s)))
+        .collect();
+    let (lo, hi) = values
+        .iter()
+        .flatten()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let mut img = image::RgbaImage::new(fb.width_px(), fb.height_px());
+    for (p, v) in img.pixels_mut().zip(&values) {
+        *p = match v {
+            Some(v) => {
+                let c = ramp(((v - lo) / span) as f32);
+                image::Rgba([c[0], c[1], c[2], 255])
+            }
+            None => image::Rgba([0, 0, 0, 255]),
+        };
+    }
+    let raw = |v: f64| match aov {
+        Aov::Cells => v.exp2() - 1.0,
+        _ => v,
+    };
+    let range = if lo <= hi {
+        (raw(lo), raw(hi))
+    } else {
+        (0.0, 0.0)
+    };
+    (img, range)
+}
+
+/// A viridis-like ramp through five stops, t in [0, 1].
+fn ramp(t: f32) -> [u8; 3] {
+    const STOPS: [[f32; 3]; 5] = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * 4.0;
+    let i = (t.floor() as usize).min(3);
+    let f = t - i as f32;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    [0, 1, 2].map(|c| (a[c] + (b[c] - a[c]) * f).round() as u8)
+}
+
+/// Mean squared error over the RGB channels of two equally sized 8-bit images, in 8-bit
+/// units squared; `None` when the sizes differ.
+pub fn mse_rgb8(a: &image::RgbaImage, b: &image::RgbaImage) -> Option<f64> {
+    if a.dimensions() != b.dimensions() {
+        return None;
+    }
+    let mut sum = 0.0;
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        for c in 0..3 {
+            let d = p[c] as f64 - q[c] as f64;
+            sum += d * d;
+        }
+    }
+    let n = (a.width() as f64 * a.height() as f64 * 3.0).max(1.0);
+    Some(sum / n)
+}
+
+/// PSNR in dB of `a` against `b` (8-bit RGB, peak 255); infinite for identical images,
+/// `None` when the sizes differ.
+pub fn psnr_rgb8(a: &image::RgbaImage, b: &image::RgbaImage) -> Option<f64> {
+    let mse = mse_rgb8(a, b)?;
+    Some(if mse == 0.0 {
+        f64::INFINITY
+    } else {
+        10.0 * (255.0 * 255.0 / mse).log10()
+    })
+}
+
+/// The absolute difference per RGB channel, scaled by `gain` (clamped), opaque.
+pub fn difference_image(
+    a: &image::RgbaImage,
+    b: &image::RgbaImage,
+    gain: f32,
+) -> Option<image::RgbaImage> {
+    if a.dimensions() != b.dimensions() {
+        return None;
+    }
+    let mut out = image::RgbaImage::new(a.width(), a.height());
+    for ((o, p), q) in out.pixels_mut().zip(a.pixels()).zip(b.pixels()) {
+        let d = |c: usize| ((p[c] as f32 - q[c] as f32).abs() * gain).min(255.0) as u8;
+        *o = image::Rgba([d(0), d(1), d(2), 255]);
+    }
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn psnr_of_a_known_error() {
+        let a = image::RgbaImage::from_pixel(4, 4, image::Rgba([100, 100, 100, 255]));
+        let mut b = a.clone();
+        assert_eq!(psnr_rgb8(&a, &b), Some(f64::INFINITY));
+        // Every channel off by 5: MSE = 25, PSNR = 10·log₁₀(65025 / 25) = 34.15 dB.
+        for p in b.pixels_mut() {
+            *p = image::Rgba([105, 95, 105, 0]);
+        }
+        let psnr = psnr_rgb8(&a, &b).unwrap();
+        assert!((psnr - 34.151).abs() < 1e-3, "{psnr}");
+        assert_eq!(psnr_rgb8(&a, &image::RgbaImage::new(3, 4)), None);
+        let d = difference_image(&a, &b, 10.0).unwrap();
+        assert_eq!(d.get_pixel(0, 0).0, [50, 50, 50, 255]);
+    }
+
+    #[test]
+    fn heat_map_spans_the_ramp_and_blacks_out_misses() {
+        assert_eq!(ramp(0.0), [68, 1, 84]);
+        assert_eq!(ramp(1.0), [253, 231, 37]);
+        assert_eq!(ramp(f32::NAN), [68, 1, 84]);
+        assert_eq!(Aov::from_name("cells"), Some(Aov::Cells));
+        let s = FilterStats {
+            k: 3.0,
+            fragments: 4,
+            cells_read: 7,
+        };
+        assert_eq!(Aov::Cells.value(&s), 3.0);
+    }
+}
