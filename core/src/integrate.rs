@@ -234,7 +234,8 @@ pub struct PieceTrace {
     pub rect: Rect,
     /// How many times it counts.
     pub scale: f64,
-    /// Whole-cell strips, coarse to fine, rows in order within a level.
+    /// Whole-cell strips, coarse to fine; within a level the rows above and below the
+    /// previous level's rectangle first, then its left and right columns top to bottom.
     pub whole_strips: Vec<WholeStrip>,
     /// Partial cells on level k.
     pub partial_cells: Vec<PartialCell>,
@@ -566,34 +567,39 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
             continue;
         }
         let p2 = [r0 as u32, r1 as u32, c0 as u32, c1 as u32];
+        let cells = pyramid.level(level);
+        let side = 1usize << level;
+        let width = (p2[3] - p2[2] + 1) as u64;
         let mut level_sum = DVec4::ZERO;
-        let mut read = |row: u32, cols: Range<u32>, acc: &mut DVec4, n: &mut u64| {
-            if cols.start < cols.end {
-                let s = sum_cells(&pyramid.row(level, row)[cols.start as usize..cols.end as usize]);
-                visitor.whole_strip(level, row, cols.clone(), s);
-                *acc += s;
-                *n += (cols.end - cols.start) as u64;
-            }
+        // The rows of P2 read at full width: all of them on the first level with whole cells,
+        // afterwards only strips A and C (above and below P1, at most one row each).
+        let full_rows = match previous {
+            None => [p2[0]..p2[1] + 1, 0..0],
+            Some(p) => [p2[0]..2 * p[0], 2 * p[1] + 2..p2[1] + 1],
         };
-        match previous {
-            None => {
-                for row in p2[0]..=p2[1] {
-                    read(row, p2[2]..p2[3] + 1, &mut level_sum, &mut cells_read);
-                }
+        for rows in full_rows {
+            for row in rows {
+                let start = row as usize * side;
+                let s = sum_cells(&cells[start + p2[2] as usize..=start + p2[3] as usize]);
+                visitor.whole_strip(level, row, p2[2]..p2[3] + 1, s);
+                level_sum += s;
+                cells_read += width;
             }
-            Some(p) => {
-                // P1 on this level: the children of P2(i−1).
-                let p1 = [2 * p[0], 2 * p[1] + 1, 2 * p[2], 2 * p[3] + 1];
-                for row in p2[0]..=p2[1] {
-                    if row < p1[0] || row > p1[1] {
-                        // Strips A and C (above and below P1): the whole row of P2.
-                        read(row, p2[2]..p2[3] + 1, &mut level_sum, &mut cells_read);
-                    } else {
-                        // Strips D and B (left and right of P1).
-                        read(row, p2[2]..p1[2], &mut level_sum, &mut cells_read);
-                        read(row, p1[3] + 1..p2[3] + 1, &mut level_sum, &mut cells_read);
-                    }
+        }
+        if let Some(p) = previous {
+            // Strips D and B, left and right of P1 = the children of P2(i−1). Each is at most
+            // one column wide, since ⌈2x⌉ ≥ 2⌈x⌉ − 1 and ⌊2y⌋ ≤ 2⌊y⌋ + 1, so it is read down
+            // the rows of P1 one cell per row.
+            let p1 = [2 * p[0], 2 * p[1] + 1, 2 * p[2], 2 * p[3] + 1];
+            let left = (p2[2] < p1[2]).then_some(p2[2]);
+            let right = (p2[3] > p1[3]).then_some(p2[3]);
+            for col in left.into_iter().chain(right) {
+                for row in p1[0]..=p1[1] {
+                    let c = cells[row as usize * side + col as usize].as_dvec4();
+                    visitor.whole_strip(level, row, col..col + 1, c);
+                    level_sum += c;
                 }
+                cells_read += (p1[1] - p1[0] + 1) as u64;
             }
         }
         // Formula (6): the ring's colour sum times the cell area 2^-2i.
@@ -605,28 +611,48 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     }
 
     // Step 3.2: partial cells on level k, between P2(k) and the fragment's edges (the four
-    // corner cells and four edge strips), each weighted by its overlap area.
-    let cell_row = |row: u32| overlap(row, cell, r.v_min, r.v_max);
-    let cell_col = |col: u32| overlap(col, cell, r.u_min, r.u_max);
+    // corner cells and four edge strips), each weighted by its overlap area. The partial rows
+    // (at most one above and one below P2(k)) are read across; the partial columns (at most
+    // one left and one right) down the rows of P2(k), where every cell is whole along v.
+    let cells_k = pyramid.level(k);
+    let side_k = 1usize << k;
     let mut partial = DVec4::ZERO;
-    for row in row_first..=row_last {
-        let length_v = cell_row(row);
-        let row_cells = pyramid.row(k, row);
-        let mut visit = |cols: Range<u32>, acc: &mut DVec4, n: &mut u64| {
-            for col in cols {
-                let c = row_cells[col as usize];
-                let area = length_v * cell_col(col);
-                visitor.partial_cell(k, row, col, area, c);
-                *acc += c.as_dvec4() * area;
-                *n += 1;
+    let mut partial_row = |row: u32, acc: &mut DVec4, n: &mut u64| {
+        let length_v = overlap(row, cell, r.v_min, r.v_max);
+        let start = row as usize * side_k;
+        let mut row_acc = DVec4::ZERO;
+        for col in col_first..=col_last {
+            let c = cells_k[start + col as usize];
+            let length_u = overlap(col, cell, r.u_min, r.u_max);
+            visitor.partial_cell(k, row, col, length_u * length_v, c);
+            row_acc += c.as_dvec4() * length_u;
+        }
+        *acc += row_acc * length_v;
+        *n += (col_last - col_first + 1) as u64;
+    };
+    match whole_k {
+        None => {
+            for row in row_first..=row_last {
+                partial_row(row, &mut partial, &mut cells_read);
             }
-        };
-        match whole_k {
-            Some(w) if row >= w[0] && row <= w[1] => {
-                visit(col_first..w[2], &mut partial, &mut cells_read);
-                visit(w[3] + 1..col_last + 1, &mut partial, &mut cells_read);
+        }
+        Some(w) => {
+            for row in (row_first..w[0]).chain(w[1] + 1..row_last + 1) {
+                partial_row(row, &mut partial, &mut cells_read);
             }
-            _ => visit(col_first..col_last + 1, &mut partial, &mut cells_read),
+            let left = (col_first < w[2]).then_some(col_first);
+            let right = (col_last > w[3]).then_some(col_last);
+            for col in left.into_iter().chain(right) {
+                let length_u = overlap(col, cell, r.u_min, r.u_max);
+                let mut col_acc = DVec4::ZERO;
+                for row in w[0]..=w[1] {
+                    let c = cells_k[row as usize * side_k + col as usize];
+                    visitor.partial_cell(k, row, col, length_u * cell, c);
+                    col_acc += c.as_dvec4();
+                }
+                partial += col_acc * (length_u * cell);
+                cells_read += (w[1] - w[0] + 1) as u64;
+            }
         }
     }
     Walk {
