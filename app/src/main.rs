@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cmd_integrate;
+mod cmd_lookup;
 mod cmd_render;
 
 /// Exact texture filtering over pixel footprints with a full quadtree.
@@ -26,6 +27,10 @@ enum Command {
     /// Trace a scene (built-in or glTF) to an sRGB PNG, progressively and on all cores;
     /// optionally write timing stats as JSON.
     Render(cmd_render::Args),
+    /// Batch texture lookups from screen-space derivatives (s,t,dsdx,dtdx,dsdy,dtdy per CSV
+    /// row), as renderers call their texture systems: writes r,g,b,a,cells_read per row and
+    /// prints ns per lookup.
+    Lookup(cmd_lookup::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +38,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Integrate(args) => cmd_integrate::run(&args),
         Command::Render(args) => cmd_render::run(&args),
+        Command::Lookup(args) => cmd_lookup::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

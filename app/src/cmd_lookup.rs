@@ -1,0 +1,212 @@
+//! `footprint lookup`: batch texture lookups from screen-space derivatives, the way renderers
+//! call OpenImageIO's `TextureSystem::texture` or pbrt's `MIPMap::Filter`, so that the
+//! filters can be compared with other renderers' on identical footprints.
+
+use std::io::{BufRead, BufWriter, Write};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::footprint::Footprint;
+use footprint_core::fragments::FragmentMode;
+use footprint_core::lod::LodChoice;
+use footprint_core::render::{FilterKind, FilterSample, FilterStats};
+use footprint_core::texture::{ColorSpace, Texture};
+use footprint_core::wrap::WrapMode;
+use glam::DVec2;
+
+use crate::cmd_integrate::WrapArg;
+use crate::cmd_render::filter_parser;
+
+/// Arguments of `footprint lookup`.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "\
+Input (--queries): CSV, one lookup per row: s,t,dsdx,dtdx,dsdy,dtdy
+  in unit texture coordinates, s right, t down, texel i centred at (i+0.5)/size. The
+  footprint is the parallelogram (s,t) ± ½(dsdx,dtdx) ± ½(dsdy,dtdy). A first row that is not
+  numeric (a header) is skipped, and so are blank rows and rows starting with #.
+Output (-o): CSV with the header r,g,b,a,cells_read and one row per query: the filtered colour
+  in linear light, premultiplied alpha (with --linear, in the file's own values), and the
+  texels or quadtree cells the filter read. The reference filter here is 16 x 16 stratified
+  bilinear samples over the parallelogram (it has no rays to trace).
+Stdout: the number of lookups and the mean nanoseconds per lookup (one thread, texture
+  preparation excluded).
+Exit codes: 0 success, 2 bad argument, unreadable texture or malformed query row.")]
+pub struct Args {
+    /// Image file (PNG, JPEG, EXR, HDR).
+    #[arg(long, value_name = "FILE")]
+    texture: PathBuf,
+    /// CSV of queries s,t,dsdx,dtdx,dsdy,dtdy.
+    #[arg(long, value_name = "Q.csv")]
+    queries: PathBuf,
+    /// Texture filter.
+    #[arg(long, value_parser = filter_parser())]
+    filter: FilterKind,
+    /// Final level k (quadtree, sat): auto, a level N, or bias:B.
+    #[arg(long, default_value = "auto", value_parser = parse_k)]
+    k: LodChoice,
+    /// Fragments (quadtree, sat): bbox, slabs:N or cells.
+    #[arg(long, default_value = "slabs:4", value_parser = parse_fragments)]
+    fragments: FragmentMode,
+    /// How the texture continues outside [0,1).
+    #[arg(long, value_enum, default_value = "repeat")]
+    wrap: WrapArg,
+    /// Read the file's values as linear (no sRGB decode), for data textures.
+    #[arg(long)]
+    linear: bool,
+    /// Output CSV file.
+    #[arg(short = 'o', long = "output", value_name = "OUT.csv")]
+    output: PathBuf,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+fn parse_k(s: &str) -> Result<LodChoice, String> {
+    LodChoice::parse(s).map_err(|e| e.to_string())
+}
+
+fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
+    FragmentMode::parse(s).map_err(|e| e.to_string())
+}
+
+/// One query row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Query {
+    st: DVec2,
+    d_dx: DVec2,
+    d_dy: DVec2,
+}
+
+/// Reads the queries, naming the file and line of the first malformed row.
+fn read_queries(path: &std::path::Path) -> anyhow::Result<Vec<Query>> {
+    let file = std::fs::File::open(path)
+        .with_context(|| format!("cannot open queries {}", path.display()))?;
+    let mut out = Vec::new();
+    let mut rows_seen = 0usize;
+    for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.with_context(|| format!("cannot read queries {}", path.display()))?;
+        let text = line.trim();
+        if text.is_empty() || text.starts_with('#') {
+            continue;
+        }
+        rows_seen += 1;
+        let fields: Vec<&str> = text.split(',').map(str::trim).collect();
+        let numbers: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
+        let numbers = match numbers {
+            Ok(n) => n,
+            // A header: the first non-blank row, and not numeric.
+            Err(_) if rows_seen == 1 => continue,
+            Err(_) => bail!(
+                "queries {} line {}: {text:?} is not six numbers s,t,dsdx,dtdx,dsdy,dtdy",
+                path.display(),
+                i + 1
+            ),
+        };
+        if numbers.len() != 6 || !numbers.iter().all(|x| x.is_finite()) {
+            bail!(
+                "queries {} line {}: expected six finite numbers s,t,dsdx,dtdx,dsdy,dtdy, got {text:?}",
+                path.display(),
+                i + 1
+            );
+        }
+        out.push(Query {
+            st: DVec2::new(numbers[0], numbers[1]),
+            d_dx: DVec2::new(numbers[2], numbers[3]),
+            d_dy: DVec2::new(numbers[4], numbers[5]),
+        });
+    }
+    Ok(out)
+}
+
+/// Runs the subcommand.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    if !args.force && args.output.exists() {
+        bail!(
+            "{} already exists (use --force to overwrite it)",
+            args.output.display()
+        );
+    }
+    let space = if args.linear {
+        ColorSpace::Linear
+    } else {
+        ColorSpace::Srgb
+    };
+    let texture = Arc::new(Texture::load(&args.texture, space)?);
+    let queries = read_queries(&args.queries)?;
+    let wrap: WrapMode = args.wrap.into();
+    let options = FilterOptions {
+        lod: args.k,
+        fragments: args.fragments,
+        ..FilterOptions::default()
+    };
+    let method = match args.filter {
+        FilterKind::Bilinear | FilterKind::Nearest => None,
+        FilterKind::Quadtree => Some(Method::Quadtree),
+        FilterKind::Trilinear => Some(Method::Trilinear),
+        FilterKind::Ewa => Some(Method::Ewa),
+        FilterKind::Sat => Some(Method::Sat),
+        FilterKind::Reference => Some(Method::Reference),
+    };
+    let filter = method.map(|m| FootprintFilter::new(m, options));
+    let prepared = PreparedTexture::new(Arc::clone(&texture));
+    if let Some(f) = &filter
+        && f.method() == Method::Sat
+    {
+        // Build the tables before the clock starts, as the pyramid is: preparation is not
+        // part of a lookup.
+        for k in 0..=prepared.pyramid().finest_level() {
+            let _ = prepared.sat(k);
+        }
+    }
+    let lookup = |q: &Query| -> FilterSample {
+        match (&filter, args.filter) {
+            (Some(f), _) => {
+                let fp = Footprint::parallelogram(q.st, q.d_dx, q.d_dy);
+                f.filter_footprint(&prepared, &fp, wrap, wrap)
+            }
+            (None, FilterKind::Nearest) => point(texture.nearest(q.st, wrap, wrap), 1),
+            (None, _) => point(texture.bilinear(q.st, wrap, wrap), 4),
+        }
+    };
+    let start = Instant::now();
+    let results: Vec<FilterSample> = queries.iter().map(lookup).collect();
+    let elapsed = start.elapsed();
+
+    let tmp = args.output.with_extension("csv.tmp");
+    let write = || -> anyhow::Result<()> {
+        let mut w = BufWriter::new(std::fs::File::create(&tmp)?);
+        writeln!(w, "r,g,b,a,cells_read")?;
+        for s in &results {
+            let c = s.color;
+            writeln!(w, "{},{},{},{},{}", c.x, c.y, c.z, c.w, s.stats.cells_read)?;
+        }
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        std::fs::rename(&tmp, &args.output)?;
+        Ok(())
+    };
+    let written = write();
+    let _ = std::fs::remove_file(&tmp);
+    written.with_context(|| format!("cannot write {}", args.output.display()))?;
+
+    let ns = elapsed.as_nanos() as f64 / results.len().max(1) as f64;
+    println!(
+        "footprint lookup: {} lookups with {}, {ns:.1} ns per lookup",
+        results.len(),
+        args.filter.name()
+    );
+    Ok(())
+}
+
+fn point(color: glam::Vec4, cells: u32) -> FilterSample {
+    FilterSample {
+        color,
+        stats: FilterStats {
+            k: 0.0,
+            fragments: 0,
+            cells_read: cells,
+        },
+    }
+}
