@@ -966,30 +966,43 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
         accumulated,
         ..
     } = st;
-    let b = pass.block_px;
-    let blocks_x = tile.size.x.div_ceil(b);
-    for y in 0..tile.size.y {
-        for x in 0..tile.size.x {
-            let s = &tile.samples[((y / b) * blocks_x + x / b) as usize];
-            let i = fb.index(tile.origin.x + x, tile.origin.y + y);
-            if b == 1 {
-                let n = pass.sample_index as f32 + 1.0;
-                if pass.sample_index == 0 {
+    // This runs under the framebuffer lock, so it works row by row with slice fills: a
+    // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's time.
+    let width = fb.width_px as usize;
+    let b = pass.block_px as usize;
+    let tile_w = tile.size.x as usize;
+    let blocks_x = tile_w.div_ceil(b);
+    for y in 0..tile.size.y as usize {
+        let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
+        let first_sample = (y / b) * blocks_x;
+        if b == 1 {
+            let samples = &tile.samples[first_sample..first_sample + tile_w];
+            let range = row..row + tile_w;
+            if pass.sample_index == 0 {
+                for (i, s) in range.zip(samples) {
                     accumulated[i] = s.color;
-                } else {
-                    accumulated[i] += s.color;
-                }
-                fb.color[i] = accumulated[i] / n;
-                // Hits and stats describe the pixel-centre sample, which the inspector
-                // reproduces; jittered samples only refine the colour.
-                if pass.sample_index == 0 {
+                    fb.color[i] = s.color;
+                    // Hits and stats describe the pixel-centre sample, which the inspector
+                    // reproduces; jittered samples only refine the colour.
                     fb.hits[i] = s.hit;
                     fb.stats[i] = s.stats;
                 }
             } else {
-                fb.color[i] = s.color;
-                fb.hits[i] = s.hit;
-                fb.stats[i] = s.stats;
+                let inv_n = 1.0 / (pass.sample_index as f32 + 1.0);
+                for (i, s) in range.zip(samples) {
+                    accumulated[i] += s.color;
+                    fb.color[i] = accumulated[i] * inv_n;
+                }
+            }
+        } else {
+            for (bx, s) in tile.samples[first_sample..first_sample + blocks_x]
+                .iter()
+                .enumerate()
+            {
+                let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
+                fb.color[range.clone()].fill(s.color);
+                fb.hits[range.clone()].fill(s.hit);
+                fb.stats[range].fill(s.stats);
             }
         }
     }

@@ -158,7 +158,10 @@ fn bad_input_exits_2_naming_it() {
         ),
         (vec!["render", "--size", "640", "-o", o], "640"),
         (vec!["render", "--size", "0x10", "-o", o], "0x10"),
-        (vec!["render", "--filter", "ewa", "-o", o], "ewa"),
+        (
+            vec!["render", "--filter", "nosuchfilter", "-o", o],
+            "nosuchfilter",
+        ),
         (vec!["render", "--passes", "0", "-o", o], "passes"),
         (
             vec!["render", "builtin:checker", "--camera", "9", "-o", o],

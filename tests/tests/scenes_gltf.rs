@@ -392,3 +392,28 @@ fn broken_and_missing_files_are_errors_naming_the_file() {
     let err = Scene::load(&dir.join("badimg.gltf").display().to_string()).unwrap_err();
     assert!(err.to_string().contains("bad.png"), "{err}");
 }
+
+#[test]
+fn scene_cameras_come_from_the_node_hierarchy() {
+    let scene = Scene::load(&asset("Duck/Duck.glb")).unwrap();
+    assert_eq!(scene.cameras.len(), 1);
+    let cam = &scene.cameras[0].camera;
+    // Duck.glb: perspective yfov 0.6605926, aspectRatio 1.5.
+    assert!((cam.vertical_fov_rad - 0.660_592_6).abs() < 1e-6);
+    assert!((cam.aspect - 1.5).abs() < 1e-6);
+    // The camera node looks at the duck: its view direction points into the model's box.
+    let (lo, hi) = scene.bounds().unwrap();
+    let centre = (lo + hi) * 0.5;
+    let to_centre = (centre - cam.position).normalize();
+    assert!(
+        to_centre.dot(cam.forward()) > 0.9,
+        "{:?} vs {:?}",
+        to_centre,
+        cam.forward()
+    );
+    // A scene without cameras is framed from its bounds; asking for camera 1 fails.
+    let boxed = Scene::load(&asset("BoxTextured/BoxTextured.glb")).unwrap();
+    assert!(boxed.cameras.is_empty());
+    assert!(boxed.camera(0, 1.0).is_some());
+    assert!(boxed.camera(1, 1.0).is_none());
+}

@@ -186,11 +186,12 @@ fn checker() -> Scene {
         Vec3::new(0.0, -1.8, 0.0) * 1.0,
         Vec2::ONE,
     );
-    // A frontal panel further away: isotropic minification of the same text.
+    // A frontal panel further away and to the right of the oblique one (so it hides none of
+    // it): isotropic minification of the same text.
     let m = b.mesh("frontal text panel", panel);
     quad(
         m,
-        Vec3::new(0.6, 1.9, -7.0),
+        Vec3::new(1.6, 1.9, -7.0),
         Vec3::new(2.8, 0.0, 0.0),
         Vec3::new(0.0, -1.4, 0.0),
         Vec2::ONE,
