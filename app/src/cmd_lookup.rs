@@ -18,7 +18,7 @@ use footprint_core::wrap::WrapMode;
 use glam::DVec2;
 
 use crate::cmd_integrate::WrapArg;
-use crate::cmd_render::filter_parser;
+use crate::cmd_render::{filter_parser, parse_fragments, parse_k};
 
 /// Arguments of `footprint lookup`.
 #[derive(clap::Args, Debug)]
@@ -62,14 +62,6 @@ pub struct Args {
     /// Overwrite the output file if it exists.
     #[arg(long)]
     force: bool,
-}
-
-fn parse_k(s: &str) -> Result<LodChoice, String> {
-    LodChoice::parse(s).map_err(|e| e.to_string())
-}
-
-fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
-    FragmentMode::parse(s).map_err(|e| e.to_string())
 }
 
 /// One query row.

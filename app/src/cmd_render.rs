@@ -17,14 +17,14 @@ use footprint_core::scene::Scene;
 /// Image size `WIDTHxHEIGHT` in pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Size {
-    width_px: u32,
-    height_px: u32,
+    pub(crate) width_px: u32,
+    pub(crate) height_px: u32,
 }
 
 /// The largest accepted side, so a typo cannot ask for a terabyte framebuffer.
 const MAX_SIDE_PX: u32 = 16384;
 
-fn parse_size(s: &str) -> Result<Size, String> {
+pub(crate) fn parse_size(s: &str) -> Result<Size, String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("size {s:?} is not WIDTHxHEIGHT (e.g. 1280x720)"))?;
@@ -132,11 +132,11 @@ pub struct Args {
     aov: Option<Aov>,
 }
 
-fn parse_k(s: &str) -> Result<LodChoice, String> {
+pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
     LodChoice::parse(s).map_err(|e| e.to_string())
 }
 
-fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
+pub(crate) fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
     FragmentMode::parse(s).map_err(|e| e.to_string())
 }
 

@@ -7,6 +7,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod cmd_compare;
+mod cmd_inspect;
 mod cmd_integrate;
 mod cmd_lookup;
 mod cmd_render;
@@ -31,6 +33,12 @@ enum Command {
     /// row), as renderers call their texture systems: writes r,g,b,a,cells_read per row and
     /// prints ns per lookup.
     Lookup(cmd_lookup::Args),
+    /// Everything about one pixel's texture lookup as one JSON object: hit, footprint quad,
+    /// fragments with the walk's visits, k, and the colour from the filter, bilinear and the
+    /// reference.
+    Inspect(cmd_inspect::Args),
+    /// Compare two images: PSNR (8-bit sRGB) as JSON, and optionally a difference image.
+    Compare(cmd_compare::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +47,8 @@ fn main() -> ExitCode {
         Command::Integrate(args) => cmd_integrate::run(&args),
         Command::Render(args) => cmd_render::run(&args),
         Command::Lookup(args) => cmd_lookup::run(&args),
+        Command::Inspect(args) => cmd_inspect::run(&args),
+        Command::Compare(args) => cmd_compare::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

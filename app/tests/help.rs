@@ -4,7 +4,7 @@
 use std::process::Command;
 
 /// Every public subcommand; each must appear in `footprint --help`.
-const SUBCOMMANDS: &[&str] = &["integrate", "lookup"];
+const SUBCOMMANDS: &[&str] = &["integrate", "lookup", "inspect", "compare"];
 
 #[test]
 fn help_lists_the_subcommands() {

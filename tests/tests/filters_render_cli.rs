@@ -1,0 +1,95 @@
+//! `footprint render` with the footprint filters and heat maps, run as a real binary.
+
+use footprint_tests::{run, scratch_dir};
+
+#[test]
+fn quadtree_render_writes_stats_and_heat_maps() {
+    let dir = scratch_dir("filters-render");
+    let png = dir.join("q.png");
+    let stats = dir.join("q.json");
+    let out = run(&[
+        "render",
+        "builtin:checker",
+        "--size",
+        "64x36",
+        "--filter",
+        "quadtree",
+        "--k",
+        "bias:2",
+        "--fragments",
+        "cells",
+        "-o",
+        png.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(s["filter"], "quadtree");
+    assert_eq!(s["k"], "bias:2");
+    assert_eq!(s["fragments"], "cells");
+    assert!(s["mean_cells_read"].as_f64().unwrap() > 4.0, "{s}");
+    assert!(s["mean_fragments"].as_f64().unwrap() >= 1.0);
+
+    for aov in ["k", "fragments", "cells"] {
+        let heat = dir.join(format!("{aov}.png"));
+        let out = run(&[
+            "render",
+            "--size",
+            "64x36",
+            "--filter",
+            "quadtree",
+            "--fragments",
+            "cells",
+            "--aov",
+            aov,
+            "-o",
+            heat.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let img = image::open(&heat).unwrap().to_rgba8();
+        // The sky (top row) misses: black. The ground (bottom row) is coloured by the ramp,
+        // and the statistic varies over the ground (cell slabs: one per row crossed), so more
+        // than one colour shows.
+        assert_eq!(img.get_pixel(32, 0).0, [0, 0, 0, 255], "{aov}");
+        assert_ne!(img.get_pixel(32, 35).0, [0, 0, 0, 255], "{aov}");
+        let mut colours: Vec<[u8; 4]> = img.pixels().map(|p| p.0).collect();
+        colours.sort();
+        colours.dedup();
+        assert!(colours.len() > 2, "{aov}: {colours:?}");
+    }
+}
+
+#[test]
+fn bad_filter_options_exit_2_naming_them() {
+    let dir = scratch_dir("filters-render-bad");
+    let o = dir.join("x.png");
+    for (flag, value) in [
+        ("--k", "deep"),
+        ("--fragments", "slabs:99"),
+        ("--aov", "heat"),
+        ("--filter", "sinc"),
+    ] {
+        let out = run(&[
+            "render",
+            "--size",
+            "8x8",
+            flag,
+            value,
+            "-o",
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(value), "{flag} {value}: {err}");
+        assert!(!o.exists());
+    }
+}
