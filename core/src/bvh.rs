@@ -99,6 +99,8 @@ pub struct Bvh {
     refs: Vec<TriangleRef>,
     triangle_count: usize,
     build_secs: f64,
+    /// [`Scene::needs_any_hit_test`] of the scene built from, asked once instead of per ray.
+    needs_any_hit_test: bool,
 }
 
 impl std::fmt::Debug for Bvh {
@@ -142,6 +144,7 @@ impl Bvh {
                 refs,
                 triangle_count,
                 build_secs: start.elapsed().as_secs_f64(),
+                needs_any_hit_test: scene.needs_any_hit_test(),
             };
         }
         let obvhs_tris: Vec<obvhs::triangle::Triangle> = tris
@@ -191,6 +194,7 @@ impl Bvh {
             refs,
             triangle_count,
             build_secs: start.elapsed().as_secs_f64(),
+            needs_any_hit_test: scene.needs_any_hit_test(),
         }
     }
 
@@ -204,12 +208,12 @@ impl Bvh {
         self.build_secs
     }
 
-    /// The closest hit of `ray` that `scene` (the scene the BVH was built from) lets through:
-    /// holes of alpha-masked materials and the back faces of single-sided materials are
-    /// skipped, as glTF renders them.
+    /// The closest hit of `ray` that `scene` (the scene the BVH was built from, with the same
+    /// materials) lets through: holes of alpha-masked materials and the back faces of
+    /// single-sided materials are skipped, as glTF renders them.
     #[inline]
     pub fn closest_hit(&self, scene: &Scene, ray: &Ray) -> Option<Hit> {
-        if scene.needs_any_hit_test() {
+        if self.needs_any_hit_test {
             self.closest_hit_where(ray, |hit| scene.is_visible(hit))
         } else {
             self.closest_hit_where(ray, |_| true)

@@ -173,6 +173,10 @@ impl UvTransform {
 
     /// Applies the transform to one uv, in f64 so that large repeat counts keep precision.
     pub fn apply(&self, uv: DVec2) -> DVec2 {
+        // Most bindings have no transform; skipping the sine and cosine matters per pixel.
+        if self.is_identity() {
+            return uv;
+        }
         let (s, c) = (self.rotation_rad as f64).sin_cos();
         let su = uv.x * self.scale.x as f64;
         let sv = uv.y * self.scale.y as f64;
