@@ -4,7 +4,9 @@ use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
-use footprint_core::filter::{FilterOptions, FootprintFilter, Method, request_footprint};
+use footprint_core::filter::{
+    FilterOptions, FootprintFilter, Method, Reconstruction, request_footprint,
+};
 use footprint_core::fragments::{FragmentMode, total_area};
 use footprint_core::lod::LodChoice;
 use footprint_core::render::{FilterKind, FilterSample, SampleRequest};
@@ -12,7 +14,9 @@ use footprint_core::scene::Scene;
 use glam::Vec2;
 use serde_json::{Value, json};
 
-use crate::cmd_render::{Size, filter_parser, parse_fragments, parse_k, parse_size};
+use crate::cmd_render::{
+    Size, filter_parser, parse_fragments, parse_k, parse_size, reconstruction_parser,
+};
 
 /// Arguments of `footprint inspect`.
 #[derive(clap::Args, Debug)]
@@ -56,6 +60,11 @@ pub struct Args {
     /// Fragments: bbox, slabs:N or cells.
     #[arg(long, default_value = "slabs:4", value_parser = parse_fragments)]
     fragments: FragmentMode,
+    /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
+    /// widened to the moments of the box over bilinear texels, as bilinear and reference see
+    /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
+    #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
+    reconstruction: Reconstruction,
     /// Sub-pixel samples per axis of the reference filter.
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=64))]
     reference_samples: u32,
@@ -150,6 +159,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         lod: args.k,
         fragments: args.fragments,
         reference_samples_per_axis: args.reference_samples,
+        reconstruction: args.reconstruction,
     };
     let chosen = args.filter.build_with(&options).sample(&request);
     let bilinear = FilterKind::Bilinear.build().sample(&request);

@@ -8,7 +8,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::filter::{
+    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+};
 use footprint_core::footprint::Footprint;
 use footprint_core::fragments::FragmentMode;
 use footprint_core::lod::LodChoice;
@@ -18,7 +20,7 @@ use footprint_core::wrap::WrapMode;
 use glam::DVec2;
 
 use crate::cmd_integrate::WrapArg;
-use crate::cmd_render::{filter_parser, parse_fragments, parse_k};
+use crate::cmd_render::{filter_parser, parse_fragments, parse_k, reconstruction_parser};
 
 /// Arguments of `footprint lookup`.
 #[derive(clap::Args, Debug)]
@@ -50,6 +52,11 @@ pub struct Args {
     /// Fragments (quadtree, sat): bbox, slabs:N or cells.
     #[arg(long, default_value = "slabs:4", value_parser = parse_fragments)]
     fragments: FragmentMode,
+    /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
+    /// widened to the moments of the box over bilinear texels, as bilinear and reference see
+    /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
+    #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
+    reconstruction: Reconstruction,
     /// How the texture continues outside [0,1).
     #[arg(long, value_enum, default_value = "repeat")]
     wrap: WrapArg,
@@ -132,6 +139,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let options = FilterOptions {
         lod: args.k,
         fragments: args.fragments,
+        reconstruction: args.reconstruction,
         ..FilterOptions::default()
     };
     let method = match args.filter {

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
-use footprint_core::filter::FilterOptions;
+use footprint_core::filter::{FilterOptions, Reconstruction};
 use footprint_core::fragments::FragmentMode;
 use footprint_core::lod::LodChoice;
 use footprint_core::metrics::{Aov, heat_map};
@@ -122,6 +122,11 @@ pub struct Args {
     /// cells (slabs on level-k cell rows or columns).
     #[arg(long, default_value = "slabs:4", value_parser = parse_fragments)]
     fragments: FragmentMode,
+    /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
+    /// widened to the moments of the box over bilinear texels, as bilinear and reference see
+    /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
+    #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
+    reconstruction: Reconstruction,
     /// Sub-pixel samples per axis of the reference filter (N × N rays per pixel).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=64))]
     reference_samples: u32,
@@ -134,6 +139,13 @@ pub struct Args {
 
 pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
     LodChoice::parse(s).map_err(|e| e.to_string())
+}
+
+pub(crate) fn reconstruction_parser() -> impl clap::builder::TypedValueParser<Value = Reconstruction>
+{
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(Reconstruction::ALL.iter().map(|r| r.name()))
+        .map(|name| Reconstruction::from_name(&name).unwrap_or_default())
 }
 
 pub(crate) fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
@@ -168,6 +180,8 @@ struct Stats {
     k: String,
     /// The --fragments choice (quadtree and sat).
     fragments: String,
+    /// The --reconstruction choice (quadtree and sat).
+    reconstruction: &'static str,
     /// Mean over pixels that hit geometry of the filter's cells (texels) read.
     mean_cells_read: f64,
     /// Mean over pixels that hit geometry of the final level k.
@@ -229,6 +243,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         lod: args.k,
         fragments: args.fragments,
         reference_samples_per_axis: args.reference_samples,
+        reconstruction: args.reconstruction,
     };
     renderer.start(settings, args.filter.build_with(&options));
     let report = wait_with_progress(&renderer);
@@ -273,6 +288,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         rays_per_sec: rays as f64 / report.elapsed_secs.max(1e-9),
         k: args.k.name(),
         fragments: args.fragments.name(),
+        reconstruction: args.reconstruction.name(),
         mean_cells_read: means[0],
         mean_k: means[1],
         mean_fragments: means[2],

@@ -30,7 +30,7 @@ use std::sync::{Arc, OnceLock, RwLock};
 use glam::{DVec2, DVec4, Vec2, Vec4};
 
 use crate::footprint::{Footprint, clamp_anisotropy};
-use crate::fragments::{FragmentMode, cut};
+use crate::fragments::{FragmentMode, cut, widen_to_texel};
 use crate::integrate::{Integral, NoTrace, Rect, Trace, integrate};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
@@ -79,6 +79,43 @@ impl Method {
     }
 }
 
+/// How the texels between their centres are reconstructed before the pixel's box filter
+/// (`quadtree`, `sat`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reconstruction {
+    /// The paper's: the level-k texture is piecewise constant (each cell its colour), and
+    /// the box integral over the footprint is exact for it. Magnified texels show as crisp
+    /// squares.
+    Nearest,
+    /// As the `bilinear` and `reference` filters see the texture: each axis of the cut is
+    /// widened from L to √(L² + texel²) ([`crate::fragments::widen_to_texel`]), the box
+    /// with the moments of the exact kernel (the box convolved with a one-texel box), so a
+    /// vanishing footprint returns the bilinear value and a large one its plain box.
+    #[default]
+    Bilinear,
+}
+
+impl Reconstruction {
+    /// Every choice, in menu order.
+    pub const ALL: &'static [Reconstruction] = &[Reconstruction::Bilinear, Reconstruction::Nearest];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Reconstruction::Nearest => "nearest",
+            Reconstruction::Bilinear => "bilinear",
+        }
+    }
+
+    /// Parses a name as written by [`Reconstruction::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|r| r.name() == name)
+    }
+}
+
 /// Options shared by the footprint filters (`--k`, `--fragments`, reference samples).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FilterOptions {
@@ -88,6 +125,8 @@ pub struct FilterOptions {
     pub fragments: FragmentMode,
     /// Reference samples per pixel axis (`reference`), at least 1.
     pub reference_samples_per_axis: u32,
+    /// Texel reconstruction under the box (`quadtree`, `sat`).
+    pub reconstruction: Reconstruction,
 }
 
 impl Default for FilterOptions {
@@ -96,6 +135,7 @@ impl Default for FilterOptions {
             lod: LodChoice::default(),
             fragments: FragmentMode::default(),
             reference_samples_per_axis: DEFAULT_REFERENCE_SAMPLES_PER_AXIS,
+            reconstruction: Reconstruction::default(),
         }
     }
 }
@@ -304,13 +344,26 @@ impl FootprintFilter {
         let pyramid = prepared.pyramid();
         let finest = pyramid.finest_level();
         if footprint.area_uv() <= 0.0 {
-            return point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v);
+            return match self.options.reconstruction {
+                Reconstruction::Nearest => point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v),
+                Reconstruction::Bilinear => FilterSample {
+                    color: bilinear_on_level(pyramid, finest, footprint.centre_uv, wrap_u, wrap_v),
+                    stats: FilterStats {
+                        k: finest as f32,
+                        fragments: 0,
+                        cells_read: 4,
+                    },
+                },
+            };
         }
         let mut k = self.options.lod.choose(footprint, finest);
         if self.method == Method::Sat {
             k = k.min(SAT_MAX_LEVEL);
         }
         cut(&footprint.uv, self.options.fragments, k, buf);
+        if self.options.reconstruction == Reconstruction::Bilinear {
+            widen_to_texel(buf, 1.0 / (1u64 << finest) as f64);
+        }
         let mut weighted = DVec4::ZERO;
         let mut area = 0.0;
         let mut cells = 0u64;
@@ -354,6 +407,9 @@ impl FootprintFilter {
         let mut rects = Vec::new();
         if footprint.area_uv() > 0.0 {
             cut(&footprint.uv, self.options.fragments, k, &mut rects);
+            if self.options.reconstruction == Reconstruction::Bilinear {
+                widen_to_texel(&mut rects, 1.0 / (1u64 << pyramid.finest_level()) as f64);
+            }
         }
         let details = rects
             .into_iter()

@@ -376,6 +376,48 @@ pub fn exact_polygon_integral(
     Some((weighted, area))
 }
 
+/// Widens a cut so that the box filter over it approximates the box filter of the
+/// *bilinear* reconstruction of the texels, whose texel side (in unit uv) is `texel`.
+///
+/// Bilinear = texels convolved with a one-texel box, so a box of length L over it is the
+/// texels under a trapezoid (L convolved with one texel): mass L, variance (L² + texel²)/12.
+/// The box with the same mean and variance has length √(L² + texel²); each axis of the cut
+/// is grown to that, equally on both sides. Exact in both limits: a vanishing footprint
+/// becomes the one-texel box around its centre (which *is* the bilinear value) and a long one
+/// is unchanged. Slabs (consecutive fragments sharing a boundary, as [`cut`] emits them) are
+/// widened across their stacking axis each by its own width, and only the first and last are
+/// lengthened along it, by the whole stack's length, so they still tile without overlap.
+pub fn widen_to_texel(fragments: &mut [Rect], texel: f64) {
+    let grow = |len: f64| ((len * len + texel * texel).sqrt() - len) * 0.5;
+    let n = fragments.len();
+    if n == 0 {
+        return;
+    }
+    let along_v = n > 1 && fragments[0].v_max == fragments[1].v_min;
+    let along_u = n > 1 && !along_v && fragments[0].u_max == fragments[1].u_min;
+    if along_v {
+        let g = grow(fragments[n - 1].v_max - fragments[0].v_min);
+        fragments[0].v_min -= g;
+        fragments[n - 1].v_max += g;
+    } else if along_u {
+        let g = grow(fragments[n - 1].u_max - fragments[0].u_min);
+        fragments[0].u_min -= g;
+        fragments[n - 1].u_max += g;
+    }
+    for r in fragments.iter_mut() {
+        if !along_u {
+            let g = grow(r.width());
+            r.u_min -= g;
+            r.u_max += g;
+        }
+        if !along_v {
+            let g = grow(r.height());
+            r.v_min -= g;
+            r.v_max += g;
+        }
+    }
+}
+
 /// Σ area over fragments.
 pub fn total_area(fragments: &[Rect]) -> f64 {
     fragments.iter().map(Rect::area).sum()
@@ -438,6 +480,26 @@ mod tests {
             let (su, sv) = (r.u_min * 16.0, r.v_min * 16.0);
             assert!(su == su.round() || sv == sv.round(), "{r:?}");
         }
+    }
+
+    #[test]
+    fn widening_matches_the_bilinear_trapezoid_and_keeps_slabs_tiled() {
+        let q = diamond();
+        let mut out = Vec::new();
+        cut(&q, FragmentMode::Slabs(4), 8, &mut out);
+        let texel = 0.01;
+        widen_to_texel(&mut out, texel);
+        // The stack (0.4 long in v) grows to √(0.4² + 0.01²).
+        let len = out[3].v_max - out[0].v_min;
+        assert!((len - (0.16f64 + 1e-4).sqrt()).abs() < 1e-12, "{len}");
+        for w in out.windows(2) {
+            assert_eq!(w[0].v_max, w[1].v_min);
+        }
+        // A point becomes the one-texel box; a wide fragment hardly grows.
+        let mut one = vec![Rect::new(0.5, 0.5, 0.5, 0.5), Rect::new(0.0, 2.0, 1.0, 3.0)];
+        widen_to_texel(&mut one, 0.25);
+        assert_eq!(one[0], Rect::new(0.375, 0.375, 0.625, 0.625));
+        assert!((one[1].width() - (1.0f64 + 0.0625).sqrt()).abs() < 1e-12);
     }
 
     #[test]

@@ -4,7 +4,9 @@
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
-use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::filter::{
+    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+};
 use footprint_core::footprint::Footprint;
 use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
 use footprint_core::lod::LodChoice;
@@ -70,22 +72,27 @@ fn every_filter_returns_the_mean_over_the_whole_texture() {
         let mean = texture.mean().as_vec4();
         let whole = Footprint::parallelogram(DVec2::splat(0.5), DVec2::X, DVec2::Y);
         for method in ALL_METHODS {
-            for fragments in [
-                FragmentMode::BoundingBox,
-                FragmentMode::Slabs(4),
-                FragmentMode::CellSlabs,
+            for (fragments, reconstruction) in [
+                (FragmentMode::BoundingBox, Reconstruction::Nearest),
+                (FragmentMode::Slabs(4), Reconstruction::Nearest),
+                (FragmentMode::CellSlabs, Reconstruction::Nearest),
+                (FragmentMode::Slabs(4), Reconstruction::Bilinear),
+                (FragmentMode::CellSlabs, Reconstruction::Bilinear),
             ] {
                 let options = FilterOptions {
                     fragments,
+                    reconstruction,
                     ..FilterOptions::default()
                 };
                 let f = FootprintFilter::new(method, options);
                 let s = f.filter_footprint(&prepared, &whole, WrapMode::Repeat, WrapMode::Repeat);
                 let err = (s.color - mean).abs().max_element();
-                let tol = if method == Method::Reference {
-                    reference_tolerance
-                } else {
-                    1e-5
+                let tol = match (method, reconstruction) {
+                    (Method::Reference, _) => reference_tolerance,
+                    // Widening the whole texture to √(1 + texel²) adds a frame of wrapped
+                    // edge texels ~texel²/2 wide: ~1e-4 of the area for 64².
+                    (Method::Quadtree | Method::Sat, Reconstruction::Bilinear) => 1e-4,
+                    _ => 1e-5,
                 };
                 assert!(
                     err <= tol,
@@ -119,6 +126,25 @@ proptest! {
         prop_assert_eq!(q.stats.fragments, s.stats.fragments);
         let err = (q.color - s.color).abs().max_element();
         prop_assert!(err <= 1e-5, "{} vs {} ({err})", q.color, s.color);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// With bilinear reconstruction, a vanishing footprint is the one-texel box around its
+    /// centre: exactly the bilinear value.
+    #[test]
+    fn bilinear_reconstruction_of_a_tiny_footprint_is_bilinear(
+        seed in 1u64..500, u in -1.0f64..2.0, v in -1.0f64..2.0,
+        wrap in prop_oneof![Just(WrapMode::Repeat), Just(WrapMode::MirroredRepeat), Just(WrapMode::ClampToEdge)],
+    ) {
+        let texture = random_texture(seed, 32, 32);
+        let prepared = PreparedTexture::new(Arc::clone(&texture));
+        let fp = Footprint::parallelogram(DVec2::new(u, v), DVec2::new(1e-9, 0.0), DVec2::new(0.0, 1e-9));
+        let q = FootprintFilter::new(Method::Quadtree, FilterOptions::default()).filter_footprint(&prepared, &fp, wrap, wrap);
+        let b = texture.bilinear(DVec2::new(u, v), wrap, wrap);
+        prop_assert!((q.color - b).abs().max_element() < 1e-5, "{} vs {b}", q.color);
     }
 }
 
@@ -188,6 +214,8 @@ fn quadtree_pixels_match_the_checkerboard_closed_form_within_the_cut_error() {
         let options = FilterOptions {
             lod: LodChoice::Fixed(7),
             fragments,
+            // The paper's exact box over the checks (the bilinear widening blurs by design).
+            reconstruction: Reconstruction::Nearest,
             ..FilterOptions::default()
         };
         let filter = FootprintFilter::new(Method::Quadtree, options);

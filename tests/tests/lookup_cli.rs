@@ -92,8 +92,11 @@ fn whole_texture_footprint_gives_the_mean_and_texel_centres_give_texels() {
         // EWA's Gaussian has a one-texel reconstruction radius (the neighbours get a weight
         // of ~1e-4 even for a vanishing footprint), and the reference's bilinear samples
         // 0.004 texel off the centre blend in 0.4 % of the neighbours.
+        // Quadtree and sat widen the 0.008-texel footprint to a box of √(1 + 0.008²) texels
+        // (bilinear reconstruction): 6e-5 of neighbour.
         let tol = match filter {
             "ewa" => 1e-3,
+            "quadtree" | "sat" => 1e-4,
             "reference" => 1e-2,
             _ => 1e-6,
         };

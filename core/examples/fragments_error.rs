@@ -1,0 +1,159 @@
+//! Measures the fragment cuts on the ground of `builtin:checker`: how much area each cut adds
+//! to the footprint quads and how far the resulting colour is from the closed-form box
+//! integral of the checkerboard over the quad. Prints a Markdown table (docs/benchmarks.md,
+//! "Filters (issue 4)").
+//!
+//! `cargo run --release -p footprint-core --example fragments_error [WIDTHxHEIGHT]`
+
+use std::sync::Arc;
+
+use footprint_core::bvh::Bvh;
+use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::footprint::Footprint;
+use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
+use footprint_core::lod::LodChoice;
+use footprint_core::scene::Scene;
+use footprint_core::wrap::WrapMode;
+
+fn main() {
+    let size = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "640x360".to_owned());
+    let (w, h) = size
+        .split_once('x')
+        .and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)))
+        .unwrap_or((640, 360));
+    let scene = Scene::load("builtin:checker").expect("built-in scene");
+    let bvh = Bvh::build(&scene);
+    let cam = scene.camera(0, w as f32 / h as f32).expect("camera 0");
+    let mut footprints: Vec<Footprint> = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let centre = cam.ray_through(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let Some(hit) = bvh.closest_hit(&scene, &centre) else {
+                continue;
+            };
+            let mesh = &scene.meshes[hit.triangle.mesh as usize];
+            if mesh.name != "ground" {
+                continue;
+            }
+            let Some(binding) = scene.materials[mesh.material].base_color_texture.clone() else {
+                continue;
+            };
+            let uvs = mesh
+                .triangle_uvs(hit.triangle.triangle, binding.tex_coord)
+                .map(|uv| binding.transform.apply(uv.as_dvec2()));
+            let hit_uv = binding.transform.apply(mesh.uv_at(
+                hit.triangle.triangle,
+                binding.tex_coord,
+                hit.barycentric,
+            ));
+            footprints.push(Footprint::project(
+                &cam.pixel_corner_rays(x, y, 1, w, h),
+                &centre,
+                1.0,
+                mesh.triangle_positions(hit.triangle.triangle),
+                uvs,
+                hit_uv,
+            ));
+        }
+    }
+    let texture = scene
+        .textures
+        .iter()
+        .find(|t| t.name().contains("checkerboard"))
+        .expect("checkerboard");
+    let prepared = PreparedTexture::new(Arc::clone(texture));
+    let wrap = WrapMode::Repeat;
+    // The closed form of every footprint (level-3 cells are single checks).
+    let exact: Vec<Option<glam::DVec4>> = footprints
+        .iter()
+        .map(|f| {
+            let (wsum, area) =
+                exact_polygon_integral(prepared.pyramid(), &f.uv, 3, wrap, wrap, 1 << 22)?;
+            (area > 0.0).then(|| wsum / area)
+        })
+        .collect();
+    let covered = exact.iter().filter(|e| e.is_some()).count();
+    println!(
+        "{} ground footprints at {w}x{h}; closed form for {covered} (the rest span > 4M checks)\n",
+        footprints.len()
+    );
+    println!(
+        "| fragments | mean fragments | excess area mean | excess area p95 | colour error at k = N: mean | p99 | max | error at k auto: mean | cells read (auto) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let modes = [
+        FragmentMode::BoundingBox,
+        FragmentMode::Slabs(1),
+        FragmentMode::Slabs(2),
+        FragmentMode::Slabs(4),
+        FragmentMode::Slabs(8),
+        FragmentMode::Slabs(16),
+        FragmentMode::Slabs(64),
+        FragmentMode::CellSlabs,
+    ];
+    let mut rects = Vec::new();
+    for mode in modes {
+        let exact_k = FootprintFilter::new(
+            Method::Quadtree,
+            FilterOptions {
+                lod: LodChoice::Fixed(7),
+                fragments: mode,
+                ..FilterOptions::default()
+            },
+        );
+        let auto = FootprintFilter::new(
+            Method::Quadtree,
+            FilterOptions {
+                fragments: mode,
+                ..FilterOptions::default()
+            },
+        );
+        let mut excess = Vec::new();
+        let mut err_n = Vec::new();
+        let mut err_auto = Vec::new();
+        let (mut frags, mut cells) = (0u64, 0u64);
+        for (f, e) in footprints.iter().zip(&exact) {
+            let auto_sample = auto.filter_footprint(&prepared, f, wrap, wrap);
+            frags += auto_sample.stats.fragments as u64;
+            cells += auto_sample.stats.cells_read as u64;
+            let k = LodChoice::default().choose(f, 7);
+            cut(&f.uv, mode, k, &mut rects);
+            let quad = f.area_uv();
+            if quad > 0.0 {
+                excess.push((total_area(&rects) - quad) / quad);
+            }
+            let Some(e) = e else { continue };
+            let at_n = exact_k.filter_footprint(&prepared, f, wrap, wrap);
+            err_n.push((at_n.color.as_dvec4() - *e).abs().max_element());
+            err_auto.push((auto_sample.color.as_dvec4() - *e).abs().max_element());
+        }
+        let stats = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+            let q = |p: f64| {
+                v.get(((v.len() as f64 - 1.0) * p) as usize)
+                    .copied()
+                    .unwrap_or(0.0)
+            };
+            (mean, q(0.95), q(0.99), v.last().copied().unwrap_or(0.0))
+        };
+        let (ex_mean, ex_p95, _, _) = stats(&mut excess);
+        let (en_mean, _, en_p99, en_max) = stats(&mut err_n);
+        let (ea_mean, _, _, _) = stats(&mut err_auto);
+        let n = footprints.len().max(1) as f64;
+        println!(
+            "| {} | {:.2} | {:.3} | {:.3} | {:.4} | {:.4} | {:.4} | {:.4} | {:.1} |",
+            mode.name(),
+            frags as f64 / n,
+            ex_mean,
+            ex_p95,
+            en_mean,
+            en_p99,
+            en_max,
+            ea_mean,
+            cells as f64 / n
+        );
+    }
+}
