@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod cmd_bench;
 mod cmd_compare;
 mod cmd_inspect;
 mod cmd_integrate;
@@ -39,6 +40,9 @@ enum Command {
     Inspect(cmd_inspect::Args),
     /// Compare two images: PSNR (8-bit sRGB) as JSON, and optionally a difference image.
     Compare(cmd_compare::Args),
+    /// Measure every filter on every scene side by side: ns/pixel and its ratio to bilinear,
+    /// cells read per pixel, PSNR and FLIP against the reference, flicker over a dolly.
+    Bench(cmd_bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +53,7 @@ fn main() -> ExitCode {
         Command::Lookup(args) => cmd_lookup::run(&args),
         Command::Inspect(args) => cmd_inspect::run(&args),
         Command::Compare(args) => cmd_compare::run(&args),
+        Command::Bench(args) => cmd_bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

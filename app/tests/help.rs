@@ -4,7 +4,7 @@
 use std::process::Command;
 
 /// Every public subcommand; each must appear in `footprint --help`.
-const SUBCOMMANDS: &[&str] = &["integrate", "lookup", "inspect", "compare"];
+const SUBCOMMANDS: &[&str] = &["integrate", "render", "lookup", "inspect", "compare", "bench"];
 
 #[test]
 fn help_lists_the_subcommands() {

@@ -2,8 +2,8 @@
 //! heat maps of the footprint filters' statistics (`--aov`).
 //!
 //! PSNR is computed on the 8-bit sRGB values people look at (straight alpha, RGB only),
-//! peak 255: PSNR = 10·log₁₀(255² / MSE). FLIP (the `nv-flip` crate) is not used: the crate
-//! is not among the packages this project can install, so only PSNR is reported.
+//! peak 255: PSNR = 10·log₁₀(255² / MSE). FLIP is NVIDIA's ꟻLIP (LDR), through the `nv-flip`
+//! crate, at its default 67 pixels per degree; 0 means identical, higher is worse.
 
 use crate::render::{FilterStats, Framebuffer, PixelHit};
 
@@ -152,9 +152,66 @@ pub fn difference_image(
     Some(out)
 }
 
+/// The result of a FLIP comparison.
+#[derive(Clone, Debug)]
+pub struct Flip {
+    /// Mean FLIP error over the image, in [0, 1] (0 = indistinguishable).
+    pub mean: f64,
+    /// The per-pixel error through the magma colour map, the usual FLIP picture.
+    pub error_map: image::RgbaImage,
+}
+
+/// LDR FLIP of `test` against `reference` (8-bit sRGB RGB; alpha ignored); `None` when the
+/// sizes differ.
+pub fn flip_rgb8(test: &image::RgbaImage, reference: &image::RgbaImage) -> Option<Flip> {
+    if test.dimensions() != reference.dimensions() {
+        return None;
+    }
+    let (w, h) = test.dimensions();
+    let rgb = |img: &image::RgbaImage| -> Vec<u8> {
+        img.pixels().flat_map(|p| [p[0], p[1], p[2]]).collect()
+    };
+    let reference_img = nv_flip::FlipImageRgb8::with_data(w, h, &rgb(reference));
+    let test_img = nv_flip::FlipImageRgb8::with_data(w, h, &rgb(test));
+    let errors = nv_flip::flip(reference_img, test_img, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let mean = nv_flip::FlipPool::from_image(&errors).mean() as f64;
+    let magma = errors.apply_color_lut(&nv_flip::magma_lut()).to_vec();
+    let error_map = image::RgbaImage::from_fn(w, h, |x, y| {
+        let i = (y as usize * w as usize + x as usize) * 3;
+        image::Rgba([magma[i], magma[i + 1], magma[i + 2], 255])
+    });
+    Some(Flip { mean, error_map })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flip_is_zero_for_identical_images_and_grows_with_the_error() {
+        let a = image::RgbaImage::from_fn(32, 32, |x, y| {
+            let v = if (x / 4 + y / 4) % 2 == 0 { 40 } else { 200 };
+            image::Rgba([v, v, v, 255])
+        });
+        let same = flip_rgb8(&a, &a).unwrap();
+        assert!(same.mean < 1e-6, "{}", same.mean);
+        let mut b = a.clone();
+        for p in b.pixels_mut().take(512) {
+            p[0] = 255 - p[0];
+        }
+        let mut c = a.clone();
+        for p in c.pixels_mut() {
+            p[0] = 255 - p[0];
+        }
+        let small = flip_rgb8(&b, &a).unwrap().mean;
+        let large = flip_rgb8(&c, &a).unwrap().mean;
+        assert!(
+            0.0 < small && small < large && large <= 1.0,
+            "{small} {large}"
+        );
+        assert_eq!(same.error_map.dimensions(), (32, 32));
+        assert!(flip_rgb8(&a, &image::RgbaImage::new(3, 3)).is_none());
+    }
 
     #[test]
     fn psnr_of_a_known_error() {
