@@ -1155,6 +1155,25 @@ mod tests {
         let v = renderer.with_framebuffer(|fb| fb.version());
         assert!(renderer.framebuffer_if_newer(v).is_none());
         assert!(renderer.framebuffer_if_newer(v - 1).is_some());
+        // While a long job runs, polling sees the framebuffer change and progress grow
+        // without waiting for the end.
+        let mut big = RenderSettings::new(800, 800, scene.camera(0, 1.0).unwrap());
+        big.samples_per_pixel = 16;
+        renderer.start(big, FilterKind::Bilinear.build());
+        let start = std::time::Instant::now();
+        let mut seen_partial = false;
+        while start.elapsed() < std::time::Duration::from_secs(20) {
+            let p = renderer.progress();
+            if !p.finished && p.fraction_done > 0.0 && renderer.framebuffer_if_newer(v).is_some() {
+                seen_partial = true;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        assert!(
+            seen_partial,
+            "no partial image was visible while the job ran"
+        );
         // Cancelling a long job ends it without finishing.
         let cam = scene.camera(0, 1.0).unwrap();
         let mut big = RenderSettings::new(2000, 2000, cam);

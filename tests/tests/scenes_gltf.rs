@@ -417,3 +417,74 @@ fn scene_cameras_come_from_the_node_hierarchy() {
     assert!(boxed.camera(0, 1.0).is_some());
     assert!(boxed.camera(1, 1.0).is_none());
 }
+
+/// Four vertices of a unit square at z = 0 (counter-clockwise seen from +z in strip and fan
+/// order) with uvs; 48 + 32 bytes.
+fn square_buffer(order: [[f32; 2]; 4]) -> Vec<u8> {
+    let mut floats = Vec::new();
+    for [x, y] in order {
+        floats.extend([x, y, 0.0]);
+    }
+    for [x, y] in order {
+        floats.extend([x, 1.0 - y]);
+    }
+    floats.iter().flat_map(|f| f.to_le_bytes()).collect()
+}
+
+fn square_gltf(mode: u32, buffer: &[u8]) -> String {
+    format!(
+        r#"{{
+  "asset": {{"version": "2.0"}},
+  "scenes": [{{"nodes": [0]}}],
+  "nodes": [{{"mesh": 0}}],
+  "meshes": [{{"primitives": [{{"attributes": {{"POSITION": 0, "TEXCOORD_0": 1}}, "mode": {mode}}}]}}],
+  "buffers": [{{"uri": "data:application/octet-stream;base64,{}", "byteLength": 80}}],
+  "bufferViews": [
+    {{"buffer": 0, "byteOffset": 0, "byteLength": 48}},
+    {{"buffer": 0, "byteOffset": 48, "byteLength": 32}}
+  ],
+  "accessors": [
+    {{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": [0, 0, 0], "max": [1, 1, 0]}},
+    {{"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"}}
+  ]
+}}"#,
+        b64(buffer)
+    )
+}
+
+#[test]
+fn triangle_strips_and_fans_become_front_facing_triangles() {
+    let dir = scratch("strip-fan");
+    // Strip order: (0,0) (1,0) (0,1) (1,1); fan order: (0,0) (1,0) (1,1) (0,1).
+    let cases = [
+        (5, [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
+        (6, [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]),
+    ];
+    for (mode, order) in cases {
+        let path = dir.join(format!("mode{mode}.gltf"));
+        std::fs::write(&path, square_gltf(mode, &square_buffer(order))).unwrap();
+        let scene = Scene::load(&path.display().to_string()).unwrap();
+        assert_eq!(scene.triangle_count(), 2, "mode {mode}");
+        // The default material is single-sided: both triangles must face +z (where the
+        // rays come from), or one half of the square would vanish.
+        let bvh = Bvh::build(&scene);
+        for (x, y) in [(0.8, 0.2), (0.2, 0.8), (0.6, 0.3), (0.3, 0.6)] {
+            let ray = Ray {
+                origin: Vec3::new(x, y, 1.0),
+                direction: Vec3::NEG_Z,
+            };
+            let hit = bvh.closest_hit(&scene, &ray);
+            assert!(
+                hit.is_some_and(|h| h.front_facing),
+                "mode {mode} at ({x}, {y}): {hit:?}"
+            );
+            // The uv is the position flipped in v, as written.
+            let h = hit.unwrap();
+            let uv = scene.meshes[0].uv_at(h.triangle.triangle, 0, h.barycentric);
+            assert!(
+                (uv - DVec2::new(x as f64, 1.0 - y as f64)).length() < 1e-5,
+                "{uv}"
+            );
+        }
+    }
+}
