@@ -1,9 +1,10 @@
-//! `footprint compare`: how far one image is from another (PSNR), with a difference image.
+//! `footprint compare`: how far one image is from another (PSNR and FLIP), with a
+//! difference image.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use footprint_core::metrics::{difference_image, mse_rgb8, psnr_rgb8};
+use footprint_core::metrics::{difference_image, flip_rgb8, mse_rgb8, psnr_rgb8};
 use serde_json::json;
 
 /// Arguments of `footprint compare`.
@@ -11,7 +12,8 @@ use serde_json::json;
 #[command(after_help = "\
 Output: one JSON object with a, b (the files), width_px, height_px, mse (8-bit sRGB RGB units
 squared), psnr_db (PSNR of A against B, peak 255; null when the images are identical) and
-identical. FLIP is not reported: the nv-flip crate is not available to this project.
+identical, and flip (mean LDR FLIP of A against B, 0 = indistinguishable; nv-flip at 67
+pixels per degree).
 Exit codes: 0 success, 2 unreadable image or different sizes.")]
 pub struct Args {
     /// The image to judge.
@@ -21,6 +23,9 @@ pub struct Args {
     /// Write |A − B| per channel (times --gain) as a PNG.
     #[arg(long, value_name = "OUT.png")]
     diff: Option<PathBuf>,
+    /// Write the FLIP error map (magma colour map) as a PNG.
+    #[arg(long, value_name = "OUT.png")]
+    flip_map: Option<PathBuf>,
     /// Gain of the difference image.
     #[arg(long, default_value_t = 4.0)]
     gain: f32,
@@ -49,19 +54,27 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             b.height()
         );
     }
-    if let Some(path) = &args.diff {
+    for path in args.diff.iter().chain(&args.flip_map) {
         if !args.force && path.exists() {
             bail!(
                 "{} already exists (use --force to overwrite it)",
                 path.display()
             );
         }
+    }
+    if let Some(path) = &args.diff {
         let d = difference_image(&a, &b, args.gain).context("images differ in size")?;
         d.save(path)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     let mse = mse_rgb8(&a, &b).context("images differ in size")?;
     let psnr = psnr_rgb8(&a, &b).context("images differ in size")?;
+    let flip = flip_rgb8(&a, &b).context("images differ in size")?;
+    if let Some(path) = &args.flip_map {
+        flip.error_map
+            .save(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
     let out = json!({
         "a": args.a.display().to_string(),
         "b": args.b.display().to_string(),
@@ -70,6 +83,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         "mse": mse,
         "psnr_db": psnr.is_finite().then_some(psnr),
         "identical": mse == 0.0,
+        "flip": flip.mean,
     });
     println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())

@@ -38,7 +38,8 @@ enum Command {
     /// fragments with the walk's visits, k, and the colour from the filter, bilinear and the
     /// reference.
     Inspect(cmd_inspect::Args),
-    /// Compare two images: PSNR (8-bit sRGB) as JSON, and optionally a difference image.
+    /// Compare two images: PSNR (8-bit sRGB) and FLIP as JSON, and optionally a difference
+    /// image and the FLIP error map.
     Compare(cmd_compare::Args),
     /// Measure every filter on every scene side by side: ns/pixel and its ratio to bilinear,
     /// cells read per pixel, PSNR and FLIP against the reference, flicker over a dolly.

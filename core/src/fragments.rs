@@ -37,10 +37,11 @@ pub enum FragmentMode {
 }
 
 impl Default for FragmentMode {
-    /// `slabs:4`: see docs/benchmarks.md ("Filters (issue 4)") for the measurement that
-    /// chose it.
+    /// `cells`: on the ground of `builtin:checker` it reads the fewest cells of all cuts
+    /// (21 per pixel against 37 for `slabs:4`) and scores the best PSNR but `slabs:16`'s
+    /// against the reference; see docs/benchmarks.md ("Filters (issue 4)").
     fn default() -> Self {
-        FragmentMode::Slabs(4)
+        FragmentMode::CellSlabs
     }
 }
 

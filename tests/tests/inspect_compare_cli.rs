@@ -88,6 +88,7 @@ fn compare_reports_psnr_and_writes_the_difference() {
     let same = json(&run(&["compare", sa, sa]));
     assert_eq!(same["identical"], true);
     assert!(same["psnr_db"].is_null());
+    assert_eq!(same["flip"].as_f64(), Some(0.0));
     let diff = dir.join("diff.png");
     let v = json(&run(&[
         "compare",
@@ -104,6 +105,7 @@ fn compare_reports_psnr_and_writes_the_difference() {
         (v["psnr_db"].as_f64().unwrap() - 28.131).abs() < 1e-3,
         "{v}"
     );
+    assert!(v["flip"].as_f64().unwrap() > 0.0, "{v}");
     let d = image::open(&diff).unwrap().to_rgba8();
     assert_eq!(d.get_pixel(3, 2).0, [20, 20, 20, 255]);
     let out = run(&["compare", sa, sc]);
