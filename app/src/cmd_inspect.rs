@@ -97,8 +97,7 @@ fn rgba(s: &FilterSample) -> Value {
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (x, y) = parse_pixel(&args.pixel, args.size)?;
-    let scene =
-        Arc::new(Scene::load(&args.scene).with_context(|| format!("scene {}", args.scene))?);
+    let scene = Arc::new(Scene::load(&args.scene)?);
     let bvh = Bvh::build(&scene);
     let Size {
         width_px,

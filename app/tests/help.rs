@@ -4,7 +4,14 @@
 use std::process::Command;
 
 /// Every public subcommand; each must appear in `footprint --help`.
-const SUBCOMMANDS: &[&str] = &["integrate", "render", "lookup", "inspect", "compare", "bench"];
+const SUBCOMMANDS: &[&str] = &[
+    "integrate",
+    "render",
+    "lookup",
+    "inspect",
+    "compare",
+    "bench",
+];
 
 #[test]
 fn help_lists_the_subcommands() {

@@ -22,18 +22,18 @@ use crate::wrap::WrapMode;
 
 /// Reads and loads a `.gltf` or `.glb` file.
 pub(super) fn load_path(path: &Path) -> Result<Scene, SceneError> {
-    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+    let bytes = std::fs::read(path).map_err(|cause| SceneError::Io {
         path: path.to_owned(),
-        source,
+        cause,
     })?;
     load_bytes(path, &bytes)
 }
 
 /// Loads a glTF document from memory; `path` is used for messages and to resolve URIs.
 pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|source| SceneError::Gltf {
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|cause| SceneError::Gltf {
         path: path.to_owned(),
-        source,
+        cause,
     })?;
     let folder = path.parent().unwrap_or(Path::new("")).to_owned();
     let ctx = Ctx { path, folder };
@@ -255,10 +255,10 @@ impl Ctx<'_> {
                 (self.read_uri(uri)?, name)
             }
         };
-        Texture::decode(&name, &bytes, ColorSpace::Srgb).map_err(|source| SceneError::Texture {
+        Texture::decode(&name, &bytes, ColorSpace::Srgb).map_err(|cause| SceneError::Texture {
             path: self.path.to_owned(),
             image: index,
-            source,
+            cause,
         })
     }
 
@@ -291,11 +291,11 @@ impl Ctx<'_> {
         }
         let relative = resolve_relative_uri(uri).map_err(|reason| self.refuse(uri, reason))?;
         let resolved = self.folder.join(&relative);
-        std::fs::read(&resolved).map_err(|source| SceneError::UriIo {
+        std::fs::read(&resolved).map_err(|cause| SceneError::UriIo {
             path: self.path.to_owned(),
             uri: uri.to_owned(),
             resolved,
-            source,
+            cause,
         })
     }
 

@@ -26,20 +26,20 @@ pub use builtin::{BUILTIN_NAMES, BUILTIN_PREFIX, builtin};
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The scene file could not be read.
-    #[error("cannot read scene {path}: {source}")]
+    #[error("cannot read scene {path}: {cause}")]
     Io {
         /// The file that failed.
         path: PathBuf,
-        /// The underlying I/O error.
-        source: std::io::Error,
+        /// The underlying I/O error (in the message, so not also a `source`).
+        cause: std::io::Error,
     },
     /// The glTF JSON or GLB container is malformed or fails validation.
-    #[error("invalid glTF file {path}: {source}")]
+    #[error("invalid glTF file {path}: {cause}")]
     Gltf {
         /// The file that failed.
         path: PathBuf,
-        /// The parser's error.
-        source: gltf::Error,
+        /// The parser's error (in the message, so not also a `source`).
+        cause: gltf::Error,
     },
     /// A URI points outside the glTF file's folder, is absolute, or is a remote URL.
     #[error("glTF file {path}: refusing URI {uri:?}: {reason}")]
@@ -52,7 +52,7 @@ pub enum SceneError {
         reason: &'static str,
     },
     /// A file referenced by a URI could not be read.
-    #[error("glTF file {path}: cannot read {uri:?} ({resolved}): {source}")]
+    #[error("glTF file {path}: cannot read {uri:?} ({resolved}): {cause}")]
     UriIo {
         /// The glTF file.
         path: PathBuf,
@@ -60,8 +60,8 @@ pub enum SceneError {
         uri: String,
         /// The file the URI resolved to.
         resolved: PathBuf,
-        /// The underlying I/O error.
-        source: std::io::Error,
+        /// The underlying I/O error (in the message, so not also a `source`).
+        cause: std::io::Error,
     },
     /// A `data:` URI is not valid base64 or not base64 at all.
     #[error("glTF file {path}: bad data URI {uri_start:?}: {reason}")]
@@ -94,14 +94,14 @@ pub enum SceneError {
         reason: String,
     },
     /// An image could not be decoded.
-    #[error("glTF file {path}: image {image}: {source}")]
+    #[error("glTF file {path}: image {image}: {cause}")]
     Texture {
         /// The glTF file.
         path: PathBuf,
         /// The image's index in the file.
         image: usize,
-        /// The decoder's error.
-        source: TextureError,
+        /// The decoder's error (in the message, so not also a `source`).
+        cause: TextureError,
     },
     /// `builtin:NAME` with a name that does not exist.
     #[error("unknown built-in scene {name:?} (known: {})", BUILTIN_NAMES.join(", "))]
