@@ -60,6 +60,9 @@ pub struct Args {
     /// Also write the rows as CSV to this file (overwritten).
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
+    /// Also write a PNG plot, one panel per scene: PSNR against cost (× bilinear).
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
 }
 
 /// One measured row.
@@ -290,6 +293,29 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
     }
     println!("{out}");
+    if let Some(path) = &args.plot {
+        let panels: Vec<crate::plot::Panel> = args
+            .scenes
+            .iter()
+            .map(|scene| crate::plot::Panel {
+                title: scene.trim_start_matches("builtin:").to_owned(),
+                x_name: "TIME / BILINEAR".into(),
+                y_name: "PSNR DB".into(),
+                points: rows
+                    .iter()
+                    .filter(|r| &r.scene == scene)
+                    .map(|r| crate::plot::Point {
+                        x: r.ratio_to_bilinear,
+                        y: r.psnr_db,
+                        label: r.filter.clone(),
+                    })
+                    .collect(),
+            })
+            .collect();
+        crate::plot::scatter(&panels)
+            .save(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
     if let Some(path) = &args.csv {
         let mut csv = String::from(
             "scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_db,flip,flicker\n",

@@ -13,6 +13,7 @@ mod cmd_inspect;
 mod cmd_integrate;
 mod cmd_lookup;
 mod cmd_render;
+mod plot;
 
 /// Exact texture filtering over pixel footprints with a full quadtree.
 #[derive(Parser, Debug)]

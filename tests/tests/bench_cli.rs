@@ -7,6 +7,7 @@ use footprint_tests::{run, scratch_dir};
 fn bench_writes_one_row_per_filter_with_sane_numbers() {
     let dir = scratch_dir("bench");
     let csv = dir.join("bench.csv");
+    let plot = dir.join("bench.png");
     let out = run(&[
         "bench",
         "--scenes",
@@ -25,6 +26,8 @@ fn bench_writes_one_row_per_filter_with_sane_numbers() {
         "32x18",
         "--csv",
         csv.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
     ]);
     assert!(
         out.status.success(),
@@ -33,6 +36,9 @@ fn bench_writes_one_row_per_filter_with_sane_numbers() {
     );
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("| quadtree |"), "{table}");
+    // One plot panel per scene.
+    let png = image::open(&plot).expect("the plot is a PNG");
+    assert_eq!(png.width(), 420);
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(

@@ -2,13 +2,13 @@
 //! the classic minification test, and the project ships no third-party font data).
 
 /// Glyph width in font pixels.
-pub(super) const GLYPH_WIDTH: u32 = 5;
+pub const GLYPH_WIDTH: u32 = 5;
 /// Glyph height in font pixels.
-pub(super) const GLYPH_HEIGHT: u32 = 7;
+pub const GLYPH_HEIGHT: u32 = 7;
 
 /// The rows of a glyph, top first; bit 4 is the leftmost pixel. Lower-case letters are drawn
 /// as capitals and unknown characters as a blank.
-pub(super) fn glyph(c: char) -> [u8; 7] {
+pub fn glyph(c: char) -> [u8; 7] {
     let rows: [&str; 7] = match c.to_ascii_uppercase() {
         'A' => [
             "01110", "10001", "10001", "11111", "10001", "10001", "10001",

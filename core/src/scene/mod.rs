@@ -6,7 +6,7 @@
 //! are decoded once into [`Texture`]s (linear light, premultiplied) and shared by index.
 
 mod builtin;
-mod font;
+pub mod font;
 mod gltf_load;
 mod procedural;
 
