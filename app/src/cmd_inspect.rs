@@ -58,7 +58,7 @@ pub struct Args {
     #[arg(long, default_value = "auto", value_parser = parse_k)]
     k: LodChoice,
     /// Fragments: bbox, slabs:N or cells.
-    #[arg(long, default_value = "slabs:4", value_parser = parse_fragments)]
+    #[arg(long, default_value = "cells", value_parser = parse_fragments)]
     fragments: FragmentMode,
     /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
     /// widened to the moments of the box over bilinear texels, as bilinear and reference see
@@ -97,7 +97,8 @@ fn rgba(s: &FilterSample) -> Value {
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (x, y) = parse_pixel(&args.pixel, args.size)?;
-    let scene = Arc::new(Scene::load(&args.scene)?);
+    let scene =
+        Arc::new(Scene::load(&args.scene).with_context(|| format!("scene {}", args.scene))?);
     let bvh = Bvh::build(&scene);
     let Size {
         width_px,

@@ -120,7 +120,7 @@ pub struct Args {
     /// How the quadtree and sat filters cut the footprint into axis-aligned fragments:
     /// bbox (its bounding box), slabs:N (N slabs along the axis that loses least area) or
     /// cells (slabs on level-k cell rows or columns).
-    #[arg(long, default_value = "slabs:4", value_parser = parse_fragments)]
+    #[arg(long, default_value = "cells", value_parser = parse_fragments)]
     fragments: FragmentMode,
     /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
     /// widened to the moments of the box over bilinear texels, as bilinear and reference see
@@ -211,7 +211,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
     }
     let load_start = Instant::now();
-    let scene = Scene::load(&args.scene)?;
+    let scene = Scene::load(&args.scene).with_context(|| format!("scene {}", args.scene))?;
     let scene_load_secs = load_start.elapsed().as_secs_f64();
     let scene = Arc::new(scene);
     let bvh = Arc::new(Bvh::build(&scene));
