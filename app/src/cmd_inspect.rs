@@ -5,7 +5,7 @@ use std::sync::Arc;
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, Reconstruction, request_footprint,
+    FilterOptions, FootprintFilter, Method, PixelFilter, Reconstruction, request_footprint,
 };
 use footprint_core::fragments::{FragmentMode, total_area};
 use footprint_core::lod::LodChoice;
@@ -15,7 +15,8 @@ use glam::Vec2;
 use serde_json::{Value, json};
 
 use crate::cmd_render::{
-    Size, filter_parser, parse_fragments, parse_k, parse_size, reconstruction_parser,
+    Size, filter_parser, parse_fragments, parse_k, parse_size, pixel_filter_parser,
+    reconstruction_parser,
 };
 
 /// Arguments of `footprint inspect`.
@@ -30,7 +31,7 @@ Output: one JSON object with
   footprint   kind (exact, differentials, point), uv and texels (corners top-left,
               top-right, bottom-right, bottom-left), area_uv, area_texels
   k           the final level the quadtree walk used
-  fragments   per fragment: rect [u_min, v_min, u_max, v_max], area, weighted_rgba,
+  fragments   of the pixel's own square (also with --pixel-filter gauss), per fragment: rect [u_min, v_min, u_max, v_max], area, weighted_rgba,
               cells_read, case, and trace (per in-range piece: the strips of whole cells per
               level and the partial level-k cells with their overlap areas)
   fragments_area, quad_area  Σ fragment area and the footprint quad's area (unit uv)
@@ -60,6 +61,11 @@ pub struct Args {
     /// Fragments: bbox, slabs:N or cells.
     #[arg(long, default_value = "cells", value_parser = parse_fragments)]
     fragments: FragmentMode,
+    /// The pixel's kernel: box (the pixel's own footprint, the paper's) or gauss (σ = 0.5 px
+    /// truncated at 1.5 px, as three nested squares integrated exactly, for quadtree and
+    /// sat; Gaussian-weighted samples over 3 x 3 pixels for reference).
+    #[arg(long, default_value = "box", value_parser = pixel_filter_parser())]
+    pixel_filter: PixelFilter,
     /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
     /// widened to the moments of the box over bilinear texels, as bilinear and reference see
     /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
@@ -160,6 +166,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         fragments: args.fragments,
         reference_samples_per_axis: args.reference_samples,
         reconstruction: args.reconstruction,
+        pixel_filter: args.pixel_filter,
     };
     let chosen = args.filter.build_with(&options).sample(&request);
     let bilinear = FilterKind::Bilinear.build().sample(&request);

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
-use footprint_core::filter::{FilterOptions, Reconstruction};
+use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
 use footprint_core::fragments::FragmentMode;
 use footprint_core::lod::LodChoice;
 use footprint_core::metrics::{Aov, heat_map};
@@ -122,6 +122,11 @@ pub struct Args {
     /// cells (slabs on level-k cell rows or columns).
     #[arg(long, default_value = "cells", value_parser = parse_fragments)]
     fragments: FragmentMode,
+    /// The pixel's kernel: box (the pixel's own footprint, the paper's) or gauss (σ = 0.5 px
+    /// truncated at 1.5 px, as three nested squares integrated exactly, for quadtree and
+    /// sat; Gaussian-weighted samples over 3 x 3 pixels for reference).
+    #[arg(long, default_value = "box", value_parser = pixel_filter_parser())]
+    pixel_filter: PixelFilter,
     /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
     /// widened to the moments of the box over bilinear texels, as bilinear and reference see
     /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
@@ -139,6 +144,12 @@ pub struct Args {
 
 pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
     LodChoice::parse(s).map_err(|e| e.to_string())
+}
+
+pub(crate) fn pixel_filter_parser() -> impl clap::builder::TypedValueParser<Value = PixelFilter> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(PixelFilter::ALL.iter().map(|p| p.name()))
+        .map(|name| PixelFilter::from_name(&name).unwrap_or_default())
 }
 
 pub(crate) fn reconstruction_parser() -> impl clap::builder::TypedValueParser<Value = Reconstruction>
@@ -182,6 +193,8 @@ struct Stats {
     fragments: String,
     /// The --reconstruction choice (quadtree and sat).
     reconstruction: &'static str,
+    /// The --pixel-filter choice.
+    pixel_filter: &'static str,
     /// Mean over pixels that hit geometry of the filter's cells (texels) read.
     mean_cells_read: f64,
     /// Mean over pixels that hit geometry of the final level k.
@@ -244,6 +257,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         fragments: args.fragments,
         reference_samples_per_axis: args.reference_samples,
         reconstruction: args.reconstruction,
+        pixel_filter: args.pixel_filter,
     };
     renderer.start(settings, args.filter.build_with(&options));
     let report = wait_with_progress(&renderer);
@@ -289,6 +303,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         k: args.k.name(),
         fragments: args.fragments.name(),
         reconstruction: args.reconstruction.name(),
+        pixel_filter: args.pixel_filter.name(),
         mean_cells_read: means[0],
         mean_k: means[1],
         mean_fragments: means[2],

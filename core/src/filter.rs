@@ -116,6 +116,55 @@ impl Reconstruction {
     }
 }
 
+/// The pixel's own filter kernel in screen space (`--pixel-filter`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum PixelFilter {
+    /// The paper's: the pixel's own square, weight 1.
+    #[default]
+    Box,
+    /// A Gaussian, σ = [`GAUSS_SIGMA_PX`], truncated to the square of half-width
+    /// [`GAUSS_RADIUS_PX`] (3 × 3 pixels): for `quadtree` and `sat` as the weighted sum of
+    /// the nested squares [`GAUSS_SQUARES`], each its own footprint, cut and integrated
+    /// exactly with its own k; for `reference` as Gaussian-weighted samples over the support.
+    Gauss,
+}
+
+impl PixelFilter {
+    /// Every choice, in menu order.
+    pub const ALL: &'static [PixelFilter] = &[PixelFilter::Box, PixelFilter::Gauss];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            PixelFilter::Box => "box",
+            PixelFilter::Gauss => "gauss",
+        }
+    }
+
+    /// Parses a name as written by [`PixelFilter::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|p| p.name() == name)
+    }
+}
+
+/// σ of the Gaussian pixel filter, in pixels.
+pub const GAUSS_SIGMA_PX: f64 = 0.5;
+
+/// Half-width of the Gaussian pixel filter's square support, in pixels.
+pub const GAUSS_RADIUS_PX: f64 = 1.5;
+
+/// The nested screen-space squares (half-width in pixels, weight) whose weighted sum of
+/// unit-mass boxes approximates the truncated Gaussian. Fitted by least squares over
+/// [−1.5, 1.5]² (half-widths searched, weights solved with Σ w = 1 and w ≥ 0): relative L2
+/// error 0.255 (on a 300² grid, checked by a test; one box of the best size: ≈ 0.53, two
+/// squares: ≈ 0.34, on a coarser grid). A sum of squares cannot
+/// be round, so the residual is mostly the corners; what it buys is the smooth spectrum
+/// (no box side lobes) at three exact integrals per pixel.
+pub const GAUSS_SQUARES: [(f64, f64); 3] = [(0.437, 0.186), (0.710, 0.366), (1.082, 0.448)];
+
 /// Options shared by the footprint filters (`--k`, `--fragments`, reference samples).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FilterOptions {
@@ -127,6 +176,9 @@ pub struct FilterOptions {
     pub reference_samples_per_axis: u32,
     /// Texel reconstruction under the box (`quadtree`, `sat`).
     pub reconstruction: Reconstruction,
+    /// The pixel kernel (`quadtree`, `sat`, `reference`; batch lookups of a given footprint
+    /// ignore it).
+    pub pixel_filter: PixelFilter,
 }
 
 impl Default for FilterOptions {
@@ -136,6 +188,7 @@ impl Default for FilterOptions {
             fragments: FragmentMode::default(),
             reference_samples_per_axis: DEFAULT_REFERENCE_SAMPLES_PER_AXIS,
             reconstruction: Reconstruction::default(),
+            pixel_filter: PixelFilter::default(),
         }
     }
 }
@@ -688,17 +741,36 @@ impl FootprintFilter {
     fn reference_rays(&self, r: &SampleRequest<'_>) -> FilterSample {
         let n = self.options.reference_samples_per_axis.max(1);
         let block = r.block_px as f32;
-        let o = r.region_origin_px;
+        let gauss = self.options.pixel_filter == PixelFilter::Gauss;
+        // The Gaussian's support is 3 × 3 pixels around the region's centre.
+        let (o, span) = if gauss {
+            let r_px = GAUSS_RADIUS_PX as f32 * block;
+            (
+                r.region_origin_px + Vec2::splat(block * 0.5 - r_px),
+                2.0 * r_px,
+            )
+        } else {
+            (r.region_origin_px, block)
+        };
+        let centre = r.region_origin_px + Vec2::splat(block * 0.5);
+        let sigma = GAUSS_SIGMA_PX as f32 * block;
         let seed = (o.x.to_bits() as u64) | ((o.y.to_bits() as u64) << 32);
         let (right, up, back) = r.camera.basis();
         let mut sum = DVec4::ZERO;
+        let mut sum_w = 0.0;
         let mut count = 0u32;
         for j in 0..n {
             for i in 0..n {
                 let idx = (j * n + i) as u64;
                 let jx = hash01(seed, idx, 1) as f32;
                 let jy = hash01(seed, idx, 2) as f32;
-                let px = o + Vec2::new(i as f32 + jx, j as f32 + jy) * (block / n as f32);
+                let px = o + Vec2::new(i as f32 + jx, j as f32 + jy) * (span / n as f32);
+                let weight = if gauss {
+                    let d = (px - centre) / sigma;
+                    (-0.5 * d.length_squared() as f64).exp()
+                } else {
+                    1.0
+                };
                 let ray =
                     r.camera
                         .ray_with_basis(right, up, back, px.x, px.y, r.width_px, r.height_px);
@@ -720,12 +792,14 @@ impl FootprintFilter {
                 sum += r
                     .texture
                     .bilinear(uv, binding.wrap_u, binding.wrap_v)
-                    .as_dvec4();
+                    .as_dvec4()
+                    * weight;
+                sum_w += weight;
                 count += 1;
             }
         }
-        let color = if count > 0 {
-            (sum / count as f64).as_vec4()
+        let color = if sum_w > 0.0 {
+            (sum / sum_w).as_vec4()
         } else {
             r.texture.bilinear(r.uv, r.binding.wrap_u, r.binding.wrap_v)
         };
@@ -762,8 +836,50 @@ impl TextureFilter for FootprintFilter {
         if self.method == Method::Reference {
             return self.reference_rays(r);
         }
-        let footprint = request_footprint(r);
         let prepared = self.cache.get(&r.scene.textures[r.binding.texture]);
-        self.filter_footprint(&prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v)
+        let gauss = self.options.pixel_filter == PixelFilter::Gauss;
+        if !gauss || !matches!(self.method, Method::Quadtree | Method::Sat) {
+            let footprint = request_footprint(r);
+            return self.filter_footprint(
+                &prepared,
+                &footprint,
+                r.binding.wrap_u,
+                r.binding.wrap_v,
+            );
+        }
+        // Nested squares about the region's centre, each its own footprint and k.
+        let block = r.block_px as f64;
+        let centre = r.region_origin_px.as_dvec2() + DVec2::splat(block * 0.5);
+        let (right, up, back) = r.camera.basis();
+        let (positions, uvs) = (r.triangle_positions(), r.triangle_uvs());
+        let mut color = DVec4::ZERO;
+        let mut stats = FilterStats::default();
+        for (half_px, weight) in GAUSS_SQUARES {
+            let h = half_px * block;
+            let ray = |dx: f64, dy: f64| {
+                let p = centre + DVec2::new(dx, dy);
+                r.camera.ray_with_basis(
+                    right,
+                    up,
+                    back,
+                    p.x as f32,
+                    p.y as f32,
+                    r.width_px,
+                    r.height_px,
+                )
+            };
+            let corners = [ray(-h, -h), ray(h, -h), ray(h, h), ray(-h, h)];
+            let footprint = Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv);
+            let s =
+                self.filter_footprint(&prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
+            color += s.color.as_dvec4() * weight;
+            stats.k += s.stats.k * weight as f32;
+            stats.fragments += s.stats.fragments;
+            stats.cells_read += s.stats.cells_read;
+        }
+        FilterSample {
+            color: color.as_vec4(),
+            stats,
+        }
     }
 }

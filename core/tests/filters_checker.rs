@@ -5,7 +5,8 @@ use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+    FilterOptions, FootprintFilter, GAUSS_RADIUS_PX, GAUSS_SIGMA_PX, GAUSS_SQUARES, Method,
+    PixelFilter, PreparedTexture, Reconstruction,
 };
 use footprint_core::footprint::Footprint;
 use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
@@ -332,4 +333,96 @@ fn grazing_and_degenerate_footprints_never_give_nan() {
             }
         }
     }
+}
+
+/// The nested squares approximate the truncated Gaussian as documented: unit mass, and a
+/// relative L2 error of 0.255 (computed here on a fine grid, independently of the fit).
+#[test]
+fn gauss_squares_fit_the_truncated_gaussian() {
+    let total: f64 = GAUSS_SQUARES.iter().map(|(_, w)| w).sum();
+    assert!((total - 1.0).abs() < 1e-9);
+    let m = 300;
+    let r = GAUSS_RADIUS_PX;
+    let h = 2.0 * r / m as f64;
+    let xs: Vec<f64> = (0..m).map(|i| -r + (i as f64 + 0.5) * h).collect();
+    let g1: Vec<f64> = xs
+        .iter()
+        .map(|x| (-x * x / (2.0 * GAUSS_SIGMA_PX * GAUSS_SIGMA_PX)).exp())
+        .collect();
+    let z: f64 = g1.iter().sum::<f64>() * h;
+    let (mut err2, mut norm2) = (0.0, 0.0);
+    for (i, x) in xs.iter().enumerate() {
+        for (j, y) in xs.iter().enumerate() {
+            let g = g1[i] * g1[j] / (z * z);
+            // Each box weighted by its exact overlap with the grid cell, so its edges are
+            // not aliased by the grid.
+            let overlap = |c: f64, half: f64| {
+                ((c + h / 2.0).min(half) - (c - h / 2.0).max(-half)).max(0.0) / h
+            };
+            let k: f64 = GAUSS_SQUARES
+                .iter()
+                .map(|(half, w)| w * overlap(*x, *half) * overlap(*y, *half) / (4.0 * half * half))
+                .sum();
+            err2 += (g - k) * (g - k);
+            norm2 += g * g;
+        }
+    }
+    let rel = (err2 / norm2).sqrt();
+    assert!(rel < 0.26, "relative L2 error {rel}");
+}
+
+#[test]
+fn gauss_pixel_filter_renders_finite_and_reads_three_footprints() {
+    let (scene, bvh) = checker_scene();
+    let camera = scene.camera(0, 16.0 / 9.0).unwrap();
+    let mut settings = RenderSettings::new(48, 27, camera);
+    settings.coarse_blocks_px = vec![];
+    let frames: Vec<_> = [PixelFilter::Box, PixelFilter::Gauss]
+        .into_iter()
+        .map(|pixel_filter| {
+            let options = FilterOptions {
+                pixel_filter,
+                ..FilterOptions::default()
+            };
+            render_blocking(
+                Arc::clone(&scene),
+                Arc::clone(&bvh),
+                settings.clone(),
+                FilterKind::Quadtree.build_with(&options),
+            )
+            .0
+        })
+        .collect();
+    let (bx, gs) = (&frames[0], &frames[1]);
+    assert!(gs.colors().iter().all(|c| c.is_finite()));
+    assert_ne!(bx.colors(), gs.colors());
+    for ((h, b), g) in bx.hits().iter().zip(bx.stats()).zip(gs.stats()) {
+        if h.is_hit() {
+            // Three squares, each cut into at least one fragment.
+            assert!(
+                g.fragments >= 3 && g.cells_read >= b.cells_read.min(3),
+                "{b:?} {g:?}"
+            );
+        }
+    }
+    // The reference honours the kernel too.
+    let refs: Vec<_> = [PixelFilter::Box, PixelFilter::Gauss]
+        .into_iter()
+        .map(|pixel_filter| {
+            let options = FilterOptions {
+                pixel_filter,
+                reference_samples_per_axis: 6,
+                ..FilterOptions::default()
+            };
+            render_blocking(
+                Arc::clone(&scene),
+                Arc::clone(&bvh),
+                settings.clone(),
+                FilterKind::Reference.build_with(&options),
+            )
+            .0
+        })
+        .collect();
+    assert!(refs[1].colors().iter().all(|c| c.is_finite()));
+    assert_ne!(refs[0].colors(), refs[1].colors());
 }

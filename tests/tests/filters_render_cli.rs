@@ -77,6 +77,8 @@ fn bad_filter_options_exit_2_naming_them() {
         ("--fragments", "slabs:99"),
         ("--aov", "heat"),
         ("--filter", "sinc"),
+        ("--pixel-filter", "round"),
+        ("--reconstruction", "cubic"),
     ] {
         let out = run(&[
             "render",
@@ -92,4 +94,33 @@ fn bad_filter_options_exit_2_naming_them() {
         assert!(err.contains(value), "{flag} {value}: {err}");
         assert!(!o.exists());
     }
+}
+
+#[test]
+fn gauss_pixel_filter_renders_and_is_recorded() {
+    let dir = scratch_dir("filters-render-gauss");
+    let (png, stats) = (dir.join("g.png"), dir.join("g.json"));
+    let out = run(&[
+        "render",
+        "--size",
+        "48x27",
+        "--filter",
+        "quadtree",
+        "--pixel-filter",
+        "gauss",
+        "-o",
+        png.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(s["pixel_filter"], "gauss");
+    assert_eq!(s["reconstruction"], "bilinear");
+    // Three nested squares per pixel, each cut into at least one fragment.
+    assert!(s["mean_fragments"].as_f64().unwrap() >= 3.0, "{s}");
 }
