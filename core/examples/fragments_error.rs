@@ -8,7 +8,9 @@
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
-use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::filter::{
+    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+};
 use footprint_core::footprint::Footprint;
 use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
 use footprint_core::lod::LodChoice;
@@ -100,6 +102,8 @@ fn main() {
             FilterOptions {
                 lod: LodChoice::Fixed(7),
                 fragments: mode,
+                // The cut's own error: the paper's box over the checks, no widening.
+                reconstruction: Reconstruction::Nearest,
                 ..FilterOptions::default()
             },
         );
@@ -107,6 +111,7 @@ fn main() {
             Method::Quadtree,
             FilterOptions {
                 fragments: mode,
+                reconstruction: Reconstruction::Nearest,
                 ..FilterOptions::default()
             },
         );
