@@ -88,6 +88,29 @@ pub fn srgb_to_linear(encoded: f32) -> f32 {
     }
 }
 
+/// Entries of the table behind [`srgb_to_linear_fast`].
+const SRGB_TABLE_STEPS: usize = 4096;
+
+/// [`srgb_to_linear`] through a 4097-entry table with linear interpolation: within 3e-7 of
+/// the exact curve on [0, 1] (a few f32 ulps; its curvature is small), and far cheaper than
+/// `powf`, which dominated loading large textures. Values outside [0, 1] use the exact curve.
+#[inline]
+pub fn srgb_to_linear_fast(encoded: f32) -> f32 {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    if !(0.0..=1.0).contains(&encoded) {
+        return srgb_to_linear(encoded);
+    }
+    let table = TABLE.get_or_init(|| {
+        (0..=SRGB_TABLE_STEPS)
+            .map(|i| srgb_to_linear(i as f32 / SRGB_TABLE_STEPS as f32))
+            .collect()
+    });
+    let x = encoded * SRGB_TABLE_STEPS as f32;
+    let i = (x as usize).min(SRGB_TABLE_STEPS - 1);
+    let f = x - i as f32;
+    table[i] + (table[i + 1] - table[i]) * f
+}
+
 /// sRGB transfer function, linear light → encoded value (IEC 61966-2-1).
 #[inline]
 pub fn linear_to_srgb(linear: f32) -> f32 {
@@ -326,9 +349,9 @@ fn check_size(name: &str, width_px: u32, height_px: u32) -> Result<(), TextureEr
 fn decode_rgb(p: &[f32], space: ColorSpace) -> Vec4 {
     let (r, g, b) = match space {
         ColorSpace::Srgb => (
-            srgb_to_linear(p[0]),
-            srgb_to_linear(p[1]),
-            srgb_to_linear(p[2]),
+            srgb_to_linear_fast(p[0]),
+            srgb_to_linear_fast(p[1]),
+            srgb_to_linear_fast(p[2]),
         ),
         ColorSpace::Linear => (p[0], p[1], p[2]),
     };
@@ -360,6 +383,17 @@ mod tests {
             assert!((back - e).abs() < 1e-5, "{i}: {back}");
         }
         assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_fast_srgb_curve_matches_the_exact_one() {
+        let mut worst = 0.0f32;
+        for i in 0..=100_000 {
+            let e = i as f32 / 100_000.0;
+            worst = worst.max((srgb_to_linear_fast(e) - srgb_to_linear(e)).abs());
+        }
+        assert!(worst < 5e-7, "{worst}");
+        assert_eq!(srgb_to_linear_fast(1.5), srgb_to_linear(1.5));
     }
 
     #[test]

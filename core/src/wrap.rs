@@ -34,6 +34,21 @@ impl WrapMode {
         if index >= 0.0 && index < n as f64 {
             return index as u32;
         }
+        // Repeating uvs (tiled floors) put most taps outside: integer remainders are an order
+        // of magnitude cheaper than f64 `rem_euclid` for every index an i64 can hold exactly.
+        if index.abs() < 4.0e15 {
+            let i = index as i64;
+            let n = n as i64;
+            let w = match self {
+                WrapMode::Repeat => i.rem_euclid(n),
+                WrapMode::MirroredRepeat => {
+                    let m = i.rem_euclid(2 * n);
+                    if m >= n { 2 * n - 1 - m } else { m }
+                }
+                WrapMode::ClampToEdge => i.clamp(0, n - 1),
+            };
+            return w as u32;
+        }
         if !index.is_finite() {
             return 0;
         }
