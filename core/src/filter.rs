@@ -413,7 +413,14 @@ impl FootprintFilter {
         if self.method == Method::Sat {
             k = k.min(SAT_MAX_LEVEL);
         }
-        cut(&footprint.uv, self.options.fragments, k, buf);
+        // Whole periods do not change a repeating texture: moving the quad next to [0,1)²
+        // lets most fragments skip the wrap split, and keeps the coordinates small.
+        let shift = DVec2::new(
+            period_shift(footprint.centre_uv.x, wrap_u),
+            period_shift(footprint.centre_uv.y, wrap_v),
+        );
+        let quad = footprint.uv.map(|p| p - shift);
+        cut(&quad, self.options.fragments, k, buf);
         if self.options.reconstruction == Reconstruction::Bilinear {
             widen_to_texel(buf, 1.0 / (1u64 << finest) as f64);
         }
@@ -447,7 +454,9 @@ impl FootprintFilter {
     }
 
     /// The quadtree filter with the walk's trace per fragment, for the inspector; the colour
-    /// equals [`FootprintFilter::filter_footprint`]'s for [`Method::Quadtree`].
+    /// Σ weighted / Σ area equals [`FootprintFilter::filter_footprint`]'s for
+    /// [`Method::Quadtree`] up to rounding (the filter first moves the quad by whole
+    /// periods; the fragments here keep the footprint's own coordinates).
     pub fn quadtree_details(
         &self,
         prepared: &PreparedTexture,
@@ -477,6 +486,20 @@ impl FootprintFilter {
             })
             .collect();
         (k, details)
+    }
+}
+
+/// The whole number of periods to subtract from coordinates near `x` without changing the
+/// texture under `wrap`: ⌊x⌋ for repeat, an even number for mirrored repeat (odd periods
+/// are mirrored), none for clamp-to-edge.
+fn period_shift(x: f64, wrap: WrapMode) -> f64 {
+    if !x.is_finite() {
+        return 0.0;
+    }
+    match wrap {
+        WrapMode::Repeat => x.floor(),
+        WrapMode::MirroredRepeat => 2.0 * (x * 0.5).floor(),
+        WrapMode::ClampToEdge => 0.0,
     }
 }
 

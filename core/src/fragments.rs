@@ -104,24 +104,20 @@ pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
     // or along u; keep the one with less area.
     let along_v = boundaries(bbox.v_min, bbox.v_max, n_slabs, k);
     let along_u = boundaries(bbox.u_min, bbox.u_max, n_slabs, k);
-    let area_v = slabs_area(polygon, Axis::V, &along_v);
-    let area_u = slabs_area(polygon, Axis::U, &along_u);
-    let (axis, bounds) = match (area_v, area_u) {
-        (Some(av), Some(au)) if au < av => (Axis::U, along_u),
-        (Some(_), _) => (Axis::V, along_v),
-        (None, Some(_)) => (Axis::U, along_u),
-        (None, None) => {
-            out.push(bbox);
-            return;
+    // Both candidates go into `out` one after the other (each extent computed once); the
+    // loser is dropped.
+    let area_v = push_slabs(polygon, Axis::V, &along_v, out);
+    let n_v = out.len();
+    let area_u = push_slabs(polygon, Axis::U, &along_u, out);
+    match (area_v, area_u) {
+        (Some(av), Some(au)) if au < av => {
+            out.drain(..n_v);
         }
-    };
-    for w in bounds.as_slice().windows(2) {
-        if let Some((lo, hi)) = extent_in_strip(polygon, axis, w[0], w[1]) {
-            out.push(match axis {
-                Axis::V => Rect::new(lo, w[0], hi, w[1]),
-                Axis::U => Rect::new(w[0], lo, w[1], hi),
-            });
+        (Some(_), _) => out.truncate(n_v),
+        (None, Some(_)) => {
+            out.drain(..n_v);
         }
+        (None, None) => {}
     }
     if out.is_empty() {
         out.push(bbox);
@@ -209,7 +205,9 @@ fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
     b
 }
 
-fn slabs_area(polygon: &[DVec2], axis: Axis, bounds: &Bounds) -> Option<f64> {
+/// Appends the slabs of `bounds` along `axis` to `out` and returns their total area, or
+/// `None` when there are no slabs (zero extent along the axis).
+fn push_slabs(polygon: &[DVec2], axis: Axis, bounds: &Bounds, out: &mut Vec<Rect>) -> Option<f64> {
     if bounds.len < 2 {
         return None;
     }
@@ -217,6 +215,10 @@ fn slabs_area(polygon: &[DVec2], axis: Axis, bounds: &Bounds) -> Option<f64> {
     for w in bounds.as_slice().windows(2) {
         if let Some((lo, hi)) = extent_in_strip(polygon, axis, w[0], w[1]) {
             area += (hi - lo) * (w[1] - w[0]);
+            out.push(match axis {
+                Axis::V => Rect::new(lo, w[0], hi, w[1]),
+                Axis::U => Rect::new(w[0], lo, w[1], hi),
+            });
         }
     }
     Some(area)
