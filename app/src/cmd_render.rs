@@ -140,6 +140,10 @@ pub struct Args {
     /// smallest value, yellow its largest; misses are black.
     #[arg(long, value_parser = aov_parser())]
     aov: Option<Aov>,
+    /// Also render the same view with this filter (typically reference) and report the
+    /// image's PSNR (dB, 8-bit sRGB) and FLIP against it, on stderr and in the stats.
+    #[arg(long, value_name = "FILTER", value_parser = filter_parser())]
+    compare_to: Option<FilterKind>,
 }
 
 pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
@@ -201,6 +205,17 @@ struct Stats {
     mean_k: f64,
     /// Mean over pixels that hit geometry of the number of fragments.
     mean_fragments: f64,
+    /// With --compare-to: the filter compared against, and PSNR (null when identical) and
+    /// FLIP of the colour image against its render.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    compare: Option<CompareLine>,
+}
+
+#[derive(serde::Serialize)]
+struct CompareLine {
+    filter: &'static str,
+    psnr_db: Option<f64>,
+    flip: f64,
 }
 
 #[derive(serde::Serialize)]
@@ -259,7 +274,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         reconstruction: args.reconstruction,
         pixel_filter: args.pixel_filter,
     };
-    renderer.start(settings, args.filter.build_with(&options));
+    renderer.start(settings.clone(), args.filter.build_with(&options));
     let report = wait_with_progress(&renderer);
     if !report.finished {
         bail!("rendering {} was cancelled", args.scene);
@@ -284,6 +299,34 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .map_err(anyhow::Error::from)
     })?;
 
+    let compare = match args.compare_to {
+        Some(kind) => {
+            let (other, _) = footprint_core::render::render_blocking(
+                Arc::clone(&scene),
+                Arc::clone(&bvh),
+                settings,
+                kind.build_with(&options),
+            );
+            let (a, b) = (
+                renderer.with_framebuffer(|fb| fb.to_srgb8()),
+                other.to_srgb8(),
+            );
+            let psnr = footprint_core::metrics::psnr_rgb8(&a, &b).context("same size")?;
+            let flip = footprint_core::metrics::flip_rgb8(&a, &b).context("same size")?;
+            eprintln!(
+                "footprint: against {}: PSNR {psnr:.2} dB, FLIP {:.4}",
+                kind.name(),
+                flip.mean
+            );
+            Some(CompareLine {
+                filter: kind.name(),
+                psnr_db: psnr.is_finite().then_some(psnr),
+                flip: flip.mean,
+            })
+        }
+        None => None,
+    };
+
     let rays = report.rays();
     let stats = Stats {
         scene: args.scene.clone(),
@@ -307,6 +350,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         mean_cells_read: means[0],
         mean_k: means[1],
         mean_fragments: means[2],
+        compare,
         passes: report
             .passes
             .iter()

@@ -124,3 +124,32 @@ fn gauss_pixel_filter_renders_and_is_recorded() {
     // Three nested squares per pixel, each cut into at least one fragment.
     assert!(s["mean_fragments"].as_f64().unwrap() >= 3.0, "{s}");
 }
+
+#[test]
+fn compare_to_reports_psnr_against_another_filter() {
+    let dir = scratch_dir("filters-render-compare");
+    let (png, stats) = (dir.join("c.png"), dir.join("c.json"));
+    let out = run(&[
+        "render",
+        "--size",
+        "40x24",
+        "--filter",
+        "quadtree",
+        "--compare-to",
+        "reference",
+        "--reference-samples",
+        "4",
+        "-o",
+        png.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("against reference: PSNR"), "{err}");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(s["compare"]["filter"], "reference");
+    let psnr = s["compare"]["psnr_db"].as_f64().unwrap();
+    assert!(psnr > 15.0 && psnr < 80.0, "{s}");
+    assert!(s["compare"]["flip"].as_f64().unwrap() > 0.0);
+}
