@@ -3,9 +3,11 @@
 //! Per scene and filter: ns per pixel of one full-resolution pass (the minimum over
 //! `--repeats` interleaved rounds, so the machine's noise hits all filters alike, and the
 //! ratio to bilinear from the same round), cells or texels read per pixel (machine
-//! independent), PSNR and FLIP against the reference render, and temporal stability: over a
-//! slow dolly of `--frames` frames, flicker = mean over pixels of the standard deviation over
-//! time of (image − reference), in 8-bit sRGB units scaled to [0, 1].
+//! independent), PSNR and FLIP against both reference renders (box-weighted and
+//! Gaussian-weighted sub-pixel rays: each pixel kernel has its own ground truth), and temporal
+//! stability: over a slow dolly of `--frames` frames, flicker = mean over pixels of the
+//! standard deviation over time of (image − reference), in 8-bit sRGB units scaled to [0, 1],
+//! against each reference.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -14,18 +16,20 @@ use std::sync::Arc;
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::{Camera, dolly};
-use footprint_core::filter::FilterOptions;
-use footprint_core::metrics::psnr_rgb8;
+use footprint_core::filter::{FilterOptions, PixelFilter};
+use footprint_core::metrics::{flip_rgb8, psnr_rgb8};
 use footprint_core::render::{FilterKind, Framebuffer, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
 /// Arguments of `footprint bench`.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
+Filters are the names of --filter in `footprint render`, plus quadtree-gauss and sat-gauss
+(the same filter with the Gaussian pixel kernel, --pixel-filter gauss).
 Prints a markdown table per scene: filter, ns/pixel, ratio to bilinear, cells read per pixel,
-PSNR (dB) and FLIP against the reference, and flicker over a slow dolly. With --csv, the same
-rows as CSV with the header
-  scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_db,flip,flicker
+PSNR (dB) and FLIP against the box reference and against the Gaussian reference, and flicker
+over a slow dolly against each. With --csv, the same rows as CSV with the header
+  scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_box_db,flip_box,psnr_gauss_db,flip_gauss,flicker_box,flicker_gauss
 Exit codes: 0 success, 2 bad argument or unloadable scene.")]
 pub struct Args {
     /// Scenes, comma-separated (built-in names or glTF files).
@@ -45,9 +49,12 @@ pub struct Args {
     /// Image size for timing and PSNR, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720")]
     size: String,
-    /// Sub-pixel samples per axis of the reference render.
+    /// Sub-pixel samples per axis of the box reference render.
     #[arg(long, default_value_t = 16)]
     reference_samples: u32,
+    /// Samples per axis of the Gaussian reference, over its 3 × 3-pixel support.
+    #[arg(long, default_value_t = 24)]
+    gauss_reference_samples: u32,
     /// Interleaved timing rounds; each filter's time is its minimum.
     #[arg(long, default_value_t = 3)]
     repeats: u32,
@@ -73,9 +80,12 @@ struct Row {
     ns_per_pixel: f64,
     ratio_to_bilinear: f64,
     cells_per_pixel: f64,
-    psnr_db: f64,
-    flip: f64,
-    flicker: f64,
+    psnr_box_db: f64,
+    flip_box: f64,
+    psnr_gauss_db: f64,
+    flip_gauss: f64,
+    flicker_box: f64,
+    flicker_gauss: f64,
 }
 
 fn parse_size(text: &str, flag: &str) -> anyhow::Result<(u32, u32)> {
@@ -160,29 +170,71 @@ fn flicker(images: &[image::RgbaImage], references: &[image::RgbaImage]) -> f64 
     total / pixels as f64
 }
 
+/// A measured configuration: a filter and its pixel kernel.
+struct Variant {
+    label: String,
+    kind: FilterKind,
+    options: FilterOptions,
+}
+
+fn variant(name: &str) -> anyhow::Result<Variant> {
+    let (base, pixel_filter) = match name.strip_suffix("-gauss") {
+        Some(base) => (base, PixelFilter::Gauss),
+        None => (name, PixelFilter::Box),
+    };
+    let kind = FilterKind::from_name(base).with_context(|| {
+        let all: Vec<&str> = FilterKind::ALL.iter().map(|k| k.name()).collect();
+        format!(
+            "--filters: unknown filter {name:?} (known: {}, and quadtree-gauss, sat-gauss)",
+            all.join(", ")
+        )
+    })?;
+    if pixel_filter == PixelFilter::Gauss && !matches!(kind, FilterKind::Quadtree | FilterKind::Sat)
+    {
+        bail!("--filters: {name:?}: the Gaussian pixel kernel exists for quadtree and sat only");
+    }
+    Ok(Variant {
+        label: name.to_owned(),
+        kind,
+        options: FilterOptions {
+            pixel_filter,
+            ..FilterOptions::default()
+        },
+    })
+}
+
+/// PSNR and FLIP of `img` against `reference`.
+fn scores(img: &image::RgbaImage, reference: &image::RgbaImage) -> (f64, f64) {
+    let psnr = psnr_rgb8(img, reference).unwrap_or(f64::NAN);
+    let flip = flip_rgb8(img, reference)
+        .map(|f| f.mean)
+        .unwrap_or(f64::NAN);
+    (psnr, flip)
+}
+
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let size = parse_size(&args.size, "--size")?;
     let flicker_size = parse_size(&args.flicker_size, "--flicker-size")?;
-    let mut kinds = Vec::new();
-    for name in &args.filters {
-        let kind = FilterKind::from_name(name).with_context(|| {
-            let all: Vec<&str> = FilterKind::ALL.iter().map(|k| k.name()).collect();
-            format!(
-                "--filters: unknown filter {name:?} (known: {})",
-                all.join(", ")
-            )
-        })?;
-        kinds.push(kind);
+    let mut variants = args
+        .filters
+        .iter()
+        .map(|name| variant(name))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if !variants.iter().any(|v| v.label == "bilinear") {
+        variants.insert(0, variant("bilinear")?);
     }
-    if !kinds.contains(&FilterKind::Bilinear) {
-        kinds.insert(0, FilterKind::Bilinear);
-    }
-    let options = FilterOptions::default();
-    let reference_options = FilterOptions {
-        reference_samples_per_axis: args.reference_samples.max(1),
-        ..FilterOptions::default()
-    };
+    let references = [
+        FilterOptions {
+            reference_samples_per_axis: args.reference_samples.max(1),
+            ..FilterOptions::default()
+        },
+        FilterOptions {
+            reference_samples_per_axis: args.gauss_reference_samples.max(1),
+            pixel_filter: PixelFilter::Gauss,
+            ..FilterOptions::default()
+        },
+    ];
     let mut rows = Vec::new();
     let mut out = String::new();
     for spec in &args.scenes {
@@ -192,102 +244,106 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .camera(0, size.0 as f32 / size.1 as f32)
             .with_context(|| format!("scene {spec} has no camera"))?;
         let p = Prepared { scene, bvh, camera };
-        eprintln!(
-            "bench: {spec}: reference ({0}×{0} rays per pixel)…",
-            args.reference_samples
-        );
-        let (reference, _) = render(
-            &p,
-            &p.camera,
-            size,
-            FilterKind::Reference,
-            &reference_options,
-        );
-        let reference = reference.to_srgb8();
+        eprintln!("bench: {spec}: box and Gaussian references…");
+        let refs = references.map(|o| {
+            render(&p, &p.camera, size, FilterKind::Reference, &o)
+                .0
+                .to_srgb8()
+        });
 
         // Timing rounds, interleaved over the filters.
-        let mut best = vec![f64::INFINITY; kinds.len()];
-        let mut frames = vec![None; kinds.len()];
+        let mut best = vec![f64::INFINITY; variants.len()];
+        let mut frames = vec![None; variants.len()];
         for round in 0..args.repeats.max(1) {
-            for (i, kind) in kinds.iter().enumerate() {
-                eprintln!("bench: {spec}: {} (round {})", kind.name(), round + 1);
-                let (fb, secs) = render(&p, &p.camera, size, *kind, &options);
+            for (i, v) in variants.iter().enumerate() {
+                eprintln!("bench: {spec}: {} (round {})", v.label, round + 1);
+                let (fb, secs) = render(&p, &p.camera, size, v.kind, &v.options);
                 best[i] = best[i].min(secs);
                 frames[i] = Some(fb);
             }
         }
-        let bilinear_secs = best[kinds
+        let bilinear_secs = best[variants
             .iter()
-            .position(|k| *k == FilterKind::Bilinear)
+            .position(|v| v.label == "bilinear")
             .unwrap_or(0)];
 
         // Flicker over a slow dolly: 0.5 % of the distance to the target per frame.
         let cameras: Vec<Camera> = (0..args.frames)
             .map(|f| dolly(&p.camera, 1.0 - 0.005 * f as f32))
             .collect();
-        let flicker_refs: Vec<image::RgbaImage> = cameras
+        let flicker_refs: Vec<[image::RgbaImage; 2]> = cameras
             .iter()
             .map(|c| {
-                render(
-                    &p,
-                    c,
-                    flicker_size,
-                    FilterKind::Reference,
-                    &reference_options,
-                )
-                .0
-                .to_srgb8()
+                references.map(|o| {
+                    render(&p, c, flicker_size, FilterKind::Reference, &o)
+                        .0
+                        .to_srgb8()
+                })
             })
             .collect();
 
         let _ = writeln!(
             out,
-            "\n### {spec} ({}×{}, reference {}² rays per pixel)\n",
-            size.0, size.1, args.reference_samples
+            "\n### {spec} ({}×{}; references: box {}², Gaussian {}² rays per pixel; flicker: {} frames at {}×{})\n",
+            size.0,
+            size.1,
+            args.reference_samples,
+            args.gauss_reference_samples,
+            args.frames,
+            flicker_size.0,
+            flicker_size.1
         );
         let _ = writeln!(
             out,
-            "| filter | ns/pixel | × bilinear | cells/pixel | PSNR dB | FLIP | flicker |"
+            "| filter | ns/pixel | × bilinear | cells/pixel | PSNR box | FLIP box | PSNR gauss | FLIP gauss | flicker box | flicker gauss |"
         );
-        let _ = writeln!(out, "|---|---|---|---|---|---|---|");
-        for (i, kind) in kinds.iter().enumerate() {
+        let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|");
+        for (i, v) in variants.iter().enumerate() {
             let fb = frames[i]
                 .take()
                 .expect("every filter rendered at least once");
             let img = fb.to_srgb8();
-            let psnr = psnr_rgb8(&img, &reference).unwrap_or(f64::NAN);
-            let flip = footprint_core::metrics::flip_rgb8(&img, &reference)
-                .map(|f| f.mean)
-                .unwrap_or(f64::NAN);
-            let flick = if cameras.is_empty() {
-                f64::NAN
+            let (psnr_box_db, flip_box) = scores(&img, &refs[0]);
+            let (psnr_gauss_db, flip_gauss) = scores(&img, &refs[1]);
+            let (flicker_box, flicker_gauss) = if cameras.is_empty() {
+                (f64::NAN, f64::NAN)
             } else {
                 let images: Vec<image::RgbaImage> = cameras
                     .iter()
-                    .map(|c| render(&p, c, flicker_size, *kind, &options).0.to_srgb8())
+                    .map(|c| render(&p, c, flicker_size, v.kind, &v.options).0.to_srgb8())
                     .collect();
-                flicker(&images, &flicker_refs)
+                let box_refs: Vec<image::RgbaImage> =
+                    flicker_refs.iter().map(|r| r[0].clone()).collect();
+                let gauss_refs: Vec<image::RgbaImage> =
+                    flicker_refs.iter().map(|r| r[1].clone()).collect();
+                (flicker(&images, &box_refs), flicker(&images, &gauss_refs))
             };
             let row = Row {
                 scene: spec.clone(),
-                filter: kind.name().to_owned(),
+                filter: v.label.clone(),
                 ns_per_pixel: best[i] * 1e9 / (size.0 as f64 * size.1 as f64),
                 ratio_to_bilinear: best[i] / bilinear_secs,
                 cells_per_pixel: mean_cells(&fb),
-                psnr_db: psnr,
-                flip,
-                flicker: flick,
+                psnr_box_db,
+                flip_box,
+                psnr_gauss_db,
+                flip_gauss,
+                flicker_box,
+                flicker_gauss,
             };
             let _ = writeln!(
                 out,
-                "| {} | {:.0} | {:.2} | {:.1} | {:.2} | {:.4} | {:.5} |",
+                "| {} | {:.0} | {:.2} | {:.1} | {:.2} | {:.4} | {:.2} | {:.4} | {:.5} | {:.5} |",
                 row.filter,
                 row.ns_per_pixel,
                 row.ratio_to_bilinear,
                 row.cells_per_pixel,
-                row.psnr_db,
-                row.flip,
-                row.flicker
+                row.psnr_box_db,
+                row.flip_box,
+                row.psnr_gauss_db,
+                row.flip_gauss,
+                row.flicker_box,
+                row.flicker_gauss
             );
             rows.push(row);
         }
@@ -300,13 +356,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .map(|scene| crate::plot::Panel {
                 title: scene.trim_start_matches("builtin:").to_owned(),
                 x_name: "TIME / BILINEAR".into(),
-                y_name: "PSNR DB".into(),
+                y_name: "PSNR DB (BOX REF)".into(),
                 points: rows
                     .iter()
                     .filter(|r| &r.scene == scene)
                     .map(|r| crate::plot::Point {
                         x: r.ratio_to_bilinear,
-                        y: r.psnr_db,
+                        y: r.psnr_box_db,
                         label: r.filter.clone(),
                     })
                     .collect(),
@@ -318,20 +374,23 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     if let Some(path) = &args.csv {
         let mut csv = String::from(
-            "scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_db,flip,flicker\n",
+            "scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_box_db,flip_box,psnr_gauss_db,flip_gauss,flicker_box,flicker_gauss\n",
         );
         for r in &rows {
             let _ = writeln!(
                 csv,
-                "{},{},{:.1},{:.4},{:.2},{:.3},{:.5},{:.6}",
+                "{},{},{:.1},{:.4},{:.2},{:.3},{:.5},{:.3},{:.5},{:.6},{:.6}",
                 r.scene,
                 r.filter,
                 r.ns_per_pixel,
                 r.ratio_to_bilinear,
                 r.cells_per_pixel,
-                r.psnr_db,
-                r.flip,
-                r.flicker
+                r.psnr_box_db,
+                r.flip_box,
+                r.psnr_gauss_db,
+                r.flip_gauss,
+                r.flicker_box,
+                r.flicker_gauss
             );
         }
         std::fs::write(path, csv).with_context(|| format!("cannot write {}", path.display()))?;

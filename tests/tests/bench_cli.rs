@@ -13,7 +13,7 @@ fn bench_writes_one_row_per_filter_with_sane_numbers() {
         "--scenes",
         "builtin:checker",
         "--filters",
-        "bilinear,quadtree",
+        "bilinear,quadtree,quadtree-gauss",
         "--size",
         "64x36",
         "--reference-samples",
@@ -43,16 +43,21 @@ fn bench_writes_one_row_per_filter_with_sane_numbers() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_db,flip,flicker")
+        Some(
+            "scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_box_db,flip_box,psnr_gauss_db,flip_gauss,flicker_box,flicker_gauss"
+        )
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 2);
+    assert_eq!(rows.len(), 3);
     for r in &rows {
         let num = |i: usize| r[i].parse::<f64>().unwrap();
         assert!(num(2) > 0.0 && num(3) > 0.0, "{r:?}");
-        assert!(num(5).is_finite() && num(5) > 5.0, "PSNR {r:?}");
-        assert!((0.0..=1.0).contains(&num(6)), "FLIP {r:?}");
-        assert!((0.0..=1.0).contains(&num(7)), "flicker {r:?}");
+        for psnr in [5, 7] {
+            assert!(num(psnr).is_finite() && num(psnr) > 5.0, "PSNR {r:?}");
+        }
+        for unit in [6, 8, 9, 10] {
+            assert!((0.0..=1.0).contains(&num(unit)), "FLIP or flicker {r:?}");
+        }
     }
     let bilinear = rows.iter().find(|r| r[1] == "bilinear").unwrap();
     assert_eq!(bilinear[3], "1.0000");
@@ -65,6 +70,10 @@ fn bench_writes_one_row_per_filter_with_sane_numbers() {
 fn bench_rejects_unknown_filters_and_sizes() {
     for (args, needle) in [
         (vec!["bench", "--filters", "bogus"], "bogus"),
+        (
+            vec!["bench", "--filters", "ewa-gauss"],
+            "quadtree and sat only",
+        ),
         (vec!["bench", "--size", "10"], "--size"),
         (
             vec!["bench", "--scenes", "builtin:nope", "--size", "8x8"],
