@@ -25,7 +25,7 @@
 
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, OnceLock, RwLock};
+use std::sync::{Arc, OnceLock, RwLock, Weak};
 
 use glam::{DVec2, DVec4, Vec2, Vec4};
 
@@ -237,6 +237,8 @@ type CacheEntry = (Arc<Texture>, Arc<OnceLock<Arc<PreparedTexture>>>);
 /// Pyramids per texture, each built once (by the first thread that needs it, the others
 /// wait for it) and shared. Keyed by the texture's `Arc` (the cache holds a clone, so the
 /// address cannot be reused by another texture while the entry lives).
+///
+/// Dropping the cache frees its pyramids once no caller holds one.
 #[derive(Debug)]
 pub struct PyramidCache {
     id: u64,
@@ -255,8 +257,9 @@ impl Default for PyramidCache {
 
 thread_local! {
     /// The last few prepared textures this thread used, per cache: the hot path then takes
-    /// no lock and touches no shared counter.
-    static RECENT: RefCell<Vec<(u64, Arc<PreparedTexture>)>> = const { RefCell::new(Vec::new()) };
+    /// no lock. Weak, so that a dropped cache (a new scene in the viewer) frees its
+    /// pyramids even though worker threads live on.
+    static RECENT: RefCell<Vec<(u64, Weak<PreparedTexture>)>> = const { RefCell::new(Vec::new()) };
     /// A reusable fragment buffer.
     static FRAGMENTS: RefCell<Vec<Rect>> = const { RefCell::new(Vec::new()) };
 }
@@ -266,11 +269,16 @@ const RECENT_CAPACITY: usize = 8;
 impl PyramidCache {
     /// The prepared texture for `texture`, building it on first use.
     pub fn get(&self, texture: &Arc<Texture>) -> Arc<PreparedTexture> {
-        let hit = RECENT.with_borrow(|recent| {
+        let hit = RECENT.with_borrow_mut(|recent| {
+            // Entries of dropped caches cannot be upgraded any more: forget them.
+            recent.retain(|(_, p)| p.strong_count() > 0);
             recent
                 .iter()
-                .find(|(id, p)| *id == self.id && Arc::ptr_eq(&p.texture, texture))
-                .map(|(_, p)| Arc::clone(p))
+                .filter(|(id, _)| *id == self.id)
+                .filter_map(|(_, p)| p.upgrade())
+                // The upgrade holds the prepared texture, and so its texture, alive: the
+                // pointer comparison cannot meet a reused address.
+                .find(|p| Arc::ptr_eq(&p.texture, texture))
         });
         if let Some(p) = hit {
             return p;
@@ -282,7 +290,7 @@ impl PyramidCache {
             if recent.len() >= RECENT_CAPACITY {
                 recent.remove(0);
             }
-            recent.push((self.id, Arc::clone(&prepared)));
+            recent.push((self.id, Arc::downgrade(&prepared)));
         });
         prepared
     }
@@ -904,5 +912,34 @@ impl TextureFilter for FootprintFilter {
             color: color.as_vec4(),
             stats,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cache_builds_each_pyramid_once_and_frees_it_with_the_cache() {
+        let texture = Arc::new(Texture::solid("grey", Vec4::splat(0.5)));
+        let other = Arc::new(Texture::solid("grey too", Vec4::splat(0.5)));
+        let cache = PyramidCache::default();
+        let a = cache.get(&texture);
+        let b = cache.get(&texture);
+        assert!(Arc::ptr_eq(&a, &b));
+        // Equal content is not the same texture.
+        assert!(!Arc::ptr_eq(&a, &cache.get(&other)));
+        // Another thread shares the same build.
+        let c = std::thread::scope(|s| s.spawn(|| cache.get(&texture)).join().unwrap());
+        assert!(Arc::ptr_eq(&a, &c));
+        let weak = Arc::downgrade(&a);
+        drop((a, b, c, cache));
+        assert!(
+            weak.upgrade().is_none(),
+            "the thread-local shortcut kept a pyramid alive"
+        );
+        // A new cache for the same texture builds anew.
+        let fresh = PyramidCache::default();
+        assert_eq!(fresh.get(&texture).pyramid().finest_level(), 0);
     }
 }
