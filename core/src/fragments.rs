@@ -208,9 +208,66 @@ fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
 /// Appends the slabs of `bounds` along `axis` to `out` and returns their total area, or
 /// `None` when there are no slabs (zero extent along the axis).
 fn push_slabs(polygon: &[DVec2], axis: Axis, bounds: &Bounds, out: &mut Vec<Rect>) -> Option<f64> {
-    if bounds.len < 2 {
-        return None;
+    if bounds.len < 2 || polygon.len() > 8 {
+        return (bounds.len >= 2).then(|| push_slabs_per_strip(polygon, axis, bounds, out));
     }
+    let b = bounds.as_slice();
+    let split = |p: DVec2| match axis {
+        Axis::V => (p.y, p.x),
+        Axis::U => (p.x, p.y),
+    };
+    let pts: [(f64, f64); 8] =
+        std::array::from_fn(|i| polygon.get(i).map_or((0.0, 0.0), |p| split(*p)));
+    let pts = &pts[..polygon.len()];
+    // The strip between b[i] and b[i+1] spans, across, the polygon's sections at its two
+    // lines and its vertices inside: each section is computed once and serves both strips
+    // that share the line. (Same extremes as `extent_in_strip`, half the edge tests.)
+    let section = |c: f64| -> (f64, f64) {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..pts.len() {
+            let (a, oa) = pts[i];
+            let (bb, ob) = pts[(i + 1) % pts.len()];
+            if a == c {
+                lo = lo.min(oa);
+                hi = hi.max(oa);
+            } else if (a - c) * (bb - c) < 0.0 {
+                let o = oa + (ob - oa) * ((c - a) / (bb - a));
+                lo = lo.min(o);
+                hi = hi.max(o);
+            }
+        }
+        (lo, hi)
+    };
+    let mut area = 0.0;
+    let mut prev = section(b[0]);
+    for w in b.windows(2) {
+        let next = section(w[1]);
+        let (mut lo, mut hi) = (prev.0.min(next.0), prev.1.max(next.1));
+        for &(a, o) in pts {
+            if a > w[0] && a < w[1] {
+                lo = lo.min(o);
+                hi = hi.max(o);
+            }
+        }
+        prev = next;
+        if lo <= hi {
+            area += (hi - lo) * (w[1] - w[0]);
+            out.push(match axis {
+                Axis::V => Rect::new(lo, w[0], hi, w[1]),
+                Axis::U => Rect::new(w[0], lo, w[1], hi),
+            });
+        }
+    }
+    Some(area)
+}
+
+/// [`push_slabs`] for polygons of any size: every strip tested against every edge.
+fn push_slabs_per_strip(
+    polygon: &[DVec2],
+    axis: Axis,
+    bounds: &Bounds,
+    out: &mut Vec<Rect>,
+) -> f64 {
     let mut area = 0.0;
     for w in bounds.as_slice().windows(2) {
         if let Some((lo, hi)) = extent_in_strip(polygon, axis, w[0], w[1]) {
@@ -221,7 +278,7 @@ fn push_slabs(polygon: &[DVec2], axis: Axis, bounds: &Bounds, out: &mut Vec<Rect
             });
         }
     }
-    Some(area)
+    area
 }
 
 /// The range of the other coordinate over the part of the polygon whose `axis` coordinate
@@ -503,6 +560,38 @@ mod tests {
         widen_to_texel(&mut one, 0.25);
         assert_eq!(one[0], Rect::new(0.375, 0.375, 0.625, 0.625));
         assert!((one[1].width() - (1.0f64 + 0.0625).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn shared_sections_give_the_same_slabs_as_per_strip_tests() {
+        let mut h = 12345u64;
+        let mut next = || {
+            h ^= h << 13;
+            h ^= h >> 7;
+            h ^= h << 17;
+            (h >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..500 {
+            let q: Vec<DVec2> = (0..4)
+                .map(|_| DVec2::new(next() * 3.0 - 1.0, next() * 3.0 - 1.0))
+                .collect();
+            for axis in [Axis::U, Axis::V] {
+                let bb = bounding_box(&q);
+                let (lo, hi) = if axis == Axis::U {
+                    (bb.u_min, bb.u_max)
+                } else {
+                    (bb.v_min, bb.v_max)
+                };
+                for n in [0, 1, 3, 7] {
+                    let b = boundaries(lo, hi, n, 4);
+                    let (mut fast, mut slow) = (Vec::new(), Vec::new());
+                    let af = push_slabs(&q, axis, &b, &mut fast);
+                    let slow_area = push_slabs_per_strip(&q, axis, &b, &mut slow);
+                    assert_eq!(fast, slow, "{q:?} {axis:?} {n}");
+                    assert_eq!(af, (b.len >= 2).then_some(slow_area));
+                }
+            }
+        }
     }
 
     #[test]
