@@ -42,7 +42,7 @@ pub struct Args {
     /// Filters to measure, comma-separated.
     #[arg(
         long,
-        default_value = "nearest,bilinear,trilinear,ewa,sat,quadtree",
+        default_value = "nearest,bilinear,trilinear,ewa,sat,quadtree,quadtree-gauss",
         value_delimiter = ','
     )]
     filters: Vec<String>,

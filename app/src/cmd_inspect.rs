@@ -103,8 +103,7 @@ fn rgba(s: &FilterSample) -> Value {
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (x, y) = parse_pixel(&args.pixel, args.size)?;
-    let scene =
-        Arc::new(Scene::load(&args.scene).with_context(|| format!("scene {}", args.scene))?);
+    let scene = Arc::new(Scene::load(&args.scene)?);
     let bvh = Bvh::build(&scene);
     let Size {
         width_px,
@@ -158,6 +157,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         uv,
         region_origin_px: Vec2::new(x as f32, y as f32),
         block_px: 1,
+        region_side_px: 1.0,
         width_px,
         height_px,
     };

@@ -239,7 +239,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
     }
     let load_start = Instant::now();
-    let scene = Scene::load(&args.scene).with_context(|| format!("scene {}", args.scene))?;
+    let scene = Scene::load(&args.scene)?;
     let scene_load_secs = load_start.elapsed().as_secs_f64();
     let scene = Arc::new(scene);
     let bvh = Arc::new(Bvh::build(&scene));

@@ -30,7 +30,7 @@ const PANEL_W: u32 = 420;
 const PANEL_H: u32 = 320;
 const MARGIN_L: u32 = 56;
 const MARGIN_R: u32 = 16;
-const MARGIN_T: u32 = 30;
+const MARGIN_T: u32 = 44;
 const MARGIN_B: u32 = 44;
 const PALETTE: [[u8; 3]; 8] = [
     [31, 119, 180],

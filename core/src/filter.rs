@@ -771,7 +771,7 @@ impl FootprintFilter {
     /// surface (coverage is the renderer's business, not the texture filter's).
     fn reference_rays(&self, r: &SampleRequest<'_>) -> FilterSample {
         let n = self.options.reference_samples_per_axis.max(1);
-        let block = r.block_px as f32;
+        let block = r.region_side_px;
         let gauss = self.options.pixel_filter == PixelFilter::Gauss;
         // The Gaussian's support is 3 × 3 pixels around the region's centre.
         let (o, span) = if gauss {
@@ -851,7 +851,7 @@ pub fn request_footprint(r: &SampleRequest<'_>) -> Footprint {
     Footprint::project(
         &r.corner_rays(),
         &r.ray,
-        r.block_px as f64,
+        r.region_side_px as f64,
         r.triangle_positions(),
         r.triangle_uvs(),
         r.uv,
@@ -879,7 +879,7 @@ impl TextureFilter for FootprintFilter {
             );
         }
         // Nested squares about the region's centre, each its own footprint and k.
-        let block = r.block_px as f64;
+        let block = r.region_side_px as f64;
         let centre = r.region_origin_px.as_dvec2() + DVec2::splat(block * 0.5);
         let (right, up, back) = r.camera.basis();
         let (positions, uvs) = (r.triangle_positions(), r.triangle_uvs());

@@ -186,8 +186,13 @@ pub struct SampleRequest<'a> {
     /// The top-left corner of the region this sample stands for, in continuous pixel
     /// coordinates (jittered passes shift it by the jitter).
     pub region_origin_px: Vec2,
-    /// The side of that region in pixels: the pass's block size (1 at full resolution).
+    /// The pass's block size in pixels (1 at full resolution).
     pub block_px: u32,
+    /// The side of the square region the footprint covers, in pixels: the block size in
+    /// coarse passes, one pixel for a single full-resolution sample, and the sub-pixel size
+    /// 1/√n when n samples per pixel are averaged (each jittered sample stands for 1/n of
+    /// the pixel, so a whole-pixel footprint per sample would blur by the jitter).
+    pub region_side_px: f32,
     /// The image width in pixels.
     pub width_px: u32,
     /// The image height in pixels.
@@ -201,7 +206,7 @@ impl SampleRequest<'_> {
     pub fn corner_rays(&self) -> [Ray; 4] {
         let (r, u, b) = self.camera.basis();
         let o = self.region_origin_px;
-        let s = self.block_px as f32;
+        let s = self.region_side_px;
         let (w, h) = (self.width_px, self.height_px);
         [
             self.camera.ray_with_basis(r, u, b, o.x, o.y, w, h),
@@ -430,6 +435,12 @@ impl RenderSettings {
     }
 }
 
+/// The side of the region one full-resolution sample's footprint covers: the pixel for a
+/// single sample, 1/√n of it when n samples per pixel are averaged.
+pub fn full_res_region_side_px(samples_per_pixel: u32) -> f32 {
+    1.0 / (samples_per_pixel.max(1) as f32).sqrt()
+}
+
 /// One pass of a job.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Pass {
@@ -508,7 +519,8 @@ pub struct ShadedSample {
 }
 
 /// Traces and shades one sample: the ray through `sample_px` (continuous pixel coordinates),
-/// standing for the square region of `block_px` pixels whose top-left is `region_origin_px`.
+/// standing for the square region of `block_px` pixels whose top-left is `region_origin_px`
+/// (see [`shade_sample_in_region`] for a fractional region).
 /// This is the whole path of one pixel; the tile loop and the inspector both call it.
 #[allow(clippy::too_many_arguments)]
 pub fn shade_sample(
@@ -519,6 +531,31 @@ pub fn shade_sample(
     sample_px: Vec2,
     region_origin_px: Vec2,
     block_px: u32,
+) -> ShadedSample {
+    shade_sample_in_region(
+        scene,
+        bvh,
+        settings,
+        filter,
+        sample_px,
+        region_origin_px,
+        block_px,
+        block_px as f32,
+    )
+}
+
+/// [`shade_sample`] for a region of side `region_side_px` (which may be a fraction of a
+/// pixel) in a pass of `block_px`.
+#[allow(clippy::too_many_arguments)]
+pub fn shade_sample_in_region(
+    scene: &Scene,
+    bvh: &Bvh,
+    settings: &RenderSettings,
+    filter: &dyn TextureFilter,
+    sample_px: Vec2,
+    region_origin_px: Vec2,
+    block_px: u32,
+    region_side_px: f32,
 ) -> ShadedSample {
     let camera = &settings.camera;
     let ray = camera.ray_through(
@@ -535,6 +572,7 @@ pub fn shade_sample(
         ray,
         region_origin_px,
         block_px,
+        region_side_px,
     )
 }
 
@@ -547,6 +585,7 @@ fn shade_ray(
     ray: Ray,
     region_origin_px: Vec2,
     block_px: u32,
+    region_side_px: f32,
 ) -> ShadedSample {
     let Some(hit) = bvh.closest_hit(scene, &ray) else {
         return ShadedSample {
@@ -577,6 +616,7 @@ fn shade_ray(
                 uv,
                 region_origin_px,
                 block_px,
+                region_side_px,
                 width_px: settings.width_px,
                 height_px: settings.height_px,
             };
@@ -692,12 +732,13 @@ fn render_tile(
                 settings.width_px,
                 settings.height_px,
             );
-            // A jittered sample's footprint is its pixel shifted by the jitter, so that the
-            // footprint stays centred on the ray.
-            let region_origin = if b == 1 {
-                sample_px - Vec2::splat(0.5)
+            // At full resolution the footprint is centred on the ray; with n samples per
+            // pixel each stands for 1/n of the pixel, so its region is 1/√n pixels wide.
+            let (region_origin, region_side) = if b == 1 {
+                let side = full_res_region_side_px(settings.samples_per_pixel);
+                (sample_px - Vec2::splat(side * 0.5), side)
             } else {
-                region
+                (region, b as f32)
             };
             samples.push(shade_ray(
                 scene,
@@ -707,6 +748,7 @@ fn render_tile(
                 ray,
                 region_origin,
                 b,
+                region_side,
             ));
         }
     }
@@ -1032,6 +1074,46 @@ mod tests {
         let scene = Arc::new(Scene::load(name).unwrap());
         let bvh = Arc::new(Bvh::build(&scene));
         (scene, bvh)
+    }
+
+    /// Records the region side of every sample it is asked for.
+    struct RegionRecorder(std::sync::Mutex<Vec<(u32, f32)>>);
+
+    impl TextureFilter for RegionRecorder {
+        fn name(&self) -> &str {
+            "region-recorder"
+        }
+        fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+            self.0.lock().unwrap().push((r.block_px, r.region_side_px));
+            FilterSample {
+                color: Vec4::ONE,
+                stats: FilterStats::default(),
+            }
+        }
+    }
+
+    #[test]
+    fn jittered_samples_get_sub_pixel_footprints() {
+        let (scene, bvh) = setup("builtin:checker");
+        let camera = scene.camera(0, 1.0).unwrap();
+        for (spp, want) in [(1u32, 1.0f32), (4, 0.5), (9, 1.0 / 3.0)] {
+            let mut settings = RenderSettings::new(16, 16, camera.clone());
+            settings.samples_per_pixel = spp;
+            settings.coarse_blocks_px = vec![4];
+            let recorder = Arc::new(RegionRecorder(Default::default()));
+            let (_, report) =
+                render_blocking(scene.clone(), bvh.clone(), settings, recorder.clone());
+            assert!(report.finished);
+            let seen = recorder.0.lock().unwrap().clone();
+            assert!(seen.iter().any(|&(b, _)| b == 4));
+            for (block, side) in seen {
+                let expected = if block == 4 { 4.0 } else { want };
+                assert!(
+                    (side - expected).abs() < 1e-6,
+                    "spp {spp}: block {block} side {side}"
+                );
+            }
+        }
     }
 
     #[test]
