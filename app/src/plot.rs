@@ -200,6 +200,9 @@ pub fn scatter(panels: &[Panel]) -> RgbImage {
             [0, 0, 0],
         );
         text(&mut img, ox + 4, y0 - 12, &panel.y_name, 1, [0, 0, 0]);
+        // Labels already drawn, as (left, top, right, bottom), so that points with equal
+        // values (sat and quadtree give the same image) do not print over each other.
+        let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
         for (i, q) in finite.iter().enumerate() {
             let c = PALETTE[i % PALETTE.len()];
             let (x, y) = (px(q.x), py(q.y));
@@ -210,7 +213,20 @@ pub fn scatter(panels: &[Panel]) -> RgbImage {
             }
             let w = text_width(&q.label, 1);
             let lx = if x + 6 + w > x1 { x - 6 - w } else { x + 6 };
-            text(&mut img, lx, y - 3, &q.label, 1, c);
+            let mut ly = y - 3;
+            let overlaps = |ly: i32, placed: &[(i32, i32, i32, i32)]| {
+                placed
+                    .iter()
+                    .any(|&(l, t, r, b)| lx < r && lx + w > l && ly < b && ly + 8 > t)
+            };
+            for _ in 0..6 {
+                if !overlaps(ly, &placed) {
+                    break;
+                }
+                ly += 9;
+            }
+            placed.push((lx, ly, lx + w, ly + 8));
+            text(&mut img, lx, ly, &q.label, 1, c);
         }
     }
     img
