@@ -4,20 +4,14 @@ use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
-use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, PixelFilter, Reconstruction, request_footprint,
-};
-use footprint_core::fragments::{FragmentMode, total_area};
-use footprint_core::lod::LodChoice;
+use footprint_core::filter::{FootprintFilter, Method, request_footprint};
+use footprint_core::fragments::total_area;
 use footprint_core::render::{FilterKind, FilterSample, SampleRequest};
 use footprint_core::scene::Scene;
 use glam::Vec2;
 use serde_json::{Value, json};
 
-use crate::cmd_render::{
-    Size, filter_parser, parse_fragments, parse_k, parse_size, pixel_filter_parser,
-    reconstruction_parser,
-};
+use crate::cmd_render::{Size, filter_parser, parse_size};
 
 /// Arguments of `footprint inspect`.
 #[derive(clap::Args, Debug)]
@@ -55,25 +49,9 @@ pub struct Args {
     /// Which of the scene's cameras to use.
     #[arg(long, default_value_t = 0)]
     camera: usize,
-    /// Final level k: auto, a level N, or bias:B.
-    #[arg(long, default_value = "auto", value_parser = parse_k)]
-    k: LodChoice,
-    /// Fragments: bbox, slabs:N or cells.
-    #[arg(long, default_value = "cells", value_parser = parse_fragments)]
-    fragments: FragmentMode,
-    /// The pixel's kernel: box (the pixel's own footprint, the paper's) or gauss (σ = 0.5 px
-    /// truncated at 1.5 px, as three nested squares integrated exactly, for quadtree and
-    /// sat; Gaussian-weighted samples over 3 x 3 pixels for reference).
-    #[arg(long, default_value = "box", value_parser = pixel_filter_parser())]
-    pixel_filter: PixelFilter,
-    /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
-    /// widened to the moments of the box over bilinear texels, as bilinear and reference see
-    /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
-    #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
-    reconstruction: Reconstruction,
-    /// Sub-pixel samples per axis of the reference filter.
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=64))]
-    reference_samples: u32,
+    /// The footprint filters' options, as for `footprint render`.
+    #[command(flatten)]
+    filter_options: crate::cmd_render::FilterArgs,
 }
 
 fn parse_pixel(text: &str, size: Size) -> anyhow::Result<(u32, u32)> {
@@ -161,13 +139,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         width_px,
         height_px,
     };
-    let options = FilterOptions {
-        lod: args.k,
-        fragments: args.fragments,
-        reference_samples_per_axis: args.reference_samples,
-        reconstruction: args.reconstruction,
-        pixel_filter: args.pixel_filter,
-    };
+    let options = args.filter_options.options();
     let chosen = args.filter.build_with(&options).sample(&request);
     let bilinear = FilterKind::Bilinear.build().sample(&request);
     let reference = FilterKind::Reference.build_with(&options).sample(&request);

@@ -113,6 +113,25 @@ pub struct Args {
     /// Seed of the jitter sequence (same seed, same image).
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The footprint filters' options (--k, --fragments, --pixel-filter, --reconstruction,
+    /// --reference-samples), shared with `footprint inspect`.
+    #[command(flatten)]
+    pub(crate) filter_options: FilterArgs,
+    /// Write a heat map of a per-pixel filter statistic instead of colour: k (the final
+    /// level), fragments, or cells (cells read, log scale). Dark blue is the image's
+    /// smallest value, yellow its largest; misses are black.
+    #[arg(long, value_parser = aov_parser())]
+    aov: Option<Aov>,
+    /// Also render the same view with this filter (typically reference) and report the
+    /// image's PSNR (dB, 8-bit sRGB) and FLIP against it, on stderr and in the stats.
+    #[arg(long, value_name = "FILTER", value_parser = filter_parser())]
+    compare_to: Option<FilterKind>,
+}
+
+/// The options of the footprint filters, as flags: one definition for `render` and
+/// `inspect`, so both accept the same values with the same defaults.
+#[derive(clap::Args, Debug, Clone)]
+pub(crate) struct FilterArgs {
     /// Final level k of the quadtree and sat filters: auto (from the footprint's minor
     /// width, default bias), a fixed level N, or bias:B (auto with bias B levels finer).
     #[arg(long, default_value = "auto", value_parser = parse_k)]
@@ -135,15 +154,19 @@ pub struct Args {
     /// Sub-pixel samples per axis of the reference filter (N × N rays per pixel).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=64))]
     reference_samples: u32,
-    /// Write a heat map of a per-pixel filter statistic instead of colour: k (the final
-    /// level), fragments, or cells (cells read, log scale). Dark blue is the image's
-    /// smallest value, yellow its largest; misses are black.
-    #[arg(long, value_parser = aov_parser())]
-    aov: Option<Aov>,
-    /// Also render the same view with this filter (typically reference) and report the
-    /// image's PSNR (dB, 8-bit sRGB) and FLIP against it, on stderr and in the stats.
-    #[arg(long, value_name = "FILTER", value_parser = filter_parser())]
-    compare_to: Option<FilterKind>,
+}
+
+impl FilterArgs {
+    /// The options as the filters take them.
+    pub(crate) fn options(&self) -> FilterOptions {
+        FilterOptions {
+            lod: self.k,
+            fragments: self.fragments,
+            reference_samples_per_axis: self.reference_samples,
+            reconstruction: self.reconstruction,
+            pixel_filter: self.pixel_filter,
+        }
+    }
 }
 
 pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
@@ -267,13 +290,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
 
     let renderer = Renderer::new(Arc::clone(&scene), Arc::clone(&bvh));
-    let options = FilterOptions {
-        lod: args.k,
-        fragments: args.fragments,
-        reference_samples_per_axis: args.reference_samples,
-        reconstruction: args.reconstruction,
-        pixel_filter: args.pixel_filter,
-    };
+    let options = args.filter_options.options();
     renderer.start(settings.clone(), args.filter.build_with(&options));
     let report = wait_with_progress(&renderer);
     if !report.finished {
@@ -343,10 +360,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         render_secs: report.elapsed_secs,
         rays,
         rays_per_sec: rays as f64 / report.elapsed_secs.max(1e-9),
-        k: args.k.name(),
-        fragments: args.fragments.name(),
-        reconstruction: args.reconstruction.name(),
-        pixel_filter: args.pixel_filter.name(),
+        k: args.filter_options.k.name(),
+        fragments: args.filter_options.fragments.name(),
+        reconstruction: args.filter_options.reconstruction.name(),
+        pixel_filter: args.filter_options.pixel_filter.name(),
         mean_cells_read: means[0],
         mean_k: means[1],
         mean_fragments: means[2],
