@@ -443,10 +443,26 @@ struct Walk {
 /// half-open interval [lo, hi) touches.
 #[inline]
 fn fixed_span(lo: f64, hi: f64) -> (u64, u64) {
-    let first = (lo * FIXED_ONE).floor() as u64;
+    let first = floor_non_negative(lo * FIXED_ONE) as u64;
     // The last unit strictly below hi: ⌈hi·2^M⌉ − 1 (hi > lo ≥ 0, so this is ≥ first).
-    let last = (hi * FIXED_ONE).ceil() as u64 - 1;
+    let last = ceil_non_negative(hi * FIXED_ONE) as u64 - 1;
     (first, last)
+}
+
+/// ⌊x⌋ for 0 ≤ x < 2^53, exact. On the baseline x86-64 target `f64::floor` is a libm call
+/// (no SSE4.1 rounding instruction), and the walk takes four per level: truncation is the
+/// floor for non-negative values and compiles to two conversions.
+#[inline]
+fn floor_non_negative(x: f64) -> f64 {
+    debug_assert!((0.0..9.0e15).contains(&x));
+    (x as u64) as f64
+}
+
+/// ⌈x⌉ for 0 ≤ x < 2^53, exact (see [`floor_non_negative`]).
+#[inline]
+fn ceil_non_negative(x: f64) -> f64 {
+    let t = floor_non_negative(x);
+    if t < x { t + 1.0 } else { t }
 }
 
 /// I_D: the first level on which the two corners lie in different cells along one axis
@@ -558,10 +574,10 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     let mut whole_k: Option<[u32; 4]> = None;
     for level in start..=k {
         let scale = (1u64 << level) as f64;
-        let r0 = (r.v_min * scale).ceil();
-        let r1 = (r.v_max * scale).floor() - 1.0;
-        let c0 = (r.u_min * scale).ceil();
-        let c1 = (r.u_max * scale).floor() - 1.0;
+        let r0 = ceil_non_negative(r.v_min * scale);
+        let r1 = floor_non_negative(r.v_max * scale) - 1.0;
+        let c0 = ceil_non_negative(r.u_min * scale);
+        let c1 = floor_non_negative(r.u_max * scale) - 1.0;
         if r0 > r1 || c0 > c1 {
             previous = None;
             continue;
@@ -702,4 +718,29 @@ pub fn integrate_brute_force(
         acc += row_acc * len_v;
     }
     Ok(acc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integer_floor_and_ceil_match_the_library_ones() {
+        let mut values = vec![
+            0.0,
+            0.5,
+            1.0,
+            1.0 - f64::EPSILON,
+            2.5,
+            4_095.999_999,
+            4096.0,
+        ];
+        values.extend((0..1000).map(|i| i as f64 * 0.37 + 1e-9 * i as f64));
+        values.push(FIXED_ONE);
+        values.push(FIXED_ONE - 0.5);
+        for x in values {
+            assert_eq!(floor_non_negative(x), x.floor(), "{x}");
+            assert_eq!(ceil_non_negative(x), x.ceil(), "{x}");
+        }
+    }
 }
