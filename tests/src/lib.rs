@@ -54,3 +54,18 @@ pub fn scratch_dir(test_name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("create scratch dir");
     dir
 }
+
+/// Writes a `side_px × side_px` 8-bit RGBA checkerboard of black and white texels (texel
+/// (0, 0) black) as `checker.png` in `dir`; 8-bit sRGB 0 and 255 are linear 0 and 1.
+pub fn checker_png(dir: &Path, side_px: u32) -> PathBuf {
+    let img = image::RgbaImage::from_fn(side_px, side_px, |x, y| {
+        if (x + y) % 2 == 0 {
+            image::Rgba([0, 0, 0, 255])
+        } else {
+            image::Rgba([255, 255, 255, 255])
+        }
+    });
+    let path = dir.join("checker.png");
+    img.save(&path).expect("write the checkerboard");
+    path
+}

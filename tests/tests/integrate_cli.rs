@@ -1,21 +1,7 @@
 //! `footprint integrate` run as a real binary: known answers, trace, wraps and errors.
 
-use footprint_tests::{run, scratch_dir};
+use footprint_tests::{checker_png, run, scratch_dir};
 use serde_json::Value;
-
-/// Writes an 8-bit RGBA PNG: a 4×4 checkerboard of black and white texels.
-fn checker_png(dir: &std::path::Path) -> std::path::PathBuf {
-    let img = image::RgbaImage::from_fn(4, 4, |x, y| {
-        if (x + y) % 2 == 0 {
-            image::Rgba([0, 0, 0, 255])
-        } else {
-            image::Rgba([255, 255, 255, 255])
-        }
-    });
-    let path = dir.join("checker.png");
-    img.save(&path).unwrap();
-    path
-}
 
 fn json(out: &std::process::Output) -> Value {
     assert!(
@@ -29,7 +15,7 @@ fn json(out: &std::process::Output) -> Value {
 #[test]
 fn integrate_prints_the_known_answer() {
     let dir = scratch_dir("known");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 4);
     let p = png.to_str().unwrap();
     // A square two texels on a side, at any offset, covers a checkerboard half black, half
     // white: its box integral is area / 2.
@@ -111,7 +97,7 @@ fn srgb_is_decoded_unless_linear() {
 #[test]
 fn trace_sums_to_the_result_and_lists_levels() {
     let dir = scratch_dir("trace");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 4);
     let v = json(&run(&[
         "integrate",
         "--texture",
@@ -143,7 +129,7 @@ fn trace_sums_to_the_result_and_lists_levels() {
 #[test]
 fn wrap_modes_split_into_pieces() {
     let dir = scratch_dir("wrap");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 4);
     let p = png.to_str().unwrap();
     for wrap in ["repeat", "mirror", "clamp"] {
         let v = json(&run(&[
@@ -206,7 +192,7 @@ fn fails_with(args: &[&str], needle: &str) {
 #[test]
 fn errors_name_the_file_or_argument_and_exit_2() {
     let dir = scratch_dir("errors");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 4);
     let p = png.to_str().unwrap();
     fails_with(
         &[
@@ -289,7 +275,7 @@ fn errors_name_the_file_or_argument_and_exit_2() {
 #[test]
 fn zero_area_is_zero_not_nan() {
     let dir = scratch_dir("zero");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 4);
     let v = json(&run(&[
         "integrate",
         "--texture",

@@ -3,21 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use footprint_tests::{run, scratch_dir};
-
-/// An 8×8 checkerboard of black and white texels (8-bit sRGB 0 and 255 are linear 0 and 1).
-fn checker_png(dir: &Path) -> PathBuf {
-    let img = image::RgbaImage::from_fn(8, 8, |x, y| {
-        if (x + y) % 2 == 0 {
-            image::Rgba([0, 0, 0, 255])
-        } else {
-            image::Rgba([255, 255, 255, 255])
-        }
-    });
-    let path = dir.join("checker.png");
-    img.save(&path).unwrap();
-    path
-}
+use footprint_tests::{checker_png, run, scratch_dir};
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
@@ -73,7 +59,7 @@ const FILTERS: [&str; 7] = [
 #[test]
 fn whole_texture_footprint_gives_the_mean_and_texel_centres_give_texels() {
     let dir = scratch_dir("lookup-known");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 8);
     // A header, a comment, a blank row; then the whole texture (mean 0.5), and a tiny
     // footprint at the centre of texel (3, 2), which is white ((3 + 2) is odd).
     let q = write(
@@ -124,7 +110,7 @@ fn whole_texture_footprint_gives_the_mean_and_texel_centres_give_texels() {
 #[test]
 fn quadtree_and_sat_agree_and_k_changes_the_answer() {
     let dir = scratch_dir("lookup-agree");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 8);
     let mut text = String::from("s,t,dsdx,dtdx,dsdy,dtdy\n");
     for i in 0..50 {
         let f = i as f64;
@@ -164,7 +150,7 @@ fn quadtree_and_sat_agree_and_k_changes_the_answer() {
 #[test]
 fn bad_input_names_the_file_and_exits_2() {
     let dir = scratch_dir("lookup-errors");
-    let png = checker_png(&dir);
+    let png = checker_png(&dir, 8);
     let good = write(&dir, "good.csv", "0.5,0.5,0.1,0,0,0.1\n");
     let bad = write(
         &dir,
