@@ -11,10 +11,10 @@ use footprint_core::bvh::Bvh;
 use footprint_core::filter::{
     FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
 };
-use footprint_core::footprint::Footprint;
 use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
 use footprint_core::lod::LodChoice;
 use footprint_core::scene::Scene;
+use footprint_core::testing::mesh_pixel_footprints;
 use footprint_core::wrap::WrapMode;
 
 fn main() {
@@ -27,39 +27,7 @@ fn main() {
         .unwrap_or((640, 360));
     let scene = Scene::load("builtin:checker").expect("built-in scene");
     let bvh = Bvh::build(&scene);
-    let cam = scene.camera(0, w as f32 / h as f32).expect("camera 0");
-    let mut footprints: Vec<Footprint> = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            let centre = cam.ray_through(x as f32 + 0.5, y as f32 + 0.5, w, h);
-            let Some(hit) = bvh.closest_hit(&scene, &centre) else {
-                continue;
-            };
-            let mesh = &scene.meshes[hit.triangle.mesh as usize];
-            if mesh.name != "ground" {
-                continue;
-            }
-            let Some(binding) = scene.materials[mesh.material].base_color_texture.clone() else {
-                continue;
-            };
-            let uvs = mesh
-                .triangle_uvs(hit.triangle.triangle, binding.tex_coord)
-                .map(|uv| binding.transform.apply(uv.as_dvec2()));
-            let hit_uv = binding.transform.apply(mesh.uv_at(
-                hit.triangle.triangle,
-                binding.tex_coord,
-                hit.barycentric,
-            ));
-            footprints.push(Footprint::project(
-                &cam.pixel_corner_rays(x, y, 1, w, h),
-                &centre,
-                1.0,
-                mesh.triangle_positions(hit.triangle.triangle),
-                uvs,
-                hit_uv,
-            ));
-        }
-    }
+    let footprints = mesh_pixel_footprints(&scene, &bvh, "ground", w, h);
     let texture = scene
         .textures
         .iter()

@@ -3,6 +3,9 @@
 
 use glam::Vec4;
 
+use crate::bvh::Bvh;
+use crate::footprint::Footprint;
+use crate::scene::Scene;
 use crate::texture::{ColorSpace, Texture};
 
 /// A 64-bit linear congruential generator (Knuth's MMIX constants): tiny, fast and
@@ -57,4 +60,52 @@ pub fn random_opaque_texture(w: u32, h: u32, seed: u64) -> Texture {
         .collect();
     Texture::from_linear_premultiplied("random", w, h, texels)
         .expect("random texture sizes are valid")
+}
+
+/// The footprints of the pixels whose centre ray hits the mesh named `mesh_name` (and a
+/// textured material), for camera 0 at `w` × `h`: the full-resolution footprints the
+/// renderer's filters receive, for measurements and tests of the fragment cuts.
+pub fn mesh_pixel_footprints(
+    scene: &Scene,
+    bvh: &Bvh,
+    mesh_name: &str,
+    w: u32,
+    h: u32,
+) -> Vec<Footprint> {
+    let Some(cam) = scene.camera(0, w as f32 / h as f32) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let centre = cam.ray_through(x as f32 + 0.5, y as f32 + 0.5, w, h);
+            let Some(hit) = bvh.closest_hit(scene, &centre) else {
+                continue;
+            };
+            let mesh = &scene.meshes[hit.triangle.mesh as usize];
+            if mesh.name != mesh_name {
+                continue;
+            }
+            let Some(binding) = scene.materials[mesh.material].base_color_texture.clone() else {
+                continue;
+            };
+            let uvs = mesh
+                .triangle_uvs(hit.triangle.triangle, binding.tex_coord)
+                .map(|uv| binding.transform.apply(uv.as_dvec2()));
+            let hit_uv = binding.transform.apply(mesh.uv_at(
+                hit.triangle.triangle,
+                binding.tex_coord,
+                hit.barycentric,
+            ));
+            out.push(Footprint::project(
+                &cam.pixel_corner_rays(x, y, 1, w, h),
+                &centre,
+                1.0,
+                mesh.triangle_positions(hit.triangle.triangle),
+                uvs,
+                hit_uv,
+            ));
+        }
+    }
+    out
 }

@@ -13,6 +13,7 @@ use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total
 use footprint_core::lod::LodChoice;
 use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
+use footprint_core::testing::mesh_pixel_footprints;
 use footprint_core::texture::Texture;
 use footprint_core::wrap::WrapMode;
 use glam::{DVec2, Vec4};
@@ -149,46 +150,6 @@ proptest! {
     }
 }
 
-/// Footprints of the ground pixels of `builtin:checker` at `w`×`h`, from the camera's corner
-/// rays, with the hit uv.
-fn ground_footprints(scene: &Scene, bvh: &Bvh, w: u32, h: u32) -> Vec<Footprint> {
-    let cam = scene.camera(0, w as f32 / h as f32).unwrap();
-    let mut out = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            let centre = cam.ray_through(x as f32 + 0.5, y as f32 + 0.5, w, h);
-            let Some(hit) = bvh.closest_hit(scene, &centre) else {
-                continue;
-            };
-            let mesh = &scene.meshes[hit.triangle.mesh as usize];
-            if mesh.name != "ground" {
-                continue;
-            }
-            let binding = scene.materials[mesh.material]
-                .base_color_texture
-                .clone()
-                .unwrap();
-            let uvs = mesh
-                .triangle_uvs(hit.triangle.triangle, binding.tex_coord)
-                .map(|uv| binding.transform.apply(uv.as_dvec2()));
-            let hit_uv = binding.transform.apply(mesh.uv_at(
-                hit.triangle.triangle,
-                binding.tex_coord,
-                hit.barycentric,
-            ));
-            out.push(Footprint::project(
-                &cam.pixel_corner_rays(x, y, 1, w, h),
-                &centre,
-                1.0,
-                mesh.triangle_positions(hit.triangle.triangle),
-                uvs,
-                hit_uv,
-            ));
-        }
-    }
-    out
-}
-
 /// The closed form: each level-3 cell of the 8×8 checkerboard is one check of one colour, so
 /// the exact box integral over the quad is Σ check colour × area(check ∩ quad).
 ///
@@ -205,7 +166,7 @@ fn quadtree_pixels_match_the_checkerboard_closed_form_within_the_cut_error() {
         |(lo, hi), t| (lo.min(*t), hi.max(*t)),
     );
     let range = (hi - lo).max_element() as f64;
-    let footprints = ground_footprints(&scene, &bvh, 64, 36);
+    let footprints = mesh_pixel_footprints(&scene, &bvh, "ground", 64, 36);
     assert!(footprints.len() > 600, "{} ground pixels", footprints.len());
     for fragments in [
         FragmentMode::BoundingBox,
