@@ -519,8 +519,7 @@ pub struct ShadedSample {
 }
 
 /// Traces and shades one sample: the ray through `sample_px` (continuous pixel coordinates),
-/// standing for the square region of `block_px` pixels whose top-left is `region_origin_px`
-/// (see [`shade_sample_in_region`] for a fractional region).
+/// standing for the square region of `block_px` pixels whose top-left is `region_origin_px`.
 /// This is the whole path of one pixel; the tile loop and the inspector both call it.
 #[allow(clippy::too_many_arguments)]
 pub fn shade_sample(
@@ -531,31 +530,6 @@ pub fn shade_sample(
     sample_px: Vec2,
     region_origin_px: Vec2,
     block_px: u32,
-) -> ShadedSample {
-    shade_sample_in_region(
-        scene,
-        bvh,
-        settings,
-        filter,
-        sample_px,
-        region_origin_px,
-        block_px,
-        block_px as f32,
-    )
-}
-
-/// [`shade_sample`] for a region of side `region_side_px` (which may be a fraction of a
-/// pixel) in a pass of `block_px`.
-#[allow(clippy::too_many_arguments)]
-pub fn shade_sample_in_region(
-    scene: &Scene,
-    bvh: &Bvh,
-    settings: &RenderSettings,
-    filter: &dyn TextureFilter,
-    sample_px: Vec2,
-    region_origin_px: Vec2,
-    block_px: u32,
-    region_side_px: f32,
 ) -> ShadedSample {
     let camera = &settings.camera;
     let ray = camera.ray_through(
@@ -572,7 +546,7 @@ pub fn shade_sample_in_region(
         ray,
         region_origin_px,
         block_px,
-        region_side_px,
+        block_px as f32,
     )
 }
 
