@@ -127,6 +127,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         scene: &scene,
         bvh: &bvh,
         camera: &camera,
+        rays: camera.rays(width_px, height_px),
         hit: &hit,
         ray,
         material,

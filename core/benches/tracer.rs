@@ -62,14 +62,13 @@ fn bench(c: &mut Criterion) {
     for (label, scene) in &scenes {
         let bvh = Bvh::build(scene);
         let camera = scene.camera(0, w as f32 / h as f32).expect("camera 0");
-        let (r, u, bk) = camera.basis();
+        let rays = camera.rays(w, h);
         g.bench_function(*label, |b| {
             b.iter(|| {
                 let mut hits = 0u32;
                 for y in 0..h {
                     for x in 0..w {
-                        let ray =
-                            camera.ray_with_basis(r, u, bk, x as f32 + 0.5, y as f32 + 0.5, w, h);
+                        let ray = rays.ray(x as f32 + 0.5, y as f32 + 0.5);
                         hits += bvh.closest_hit(scene, &ray).is_some() as u32;
                     }
                 }

@@ -112,31 +112,22 @@ impl Camera {
     /// direction is not normalised: it reaches the image plane at distance 1.
     #[inline]
     pub fn ray_through(&self, x_px: f32, y_px: f32, width_px: u32, height_px: u32) -> Ray {
-        let (right, up, back) = self.basis();
-        self.ray_with_basis(right, up, back, x_px, y_px, width_px, height_px)
+        self.rays(width_px, height_px).ray(x_px, y_px)
     }
 
-    /// [`Camera::ray_through`] with a precomputed [`Camera::basis`], for the inner loop.
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    pub fn ray_with_basis(
-        &self,
-        right: Vec3,
-        up: Vec3,
-        back: Vec3,
-        x_px: f32,
-        y_px: f32,
-        width_px: u32,
-        height_px: u32,
-    ) -> Ray {
+    /// The ray generator for an image of `width_px` × `height_px`: the basis and the
+    /// image plane's extents computed once, for the inner loops (a `tan` and two
+    /// normalisations per ray were 3 % of a frame).
+    pub fn rays(&self, width_px: u32, height_px: u32) -> RayGenerator {
+        let (right, up, back) = self.basis();
         let half_h = (self.vertical_fov_rad * 0.5).tan();
         // The image's aspect wins over the stored one, so the pixels stay square.
-        let half_w = half_h * width_px as f32 / height_px as f32;
-        let sx = (2.0 * x_px / width_px as f32 - 1.0) * half_w;
-        let sy = (1.0 - 2.0 * y_px / height_px as f32) * half_h;
-        Ray {
+        let half_w = half_h * width_px as f32 / height_px.max(1) as f32;
+        RayGenerator {
             origin: self.position,
-            direction: right * sx + up * sy - back,
+            right_per_px: right * (2.0 * half_w / width_px.max(1) as f32),
+            down_per_px: up * (-2.0 * half_h / height_px.max(1) as f32),
+            top_left: right * -half_w + up * half_h - back,
         }
     }
 
@@ -152,14 +143,43 @@ impl Camera {
         width_px: u32,
         height_px: u32,
     ) -> [Ray; 4] {
-        let (r, u, b) = self.basis();
-        let (x0, y0) = (x as f32, y as f32);
-        let (x1, y1) = (x0 + block_px as f32, y0 + block_px as f32);
+        self.rays(width_px, height_px)
+            .square_corners(glam::Vec2::new(x as f32, y as f32), block_px as f32)
+    }
+}
+
+/// A camera's primary rays for one image size (see [`Camera::rays`]): a pixel position maps
+/// linearly to a direction on the image plane at distance 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayGenerator {
+    origin: Vec3,
+    right_per_px: Vec3,
+    down_per_px: Vec3,
+    top_left: Vec3,
+}
+
+impl RayGenerator {
+    /// The ray through (`x_px`, `y_px`) in continuous pixel coordinates, as
+    /// [`Camera::ray_through`] describes them.
+    #[inline]
+    pub fn ray(&self, x_px: f32, y_px: f32) -> Ray {
+        Ray {
+            origin: self.origin,
+            direction: self.top_left + self.right_per_px * x_px + self.down_per_px * y_px,
+        }
+    }
+
+    /// The rays through the corners of the square of side `side_px` whose top-left corner
+    /// is `origin_px`: top-left, top-right, bottom-right, bottom-left.
+    #[inline]
+    pub fn square_corners(&self, origin_px: glam::Vec2, side_px: f32) -> [Ray; 4] {
+        let (x0, y0) = (origin_px.x, origin_px.y);
+        let (x1, y1) = (x0 + side_px, y0 + side_px);
         [
-            self.ray_with_basis(r, u, b, x0, y0, width_px, height_px),
-            self.ray_with_basis(r, u, b, x1, y0, width_px, height_px),
-            self.ray_with_basis(r, u, b, x1, y1, width_px, height_px),
-            self.ray_with_basis(r, u, b, x0, y1, width_px, height_px),
+            self.ray(x0, y0),
+            self.ray(x1, y0),
+            self.ray(x1, y1),
+            self.ray(x0, y1),
         ]
     }
 }

@@ -29,6 +29,7 @@ use std::sync::{Arc, OnceLock, RwLock, Weak};
 
 use glam::{DVec2, DVec4, Vec2, Vec4};
 
+use crate::fastmath::{ceil_f, floor_f};
 use crate::footprint::{Footprint, clamp_anisotropy};
 use crate::fragments::{FragmentMode, cut, widen_to_texel};
 use crate::integrate::{Integral, NoTrace, Rect, Trace, integrate};
@@ -430,7 +431,7 @@ impl FootprintFilter {
         let quad = footprint.uv.map(|p| p - shift);
         cut(&quad, self.options.fragments, k, buf);
         if self.options.reconstruction == Reconstruction::Bilinear {
-            widen_to_texel(buf, 1.0 / (1u64 << finest) as f64);
+            widen_to_texel(buf, crate::fastmath::inv_pow2(finest));
         }
         let mut weighted = DVec4::ZERO;
         let mut area = 0.0;
@@ -505,8 +506,8 @@ fn period_shift(x: f64, wrap: WrapMode) -> f64 {
         return 0.0;
     }
     match wrap {
-        WrapMode::Repeat => x.floor(),
-        WrapMode::MirroredRepeat => 2.0 * (x * 0.5).floor(),
+        WrapMode::Repeat => floor_f(x),
+        WrapMode::MirroredRepeat => 2.0 * floor_f(x * 0.5),
         WrapMode::ClampToEdge => 0.0,
     }
 }
@@ -546,7 +547,7 @@ pub fn bilinear_on_level(
     }
     let x = uv.x * side as f64 - 0.5;
     let y = uv.y * side as f64 - 0.5;
-    let (x0, y0) = (x.floor(), y.floor());
+    let (x0, y0) = (floor_f(x), floor_f(y));
     let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
     let xa = wrap_u.wrap_index(x0, side);
     let xb = wrap_u.wrap_index(x0 + 1.0, side);
@@ -573,8 +574,8 @@ fn trilinear(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMod
     } else if lambda >= n as f64 {
         (pyramid.mean(), 0.0, 1)
     } else {
-        let fine = n - lambda.floor() as u32;
-        let t = (lambda - lambda.floor()) as f32;
+        let fine = n - floor_f(lambda) as u32;
+        let t = (lambda - floor_f(lambda)) as f32;
         let c0 = bilinear_on_level(pyramid, fine, f.centre_uv, wrap_u, wrap_v);
         let c1 = bilinear_on_level(pyramid, fine - 1, f.centre_uv, wrap_u, wrap_v);
         (c0.lerp(c1, t), (n as f64 - lambda) as f32, 8)
@@ -611,7 +612,7 @@ fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> 
     }
     // pbrt counts levels from the finest (0) up; ours count from the coarsest.
     let lod = (n as f64 + shorter.log2()).max(0.0);
-    let ilod = lod.floor();
+    let ilod = floor_f(lod);
     let t = (lod - ilod) as f32;
     let mut cells = 0u32;
     let mut at = |pbrt_level: f64| -> Vec4 {
@@ -670,10 +671,10 @@ fn ewa_on_level(
     let det = -b * b + 4.0 * a * c;
     let inv_det = 1.0 / det;
     let (u_sqrt, v_sqrt) = ((det * c).max(0.0).sqrt(), (a * det).max(0.0).sqrt());
-    let s0 = (st.x - 2.0 * inv_det * u_sqrt).ceil();
-    let s1 = (st.x + 2.0 * inv_det * u_sqrt).floor();
-    let t0 = (st.y - 2.0 * inv_det * v_sqrt).ceil();
-    let t1 = (st.y + 2.0 * inv_det * v_sqrt).floor();
+    let s0 = ceil_f(st.x - 2.0 * inv_det * u_sqrt);
+    let s1 = floor_f(st.x + 2.0 * inv_det * u_sqrt);
+    let t0 = ceil_f(st.y - 2.0 * inv_det * v_sqrt);
+    let t1 = floor_f(st.y + 2.0 * inv_det * v_sqrt);
     if !(s0.is_finite() && s1.is_finite() && t0.is_finite() && t1.is_finite())
         || (s1 - s0 + 1.0) * (t1 - t0 + 1.0) > 1e6
     {
@@ -786,7 +787,6 @@ impl FootprintFilter {
         let centre = r.region_origin_px + Vec2::splat(block * 0.5);
         let sigma = GAUSS_SIGMA_PX as f32 * block;
         let seed = (o.x.to_bits() as u64) | ((o.y.to_bits() as u64) << 32);
-        let (right, up, back) = r.camera.basis();
         let mut sum = DVec4::ZERO;
         let mut sum_w = 0.0;
         let mut count = 0u32;
@@ -802,9 +802,7 @@ impl FootprintFilter {
                 } else {
                     1.0
                 };
-                let ray =
-                    r.camera
-                        .ray_with_basis(right, up, back, px.x, px.y, r.width_px, r.height_px);
+                let ray = r.rays.ray(px.x, px.y);
                 let Some(hit) = r.bvh.closest_hit(r.scene, &ray) else {
                     continue;
                 };
@@ -881,7 +879,6 @@ impl TextureFilter for FootprintFilter {
         // Nested squares about the region's centre, each its own footprint and k.
         let block = r.region_side_px as f64;
         let centre = r.region_origin_px.as_dvec2() + DVec2::splat(block * 0.5);
-        let (right, up, back) = r.camera.basis();
         let (positions, uvs) = (r.triangle_positions(), r.triangle_uvs());
         let mut color = DVec4::ZERO;
         let mut stats = FilterStats::default();
@@ -889,15 +886,7 @@ impl TextureFilter for FootprintFilter {
             let h = half_px * block;
             let ray = |dx: f64, dy: f64| {
                 let p = centre + DVec2::new(dx, dy);
-                r.camera.ray_with_basis(
-                    right,
-                    up,
-                    back,
-                    p.x as f32,
-                    p.y as f32,
-                    r.width_px,
-                    r.height_px,
-                )
+                r.rays.ray(p.x as f32, p.y as f32)
             };
             let corners = [ray(-h, -h), ray(h, -h), ray(h, h), ray(-h, h)];
             let footprint = Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv);

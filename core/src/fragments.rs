@@ -18,6 +18,7 @@
 
 use glam::{DVec2, DVec4};
 
+use crate::fastmath::{ceil_f, floor_f, inv_pow2, max_f, min_f, pow2};
 use crate::integrate::Rect;
 use crate::quadtree::Pyramid;
 use crate::wrap::WrapMode;
@@ -101,26 +102,92 @@ pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
         FragmentMode::CellSlabs => 0,
     };
     // Slabs stacked along v (each spanning a v-interval, as wide in u as the polygon there),
-    // or along u; keep the one with less area.
-    let along_v = boundaries(bbox.v_min, bbox.v_max, n_slabs, k);
-    let along_u = boundaries(bbox.u_min, bbox.u_max, n_slabs, k);
-    // Both candidates go into `out` one after the other (each extent computed once); the
-    // loser is dropped.
-    let area_v = push_slabs(polygon, Axis::V, &along_v, out);
-    let n_v = out.len();
-    let area_u = push_slabs(polygon, Axis::U, &along_u, out);
-    match (area_v, area_u) {
-        (Some(av), Some(au)) if au < av => {
-            out.drain(..n_v);
+    // or along u: the one estimated to add less area (see `excess_estimate`; computing
+    // both covers and keeping the smaller one cost twice the cut for the same choice in
+    // almost every case, see the test `the_estimated_axis_is_the_smaller_cover`).
+    let (extent_u, extent_v) = (bbox.width(), bbox.height());
+    let thickness = |extent: f64, lo: f64, hi: f64| match mode {
+        FragmentMode::CellSlabs => inv_pow2(cell_slab_level(lo, hi, k)),
+        _ => extent / n_slabs as f64,
+    };
+    let h_v = thickness(extent_v, bbox.v_min, bbox.v_max);
+    let h_u = thickness(extent_u, bbox.u_min, bbox.u_max);
+    let excess_v = excess_estimate(polygon, Axis::V, h_v);
+    let excess_u = excess_estimate(polygon, Axis::U, h_u);
+    // A clear estimate decides alone; a close one (or a tie, as for an axis-aligned
+    // rectangle, which adds nothing either way) has both covers computed, and the smaller
+    // area wins, then the fewer slabs.
+    let decisive = |a: f64, b: f64| a * DECISIVE_RATIO < b;
+    let order = if decisive(excess_v, excess_u) {
+        Some(Axis::V)
+    } else if decisive(excess_u, excess_v) {
+        Some(Axis::U)
+    } else {
+        None
+    };
+    let bounds = |axis| match axis {
+        Axis::V => boundaries(bbox.v_min, bbox.v_max, n_slabs, k),
+        Axis::U => boundaries(bbox.u_min, bbox.u_max, n_slabs, k),
+    };
+    let first = order.unwrap_or(Axis::V);
+    let area_first = push_slabs(polygon, first, &bounds(first), out);
+    if order.is_none() || area_first.is_none() {
+        let other = if first == Axis::V { Axis::U } else { Axis::V };
+        let n_first = out.len();
+        let area_other = push_slabs(polygon, other, &bounds(other), out);
+        let other_wins = match (area_first, area_other) {
+            (Some(a), Some(b)) => b < a || (b == a && out.len() - n_first < n_first),
+            (None, Some(_)) => true,
+            _ => false,
+        };
+        if other_wins {
+            out.drain(..n_first);
+        } else {
+            out.truncate(n_first);
         }
-        (Some(_), _) => out.truncate(n_v),
-        (None, Some(_)) => {
-            out.drain(..n_v);
-        }
-        (None, None) => {}
     }
     if out.is_empty() {
         out.push(bbox);
+    }
+}
+
+/// How much smaller one axis's [`excess_estimate`] must be for the cut to trust it without
+/// computing both covers (the estimate is coarse when slabs are as thick as the edges).
+const DECISIVE_RATIO: f64 = 1.25;
+
+/// The area that slabs of thickness `h` stacked along `axis` add to the polygon, estimated
+/// edge by edge: an edge that crosses slabs leaves, in each, the triangle between itself and
+/// the slab's side, h · |Δacross| / 2 over the whole edge; an edge inside one slab at most
+/// |Δalong| · |Δacross| / 2. Exact for the interior slabs of a convex polygon and for one
+/// slab over a diamond; edges along the axis add nothing, so an axis-aligned rectangle
+/// costs zero either way.
+fn excess_estimate(polygon: &[DVec2], axis: Axis, h: f64) -> f64 {
+    let n = polygon.len();
+    let mut sum = 0.0;
+    for i in 0..n {
+        let d = polygon[(i + 1) % n] - polygon[i];
+        let (along, across) = match axis {
+            Axis::V => (d.y.abs(), d.x.abs()),
+            Axis::U => (d.x.abs(), d.y.abs()),
+        };
+        sum += across * if along < h { along } else { h };
+    }
+    sum * 0.5
+}
+
+/// The level whose cell lines cut [lo, hi] into the cell slabs: the finest level ≤ k that
+/// gives at most [`MAX_SLABS`] slabs (see [`boundaries`]).
+fn cell_slab_level(lo: f64, hi: f64, k: u32) -> u32 {
+    let mut level = k;
+    loop {
+        let s = pow2(level);
+        // Cell boundaries strictly inside (lo, hi).
+        let first = floor_f(lo * s) + 1.0;
+        let last = ceil_f(hi * s) - 1.0;
+        if last - first + 2.0 <= MAX_SLABS as f64 || level == 0 {
+            return level;
+        }
+        level -= 1;
     }
 }
 
@@ -180,18 +247,9 @@ fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
         b.len = n as usize + 1;
         return b;
     }
-    let mut level = k;
-    let (first, last) = loop {
-        let s = (1u64 << level) as f64;
-        // Cell boundaries strictly inside (lo, hi).
-        let first = (lo * s).floor() + 1.0;
-        let last = (hi * s).ceil() - 1.0;
-        if last - first + 2.0 <= MAX_SLABS as f64 || level == 0 {
-            break (first / s, last / s);
-        }
-        level -= 1;
-    };
-    let s = (1u64 << level) as f64;
+    let level = cell_slab_level(lo, hi, k);
+    let s = pow2(level);
+    let (first, last) = ((floor_f(lo * s) + 1.0) / s, (ceil_f(hi * s) - 1.0) / s);
     b.items[0] = lo;
     b.len = 1;
     let mut x = first;
@@ -207,58 +265,91 @@ fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
 
 /// Appends the slabs of `bounds` along `axis` to `out` and returns their total area, or
 /// `None` when there are no slabs (zero extent along the axis).
+///
+/// The strip between b\[i\] and b\[i+1\] spans, across, the polygon's sections at its two
+/// lines and its vertices strictly inside (the extremes of a linear function over the
+/// clipped polygon). Rather than testing every edge against every line, each edge finds
+/// the run of lines it crosses by binary search and each vertex its strip, so the cost is
+/// O(edges · log lines + crossings + slabs): the cut was a fifth of a quadtree frame when
+/// every line tested every edge. Same extremes, same rounding as [`extent_in_strip`].
 fn push_slabs(polygon: &[DVec2], axis: Axis, bounds: &Bounds, out: &mut Vec<Rect>) -> Option<f64> {
     if bounds.len < 2 || polygon.len() > 8 {
         return (bounds.len >= 2).then(|| push_slabs_per_strip(polygon, axis, bounds, out));
     }
-    let b = bounds.as_slice();
+    // Most cuts have a handful of lines: a small scratch array is cheaper to initialise.
+    Some(if bounds.len <= FEW_LINES {
+        push_slabs_with::<FEW_LINES>(polygon, axis, bounds.as_slice(), out)
+    } else {
+        push_slabs_with::<{ MAX_SLABS as usize + 1 }>(polygon, axis, bounds.as_slice(), out)
+    })
+}
+
+/// The scratch size of the common case in [`push_slabs`].
+const FEW_LINES: usize = 12;
+
+/// [`push_slabs`] with scratch arrays for up to `LINES` lines.
+fn push_slabs_with<const LINES: usize>(
+    polygon: &[DVec2],
+    axis: Axis,
+    b: &[f64],
+    out: &mut Vec<Rect>,
+) -> f64 {
     let split = |p: DVec2| match axis {
         Axis::V => (p.y, p.x),
         Axis::U => (p.x, p.y),
     };
-    let pts: [(f64, f64); 8] =
-        std::array::from_fn(|i| polygon.get(i).map_or((0.0, 0.0), |p| split(*p)));
-    let pts = &pts[..polygon.len()];
-    // The strip between b[i] and b[i+1] spans, across, the polygon's sections at its two
-    // lines and its vertices inside: each section is computed once and serves both strips
-    // that share the line. (Same extremes as `extent_in_strip`, half the edge tests.)
-    let section = |c: f64| -> (f64, f64) {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for i in 0..pts.len() {
-            let (a, oa) = pts[i];
-            let (bb, ob) = pts[(i + 1) % pts.len()];
-            if a == c {
-                lo = lo.min(oa);
-                hi = hi.max(oa);
-            } else if (a - c) * (bb - c) < 0.0 {
-                let o = oa + (ob - oa) * ((c - a) / (bb - a));
-                lo = lo.min(o);
-                hi = hi.max(o);
-            }
+    // Sections at the lines, and extents of the vertices strictly inside each strip.
+    let mut section_lo = [f64::INFINITY; LINES];
+    let mut section_hi = [f64::NEG_INFINITY; LINES];
+    let mut inner_lo = [f64::INFINITY; LINES];
+    let mut inner_hi = [f64::NEG_INFINITY; LINES];
+    let n = polygon.len();
+    // Per vertex: its coordinates and the first line not below it (`at`); `on` when the
+    // vertex lies on that line. Found once, used by the vertex and its two edges.
+    let mut verts = [(0.0, 0.0, 0usize, false); 8];
+    for (v, p) in verts.iter_mut().zip(polygon) {
+        let (a, o) = split(*p);
+        let at = b.partition_point(|&x| x < a);
+        *v = (a, o, at, at < b.len() && b[at] == a);
+    }
+    for i in 0..n {
+        let (a, oa, at, on) = verts[i];
+        // The vertex: on a line it belongs to that line's section, else to its strip.
+        if on {
+            section_lo[at] = min_f(section_lo[at], oa);
+            section_hi[at] = max_f(section_hi[at], oa);
+        } else if at > 0 && at < b.len() {
+            inner_lo[at - 1] = min_f(inner_lo[at - 1], oa);
+            inner_hi[at - 1] = max_f(inner_hi[at - 1], oa);
         }
-        (lo, hi)
-    };
+        // The edge to the next vertex crosses the lines strictly between its ends: from
+        // the first line above the lower end to the last line below the upper end.
+        let (e, oe, at_e, on_e) = verts[(i + 1) % n];
+        let (first, end) = if a < e {
+            (at + on as usize, at_e)
+        } else {
+            (at_e + on_e as usize, at)
+        };
+        for j in first..end {
+            let c = b[j];
+            let o = oa + (oe - oa) * ((c - a) / (e - a));
+            section_lo[j] = min_f(section_lo[j], o);
+            section_hi[j] = max_f(section_hi[j], o);
+        }
+    }
     let mut area = 0.0;
-    let mut prev = section(b[0]);
-    for w in b.windows(2) {
-        let next = section(w[1]);
-        let (mut lo, mut hi) = (prev.0.min(next.0), prev.1.max(next.1));
-        for &(a, o) in pts {
-            if a > w[0] && a < w[1] {
-                lo = lo.min(o);
-                hi = hi.max(o);
-            }
-        }
-        prev = next;
+    for j in 0..b.len() - 1 {
+        let lo = min_f(min_f(section_lo[j], section_lo[j + 1]), inner_lo[j]);
+        let hi = max_f(max_f(section_hi[j], section_hi[j + 1]), inner_hi[j]);
         if lo <= hi {
-            area += (hi - lo) * (w[1] - w[0]);
+            area += (hi - lo) * (b[j + 1] - b[j]);
             out.push(match axis {
-                Axis::V => Rect::new(lo, w[0], hi, w[1]),
-                Axis::U => Rect::new(w[0], lo, w[1], hi),
+                Axis::V => Rect::new(lo, b[j], hi, b[j + 1]),
+                Axis::U => Rect::new(b[j], lo, b[j + 1], hi),
             });
         }
     }
-    Some(area)
+    area
 }
 
 /// [`push_slabs`] for polygons of any size: every strip tested against every edge.
@@ -592,6 +683,69 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Footprint-like quads: parallelograms of every anisotropy and orientation, tapered
+    /// into trapezoids as perspective does.
+    fn random_footprints(count: usize) -> Vec<[DVec2; 4]> {
+        let mut rng = crate::testing::Lcg::new(99);
+        (0..count)
+            .map(|_| {
+                let c = DVec2::new(rng.next_f64(), rng.next_f64());
+                let angle = rng.next_f64() * std::f64::consts::TAU;
+                let major = 0.001 + 0.2 * rng.next_f64();
+                let aniso = 2f64.powf(rng.next_f64() * 6.0);
+                let taper = 1.0 + rng.next_f64();
+                let (a, b) = (DVec2::from_angle(angle), DVec2::from_angle(angle).perp());
+                let (da, db) = (a * major, b * (major / aniso));
+                [
+                    c - da - db,
+                    c + da - db * taper,
+                    c + da + db * taper,
+                    c - da + db,
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_estimated_axis_is_the_smaller_cover() {
+        let quads = random_footprints(4000);
+        let mut worse = Vec::new();
+        for (i, q) in quads.iter().enumerate() {
+            let mode = match i % 3 {
+                0 => FragmentMode::CellSlabs,
+                1 => FragmentMode::Slabs(4),
+                _ => FragmentMode::Slabs(16),
+            };
+            let k = 4 + (i % 7) as u32;
+            let mut chosen = Vec::new();
+            cut(q, mode, k, &mut chosen);
+            let n = match mode {
+                FragmentMode::Slabs(n) => n,
+                _ => 0,
+            };
+            let bb = bounding_box(q);
+            let mut best = f64::INFINITY;
+            for (axis, lo, hi) in [(Axis::V, bb.v_min, bb.v_max), (Axis::U, bb.u_min, bb.u_max)] {
+                let mut out = Vec::new();
+                if let Some(a) = push_slabs(q, axis, &boundaries(lo, hi, n, k), &mut out) {
+                    best = best.min(a);
+                }
+            }
+            worse.push(total_area(&chosen) / best - 1.0);
+        }
+        worse.sort_by(f64::total_cmp);
+        let wrong = worse.iter().filter(|&&w| w > 1e-12).count();
+        let p99 = worse[worse.len() * 99 / 100];
+        let max = worse[worse.len() - 1];
+        eprintln!(
+            "wrong axis {wrong} of {}; p99 {p99:.2e}; max {max:.3}",
+            worse.len()
+        );
+        // The estimate may pick the larger cover only when the two are close.
+        assert!(wrong * 20 < worse.len(), "wrong axis in {wrong} cases");
+        assert!(p99 < 0.02 && max < 0.2, "p99 {p99}, max {max}");
     }
 
     #[test]

@@ -21,6 +21,7 @@ use std::ops::Range;
 
 use glam::{DVec4, Vec4};
 
+use crate::fastmath::{inv_pow2, max_f, min_f, pow2};
 use crate::quadtree::Pyramid;
 use crate::wrap::{WrapMode, split_interval};
 
@@ -80,7 +81,7 @@ impl Rect {
 
     /// Perimeter measured in level-k cells, the unit of the cells-read bound.
     pub fn perimeter_in_cells(&self, k: u32) -> f64 {
-        2.0 * (self.width() + self.height()) * (1u64 << k) as f64
+        2.0 * (self.width() + self.height()) * pow2(k)
     }
 }
 
@@ -328,7 +329,7 @@ impl Visitor for Trace {
 
 #[inline]
 fn cell_area(level: u32) -> f64 {
-    let side = 1.0 / (1u64 << level) as f64;
+    let side = inv_pow2(level);
     side * side
 }
 
@@ -373,7 +374,7 @@ pub fn integrate<V: Visitor>(
             pieces: 1,
         });
     }
-    let edge = 1.0 / (1u64 << k) as f64;
+    let edge = inv_pow2(k);
     let us = split_interval(rect.u_min, rect.u_max, wrap_u, edge);
     let vs = split_interval(rect.v_min, rect.v_max, wrap_v, edge);
     let mut out = Integral {
@@ -443,19 +444,21 @@ struct Walk {
 /// half-open interval [lo, hi) touches.
 #[inline]
 fn fixed_span(lo: f64, hi: f64) -> (u64, u64) {
-    let first = floor_non_negative(lo * FIXED_ONE) as u64;
+    let first = floor_non_negative(lo * FIXED_ONE) as i64 as u64;
     // The last unit strictly below hi: ⌈hi·2^M⌉ − 1 (hi > lo ≥ 0, so this is ≥ first).
-    let last = ceil_non_negative(hi * FIXED_ONE) as u64 - 1;
+    let last = ceil_non_negative(hi * FIXED_ONE) as i64 as u64 - 1;
     (first, last)
 }
 
 /// ⌊x⌋ for 0 ≤ x < 2^53, exact. On the baseline x86-64 target `f64::floor` is a libm call
 /// (no SSE4.1 rounding instruction), and the walk takes four per level: truncation is the
-/// floor for non-negative values and compiles to two conversions.
+/// floor for non-negative values and compiles to two conversions. Through `i64`, not `u64`:
+/// baseline x86-64 converts only signed integers in one instruction, and the unsigned
+/// round trip was a fifth of the walk.
 #[inline]
 fn floor_non_negative(x: f64) -> f64 {
     debug_assert!((0.0..9.0e15).contains(&x));
-    (x as u64) as f64
+    (x as i64) as f64
 }
 
 /// ⌈x⌉ for 0 ≤ x < 2^53, exact (see [`floor_non_negative`]).
@@ -488,7 +491,7 @@ fn sum_cells(cells: &[Vec4]) -> DVec4 {
 #[inline]
 fn overlap(index: u32, cell: f64, lo: f64, hi: f64) -> f64 {
     let a = index as f64 * cell;
-    (hi.min(a + cell) - lo.max(a)).max(0.0)
+    max_f(min_f(hi, a + cell) - max_f(lo, a), 0.0)
 }
 
 /// The walk over one in-range, non-empty piece.
@@ -505,7 +508,7 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     let col_last = (fu1 >> shift) as u32;
     let row_first = (fv0 >> shift) as u32;
     let row_last = (fv1 >> shift) as u32;
-    let cell = 1.0 / (1u64 << k) as f64;
+    let cell = inv_pow2(k);
 
     // Step 2: on at least one axis the fragment stays inside one level-k cell.
     if i_du > k && i_dv > k {
@@ -568,12 +571,20 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     let mut weighted = DVec4::ZERO;
     let mut cells_read = 0u64;
     let min_side = r.width().min(r.height());
-    let start = ((-min_side.log2()).ceil().max(0.0) as u32).min(k);
+    // ⌈−log₂(min_side)⌉ = M − ⌊log₂(min_side · 2^M)⌋, from the leading zeros of the side in
+    // fixed point (the libm log2 and ceil were a tenth of a short walk).
+    let side_fixed = floor_non_negative(min_side.min(1.0) * FIXED_ONE) as i64 as u64;
+    let start = if side_fixed == 0 {
+        k
+    } else {
+        (FIXED_POINT_BITS as i32 - (63 - side_fixed.leading_zeros() as i32)).clamp(0, k as i32)
+            as u32
+    };
     // P2 of the previous level, inclusive bounds (row0, row1, col0, col1), if non-empty.
     let mut previous: Option<[u32; 4]> = None;
     let mut whole_k: Option<[u32; 4]> = None;
     for level in start..=k {
-        let scale = (1u64 << level) as f64;
+        let scale = pow2(level);
         let r0 = ceil_non_negative(r.v_min * scale);
         let r1 = floor_non_negative(r.v_max * scale) - 1.0;
         let c0 = ceil_non_negative(r.u_min * scale);

@@ -6,6 +6,7 @@
 
 pub mod bvh;
 pub mod camera;
+pub mod fastmath;
 pub mod filter;
 pub mod footprint;
 pub mod fragments;

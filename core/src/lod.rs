@@ -107,7 +107,7 @@ pub fn auto_level(major: f64, minor: f64, finest: u32, bias: f64) -> u32 {
     } else {
         n
     };
-    let k = by_minor.min(by_major).floor();
+    let k = crate::fastmath::floor_f(by_minor.min(by_major));
     if k.is_nan() {
         return finest;
     }

@@ -17,7 +17,7 @@ use glam::{DVec2, UVec2, Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
 use crate::bvh::{Bvh, Hit};
-use crate::camera::{Camera, Ray};
+use crate::camera::{Camera, Ray, RayGenerator};
 use crate::scene::{AlphaMode, Material, Scene, TextureBinding};
 use crate::texture::Texture;
 
@@ -171,6 +171,8 @@ pub struct SampleRequest<'a> {
     pub bvh: &'a Bvh,
     /// The camera the rays come from.
     pub camera: &'a Camera,
+    /// Its ray generator for this image size (`camera.rays(width_px, height_px)`).
+    pub rays: RayGenerator,
     /// The hit being shaded.
     pub hit: &'a Hit,
     /// The ray that produced the hit.
@@ -204,16 +206,8 @@ impl SampleRequest<'_> {
     /// bottom-left); in coarse passes the region is the whole block, so the footprint covers
     /// what the block shows.
     pub fn corner_rays(&self) -> [Ray; 4] {
-        let (r, u, b) = self.camera.basis();
-        let o = self.region_origin_px;
-        let s = self.region_side_px;
-        let (w, h) = (self.width_px, self.height_px);
-        [
-            self.camera.ray_with_basis(r, u, b, o.x, o.y, w, h),
-            self.camera.ray_with_basis(r, u, b, o.x + s, o.y, w, h),
-            self.camera.ray_with_basis(r, u, b, o.x + s, o.y + s, w, h),
-            self.camera.ray_with_basis(r, u, b, o.x, o.y + s, w, h),
-        ]
+        self.rays
+            .square_corners(self.region_origin_px, self.region_side_px)
     }
 
     /// World-space corners of the hit triangle.
@@ -531,19 +525,14 @@ pub fn shade_sample(
     region_origin_px: Vec2,
     block_px: u32,
 ) -> ShadedSample {
-    let camera = &settings.camera;
-    let ray = camera.ray_through(
-        sample_px.x,
-        sample_px.y,
-        settings.width_px,
-        settings.height_px,
-    );
+    let rays = settings.camera.rays(settings.width_px, settings.height_px);
     shade_ray(
         scene,
         bvh,
         settings,
         filter,
-        ray,
+        &rays,
+        rays.ray(sample_px.x, sample_px.y),
         region_origin_px,
         block_px,
         block_px as f32,
@@ -556,6 +545,7 @@ fn shade_ray(
     bvh: &Bvh,
     settings: &RenderSettings,
     filter: &dyn TextureFilter,
+    rays: &RayGenerator,
     ray: Ray,
     region_origin_px: Vec2,
     block_px: u32,
@@ -582,6 +572,7 @@ fn shade_ray(
                 scene,
                 bvh,
                 camera: &settings.camera,
+                rays: *rays,
                 hit: &hit,
                 ray,
                 material,
@@ -685,7 +676,7 @@ fn render_tile(
     let b = pass.block_px;
     let blocks = UVec2::new(size.x.div_ceil(b), size.y.div_ceil(b));
     let mut samples = Vec::with_capacity((blocks.x * blocks.y) as usize);
-    let (right, up, back) = settings.camera.basis();
+    let rays = settings.camera.rays(settings.width_px, settings.height_px);
     for by in 0..blocks.y {
         for bx in 0..blocks.x {
             let x = origin.x + bx * b;
@@ -697,15 +688,7 @@ fn render_tile(
                 Vec2::splat(b as f32 * 0.5)
             };
             let sample_px = region + offset;
-            let ray = settings.camera.ray_with_basis(
-                right,
-                up,
-                back,
-                sample_px.x,
-                sample_px.y,
-                settings.width_px,
-                settings.height_px,
-            );
+            let ray = rays.ray(sample_px.x, sample_px.y);
             // At full resolution the footprint is centred on the ray; with n samples per
             // pixel each stands for 1/n of the pixel, so its region is 1/√n pixels wide.
             let (region_origin, region_side) = if b == 1 {
@@ -719,6 +702,7 @@ fn render_tile(
                 bvh,
                 settings,
                 filter,
+                &rays,
                 ray,
                 region_origin,
                 b,

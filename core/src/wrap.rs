@@ -1,6 +1,8 @@
 //! Texture coordinates outside `[0, 1)`: glTF's three wrap modes, for single lookups and for
 //! splitting an integration interval into in-range pieces.
 
+use crate::fastmath::{ceil_f, floor_f};
+
 /// How a texture continues outside `[0, 1)` (glTF sampler `wrapS` / `wrapT`).
 #[derive(
     Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
@@ -68,7 +70,7 @@ impl WrapMode {
     #[inline]
     pub fn wrap_coord(self, x: f64) -> f64 {
         match self {
-            WrapMode::Repeat => x - x.floor(),
+            WrapMode::Repeat => x - floor_f(x),
             WrapMode::MirroredRepeat => {
                 let m = x.rem_euclid(2.0);
                 if m > 1.0 { 2.0 - m } else { m }
@@ -127,8 +129,8 @@ pub fn split_interval(a: f64, b: f64, mode: WrapMode, edge_width: f64) -> Pieces
             }
         }
         WrapMode::Repeat | WrapMode::MirroredRepeat => {
-            let first = a.floor();
-            let last = (b.ceil() - 1.0).max(first);
+            let first = floor_f(a);
+            let last = (ceil_f(b) - 1.0).max(first);
             let mirror = mode == WrapMode::MirroredRepeat;
             let local = |tile: f64, lo: f64, hi: f64| -> Piece1d {
                 let (l, h) = (lo - tile, hi - tile);

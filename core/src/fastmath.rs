@@ -1,0 +1,114 @@
+//! Small numeric helpers for the hot loops, exact where the standard ones are slow on the
+//! baseline x86-64 target this crate is built for (SSE2: no rounding instruction, so
+//! `f64::floor` and `f64::ceil` are library calls; `f64::min` and `f64::max` also order NaN;
+//! conversions between `f64` and `u64` take a dozen instructions where `i64` takes one).
+//! Every helper is checked against the standard function by the tests below.
+
+/// ⌊x⌋, exact for every finite `x` (and NaN/∞ as `f64::floor` gives them).
+#[inline]
+pub fn floor_f(x: f64) -> f64 {
+    // Beyond 2^52 every f64 is already an integer; NaN fails the comparison too.
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = (x as i64) as f64;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x
+    }
+}
+
+/// ⌈x⌉, exact for every finite `x` (and NaN/∞ as `f64::ceil` gives them). The sign of a
+/// zero result may differ from `f64::ceil` (−0.5 gives +0 here), which no caller sees.
+#[inline]
+pub fn ceil_f(x: f64) -> f64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = (x as i64) as f64;
+        if t < x { t + 1.0 } else { t }
+    } else {
+        x
+    }
+}
+
+/// `a.min(b)` for values that are not NaN, as one instruction.
+#[inline]
+pub fn min_f(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
+/// `a.max(b)` for values that are not NaN, as one instruction.
+#[inline]
+pub fn max_f(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
+}
+
+/// 2^level, exact, built from the exponent bits (cheaper than converting `1 << level`).
+#[inline]
+pub fn pow2(level: u32) -> f64 {
+    debug_assert!(level < 1023);
+    f64::from_bits((1023 + level as u64) << 52)
+}
+
+/// 2^−level, exact: the side of a level-`level` cell in unit uv.
+#[inline]
+pub fn inv_pow2(level: u32) -> f64 {
+    debug_assert!(level < 1023);
+    f64::from_bits((1023 - level as u64) << 52)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values() -> Vec<f64> {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.0 - f64::EPSILON,
+            -1.0 + f64::EPSILON,
+            2.5,
+            -2.5,
+            4_095.999_999,
+            -4096.0,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        v.extend((0..2000).map(|i| (i as f64 - 1000.0) * 0.37 + 1e-9 * i as f64));
+        v
+    }
+
+    #[test]
+    fn floor_and_ceil_match_the_library() {
+        for x in values() {
+            assert_eq!(floor_f(x), x.floor(), "floor {x}");
+            // Compared as numbers: −0 and +0 are equal.
+            assert!(ceil_f(x) == x.ceil(), "ceil {x}");
+        }
+        assert!(floor_f(f64::NAN).is_nan() && ceil_f(f64::NAN).is_nan());
+        assert_eq!(floor_f(f64::INFINITY), f64::INFINITY);
+        assert_eq!(ceil_f(f64::NEG_INFINITY), f64::NEG_INFINITY);
+    }
+
+    #[test]
+    fn min_max_and_powers_match_the_library() {
+        let v = values();
+        for (a, b) in v.iter().zip(v.iter().rev()) {
+            assert_eq!(min_f(*a, *b), a.min(*b));
+            assert_eq!(max_f(*a, *b), a.max(*b));
+        }
+        for level in 0..64 {
+            assert_eq!(pow2(level), (1u64 << level) as f64);
+            assert_eq!(inv_pow2(level), 1.0 / (1u64 << level) as f64);
+        }
+        assert_eq!(pow2(100), 2f64.powi(100));
+    }
+}
