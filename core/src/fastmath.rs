@@ -28,6 +28,21 @@ pub fn ceil_f(x: f64) -> f64 {
     }
 }
 
+/// ⌊x⌋ as an integer, exact for |x| < 2^53 (callers check the range; beyond it the result
+/// saturates like `as i64`).
+#[inline]
+pub fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - ((t as f64) > x) as i64
+}
+
+/// ⌈x⌉ as an integer, exact for |x| < 2^53 (see [`floor_i64`]).
+#[inline]
+pub fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t + ((t as f64) < x) as i64
+}
+
 /// `a.min(b)` for values that are not NaN, as one instruction.
 #[inline]
 pub fn min_f(a: f64, b: f64) -> f64 {
@@ -92,6 +107,10 @@ mod tests {
             assert_eq!(floor_f(x), x.floor(), "floor {x}");
             // Compared as numbers: −0 and +0 are equal.
             assert!(ceil_f(x) == x.ceil(), "ceil {x}");
+        }
+        for x in values().into_iter().filter(|x| x.abs() < 9.0e15) {
+            assert_eq!(floor_i64(x) as f64, x.floor(), "floor_i64 {x}");
+            assert!(ceil_i64(x) as f64 == x.ceil(), "ceil_i64 {x}");
         }
         assert!(floor_f(f64::NAN).is_nan() && ceil_f(f64::NAN).is_nan());
         assert_eq!(floor_f(f64::INFINITY), f64::INFINITY);

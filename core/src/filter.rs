@@ -25,14 +25,14 @@
 
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, OnceLock, RwLock, Weak};
+use std::sync::{Arc, OnceLock, RwLock};
 
 use glam::{DVec2, DVec4, Vec2, Vec4};
 
 use crate::fastmath::{ceil_f, floor_f};
 use crate::footprint::{Footprint, clamp_anisotropy};
 use crate::fragments::{FragmentMode, cut, widen_to_texel};
-use crate::integrate::{Integral, NoTrace, Rect, Trace, integrate};
+use crate::integrate::{Integral, NoTrace, Rect, Trace, integrate, integrate_thin};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
 use crate::render::{FilterSample, FilterStats, SampleRequest, TextureFilter};
@@ -256,44 +256,73 @@ impl Default for PyramidCache {
     }
 }
 
+/// Bumped whenever a [`PyramidCache`] is dropped: threads then forget their shortcuts.
+static DROPPED_CACHES: AtomicU64 = AtomicU64::new(0);
+
+/// A thread's shortcuts to the prepared textures it used last.
+#[derive(Default)]
+struct Recent {
+    /// [`DROPPED_CACHES`] when `entries` was last checked.
+    epoch: u64,
+    /// (cache id, prepared texture).
+    entries: Vec<(u64, Arc<PreparedTexture>)>,
+}
+
 thread_local! {
     /// The last few prepared textures this thread used, per cache: the hot path then takes
-    /// no lock. Weak, so that a dropped cache (a new scene in the viewer) frees its
-    /// pyramids even though worker threads live on.
-    static RECENT: RefCell<Vec<(u64, Weak<PreparedTexture>)>> = const { RefCell::new(Vec::new()) };
+    /// no lock and touches no shared reference count (an `Arc` clone per sample, from both
+    /// cores, bounced the count's cache line between them). Strong references, so they are
+    /// dropped when any cache is dropped (see [`DROPPED_CACHES`]) at this thread's next
+    /// lookup, or with the thread.
+    static RECENT: RefCell<Recent> = RefCell::new(Recent::default());
     /// A reusable fragment buffer.
     static FRAGMENTS: RefCell<Vec<Rect>> = const { RefCell::new(Vec::new()) };
 }
 
 const RECENT_CAPACITY: usize = 8;
 
+impl Drop for PyramidCache {
+    fn drop(&mut self) {
+        DROPPED_CACHES.fetch_add(1, Ordering::Release);
+    }
+}
+
 impl PyramidCache {
     /// The prepared texture for `texture`, building it on first use.
     pub fn get(&self, texture: &Arc<Texture>) -> Arc<PreparedTexture> {
-        let hit = RECENT.with_borrow_mut(|recent| {
-            // Entries of dropped caches cannot be upgraded any more: forget them.
-            recent.retain(|(_, p)| p.strong_count() > 0);
-            recent
-                .iter()
-                .filter(|(id, _)| *id == self.id)
-                .filter_map(|(_, p)| p.upgrade())
-                // The upgrade holds the prepared texture, and so its texture, alive: the
-                // pointer comparison cannot meet a reused address.
-                .find(|p| Arc::ptr_eq(&p.texture, texture))
-        });
-        if let Some(p) = hit {
-            return p;
-        }
-        let slot = self.slot(texture);
-        let prepared =
-            Arc::clone(slot.get_or_init(|| Arc::new(PreparedTexture::new(Arc::clone(texture)))));
+        self.with(texture, Arc::clone)
+    }
+
+    /// Calls `f` with the prepared texture for `texture` (built on first use), without
+    /// cloning an `Arc` when this thread used it recently. `f` must not call `with` again
+    /// (the thread's shortcut list is borrowed while it runs).
+    pub fn with<R>(&self, texture: &Arc<Texture>, f: impl FnOnce(&Arc<PreparedTexture>) -> R) -> R {
         RECENT.with_borrow_mut(|recent| {
-            if recent.len() >= RECENT_CAPACITY {
-                recent.remove(0);
+            let epoch = DROPPED_CACHES.load(Ordering::Acquire);
+            if recent.epoch != epoch {
+                recent.entries.clear();
+                recent.epoch = epoch;
             }
-            recent.push((self.id, Arc::downgrade(&prepared)));
-        });
-        prepared
+            let hit = recent
+                .entries
+                .iter()
+                .position(|(id, p)| *id == self.id && Arc::ptr_eq(&p.texture, texture));
+            let index = match hit {
+                Some(i) => i,
+                None => {
+                    let slot = self.slot(texture);
+                    let prepared = Arc::clone(
+                        slot.get_or_init(|| Arc::new(PreparedTexture::new(Arc::clone(texture)))),
+                    );
+                    if recent.entries.len() >= RECENT_CAPACITY {
+                        recent.entries.remove(0);
+                    }
+                    recent.entries.push((self.id, prepared));
+                    recent.entries.len() - 1
+                }
+            };
+            f(&recent.entries[index].1)
+        })
     }
 
     fn slot(&self, texture: &Arc<Texture>) -> Arc<OnceLock<Arc<PreparedTexture>>> {
@@ -437,6 +466,15 @@ impl FootprintFilter {
         let mut area = 0.0;
         let mut cells = 0u64;
         for r in buf.iter() {
+            // Interior cell slabs are one level-k row (or column) thick: formula (3) directly.
+            if self.method == Method::Quadtree
+                && let Some(t) = integrate_thin(pyramid, *r, k, wrap_u, wrap_v)
+            {
+                weighted += t.weighted;
+                area += r.area();
+                cells += t.cells_read;
+                continue;
+            }
             let result = match self.method {
                 Method::Sat => prepared.sat(k).integrate(*r, wrap_u, wrap_v),
                 _ => integrate(pyramid, *r, k, wrap_u, wrap_v, &mut NoTrace),
@@ -865,16 +903,20 @@ impl TextureFilter for FootprintFilter {
         if self.method == Method::Reference {
             return self.reference_rays(r);
         }
-        let prepared = self.cache.get(&r.scene.textures[r.binding.texture]);
+        self.cache
+            .with(&r.scene.textures[r.binding.texture], |prepared| {
+                self.sample_prepared(r, prepared)
+            })
+    }
+}
+
+impl FootprintFilter {
+    /// [`TextureFilter::sample`] once the texture's pyramid is at hand.
+    fn sample_prepared(&self, r: &SampleRequest<'_>, prepared: &PreparedTexture) -> FilterSample {
         let gauss = self.options.pixel_filter == PixelFilter::Gauss;
         if !gauss || !matches!(self.method, Method::Quadtree | Method::Sat) {
             let footprint = request_footprint(r);
-            return self.filter_footprint(
-                &prepared,
-                &footprint,
-                r.binding.wrap_u,
-                r.binding.wrap_v,
-            );
+            return self.filter_footprint(prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
         }
         // Nested squares about the region's centre, each its own footprint and k.
         let block = r.region_side_px as f64;
@@ -890,8 +932,7 @@ impl TextureFilter for FootprintFilter {
             };
             let corners = [ray(-h, -h), ray(h, -h), ray(h, h), ray(-h, h)];
             let footprint = Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv);
-            let s =
-                self.filter_footprint(&prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
+            let s = self.filter_footprint(prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
             color += s.color.as_dvec4() * weight;
             stats.k += s.stats.k * weight as f32;
             stats.fragments += s.stats.fragments;
@@ -923,6 +964,9 @@ mod tests {
         assert!(Arc::ptr_eq(&a, &c));
         let weak = Arc::downgrade(&a);
         drop((a, b, c, cache));
+        // This thread lets go of its shortcuts at its next lookup in any cache.
+        let unrelated = PyramidCache::default();
+        let _ = unrelated.get(&other);
         assert!(
             weak.upgrade().is_none(),
             "the thread-local shortcut kept a pyramid alive"

@@ -21,7 +21,7 @@ use std::ops::Range;
 
 use glam::{DVec4, Vec4};
 
-use crate::fastmath::{inv_pow2, max_f, min_f, pow2};
+use crate::fastmath::{ceil_i64, floor_i64, inv_pow2, max_f, min_f, pow2};
 use crate::quadtree::Pyramid;
 use crate::wrap::{WrapMode, split_interval};
 
@@ -688,6 +688,118 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
         separation_level,
         case: Case::General,
     }
+}
+
+/// What [`integrate_thin`] returns: the weighted colour and the cells read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThinSum {
+    /// ∬ T_k over the fragment (not divided by its area), as [`Integral::weighted`].
+    pub weighted: DVec4,
+    /// Cells read, one per level-k cell the fragment touches.
+    pub cells_read: u64,
+}
+
+/// Formula (3) applied directly to a fragment that lies within one level-k row (or one
+/// level-k column), as the interior cell slabs of [`crate::fragments`] do: Σ over its cells
+/// of colour × overlap, each cell wrapped on its own, so a fragment across the texture's edge
+/// needs no split. This is the walk's case 2.3 (2.2) without the fixed-point set-up and the
+/// wrap split, which cost more than the few cells such a fragment reads.
+///
+/// Returns `None` when the fragment is thicker than one level-k cell on both axes, longer
+/// than one period and a cell, empty, inverted or not finite, or when k is deeper than the tree: the
+/// caller then takes [`integrate`], which gives the same value (and the typed error).
+pub fn integrate_thin(
+    pyramid: &Pyramid,
+    rect: Rect,
+    k: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> Option<ThinSum> {
+    // NaN fails every comparison here, so non-finite corners also return `None`.
+    if !(rect.u_min < rect.u_max && rect.v_min < rect.v_max) || k > pyramid.finest_level() {
+        return None;
+    }
+    let s = pow2(k);
+    let (v0, v1, u0, u1) = (
+        rect.v_min * s,
+        rect.v_max * s,
+        rect.u_min * s,
+        rect.u_max * s,
+    );
+    // Indices stay exact in i64 (and infinities are refused) below this bound.
+    let limit = 1.0e15;
+    if !(v0.abs() < limit && v1.abs() < limit && u0.abs() < limit && u1.abs() < limit) {
+        return None;
+    }
+    let (r0, r1) = (floor_i64(v0), ceil_i64(v1) - 1);
+    let (c0, c1) = (floor_i64(u0), ceil_i64(u1) - 1);
+    let side = 1i64 << k;
+    let cell = inv_pow2(k);
+    if r0 == r1 && c1 - c0 <= side {
+        let row = pyramid.row(k, wrap_cell(wrap_v, r0, side));
+        let sum = thin_run((c0, c1), cell, (rect.u_min, rect.u_max), Some(row), |c| {
+            row[wrap_cell(wrap_u, c, side) as usize]
+        });
+        Some(ThinSum {
+            weighted: sum * rect.height(),
+            cells_read: (c1 - c0 + 1) as u64,
+        })
+    } else if c0 == c1 && r1 - r0 <= side {
+        let col = wrap_cell(wrap_u, c0, side);
+        let sum = thin_run((r0, r1), cell, (rect.v_min, rect.v_max), None, |r| {
+            pyramid.cell(k, wrap_cell(wrap_v, r, side), col)
+        });
+        Some(ThinSum {
+            weighted: sum * rect.width(),
+            cells_read: (r1 - r0 + 1) as u64,
+        })
+    } else {
+        None
+    }
+}
+
+/// Σ colour(i) × overlap of cell i with [lo, hi), for cells `first..=last` (side `cell`):
+/// the end cells carry their covered lengths, the ones between the whole side. Each cell
+/// comes from `at`, except that the inner cells are summed straight from `row` when the
+/// caller has them as one (a level row, with the run inside it).
+#[inline]
+fn thin_run(
+    (first, last): (i64, i64),
+    cell: f64,
+    (lo, hi): (f64, f64),
+    row: Option<&[Vec4]>,
+    at: impl Fn(i64) -> Vec4,
+) -> DVec4 {
+    if first == last {
+        return at(first).as_dvec4() * (hi - lo);
+    }
+    let len_first = first as f64 * cell + cell - lo;
+    let len_last = hi - last as f64 * cell;
+    let ends = at(first).as_dvec4() * len_first + at(last).as_dvec4() * len_last;
+    let inner = match row {
+        Some(row) if first >= 0 && (last as usize) <= row.len() => {
+            sum_cells(&row[first as usize + 1..last as usize])
+        }
+        _ => (first + 1..last).fold(DVec4::ZERO, |acc, i| acc + at(i).as_dvec4()),
+    };
+    ends + inner * cell
+}
+
+/// Wraps a level cell index into `0..side` (a power of two) under `wrap`, in integers: the
+/// same cell [`WrapMode::wrap_index`] picks.
+#[inline]
+fn wrap_cell(wrap: WrapMode, i: i64, side: i64) -> u32 {
+    if (0..side).contains(&i) {
+        return i as u32;
+    }
+    (match wrap {
+        WrapMode::Repeat => i & (side - 1),
+        WrapMode::MirroredRepeat => {
+            let m = i & (2 * side - 1);
+            if m >= side { 2 * side - 1 - m } else { m }
+        }
+        WrapMode::ClampToEdge => i.clamp(0, side - 1),
+    }) as u32
 }
 
 /// The brute-force oracle: Σ over every level-k cell the rectangle touches (wrapped cell by

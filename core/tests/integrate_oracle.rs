@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use footprint_core::NoTrace;
 use footprint_core::glam::{DVec4, Vec4};
 use footprint_core::integrate::{
-    Case, IntegrateError, Rect, Trace, integrate, integrate_brute_force,
+    Case, IntegrateError, Rect, Trace, integrate, integrate_brute_force, integrate_thin,
 };
 use footprint_core::quadtree::Pyramid;
 use footprint_core::sat::Sat;
@@ -579,4 +579,99 @@ fn sat_of_a_level_matches_brute_force_on_a_known_texture() {
     assert!((q.weighted.x - 0.125).abs() < 1e-15);
     assert_eq!(q.weighted.w, 0.25);
     let _ = Vec4::ZERO;
+}
+
+/// A fragment inside one level-k row (`along_u`) or column: the thin path must take it and
+/// agree with the walk and the brute force; any other fragment it may decline, but what it
+/// takes must agree too.
+#[test]
+fn thin_fragments_match_the_walk_and_brute_force() {
+    let mut runner = TestRunner::new(Config {
+        cases: 800,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let strategy = (
+        1u32..=12,
+        1u32..=12,
+        any::<u64>(),
+        0.0..=1.0f64,
+        any::<bool>(),
+        -600i64..600,
+        (0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64),
+        (0u8..4, 0u8..6, any::<u32>(), any::<u32>()),
+        (0usize..3, 0usize..3),
+    );
+    let taken = std::cell::Cell::new(0u32);
+    runner
+        .run(
+            &strategy,
+            |(lw, lh, seed, k_frac, along_u, index, (a, b, c, d), (shape, kind, i, j), wraps)| {
+                let (w, h) = ((lw * 23) % 97 + 1, (lh * 17) % 89 + 1);
+                let pyramid = Pyramid::build(&random_texture(w, h, seed % 8));
+                let n = pyramid.finest_level();
+                let k = (k_frac * n as f64).round() as u32;
+                let cells = (1u64 << k) as f64;
+                // Across: inside cell `index` (wrapped periods far away too), sometimes
+                // touching one or both of its lines exactly.
+                let base = index as f64 / cells;
+                let (lo, hi) = match shape {
+                    0 => (base + a * 0.5 / cells, base + (0.5 + b * 0.5) / cells),
+                    1 => (base, base + (0.01 + b * 0.99) / cells),
+                    2 => (base + a * 0.99 / cells, base + 1.0 / cells),
+                    _ => (base, base + 1.0 / cells),
+                };
+                // Along: any kind of interval shorter than a period.
+                let (mut p, mut q) = axis(kind, k, c, d, i, j);
+                if q - p >= 1.0 {
+                    q = p + 0.999 * (q - p).fract().max(0.001);
+                    p = p.min(q - 1e-9);
+                }
+                let rect = if along_u {
+                    Rect::new(p, lo, q, hi)
+                } else {
+                    Rect::new(lo, p, hi, q)
+                };
+                let (wu, wv) = (WRAPS[wraps.0], WRAPS[wraps.1]);
+                let want = integrate(&pyramid, rect, k, wu, wv, &mut NoTrace).unwrap();
+                let brute = integrate_brute_force(&pyramid, rect, k, wu, wv).unwrap();
+                let thin = integrate_thin(&pyramid, rect, k, wu, wv);
+                let Some(thin) = thin else {
+                    return Err(TestCaseError::fail(format!("declined {rect:?} at k {k}")));
+                };
+                taken.set(taken.get() + 1);
+                prop_assert!(
+                    rel_err(thin.weighted, want.weighted) < 1e-9,
+                    "{rect:?} k {k}: thin {:?} walk {:?}",
+                    thin.weighted,
+                    want.weighted
+                );
+                prop_assert!(rel_err(thin.weighted, brute) < 1e-9);
+                // One read per level-k cell the fragment touches along its length.
+                let touched = ((q * cells).ceil() - (p * cells).floor()) as u64;
+                prop_assert_eq!(thin.cells_read, touched, "{:?} k {}", rect, k);
+                Ok(())
+            },
+        )
+        .unwrap();
+    assert!(taken.get() >= 800);
+}
+
+#[test]
+fn thin_path_declines_what_it_cannot_take() {
+    let p = pyramid(16, 3);
+    let r = WrapMode::Repeat;
+    // Two rows and two columns at k = 4: the walk's job.
+    assert!(integrate_thin(&p, Rect::new(0.1, 0.1, 0.3, 0.3), 4, r, r).is_none());
+    // Longer than a period.
+    assert!(integrate_thin(&p, Rect::new(0.0, 0.0, 1.5, 0.01), 4, r, r).is_none());
+    // Empty, inverted, NaN, too deep.
+    assert!(integrate_thin(&p, Rect::new(0.1, 0.1, 0.1, 0.11), 4, r, r).is_none());
+    assert!(integrate_thin(&p, Rect::new(0.2, 0.1, 0.1, 0.11), 4, r, r).is_none());
+    assert!(integrate_thin(&p, Rect::new(f64::NAN, 0.1, 0.2, 0.11), 4, r, r).is_none());
+    assert!(integrate_thin(&p, Rect::new(0.1, 0.1, 0.2, 0.11), 5, r, r).is_none());
+    // One cell, one row, one column.
+    assert!(integrate_thin(&p, Rect::new(0.01, 0.01, 0.05, 0.05), 4, r, r).is_some());
+    assert!(integrate_thin(&p, Rect::new(0.01, 0.01, 0.9, 0.05), 4, r, r).is_some());
+    assert!(integrate_thin(&p, Rect::new(0.01, 0.01, 0.05, 0.9), 4, r, r).is_some());
 }
