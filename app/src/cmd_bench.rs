@@ -24,8 +24,10 @@ use footprint_core::scene::Scene;
 /// Arguments of `footprint bench`.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
-Filters are the names of --filter in `footprint render`, plus quadtree-gauss and sat-gauss
-(the same filter with the Gaussian pixel kernel, --pixel-filter gauss).
+Filters are the names of --filter in `footprint render`, plus quadtree-gauss, sat-gauss and
+closed-form-gauss (the same filter with the Gaussian pixel kernel, --pixel-filter gauss).
+closed-form is exact for checkerboards and for small footprints on other textures; elsewhere
+it falls back to the quadtree at k = N, and a line under the table counts those pixels.
 Prints a markdown table per scene: filter, ns/pixel, ratio to bilinear, cells read per pixel,
 PSNR (dB) and FLIP against the box reference and against the Gaussian reference, and flicker
 over a slow dolly against each. With --csv, the same rows as CSV with the header
@@ -42,7 +44,7 @@ pub struct Args {
     /// Filters to measure, comma-separated.
     #[arg(
         long,
-        default_value = "nearest,bilinear,trilinear,ewa,sat,quadtree,quadtree-gauss",
+        default_value = "nearest,bilinear,trilinear,ewa,sat,quadtree,quadtree-gauss,closed-form",
         value_delimiter = ','
     )]
     filters: Vec<String>,
@@ -185,13 +187,19 @@ fn variant(name: &str) -> anyhow::Result<Variant> {
     let kind = FilterKind::from_name(base).with_context(|| {
         let all: Vec<&str> = FilterKind::ALL.iter().map(|k| k.name()).collect();
         format!(
-            "--filters: unknown filter {name:?} (known: {}, and quadtree-gauss, sat-gauss)",
+            "--filters: unknown filter {name:?} (known: {}, and quadtree-gauss, sat-gauss, closed-form-gauss)",
             all.join(", ")
         )
     })?;
-    if pixel_filter == PixelFilter::Gauss && !matches!(kind, FilterKind::Quadtree | FilterKind::Sat)
+    if pixel_filter == PixelFilter::Gauss
+        && !matches!(
+            kind,
+            FilterKind::Quadtree | FilterKind::Sat | FilterKind::ClosedForm
+        )
     {
-        bail!("--filters: {name:?}: the Gaussian pixel kernel exists for quadtree and sat only");
+        bail!(
+            "--filters: {name:?}: the Gaussian pixel kernel exists for quadtree, sat and closed-form only"
+        );
     }
     Ok(Variant {
         label: name.to_owned(),
@@ -298,10 +306,28 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             "| filter | ns/pixel | × bilinear | cells/pixel | PSNR box | FLIP box | PSNR gauss | FLIP gauss | flicker box | flicker gauss |"
         );
         let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|");
+        let mut notes = String::new();
         for (i, v) in variants.iter().enumerate() {
             let fb = frames[i]
                 .take()
                 .expect("every filter rendered at least once");
+            if v.kind == FilterKind::ClosedForm {
+                // The closed form reports no fragments; a pixel with fragments fell back.
+                let (hit, fell_back) =
+                    fb.hits()
+                        .iter()
+                        .zip(fb.stats())
+                        .fold((0u64, 0u64), |(h, f), (hit, s)| {
+                            let is_hit = hit.is_hit() as u64;
+                            (h + is_hit, f + is_hit * (s.fragments > 0) as u64)
+                        });
+                let _ = writeln!(
+                    notes,
+                    "\n{}: {fell_back} of {hit} pixels ({:.2} %) fell back to the quadtree (k = N, slabs:64; not exact).",
+                    v.label,
+                    100.0 * fell_back as f64 / hit.max(1) as f64
+                );
+            }
             let img = fb.to_srgb8();
             let (psnr_box_db, flip_box) = scores(&img, &refs[0]);
             let (psnr_gauss_db, flip_gauss) = scores(&img, &refs[1]);
@@ -347,6 +373,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             );
             rows.push(row);
         }
+        out.push_str(&notes);
     }
     println!("{out}");
     if let Some(path) = &args.plot {

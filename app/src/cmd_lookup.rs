@@ -32,7 +32,9 @@ Input (--queries): CSV, one lookup per row: s,t,dsdx,dtdx,dsdy,dtdy
 Output (-o): CSV with the header r,g,b,a,cells_read and one row per query: the filtered colour
   in linear light, premultiplied alpha (with --linear, in the file's own values), and the
   texels or quadtree cells the filter read. The reference filter here is 16 x 16 stratified
-  bilinear samples over the parallelogram (it has no rays to trace).
+  bilinear samples over the parallelogram (it has no rays to trace). closed-form is the exact
+  box integral over the parallelogram (analytic when the texture is a checkerboard; see
+  `footprint render --help`); cells_read is then its work: edge pieces or texels clipped.
 Stdout: the number of lookups and the mean nanoseconds per lookup (one thread, texture
   preparation excluded).
 Exit codes: 0 success, 2 bad argument, unreadable texture or malformed query row.")]
@@ -52,9 +54,10 @@ pub struct Args {
     /// Fragments (quadtree, sat): bbox, slabs:N or cells.
     #[arg(long, default_value = "cells", value_parser = parse_fragments)]
     fragments: FragmentMode,
-    /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
-    /// widened to the moments of the box over bilinear texels, as bilinear and reference see
-    /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
+    /// Texel reconstruction under the quadtree, sat and closed-form filters' box: bilinear
+    /// (quadtree, sat: the footprint widened to the moments of the box over bilinear texels;
+    /// closed-form: the exact box over the bilinear texels) or nearest (the paper's exact box
+    /// over piecewise-constant cells).
     #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
     reconstruction: Reconstruction,
     /// How the texture continues outside [0,1).
@@ -149,6 +152,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         FilterKind::Ewa => Some(Method::Ewa),
         FilterKind::Sat => Some(Method::Sat),
         FilterKind::Reference => Some(Method::Reference),
+        FilterKind::ClosedForm => Some(Method::ClosedForm),
     };
     let filter = method.map(|m| FootprintFilter::new(m, options));
     let prepared = PreparedTexture::new(Arc::clone(&texture));

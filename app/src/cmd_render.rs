@@ -78,7 +78,12 @@ exactly over the pixel's footprint (its four corner rays on the hit triangle's p
 into fragments (--fragments) and walked down to level k (--k); sat does the same with a
 summed-area table; trilinear and ewa (pbrt-v4's, max anisotropy 8) are the usual mipmap
 filters on the same footprint; reference traces N x N stratified sub-pixel rays
-(--reference-samples), each bilinear on level 0: the ground truth.
+(--reference-samples), each bilinear on level 0: the ground truth. closed-form is the exact
+box integral over the footprint quad itself (no fragments, no k): analytic for checkerboard
+textures (detected from their texels, e.g. the builtin:checker ground), by clipping against
+every texel for small footprints on other textures, and otherwise the quadtree at k = N with
+slabs:64 (not exact; the stats count these fallback pixels). It honours --reconstruction and
+--pixel-filter and ignores --k and --fragments.
 
 Exit status: 0 on success, 2 on an unknown scene, a broken file or a bad argument.")]
 pub struct Args {
@@ -146,9 +151,10 @@ pub(crate) struct FilterArgs {
     /// sat; Gaussian-weighted samples over 3 x 3 pixels for reference).
     #[arg(long, default_value = "box", value_parser = pixel_filter_parser())]
     pixel_filter: PixelFilter,
-    /// Texel reconstruction under the quadtree and sat filters' box: bilinear (the footprint
-    /// widened to the moments of the box over bilinear texels, as bilinear and reference see
-    /// the texture) or nearest (the paper's exact box over piecewise-constant cells).
+    /// Texel reconstruction under the quadtree, sat and closed-form filters' box: bilinear
+    /// (quadtree, sat: the footprint widened to the moments of the box over bilinear texels;
+    /// closed-form: the exact box over the bilinear texels, as bilinear and reference see the
+    /// texture) or nearest (the paper's exact box over piecewise-constant cells).
     #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
     reconstruction: Reconstruction,
     /// Sub-pixel samples per axis of the reference filter (N × N rays per pixel).
@@ -228,6 +234,10 @@ struct Stats {
     mean_k: f64,
     /// Mean over pixels that hit geometry of the number of fragments.
     mean_fragments: f64,
+    /// With --filter closed-form: the pixels that hit geometry and fell back to the quadtree
+    /// (footprint too large for exact clipping on a texture that is not a checkerboard).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    closed_form_fallback_pixels: Option<u64>,
     /// With --compare-to: the filter compared against, and PSNR (null when identical) and
     /// FLIP of the colour image against its render.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -310,6 +320,23 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         };
         (image, stat_means(fb))
     });
+    // The closed form reports no fragments; a pixel with fragments took the fallback.
+    let fallback_pixels = (args.filter == FilterKind::ClosedForm).then(|| {
+        renderer.with_framebuffer(|fb| {
+            fb.hits()
+                .iter()
+                .zip(fb.stats())
+                .filter(|(h, s)| h.is_hit() && s.fragments > 0)
+                .count() as u64
+        })
+    });
+    if let Some(n) = fallback_pixels
+        && n > 0
+    {
+        eprintln!(
+            "footprint: closed-form: {n} pixels fell back to the quadtree (k = N, slabs:64; not exact)"
+        );
+    }
     write_atomically(&args.output, args.force, |file| {
         image::DynamicImage::ImageRgba8(image)
             .write_to(file, image::ImageFormat::Png)
@@ -367,6 +394,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         mean_cells_read: means[0],
         mean_k: means[1],
         mean_fragments: means[2],
+        closed_form_fallback_pixels: fallback_pixels,
         compare,
         passes: report
             .passes

@@ -64,6 +64,10 @@ pub enum Method {
     Ewa,
     /// Stratified supersampling with bilinear lookups on the full-resolution texture.
     Reference,
+    /// The closed-form box integral over the footprint quad: analytic for checkerboards,
+    /// exact clipping for small footprints on other textures, else the quadtree at k = N
+    /// ([`crate::closed_form`]).
+    ClosedForm,
 }
 
 impl Method {
@@ -75,6 +79,7 @@ impl Method {
             Method::Trilinear => "trilinear",
             Method::Ewa => "ewa",
             Method::Reference => "reference",
+            Method::ClosedForm => "closed-form",
         }
     }
 }
@@ -193,12 +198,14 @@ impl Default for FilterOptions {
     }
 }
 
-/// A texture with its pyramid and (lazily) its summed-area tables.
+/// A texture with its pyramid and (lazily) its summed-area tables and its structure for the
+/// closed form.
 #[derive(Debug)]
 pub struct PreparedTexture {
     texture: Arc<Texture>,
     pyramid: Pyramid,
     sats: Vec<OnceLock<Sat>>,
+    structure: OnceLock<crate::closed_form::TextureStructure>,
 }
 
 impl PreparedTexture {
@@ -212,6 +219,7 @@ impl PreparedTexture {
             texture,
             pyramid,
             sats,
+            structure: OnceLock::new(),
         }
     }
 
@@ -229,6 +237,13 @@ impl PreparedTexture {
     pub fn sat(&self, level: u32) -> &Sat {
         let level = level.min(self.sats.len() as u32 - 1);
         self.sats[level as usize].get_or_init(|| Sat::new(&self.pyramid, level))
+    }
+
+    /// The uniform level and checkerboard of the texels ([`crate::closed_form::analyze`]),
+    /// found on first use.
+    pub fn structure(&self) -> &crate::closed_form::TextureStructure {
+        self.structure
+            .get_or_init(|| crate::closed_form::analyze(&self.pyramid))
     }
 }
 
@@ -391,6 +406,9 @@ impl FootprintFilter {
                 wrap_u,
                 wrap_v,
             ),
+            Method::ClosedForm => {
+                crate::closed_form::filter(prepared, &footprint, &self.options, wrap_u, wrap_v)
+            }
         }
     }
 
@@ -869,7 +887,12 @@ impl TextureFilter for FootprintFilter {
         }
         let prepared = self.cache.get(&r.scene.textures[r.binding.texture]);
         let gauss = self.options.pixel_filter == PixelFilter::Gauss;
-        if !gauss || !matches!(self.method, Method::Quadtree | Method::Sat) {
+        if !gauss
+            || !matches!(
+                self.method,
+                Method::Quadtree | Method::Sat | Method::ClosedForm
+            )
+        {
             let footprint = request_footprint(r);
             return self.filter_footprint(
                 &prepared,

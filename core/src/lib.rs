@@ -6,6 +6,7 @@
 
 pub mod bvh;
 pub mod camera;
+pub mod closed_form;
 pub mod filter;
 pub mod footprint;
 pub mod fragments;

@@ -270,6 +270,9 @@ pub enum FilterKind {
     Sat,
     /// n × n stratified sub-pixel rays, each bilinear on level 0: the ground truth.
     Reference,
+    /// The closed-form box integral over the footprint quad (analytic for checkerboards,
+    /// [`crate::closed_form`]).
+    ClosedForm,
 }
 
 impl FilterKind {
@@ -281,6 +284,7 @@ impl FilterKind {
         FilterKind::Trilinear,
         FilterKind::Ewa,
         FilterKind::Sat,
+        FilterKind::ClosedForm,
         FilterKind::Reference,
     ];
 
@@ -294,6 +298,7 @@ impl FilterKind {
             FilterKind::Ewa => "ewa",
             FilterKind::Sat => "sat",
             FilterKind::Reference => "reference",
+            FilterKind::ClosedForm => "closed-form",
         }
     }
 
@@ -321,6 +326,7 @@ impl FilterKind {
             FilterKind::Ewa => footprint(Method::Ewa),
             FilterKind::Sat => footprint(Method::Sat),
             FilterKind::Reference => footprint(Method::Reference),
+            FilterKind::ClosedForm => footprint(Method::ClosedForm),
         }
     }
 }

@@ -72,7 +72,7 @@ fn bench_rejects_unknown_filters_and_sizes() {
         (vec!["bench", "--filters", "bogus"], "bogus"),
         (
             vec!["bench", "--filters", "ewa-gauss"],
-            "quadtree and sat only",
+            "quadtree, sat and closed-form only",
         ),
         (vec!["bench", "--size", "10"], "--size"),
         (
