@@ -323,7 +323,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                         });
                 let _ = writeln!(
                     notes,
-                    "\n{}: {fell_back} of {hit} pixels ({:.2} %) fell back to the quadtree (k = N, slabs:64; not exact).",
+                    "\n{}: {fell_back} of {hit} pixels ({:.3} %) fell back to the quadtree (k = N, slabs:64; not exact).",
                     v.label,
                     100.0 * fell_back as f64 / hit.max(1) as f64
                 );

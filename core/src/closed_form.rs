@@ -226,8 +226,9 @@ fn signed_area(points: &[DVec2]) -> f64 {
 /// The whole number of periods to subtract from coordinates near `x` without changing the
 /// texture under `wrap`: the nearest integer for repeat, the nearest even one for mirrored
 /// repeat (odd periods are mirrored), none for clamp-to-edge. Small coordinates keep the
-/// antiderivatives small; rounding to the nearest (not down) never moves a point away from
-/// the origin, and x − round(x) is exact, so a tiny polygon keeps every bit of its shape.
+/// antiderivatives small. Rounding to the nearest (not down) brings the polygon's first point
+/// within half a period of the origin and never farther from it than it was, and
+/// x − round(x) is exact, so a tiny polygon keeps every bit of its shape.
 fn period_shift(x: f64, wrap: WrapMode) -> f64 {
     match wrap {
         WrapMode::Repeat => x.round(),
@@ -237,7 +238,8 @@ fn period_shift(x: f64, wrap: WrapMode) -> f64 {
 }
 
 /// The polygon moved by whole periods next to the origin and scaled by `scale` (cells per
-/// unit uv), or `None` when it is too long, too short or not finite.
+/// unit uv), or `None` when it has fewer than 3 or more than [`MAX_POLYGON_POINTS`] points or
+/// a point is not finite.
 fn prepare_polygon(
     polygon: &[DVec2],
     wrap_u: WrapMode,
@@ -325,7 +327,8 @@ impl Wave {
             WrapMode::Repeat => plain(k, x),
             WrapMode::MirroredRepeat => {
                 // Tile t (of p checks) is mirrored when odd: with p even that negates the
-                // wave, and each tile integrates to zero, so W and G restart at every tile.
+                // wave. Each tile integrates to zero, so W restarts at every tile; G and K
+                // carry what the tiles before added (½p per odd tile, ¼p² per tile).
                 let t = (x / p).floor();
                 let d = x - t * p;
                 let odd = t.rem_euclid(2.0) == 1.0;
@@ -510,7 +513,7 @@ fn piece(
     let flat = wb.is_flat_at(mid);
     if flat && da.abs() >= 1.0 {
         // b's wave is a constant c here and a is linear in b: ∫ A(a(b)) db = (Δb/Δa)·ΔG.
-        // With |Δa| ≥ 1 check the quotient cannot amplify the rounding of G.
+        // With |Δa| of at least one check the quotient cannot amplify the rounding of G.
         let c = wb.nearest(0, mid);
         return c * db / da * (wa.anti(2, ab) - wa.anti(2, aa));
     }

@@ -15,6 +15,9 @@
 //!   texture. In the renderer every sample is its own ray (so the ground truth knows nothing
 //!   of footprints); for a bare footprint (batch lookups) the samples are spread over the quad
 //!   with area weights.
+//! - `closed-form`: the exact box integral over the quad itself, analytic for checkerboards,
+//!   else by clipping small footprints against the texels, else the quadtree at k = N
+//!   ([`crate::closed_form`]).
 //!
 //! A footprint of zero area (a point, e.g. from a degenerate triangle) is a point lookup in
 //! every filter: the footprint methods take the level-N texel that holds it (the limit of the
