@@ -15,6 +15,9 @@
 //!   texture. In the renderer every sample is its own ray (so the ground truth knows nothing
 //!   of footprints); for a bare footprint (batch lookups) the samples are spread over the quad
 //!   with area weights.
+//! - `closed-form`: the exact box integral over the quad itself, analytic for checkerboards,
+//!   else by clipping small footprints against the texels, else the quadtree at k = N
+//!   ([`crate::closed_form`]).
 //!
 //! A footprint of zero area (a point, e.g. from a degenerate triangle) is a point lookup in
 //! every filter: the footprint methods take the level-N texel that holds it (the limit of the
@@ -65,6 +68,10 @@ pub enum Method {
     Ewa,
     /// Stratified supersampling with bilinear lookups on the full-resolution texture.
     Reference,
+    /// The closed-form box integral over the footprint quad: analytic for checkerboards,
+    /// exact clipping for small footprints on other textures, else the quadtree at k = N
+    /// ([`crate::closed_form`]).
+    ClosedForm,
 }
 
 impl Method {
@@ -76,6 +83,7 @@ impl Method {
             Method::Trilinear => "trilinear",
             Method::Ewa => "ewa",
             Method::Reference => "reference",
+            Method::ClosedForm => "closed-form",
         }
     }
 }
@@ -194,12 +202,14 @@ impl Default for FilterOptions {
     }
 }
 
-/// A texture with its pyramid and (lazily) its summed-area tables.
+/// A texture with its pyramid and (lazily) its summed-area tables and its structure for the
+/// closed form.
 #[derive(Debug)]
 pub struct PreparedTexture {
     texture: Arc<Texture>,
     pyramid: Pyramid,
     sats: Vec<OnceLock<Sat>>,
+    structure: OnceLock<crate::closed_form::TextureStructure>,
 }
 
 impl PreparedTexture {
@@ -213,6 +223,7 @@ impl PreparedTexture {
             texture,
             pyramid,
             sats,
+            structure: OnceLock::new(),
         }
     }
 
@@ -230,6 +241,13 @@ impl PreparedTexture {
     pub fn sat(&self, level: u32) -> &Sat {
         let level = level.min(self.sats.len() as u32 - 1);
         self.sats[level as usize].get_or_init(|| Sat::new(&self.pyramid, level))
+    }
+
+    /// The uniform level and checkerboard of the texels ([`crate::closed_form::analyze`]),
+    /// found on first use.
+    pub fn structure(&self) -> &crate::closed_form::TextureStructure {
+        self.structure
+            .get_or_init(|| crate::closed_form::analyze(&self.pyramid))
     }
 }
 
@@ -421,6 +439,9 @@ impl FootprintFilter {
                 wrap_u,
                 wrap_v,
             ),
+            Method::ClosedForm => {
+                crate::closed_form::filter(prepared, &footprint, &self.options, wrap_u, wrap_v)
+            }
         }
     }
 
@@ -914,7 +935,12 @@ impl FootprintFilter {
     /// [`TextureFilter::sample`] once the texture's pyramid is at hand.
     fn sample_prepared(&self, r: &SampleRequest<'_>, prepared: &PreparedTexture) -> FilterSample {
         let gauss = self.options.pixel_filter == PixelFilter::Gauss;
-        if !gauss || !matches!(self.method, Method::Quadtree | Method::Sat) {
+        if !gauss
+            || !matches!(
+                self.method,
+                Method::Quadtree | Method::Sat | Method::ClosedForm
+            )
+        {
             let footprint = request_footprint(r);
             return self.filter_footprint(prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
         }

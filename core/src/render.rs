@@ -264,6 +264,9 @@ pub enum FilterKind {
     Sat,
     /// n × n stratified sub-pixel rays, each bilinear on level 0: the ground truth.
     Reference,
+    /// The closed-form box integral over the footprint quad (analytic for checkerboards,
+    /// [`crate::closed_form`]).
+    ClosedForm,
 }
 
 impl FilterKind {
@@ -275,6 +278,7 @@ impl FilterKind {
         FilterKind::Trilinear,
         FilterKind::Ewa,
         FilterKind::Sat,
+        FilterKind::ClosedForm,
         FilterKind::Reference,
     ];
 
@@ -288,6 +292,7 @@ impl FilterKind {
             FilterKind::Ewa => "ewa",
             FilterKind::Sat => "sat",
             FilterKind::Reference => "reference",
+            FilterKind::ClosedForm => "closed-form",
         }
     }
 
@@ -315,6 +320,7 @@ impl FilterKind {
             FilterKind::Ewa => footprint(Method::Ewa),
             FilterKind::Sat => footprint(Method::Sat),
             FilterKind::Reference => footprint(Method::Reference),
+            FilterKind::ClosedForm => footprint(Method::ClosedForm),
         }
     }
 }
