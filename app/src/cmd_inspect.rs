@@ -31,7 +31,8 @@ Output: one JSON object with
   fragments_area, quad_area  Σ fragment area and the footprint quad's area (unit uv)
   filter      the --filter name
   rgba        the texture value (linear premultiplied) from --filter, bilinear and reference
-  stats       the filter's k, fragments and cells_read
+  stats       the filter's k, fragments, cells_read and cells_by_level (pyramid cells read
+              on each level, index = level; empty for filters that read the texture itself)
 Exit codes: 0 success, 2 unknown scene, bad argument or a pixel outside the image.")]
 pub struct Args {
     /// The scene: builtin:checker (default), builtin:sweep, builtin:room, or a .gltf/.glb file.

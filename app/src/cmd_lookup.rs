@@ -211,6 +211,8 @@ fn point(color: glam::Vec4, cells: u32) -> FilterSample {
             k: 0.0,
             fragments: 0,
             cells_read: cells,
+            // Point lookups read the texture itself, not its pyramid.
+            cells_by_level: Default::default(),
         },
     }
 }

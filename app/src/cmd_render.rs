@@ -123,9 +123,10 @@ pub struct Args {
     #[command(flatten)]
     pub(crate) filter_options: FilterArgs,
     /// Write a heat map of a per-pixel filter statistic instead of colour: k (the final
-    /// level), fragments, or cells (cells read, log scale). Dark blue is the image's
-    /// smallest value, yellow its largest; misses are black.
-    #[arg(long, value_parser = aov_parser())]
+    /// level), fragments, cells (cells read, log scale) or cells:L (pyramid cells read on
+    /// level L, log scale). Dark blue is the image's smallest value, yellow its largest;
+    /// misses are black.
+    #[arg(long, value_name = "k|fragments|cells|cells:L", value_parser = parse_aov)]
     aov: Option<Aov>,
     /// Also render the same view with this filter (typically reference) and report the
     /// image's PSNR (dB, 8-bit sRGB) and FLIP against it, on stderr and in the stats.
@@ -196,10 +197,8 @@ pub(crate) fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
     FragmentMode::parse(s).map_err(|e| e.to_string())
 }
 
-fn aov_parser() -> impl clap::builder::TypedValueParser<Value = Aov> {
-    use clap::builder::TypedValueParser as _;
-    clap::builder::PossibleValuesParser::new(Aov::ALL.iter().map(|a| a.name()))
-        .map(|name| Aov::from_name(&name).unwrap_or(Aov::K))
+fn parse_aov(s: &str) -> Result<Aov, String> {
+    Aov::parse(s).map_err(|e| e.to_string())
 }
 
 /// The stats file's content.
@@ -234,6 +233,9 @@ struct Stats {
     mean_k: f64,
     /// Mean over pixels that hit geometry of the number of fragments.
     mean_fragments: f64,
+    /// Mean over pixels that hit geometry of the pyramid cells read on each level (index =
+    /// level, 0 the 1 × 1 root); all zero for filters that read the texture itself.
+    mean_cells_read_by_level: Vec<f64>,
     /// With --filter closed-form: the pixels that hit geometry and fell back to the quadtree
     /// (footprint too large for exact clipping on a texture that is not a checkerboard).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -391,9 +393,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         fragments: args.filter_options.fragments.name(),
         reconstruction: args.filter_options.reconstruction.name(),
         pixel_filter: args.filter_options.pixel_filter.name(),
-        mean_cells_read: means[0],
-        mean_k: means[1],
-        mean_fragments: means[2],
+        mean_cells_read: means.cells_read,
+        mean_k: means.k,
+        mean_fragments: means.fragments,
+        mean_cells_read_by_level: means.cells_by_level,
         closed_form_fallback_pixels: fallback_pixels,
         compare,
         passes: report
@@ -427,18 +430,36 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
 }
 
 /// Means of cells read, k and fragments over the pixels that hit geometry.
-fn stat_means(fb: &footprint_core::render::Framebuffer) -> [f64; 3] {
+/// Means over the pixels that hit geometry.
+struct StatMeans {
+    cells_read: f64,
+    k: f64,
+    fragments: f64,
+    cells_by_level: Vec<f64>,
+}
+
+fn stat_means(fb: &footprint_core::render::Framebuffer) -> StatMeans {
     let mut sum = [0.0; 3];
+    let mut by_level = vec![0.0; footprint_core::render::LEVEL_SLOTS];
     let mut n = 0usize;
     for (h, s) in fb.hits().iter().zip(fb.stats()) {
         if h.is_hit() {
             sum[0] += s.cells_read as f64;
             sum[1] += s.k as f64;
             sum[2] += s.fragments as f64;
+            for (acc, c) in by_level.iter_mut().zip(s.cells_by_level.0) {
+                *acc += c as f64;
+            }
             n += 1;
         }
     }
-    sum.map(|v| v / n.max(1) as f64)
+    let n = n.max(1) as f64;
+    StatMeans {
+        cells_read: sum[0] / n,
+        k: sum[1] / n,
+        fragments: sum[2] / n,
+        cells_by_level: by_level.into_iter().map(|v| v / n).collect(),
+    }
 }
 
 /// Polls the renderer until the job ends, drawing a progress line on stderr once the render

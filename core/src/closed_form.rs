@@ -56,7 +56,7 @@ use crate::footprint::Footprint;
 use crate::fragments::{FragmentMode, MAX_SLABS, bounding_box};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
-use crate::render::{FilterSample, FilterStats};
+use crate::render::{FilterSample, FilterStats, LevelCells};
 use crate::wrap::WrapMode;
 
 /// The most cells (in the polygon's bounding box, on the level integrated) that the exact
@@ -951,6 +951,7 @@ pub fn filter(
                 k: n as f32,
                 fragments: 0,
                 cells_read: cells,
+                cells_by_level: LevelCells::single(n, cells as u64),
             },
         };
     }
@@ -965,6 +966,8 @@ pub fn filter(
                 k: level as f32,
                 fragments: 0,
                 cells_read: i.pieces.min(u32::MAX as u64) as u32,
+                // Pieces (grid crossings or clipped cells) on the level integrated.
+                cells_by_level: LevelCells::single(level, i.pieces),
             },
         };
     }

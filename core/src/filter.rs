@@ -35,10 +35,10 @@ use glam::{DVec2, DVec4, Vec2, Vec4};
 use crate::fastmath::{ceil_f, floor_f};
 use crate::footprint::{Footprint, clamp_anisotropy};
 use crate::fragments::{FragmentMode, cut, widen_to_texel};
-use crate::integrate::{Integral, NoTrace, Rect, Trace, integrate, integrate_thin};
+use crate::integrate::{Integral, Rect, Trace, integrate, integrate_thin};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
-use crate::render::{FilterSample, FilterStats, SampleRequest, TextureFilter};
+use crate::render::{FilterSample, FilterStats, LevelCells, SampleRequest, TextureFilter};
 use crate::sat::Sat;
 use crate::texture::Texture;
 use crate::wrap::WrapMode;
@@ -464,6 +464,7 @@ impl FootprintFilter {
                         k: finest as f32,
                         fragments: 0,
                         cells_read: 4,
+                        cells_by_level: LevelCells::single(finest, 4),
                     },
                 },
             };
@@ -486,6 +487,7 @@ impl FootprintFilter {
         let mut weighted = DVec4::ZERO;
         let mut area = 0.0;
         let mut cells = 0u64;
+        let mut by_level = LevelCells::default();
         for r in buf.iter() {
             // Interior cell slabs are one level-k row (or column) thick: formula (3) directly.
             if self.method == Method::Quadtree
@@ -494,11 +496,25 @@ impl FootprintFilter {
                 weighted += t.weighted;
                 area += r.area();
                 cells += t.cells_read;
+                by_level.add(k, t.cells_read);
                 continue;
             }
             let result = match self.method {
-                Method::Sat => prepared.sat(k).integrate(*r, wrap_u, wrap_v),
-                _ => integrate(pyramid, *r, k, wrap_u, wrap_v, &mut NoTrace),
+                Method::Sat => {
+                    let i = prepared.sat(k).integrate(*r, wrap_u, wrap_v);
+                    if let Ok(i) = &i {
+                        by_level.add(k, i.cells_read);
+                    }
+                    i
+                }
+                _ => integrate(
+                    pyramid,
+                    *r,
+                    k,
+                    wrap_u,
+                    wrap_v,
+                    &mut CountLevels(&mut by_level),
+                ),
             };
             // Fragments of a finite quad are finite and ordered, so the walk cannot fail;
             // a fragment it refused would only lose its share of the area.
@@ -517,6 +533,7 @@ impl FootprintFilter {
                 k: k as f32,
                 fragments: buf.len() as u32,
                 cells_read: cells.min(u32::MAX as u64) as u32,
+                cells_by_level: by_level,
             },
         }
     }
@@ -557,6 +574,21 @@ impl FootprintFilter {
     }
 }
 
+/// A walk visitor that only counts the cells read on each level (for the per-level heat
+/// maps): an add per strip or partial cell, nothing recorded.
+struct CountLevels<'a>(&'a mut LevelCells);
+
+impl crate::integrate::Visitor for CountLevels<'_> {
+    #[inline]
+    fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
+        self.0.add(level, cols.len() as u64);
+    }
+    #[inline]
+    fn partial_cell(&mut self, level: u32, _row: u32, _col: u32, _area: f64, _colour: Vec4) {
+        self.0.add(level, 1);
+    }
+}
+
 /// The whole number of periods to subtract from coordinates near `x` without changing the
 /// texture under `wrap`: ⌊x⌋ for repeat, an even number for mirrored repeat (odd periods
 /// are mirrored), none for clamp-to-edge.
@@ -588,6 +620,7 @@ fn point_cell(pyramid: &Pyramid, uv: DVec2, wrap_u: WrapMode, wrap_v: WrapMode) 
             k: n as f32,
             fragments: 0,
             cells_read: 1,
+            cells_by_level: LevelCells::single(n, 1),
         },
     }
 }
@@ -624,27 +657,30 @@ fn trilinear(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMod
     // GPU rule: ρ = the longer axis in level-N texels, λ = log₂ ρ levels above N.
     let rho = a.length().max(b.length()) * (1u64 << n) as f64;
     let lambda = if rho > 0.0 { rho.log2() } else { 0.0 };
-    let (color, k, cells) = if !positive(lambda) {
+    let (color, k, by_level) = if !positive(lambda) {
         (
             bilinear_on_level(pyramid, n, f.centre_uv, wrap_u, wrap_v),
             n as f32,
-            4,
+            LevelCells::single(n, 4),
         )
     } else if lambda >= n as f64 {
-        (pyramid.mean(), 0.0, 1)
+        (pyramid.mean(), 0.0, LevelCells::single(0, 1))
     } else {
         let fine = n - floor_f(lambda) as u32;
         let t = (lambda - floor_f(lambda)) as f32;
         let c0 = bilinear_on_level(pyramid, fine, f.centre_uv, wrap_u, wrap_v);
         let c1 = bilinear_on_level(pyramid, fine - 1, f.centre_uv, wrap_u, wrap_v);
-        (c0.lerp(c1, t), (n as f64 - lambda) as f32, 8)
+        let mut by_level = LevelCells::single(fine, 4);
+        by_level.add(fine - 1, 4);
+        (c0.lerp(c1, t), (n as f64 - lambda) as f32, by_level)
     };
     FilterSample {
         color,
         stats: FilterStats {
             k,
             fragments: 0,
-            cells_read: cells,
+            cells_read: by_level.total() as u32,
+            cells_by_level: by_level,
         },
     }
 }
@@ -666,6 +702,7 @@ fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> 
                 k: n as f32,
                 fragments: 0,
                 cells_read: 4,
+                cells_by_level: LevelCells::single(n, 4),
             },
         };
     }
@@ -674,13 +711,16 @@ fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> 
     let ilod = floor_f(lod);
     let t = (lod - ilod) as f32;
     let mut cells = 0u32;
+    let mut by_level = LevelCells::default();
     let mut at = |pbrt_level: f64| -> Vec4 {
         if pbrt_level >= n as f64 {
             cells += 1;
+            by_level.add(0, 1);
             return pyramid.mean();
         }
         let level = n - pbrt_level as u32;
-        ewa_on_level(
+        let before = cells;
+        let c = ewa_on_level(
             pyramid,
             level,
             f.centre_uv,
@@ -689,7 +729,9 @@ fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> 
             wrap_u,
             wrap_v,
             &mut cells,
-        )
+        );
+        by_level.add(level, (cells - before) as u64);
+        c
     };
     let c0 = at(ilod);
     let c1 = at(ilod + 1.0);
@@ -699,6 +741,7 @@ fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> 
             k: (n as f64 - lod).max(0.0) as f32,
             fragments: 0,
             cells_read: cells,
+            cells_by_level: by_level,
         },
     }
 }
@@ -820,6 +863,8 @@ fn reference_over_quad(
             k: 0.0,
             fragments: 0,
             cells_read: 4 * n * n,
+            // Bilinear samples of the texture itself, not of its pyramid.
+            cells_by_level: LevelCells::default(),
         },
     }
 }
@@ -897,6 +942,7 @@ impl FootprintFilter {
                 k: 0.0,
                 fragments: 0,
                 cells_read: 4 * count.max(1),
+                cells_by_level: LevelCells::default(),
             },
         }
     }
@@ -963,6 +1009,7 @@ impl FootprintFilter {
             stats.k += s.stats.k * weight as f32;
             stats.fragments += s.stats.fragments;
             stats.cells_read += s.stats.cells_read;
+            stats.cells_by_level.merge(&s.stats.cells_by_level);
         }
         FilterSample {
             color: color.as_vec4(),

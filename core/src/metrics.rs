@@ -17,32 +17,71 @@ pub enum Aov {
     Fragments,
     /// Cells (or texels) read, on a log scale.
     Cells,
+    /// Pyramid cells read on one level (`cells:L`), on a log scale.
+    CellsOnLevel(u8),
 }
 
+/// A `--aov` value that is not `k`, `fragments`, `cells` or `cells:L` (L a pyramid level).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "aov {0:?} is not k, fragments, cells, or cells:L with a level L from 0 to {max}",
+    max = crate::quadtree::MAX_LEVEL
+)]
+pub struct AovError(pub String);
+
 impl Aov {
-    /// Every statistic, in menu order.
+    /// The statistics without a parameter, in menu order (`cells:L` comes per level).
     pub const ALL: &'static [Aov] = &[Aov::K, Aov::Fragments, Aov::Cells];
 
-    /// The command-line name (`k`, `fragments`, `cells`).
-    pub fn name(self) -> &'static str {
+    /// The command-line name (`k`, `fragments`, `cells`, `cells:L`).
+    pub fn name(self) -> String {
         match self {
-            Aov::K => "k",
-            Aov::Fragments => "fragments",
-            Aov::Cells => "cells",
+            Aov::K => "k".to_owned(),
+            Aov::Fragments => "fragments".to_owned(),
+            Aov::Cells => "cells".to_owned(),
+            Aov::CellsOnLevel(level) => format!("cells:{level}"),
         }
     }
 
     /// Parses a name as written by [`Aov::name`].
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.iter().copied().find(|a| a.name() == name)
+    pub fn parse(name: &str) -> Result<Self, AovError> {
+        let err = || AovError(name.to_owned());
+        match name {
+            "k" => Ok(Aov::K),
+            "fragments" => Ok(Aov::Fragments),
+            "cells" => Ok(Aov::Cells),
+            _ => {
+                let level: u8 = name
+                    .strip_prefix("cells:")
+                    .ok_or_else(err)?
+                    .parse()
+                    .map_err(|_| err())?;
+                if (level as u32) <= crate::quadtree::MAX_LEVEL {
+                    Ok(Aov::CellsOnLevel(level))
+                } else {
+                    Err(err())
+                }
+            }
+        }
     }
 
-    /// The statistic's value for one pixel (log₂(1 + cells) for [`Aov::Cells`]).
+    /// [`Aov::parse`] as an option.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::parse(name).ok()
+    }
+
+    /// Whether the heat map is of log₂(1 + count).
+    fn is_log(self) -> bool {
+        matches!(self, Aov::Cells | Aov::CellsOnLevel(_))
+    }
+
+    /// The statistic's value for one pixel (log₂(1 + cells) for the cell counts).
     pub fn value(self, stats: &FilterStats) -> f64 {
         match self {
             Aov::K => stats.k as f64,
             Aov::Fragments => stats.fragments as f64,
             Aov::Cells => (1.0 + stats.cells_read as f64).log2(),
+            Aov::CellsOnLevel(level) => (1.0 + stats.cells_by_level.on(level as u32) as f64).log2(),
         }
     }
 }
@@ -75,10 +114,7 @@ pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
             None => image::Rgba([0, 0, 0, 255]),
         };
     }
-    let raw = |v: f64| match aov {
-        Aov::Cells => v.exp2() - 1.0,
-        _ => v,
-    };
+    let raw = |v: f64| if aov.is_log() { v.exp2() - 1.0 } else { v };
     let range = if lo <= hi {
         (raw(lo), raw(hi))
     } else {
@@ -239,7 +275,26 @@ mod tests {
             k: 3.0,
             fragments: 4,
             cells_read: 7,
+            cells_by_level: crate::render::LevelCells::single(5, 3),
         };
         assert_eq!(Aov::Cells.value(&s), 3.0);
+        assert_eq!(Aov::CellsOnLevel(5).value(&s), 2.0);
+        assert_eq!(Aov::CellsOnLevel(4).value(&s), 0.0);
+    }
+
+    #[test]
+    fn aov_names_round_trip_and_bad_levels_are_refused() {
+        for a in [
+            Aov::K,
+            Aov::Fragments,
+            Aov::Cells,
+            Aov::CellsOnLevel(0),
+            Aov::CellsOnLevel(13),
+        ] {
+            assert_eq!(Aov::parse(&a.name()), Ok(a));
+        }
+        for bad in ["cells:14", "cells:", "cells:-1", "cell", "K"] {
+            assert!(Aov::parse(bad).is_err(), "{bad}");
+        }
     }
 }

@@ -66,6 +66,52 @@ pub struct FilterStats {
     pub fragments: u32,
     /// How many texels or pyramid cells were read.
     pub cells_read: u32,
+    /// Of those, the pyramid cells read on each level. Filters that read the texture itself
+    /// rather than its pyramid (`nearest`, `bilinear`, the `reference` samples) leave it
+    /// empty; for the others it sums to `cells_read` (unless a count saturated).
+    pub cells_by_level: LevelCells,
+}
+
+/// How many levels a [`LevelCells`] holds: 0 (the 1 × 1 root) to
+/// [`crate::quadtree::MAX_LEVEL`].
+pub const LEVEL_SLOTS: usize = crate::quadtree::MAX_LEVEL as usize + 1;
+
+/// Cells read per pyramid level for one pixel (index = level), each count saturating at
+/// `u16::MAX` so a pixel's statistics stay small (28 bytes) in a full-HD framebuffer.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct LevelCells(pub [u16; LEVEL_SLOTS]);
+
+impl LevelCells {
+    /// `count` cells on `level`, none elsewhere.
+    pub fn single(level: u32, count: u64) -> Self {
+        let mut c = Self::default();
+        c.add(level, count);
+        c
+    }
+
+    /// Adds `count` cells on `level` (levels beyond the last slot count on the last).
+    #[inline]
+    pub fn add(&mut self, level: u32, count: u64) {
+        let slot = &mut self.0[(level as usize).min(LEVEL_SLOTS - 1)];
+        *slot = slot.saturating_add(count.min(u16::MAX as u64) as u16);
+    }
+
+    /// Adds another pixel's (or square's) counts.
+    pub fn merge(&mut self, other: &LevelCells) {
+        for (a, b) in self.0.iter_mut().zip(other.0) {
+            *a = a.saturating_add(b);
+        }
+    }
+
+    /// The cells read on `level` (0 beyond the last slot).
+    pub fn on(&self, level: u32) -> u16 {
+        self.0.get(level as usize).copied().unwrap_or(0)
+    }
+
+    /// Σ over levels.
+    pub fn total(&self) -> u64 {
+        self.0.iter().map(|&c| c as u64).sum()
+    }
 }
 
 /// One image with its per-pixel hit data and filter statistics, row-major from the top.
@@ -359,6 +405,8 @@ impl TextureFilter for PointFilter {
                 k: 0.0,
                 fragments: 0,
                 cells_read: cells,
+                // The point filters read the texture itself, not its pyramid.
+                cells_by_level: LevelCells::default(),
             },
         }
     }

@@ -34,8 +34,24 @@ fn quadtree_render_writes_stats_and_heat_maps() {
     assert_eq!(s["fragments"], "cells");
     assert!(s["mean_cells_read"].as_f64().unwrap() > 4.0, "{s}");
     assert!(s["mean_fragments"].as_f64().unwrap() >= 1.0);
+    // Per level: 14 means that add up to the total, all of them on or above k.
+    let by_level: Vec<f64> = s["mean_cells_read_by_level"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(by_level.len(), 14);
+    let total: f64 = by_level.iter().sum();
+    let mean = s["mean_cells_read"].as_f64().unwrap();
+    assert!((total - mean).abs() < 1e-6 * mean, "{by_level:?} vs {mean}");
+    let busiest = (0..14)
+        .max_by(|&a, &b| by_level[a].total_cmp(&by_level[b]))
+        .unwrap();
+    assert!(by_level[busiest] > 0.0);
 
-    for aov in ["k", "fragments", "cells"] {
+    let level_aov = format!("cells:{busiest}");
+    for aov in ["k", "fragments", "cells", level_aov.as_str()] {
         let heat = dir.join(format!("{aov}.png"));
         let out = run(&[
             "render",
@@ -76,6 +92,7 @@ fn bad_filter_options_exit_2_naming_them() {
         ("--k", "deep"),
         ("--fragments", "slabs:99"),
         ("--aov", "heat"),
+        ("--aov", "cells:14"),
         ("--filter", "sinc"),
         ("--pixel-filter", "round"),
         ("--reconstruction", "cubic"),

@@ -1,0 +1,113 @@
+//! The per-level cell counts of every footprint filter (`FilterStats::cells_by_level`, the
+//! viewer's per-level heat maps): they sum to `cells_read`, and for the quadtree they are
+//! what the walk's own trace lists level by level.
+
+use std::sync::Arc;
+
+use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::footprint::Footprint;
+use footprint_core::fragments::FragmentMode;
+use footprint_core::lod::LodChoice;
+use footprint_core::render::LEVEL_SLOTS;
+use footprint_core::testing::random_texture;
+use footprint_core::wrap::WrapMode;
+use glam::DVec2;
+use proptest::prelude::*;
+
+fn prepared() -> PreparedTexture {
+    PreparedTexture::new(Arc::new(random_texture(128, 128, 7)))
+}
+
+fn footprint(cx: f64, cy: f64, angle: f64, major: f64, aniso: f64) -> Footprint {
+    let a = DVec2::from_angle(angle) * major;
+    let b = DVec2::from_angle(angle).perp() * (major / aniso);
+    Footprint::parallelogram(DVec2::new(cx, cy), a, b)
+}
+
+fn fragments() -> impl Strategy<Value = FragmentMode> {
+    prop_oneof![
+        Just(FragmentMode::CellSlabs),
+        Just(FragmentMode::BoundingBox),
+        (1u32..=8).prop_map(FragmentMode::Slabs),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn per_level_counts_sum_to_the_cells_read(
+        cx in -1.5f64..2.5, cy in -1.5f64..2.5, angle in 0.0f64..6.3,
+        major in 0.0005f64..0.4, aniso in 1.0f64..32.0,
+        mode in fragments(), bias in -1.0f64..3.0,
+    ) {
+        let p = prepared();
+        let f = footprint(cx, cy, angle, major, aniso);
+        for method in [Method::Quadtree, Method::Sat, Method::Trilinear, Method::Ewa, Method::ClosedForm] {
+            let options = FilterOptions {
+                lod: LodChoice::Auto { bias },
+                fragments: mode,
+                ..FilterOptions::default()
+            };
+            let filter = FootprintFilter::new(method, options);
+            let s = filter.filter_footprint(&p, &f, WrapMode::Repeat, WrapMode::MirroredRepeat);
+            prop_assert_eq!(
+                s.stats.cells_by_level.total(),
+                s.stats.cells_read as u64,
+                "{:?}: {:?}", method, s.stats
+            );
+        }
+    }
+
+    #[test]
+    fn quadtree_counts_match_the_walks_trace(
+        cx in 0.3f64..0.7, cy in 0.3f64..0.7, angle in 0.0f64..6.3,
+        major in 0.001f64..0.2, aniso in 1.0f64..16.0, mode in fragments(),
+    ) {
+        let p = prepared();
+        let f = footprint(cx, cy, angle, major, aniso);
+        // Inside the texture, so the inspector's unshifted fragments are the filter's.
+        prop_assume!(f.uv.iter().all(|q| q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0));
+        let filter = FootprintFilter::new(
+            Method::Quadtree,
+            FilterOptions { fragments: mode, ..FilterOptions::default() },
+        );
+        let s = filter.filter_footprint(&p, &f, WrapMode::Repeat, WrapMode::Repeat);
+        let (_, details) = filter.quadtree_details(&p, &f, WrapMode::Repeat, WrapMode::Repeat);
+        let mut want = [0u64; LEVEL_SLOTS];
+        for d in &details {
+            for piece in &d.trace.pieces {
+                for strip in &piece.whole_strips {
+                    want[strip.level as usize] += (strip.col_end - strip.col_start) as u64;
+                }
+                for cell in &piece.partial_cells {
+                    want[cell.level as usize] += 1;
+                }
+            }
+        }
+        let got: Vec<u64> = s.stats.cells_by_level.0.iter().map(|&c| c as u64).collect();
+        prop_assert_eq!(&got[..], &want[..]);
+        // A quadtree pixel reads on level k and, for fragments with whole cells, above it.
+        let k = s.stats.k as usize;
+        prop_assert!(got[k] > 0 && got[k + 1..].iter().all(|&c| c == 0), "{:?}", got);
+    }
+}
+
+#[test]
+fn trilinear_and_ewa_read_two_adjacent_levels() {
+    let p = prepared();
+    let f = footprint(0.5, 0.5, 0.3, 0.05, 2.0);
+    for method in [Method::Trilinear, Method::Ewa] {
+        let s = FootprintFilter::new(method, FilterOptions::default()).filter_footprint(
+            &p,
+            &f,
+            WrapMode::Repeat,
+            WrapMode::Repeat,
+        );
+        let levels: Vec<usize> = (0..LEVEL_SLOTS)
+            .filter(|&l| s.stats.cells_by_level.0[l] > 0)
+            .collect();
+        assert_eq!(levels.len(), 2, "{method:?}: {:?}", s.stats.cells_by_level);
+        assert_eq!(levels[1], levels[0] + 1);
+    }
+}
