@@ -4,14 +4,32 @@
 //! conversions between `f64` and `u64` take a dozen instructions where `i64` takes one).
 //! Every helper is checked against the standard function by the tests below.
 
+/// 1.5 · 2^52: adding it to |x| < 2^51 lands in the binade where one unit is one ulp, so the
+/// sum is x rounded to the nearest integer (ties to even), with no conversion instruction.
+const ROUNDING_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// Below this every `f64` may have a fraction and the magic rounding applies.
+const MAGIC_LIMIT: f64 = 2_251_799_813_685_248.0; // 2^51
+
+/// Above this every `f64` is an integer.
+const INTEGER_LIMIT: f64 = 4_503_599_627_370_496.0; // 2^52
+
+/// x rounded to an integer (ties to even) for |x| < 2^51.
+#[inline]
+fn round_magic(x: f64) -> f64 {
+    (x + ROUNDING_MAGIC) - ROUNDING_MAGIC
+}
+
 /// ⌊x⌋, exact for every finite `x` (and NaN/∞ as `f64::floor` gives them).
 #[inline]
 pub fn floor_f(x: f64) -> f64 {
-    // Beyond 2^52 every f64 is already an integer; NaN fails the comparison too.
-    if x.abs() < 4_503_599_627_370_496.0 {
-        let t = (x as i64) as f64;
-        if t > x { t - 1.0 } else { t }
+    if x.abs() < MAGIC_LIMIT {
+        let r = round_magic(x);
+        if r > x { r - 1.0 } else { r }
+    } else if x.abs() < INTEGER_LIMIT {
+        x.floor()
     } else {
+        // Integers, infinities and NaN are their own floor.
         x
     }
 }
@@ -20,27 +38,31 @@ pub fn floor_f(x: f64) -> f64 {
 /// zero result may differ from `f64::ceil` (−0.5 gives +0 here), which no caller sees.
 #[inline]
 pub fn ceil_f(x: f64) -> f64 {
-    if x.abs() < 4_503_599_627_370_496.0 {
-        let t = (x as i64) as f64;
-        if t < x { t + 1.0 } else { t }
+    if x.abs() < MAGIC_LIMIT {
+        let r = round_magic(x);
+        if r < x { r + 1.0 } else { r }
+    } else if x.abs() < INTEGER_LIMIT {
+        x.ceil()
     } else {
         x
     }
 }
 
-/// ⌊x⌋ as an integer, exact for |x| < 2^53 (callers check the range; beyond it the result
-/// saturates like `as i64`).
+/// ⌊x⌋ as an integer for |x| < 2^51 (callers check the range; beyond it the result is
+/// meaningless but defined). Read from the bits of the magic sum: the saturating `as i64`
+/// costs a dozen instructions on baseline x86-64, and the quadtree's thin path takes four
+/// per fragment.
 #[inline]
 pub fn floor_i64(x: f64) -> i64 {
-    let t = x as i64;
-    t - ((t as f64) > x) as i64
+    let n = ((x + ROUNDING_MAGIC).to_bits() as i64).wrapping_sub(ROUNDING_MAGIC.to_bits() as i64);
+    n - ((n as f64) > x) as i64
 }
 
-/// ⌈x⌉ as an integer, exact for |x| < 2^53 (see [`floor_i64`]).
+/// ⌈x⌉ as an integer for |x| < 2^51 (see [`floor_i64`]).
 #[inline]
 pub fn ceil_i64(x: f64) -> i64 {
-    let t = x as i64;
-    t + ((t as f64) < x) as i64
+    let n = ((x + ROUNDING_MAGIC).to_bits() as i64).wrapping_sub(ROUNDING_MAGIC.to_bits() as i64);
+    n + ((n as f64) < x) as i64
 }
 
 /// `a.min(b)` for values that are not NaN, as one instruction.
@@ -90,6 +112,17 @@ mod tests {
             4_503_599_627_370_495.5,
             -4_503_599_627_370_495.5,
             4_503_599_627_370_496.0,
+            2_251_799_813_685_247.5,
+            -2_251_799_813_685_247.5,
+            2_251_799_813_685_248.0,
+            2_251_799_813_685_249.5,
+            -2_251_799_813_685_249.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            1.5,
+            -1.5,
+            1e15 + 0.5,
+            -1e15 - 0.25,
             1e300,
             -1e300,
             f64::MAX,
@@ -108,7 +141,7 @@ mod tests {
             // Compared as numbers: −0 and +0 are equal.
             assert!(ceil_f(x) == x.ceil(), "ceil {x}");
         }
-        for x in values().into_iter().filter(|x| x.abs() < 9.0e15) {
+        for x in values().into_iter().filter(|x| x.abs() < MAGIC_LIMIT) {
             assert_eq!(floor_i64(x) as f64, x.floor(), "floor_i64 {x}");
             assert!(ceil_i64(x) as f64 == x.ceil(), "ceil_i64 {x}");
         }

@@ -488,15 +488,16 @@ impl FootprintFilter {
         let mut area = 0.0;
         let mut cells = 0u64;
         let mut by_level = LevelCells::default();
+        let mut thin_cells = 0u64;
         for r in buf.iter() {
-            // Interior cell slabs are one level-k row (or column) thick: formula (3) directly.
+            // Cell slabs are one level-k row (or column) thick, two at the widened ends:
+            // formula (3) directly.
             if self.method == Method::Quadtree
                 && let Some(t) = integrate_thin(pyramid, *r, k, wrap_u, wrap_v)
             {
                 weighted += t.weighted;
                 area += r.area();
-                cells += t.cells_read;
-                by_level.add(k, t.cells_read);
+                thin_cells += t.cells_read;
                 continue;
             }
             let result = match self.method {
@@ -524,6 +525,8 @@ impl FootprintFilter {
                 cells += i.cells_read;
             }
         }
+        cells += thin_cells;
+        by_level.add(k, thin_cells);
         if !positive(area) || !weighted.is_finite() {
             return point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v);
         }

@@ -125,16 +125,24 @@ pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
     } else {
         None
     };
-    let bounds = |axis| match axis {
-        Axis::V => boundaries(bbox.v_min, bbox.v_max, n_slabs, k),
-        Axis::U => boundaries(bbox.u_min, bbox.u_max, n_slabs, k),
+    // One line buffer for both axes, filled in place (a returned array was copied).
+    let mut lines = Bounds {
+        items: [0.0; MAX_SLABS as usize + 1],
+        len: 0,
+    };
+    let mut slabs = |axis, out: &mut Vec<Rect>| {
+        match axis {
+            Axis::V => boundaries(bbox.v_min, bbox.v_max, n_slabs, k, &mut lines),
+            Axis::U => boundaries(bbox.u_min, bbox.u_max, n_slabs, k, &mut lines),
+        }
+        push_slabs(polygon, axis, &lines, out)
     };
     let first = order.unwrap_or(Axis::V);
-    let area_first = push_slabs(polygon, first, &bounds(first), out);
+    let area_first = slabs(first, out);
     if order.is_none() || area_first.is_none() {
         let other = if first == Axis::V { Axis::U } else { Axis::V };
         let n_first = out.len();
-        let area_other = push_slabs(polygon, other, &bounds(other), out);
+        let area_other = slabs(other, out);
         let other_wins = match (area_first, area_other) {
             (Some(a), Some(b)) => b < a || (b == a && out.len() - n_first < n_first),
             (None, Some(_)) => true,
@@ -161,6 +169,7 @@ const DECISIVE_RATIO: f64 = 1.25;
 /// |Δalong| · |Δacross| / 2. Exact for the interior slabs of a convex polygon and for one
 /// slab over a diamond; edges along the axis add nothing, so an axis-aligned rectangle
 /// costs zero either way.
+#[inline]
 fn excess_estimate(polygon: &[DVec2], axis: Axis, h: f64) -> f64 {
     let n = polygon.len();
     let mut sum = 0.0;
@@ -177,6 +186,7 @@ fn excess_estimate(polygon: &[DVec2], axis: Axis, h: f64) -> f64 {
 
 /// The level whose cell lines cut [lo, hi] into the cell slabs: the finest level ≤ k that
 /// gives at most [`MAX_SLABS`] slabs (see [`boundaries`]).
+#[inline]
 fn cell_slab_level(lo: f64, hi: f64, k: u32) -> u32 {
     let mut level = k;
     loop {
@@ -192,6 +202,7 @@ fn cell_slab_level(lo: f64, hi: f64, k: u32) -> u32 {
 }
 
 /// The bounding box of a polygon.
+#[inline]
 pub fn bounding_box(polygon: &[DVec2]) -> Rect {
     let mut r = Rect::new(
         f64::INFINITY,
@@ -199,11 +210,13 @@ pub fn bounding_box(polygon: &[DVec2]) -> Rect {
         f64::NEG_INFINITY,
         f64::NEG_INFINITY,
     );
+    // The accumulators start infinite and never become NaN, so a NaN coordinate is skipped,
+    // as `f64::min` would skip it.
     for p in polygon {
-        r.u_min = r.u_min.min(p.x);
-        r.v_min = r.v_min.min(p.y);
-        r.u_max = r.u_max.max(p.x);
-        r.v_max = r.v_max.max(p.y);
+        r.u_min = min_f(r.u_min, p.x);
+        r.v_min = min_f(r.v_min, p.y);
+        r.u_max = max_f(r.u_max, p.x);
+        r.v_max = max_f(r.v_max, p.y);
     }
     r
 }
@@ -228,13 +241,11 @@ impl Bounds {
 
 /// Slab boundaries over [lo, hi]: `n` equal slabs, or (n = 0) the level-k cell boundaries
 /// inside, on the finest level ≤ k that gives at most [`MAX_SLABS`] slabs.
-fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
-    let mut b = Bounds {
-        items: [0.0; MAX_SLABS as usize + 1],
-        len: 0,
-    };
+#[inline]
+fn boundaries(lo: f64, hi: f64, n: u32, k: u32, b: &mut Bounds) {
+    b.len = 0;
     if hi <= lo {
-        return b;
+        return;
     }
     if n > 0 {
         for i in 0..=n {
@@ -245,7 +256,7 @@ fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
             };
         }
         b.len = n as usize + 1;
-        return b;
+        return;
     }
     let level = cell_slab_level(lo, hi, k);
     let s = pow2(level);
@@ -260,7 +271,6 @@ fn boundaries(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
     }
     b.items[b.len] = hi;
     b.len += 1;
-    b
 }
 
 /// Appends the slabs of `bounds` along `axis` to `out` and returns their total area, or
@@ -538,6 +548,7 @@ pub fn exact_polygon_integral(
 /// is unchanged. Slabs (consecutive fragments sharing a boundary, as [`cut`] emits them) are
 /// widened across their stacking axis each by its own width, and only the first and last are
 /// lengthened along it, by the whole stack's length, so they still tile without overlap.
+#[inline]
 pub fn widen_to_texel(fragments: &mut [Rect], texel: f64) {
     let grow = |len: f64| ((len * len + texel * texel).sqrt() - len) * 0.5;
     let n = fragments.len();
@@ -577,6 +588,15 @@ pub fn total_area(fragments: &[Rect]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn lines(lo: f64, hi: f64, n: u32, k: u32) -> Bounds {
+        let mut b = Bounds {
+            items: [0.0; MAX_SLABS as usize + 1],
+            len: 0,
+        };
+        boundaries(lo, hi, n, k, &mut b);
+        b
+    }
 
     fn diamond() -> [DVec2; 4] {
         [
@@ -674,7 +694,7 @@ mod tests {
                     (bb.v_min, bb.v_max)
                 };
                 for n in [0, 1, 3, 7] {
-                    let b = boundaries(lo, hi, n, 4);
+                    let b = lines(lo, hi, n, 4);
                     let (mut fast, mut slow) = (Vec::new(), Vec::new());
                     let af = push_slabs(&q, axis, &b, &mut fast);
                     let slow_area = push_slabs_per_strip(&q, axis, &b, &mut slow);
@@ -729,7 +749,7 @@ mod tests {
             let mut best = f64::INFINITY;
             for (axis, lo, hi) in [(Axis::V, bb.v_min, bb.v_max), (Axis::U, bb.u_min, bb.u_max)] {
                 let mut out = Vec::new();
-                if let Some(a) = push_slabs(q, axis, &boundaries(lo, hi, n, k), &mut out) {
+                if let Some(a) = push_slabs(q, axis, &lines(lo, hi, n, k), &mut out) {
                     best = best.min(a);
                 }
             }

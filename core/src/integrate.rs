@@ -444,28 +444,11 @@ struct Walk {
 /// half-open interval [lo, hi) touches.
 #[inline]
 fn fixed_span(lo: f64, hi: f64) -> (u64, u64) {
-    let first = floor_non_negative(lo * FIXED_ONE) as i64 as u64;
+    // 0 ≤ lo < hi ≤ 1, so both products are below 2^33, inside the integer helpers' range.
+    let first = floor_i64(lo * FIXED_ONE) as u64;
     // The last unit strictly below hi: ⌈hi·2^M⌉ − 1 (hi > lo ≥ 0, so this is ≥ first).
-    let last = ceil_non_negative(hi * FIXED_ONE) as i64 as u64 - 1;
+    let last = ceil_i64(hi * FIXED_ONE) as u64 - 1;
     (first, last)
-}
-
-/// ⌊x⌋ for 0 ≤ x < 2^53, exact. On the baseline x86-64 target `f64::floor` is a libm call
-/// (no SSE4.1 rounding instruction), and the walk takes four per level: truncation is the
-/// floor for non-negative values and compiles to two conversions. Through `i64`, not `u64`:
-/// baseline x86-64 converts only signed integers in one instruction, and the unsigned
-/// round trip was a fifth of the walk.
-#[inline]
-fn floor_non_negative(x: f64) -> f64 {
-    debug_assert!((0.0..9.0e15).contains(&x));
-    (x as i64) as f64
-}
-
-/// ⌈x⌉ for 0 ≤ x < 2^53, exact (see [`floor_non_negative`]).
-#[inline]
-fn ceil_non_negative(x: f64) -> f64 {
-    let t = floor_non_negative(x);
-    if t < x { t + 1.0 } else { t }
 }
 
 /// I_D: the first level on which the two corners lie in different cells along one axis
@@ -573,7 +556,7 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     let min_side = r.width().min(r.height());
     // ⌈−log₂(min_side)⌉ = M − ⌊log₂(min_side · 2^M)⌋, from the leading zeros of the side in
     // fixed point (the libm log2 and ceil were a tenth of a short walk).
-    let side_fixed = floor_non_negative(min_side.min(1.0) * FIXED_ONE) as i64 as u64;
+    let side_fixed = floor_i64(min_side.min(1.0) * FIXED_ONE) as u64;
     let start = if side_fixed == 0 {
         k
     } else {
@@ -585,10 +568,10 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     let mut whole_k: Option<[u32; 4]> = None;
     for level in start..=k {
         let scale = pow2(level);
-        let r0 = ceil_non_negative(r.v_min * scale);
-        let r1 = floor_non_negative(r.v_max * scale) - 1.0;
-        let c0 = ceil_non_negative(r.u_min * scale);
-        let c1 = floor_non_negative(r.u_max * scale) - 1.0;
+        let r0 = ceil_i64(r.v_min * scale);
+        let r1 = floor_i64(r.v_max * scale) - 1;
+        let c0 = ceil_i64(r.u_min * scale);
+        let c1 = floor_i64(r.u_max * scale) - 1;
         if r0 > r1 || c0 > c1 {
             previous = None;
             continue;
@@ -699,15 +682,20 @@ pub struct ThinSum {
     pub cells_read: u64,
 }
 
-/// Formula (3) applied directly to a fragment that lies within one level-k row (or one
-/// level-k column), as the interior cell slabs of [`crate::fragments`] do: Σ over its cells
-/// of colour × overlap, each cell wrapped on its own, so a fragment across the texture's edge
-/// needs no split. This is the walk's case 2.3 (2.2) without the fixed-point set-up and the
+/// Formula (3) applied directly to a fragment that lies within one or two level-k rows (or
+/// columns), as the cell slabs of [`crate::fragments`] do (the interior ones one row, the
+/// end ones, lengthened by the bilinear widening, two): Σ over its cells of colour ×
+/// overlap, each cell wrapped on its own, so a fragment across the texture's edge needs no
+/// split. This is the walk's case 2.3 (2.2), and for two rows the walk's partial frame
+/// (no level-k cell of such a fragment can be whole unless both rows are, and then the
+/// same cells are read once each), without the fixed-point set-up, the level loop and the
 /// wrap split, which cost more than the few cells such a fragment reads.
 ///
-/// Returns `None` when the fragment is thicker than one level-k cell on both axes, longer
-/// than one period and a cell, empty, inverted or not finite, or when k is deeper than the tree: the
-/// caller then takes [`integrate`], which gives the same value (and the typed error).
+/// Returns `None` when the fragment spans more than two level-k cells on both axes, is
+/// longer than one period and a cell, empty, inverted or not finite, or when k is deeper
+/// than the tree: the caller then takes [`integrate`], which gives the same value (and the
+/// typed error).
+#[inline]
 pub fn integrate_thin(
     pyramid: &Pyramid,
     rect: Rect,
@@ -735,23 +723,34 @@ pub fn integrate_thin(
     let (c0, c1) = (floor_i64(u0), ceil_i64(u1) - 1);
     let side = 1i64 << k;
     let cell = inv_pow2(k);
-    if r0 == r1 && c1 - c0 <= side {
-        let row = pyramid.row(k, wrap_cell(wrap_v, r0, side));
-        let sum = thin_run((c0, c1), cell, (rect.u_min, rect.u_max), Some(row), |c| {
-            row[wrap_cell(wrap_u, c, side) as usize]
-        });
+    if r1 - r0 <= 1 && c1 - c0 <= side {
+        // One run per row, weighted by the row's covered height.
+        let mut weighted = DVec4::ZERO;
+        for r in r0..=r1 {
+            let row = pyramid.row(k, wrap_cell(wrap_v, r, side));
+            let run = thin_run((c0, c1), cell, (rect.u_min, rect.u_max), Some(row), |c| {
+                row[wrap_cell(wrap_u, c, side) as usize]
+            });
+            let top = r as f64 * cell;
+            weighted += run * (min_f(rect.v_max, top + cell) - max_f(rect.v_min, top));
+        }
         Some(ThinSum {
-            weighted: sum * rect.height(),
-            cells_read: (c1 - c0 + 1) as u64,
+            weighted,
+            cells_read: ((r1 - r0 + 1) * (c1 - c0 + 1)) as u64,
         })
-    } else if c0 == c1 && r1 - r0 <= side {
-        let col = wrap_cell(wrap_u, c0, side);
-        let sum = thin_run((r0, r1), cell, (rect.v_min, rect.v_max), None, |r| {
-            pyramid.cell(k, wrap_cell(wrap_v, r, side), col)
-        });
+    } else if c1 - c0 <= 1 && r1 - r0 <= side {
+        let mut weighted = DVec4::ZERO;
+        for c in c0..=c1 {
+            let col = wrap_cell(wrap_u, c, side);
+            let run = thin_run((r0, r1), cell, (rect.v_min, rect.v_max), None, |r| {
+                pyramid.cell(k, wrap_cell(wrap_v, r, side), col)
+            });
+            let left = c as f64 * cell;
+            weighted += run * (min_f(rect.u_max, left + cell) - max_f(rect.u_min, left));
+        }
         Some(ThinSum {
-            weighted: sum * rect.width(),
-            cells_read: (r1 - r0 + 1) as u64,
+            weighted,
+            cells_read: ((c1 - c0 + 1) * (r1 - r0 + 1)) as u64,
         })
     } else {
         None
@@ -841,29 +840,4 @@ pub fn integrate_brute_force(
         acc += row_acc * len_v;
     }
     Ok(acc)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn integer_floor_and_ceil_match_the_library_ones() {
-        let mut values = vec![
-            0.0,
-            0.5,
-            1.0,
-            1.0 - f64::EPSILON,
-            2.5,
-            4_095.999_999,
-            4096.0,
-        ];
-        values.extend((0..1000).map(|i| i as f64 * 0.37 + 1e-9 * i as f64));
-        values.push(FIXED_ONE);
-        values.push(FIXED_ONE - 0.5);
-        for x in values {
-            assert_eq!(floor_non_negative(x), x.floor(), "{x}");
-            assert_eq!(ceil_non_negative(x), x.ceil(), "{x}");
-        }
-    }
 }

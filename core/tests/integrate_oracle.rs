@@ -581,9 +581,8 @@ fn sat_of_a_level_matches_brute_force_on_a_known_texture() {
     let _ = Vec4::ZERO;
 }
 
-/// A fragment inside one level-k row (`along_u`) or column: the thin path must take it and
-/// agree with the walk and the brute force; any other fragment it may decline, but what it
-/// takes must agree too.
+/// A fragment inside one or two level-k rows (`along_u`) or columns: the thin path must take
+/// it and agree with the walk and the brute force.
 #[test]
 fn thin_fragments_match_the_walk_and_brute_force() {
     let mut runner = TestRunner::new(Config {
@@ -599,7 +598,7 @@ fn thin_fragments_match_the_walk_and_brute_force() {
         any::<bool>(),
         -600i64..600,
         (0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64),
-        (0u8..4, 0u8..6, any::<u32>(), any::<u32>()),
+        (0u8..6, 0u8..6, any::<u32>(), any::<u32>()),
         (0usize..3, 0usize..3),
     );
     let taken = std::cell::Cell::new(0u32);
@@ -619,7 +618,10 @@ fn thin_fragments_match_the_walk_and_brute_force() {
                     0 => (base + a * 0.5 / cells, base + (0.5 + b * 0.5) / cells),
                     1 => (base, base + (0.01 + b * 0.99) / cells),
                     2 => (base + a * 0.99 / cells, base + 1.0 / cells),
-                    _ => (base, base + 1.0 / cells),
+                    3 => (base, base + 1.0 / cells),
+                    // Two cells across: the widened end slabs.
+                    4 => (base + a * 0.99 / cells, base + (1.01 + b * 0.99) / cells),
+                    _ => (base, base + 2.0 / cells),
                 };
                 // Along: any kind of interval shorter than a period.
                 let (mut p, mut q) = axis(kind, k, c, d, i, j);
@@ -640,16 +642,25 @@ fn thin_fragments_match_the_walk_and_brute_force() {
                     return Err(TestCaseError::fail(format!("declined {rect:?} at k {k}")));
                 };
                 taken.set(taken.get() + 1);
+                // The walk may take two whole rows from a coarser level, whose f32 means
+                // round differently from the level-k cells (~1e-7); the brute force sums
+                // the same cells as the thin path.
                 prop_assert!(
-                    rel_err(thin.weighted, want.weighted) < 1e-9,
+                    rel_err(thin.weighted, want.weighted) < 1e-6,
                     "{rect:?} k {k}: thin {:?} walk {:?}",
                     thin.weighted,
                     want.weighted
                 );
                 prop_assert!(rel_err(thin.weighted, brute) < 1e-9);
-                // One read per level-k cell the fragment touches along its length.
-                let touched = ((q * cells).ceil() - (p * cells).floor()) as u64;
-                prop_assert_eq!(thin.cells_read, touched, "{:?} k {}", rect, k);
+                // One read per level-k cell the fragment touches.
+                let touched = |a: f64, b: f64| ((b * cells).ceil() - (a * cells).floor()) as u64;
+                prop_assert_eq!(
+                    thin.cells_read,
+                    touched(p, q) * touched(lo, hi),
+                    "{:?} k {}",
+                    rect,
+                    k
+                );
                 Ok(())
             },
         )
@@ -661,8 +672,10 @@ fn thin_fragments_match_the_walk_and_brute_force() {
 fn thin_path_declines_what_it_cannot_take() {
     let p = pyramid(16, 3);
     let r = WrapMode::Repeat;
-    // Two rows and two columns at k = 4: the walk's job.
+    // Four rows and four columns at k = 4: the walk's job.
     assert!(integrate_thin(&p, Rect::new(0.1, 0.1, 0.3, 0.3), 4, r, r).is_none());
+    // Three rows, two columns: taken along the columns.
+    assert!(integrate_thin(&p, Rect::new(0.1, 0.1, 0.15, 0.3), 4, r, r).is_some());
     // Longer than a period.
     assert!(integrate_thin(&p, Rect::new(0.0, 0.0, 1.5, 0.01), 4, r, r).is_none());
     // Empty, inverted, NaN, too deep.
