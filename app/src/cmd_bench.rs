@@ -357,9 +357,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 flicker_box,
                 flicker_gauss,
             };
+            // Flicker is not measured with --frames 0: a dash, not NaN, in the table (the CSV
+            // keeps NaN, which spreadsheets and pandas read as missing).
+            let flicker = |v: f64| {
+                if v.is_nan() {
+                    "–".to_owned()
+                } else {
+                    format!("{v:.5}")
+                }
+            };
             let _ = writeln!(
                 out,
-                "| {} | {:.0} | {:.2} | {:.1} | {:.2} | {:.4} | {:.2} | {:.4} | {:.5} | {:.5} |",
+                "| {} | {:.0} | {:.2} | {:.1} | {:.2} | {:.4} | {:.2} | {:.4} | {} | {} |",
                 row.filter,
                 row.ns_per_pixel,
                 row.ratio_to_bilinear,
@@ -368,8 +377,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 row.flip_box,
                 row.psnr_gauss_db,
                 row.flip_gauss,
-                row.flicker_box,
-                row.flicker_gauss
+                flicker(row.flicker_box),
+                flicker(row.flicker_gauss)
             );
             rows.push(row);
         }

@@ -161,7 +161,10 @@ pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
 
 /// How much smaller one axis's [`excess_estimate`] must be for the cut to trust it without
 /// computing both covers (the estimate is coarse when slabs are as thick as the edges).
-const DECISIVE_RATIO: f64 = 1.25;
+/// Measured on builtin:checker at 640×360 against the box reference: 1.1 scores 39.695 dB
+/// like computing both covers always (39.693), 1.0 (always trust) 39.675; 1.1 computes
+/// both for fewer cuts than 1.25 and takes 2 % fewer instructions per frame.
+const DECISIVE_RATIO: f64 = 1.1;
 
 /// The area that slabs of thickness `h` stacked along `axis` add to the polygon, estimated
 /// edge by edge: an edge that crosses slabs leaves, in each, the triangle between itself and

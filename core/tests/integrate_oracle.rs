@@ -110,8 +110,13 @@ fn input() -> impl Strategy<Value = Input> {
 
 #[test]
 fn walk_matches_brute_force_and_sat_and_reaches_every_case() {
+    // ORACLE_CASES raises the count for a long local search (CI runs the default).
+    let cases = std::env::var("ORACLE_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(600);
     let mut runner = TestRunner::new(Config {
-        cases: 600,
+        cases,
         failure_persistence: None,
         ..Config::default()
     });
