@@ -16,16 +16,17 @@ use footprint_core::scene::Scene;
 
 /// The scenes measured: built-ins by name, and the sample model with the most triangles.
 fn scenes() -> Vec<(&'static str, Arc<Scene>)> {
-    let largest = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/assets/NegativeScaleTest/NegativeScaleTest.glb"
-    );
+    // The run-time manifest folder first: a shared build cache may hold a bench binary
+    // compiled in another checkout.
+    let manifest = std::env::var("CARGO_MANIFEST_DIR")
+        .unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").to_owned());
+    let largest = format!("{manifest}/../../shared/assets/NegativeScaleTest/NegativeScaleTest.glb");
     let mut out = Vec::new();
     for (label, spec) in [
         ("checker", "builtin:checker"),
         ("sweep", "builtin:sweep"),
         ("room", "builtin:room"),
-        ("NegativeScaleTest", largest),
+        ("NegativeScaleTest", largest.as_str()),
     ] {
         match Scene::load(spec) {
             Ok(s) => out.push((label, Arc::new(s))),

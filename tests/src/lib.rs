@@ -31,12 +31,21 @@ pub fn run(args: &[&str]) -> Output {
         .expect("run footprint")
 }
 
+/// The folder of this crate: `CARGO_MANIFEST_DIR` as cargo sets it when it runs the test,
+/// else the one this crate was compiled in. Read at run time first because a build cache
+/// shared between checkouts (CI's clean clone and a developer's tree) can reuse a compiled
+/// test helper whose baked-in path belongs to another, since-deleted checkout
+/// (`regression: shared cache baked a deleted checkout's path`).
+pub fn crate_dir() -> PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .map(PathBuf::from)
+        .filter(|p| p.join("Cargo.toml").exists())
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")))
+}
+
 /// The workspace root (the parent of this crate).
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("workspace root")
-        .to_owned()
+    crate_dir().parent().expect("workspace root").to_owned()
 }
 
 /// The shared sample models folder (`../shared/assets` beside the repository).

@@ -3,7 +3,7 @@
 //! Run with `UPDATE_GOLDEN=1` to rewrite `tests/golden/*.png` after an intended change (and
 //! look at them before committing).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
@@ -14,7 +14,7 @@ const WIDTH_PX: u32 = 160;
 const HEIGHT_PX: u32 = 90;
 
 fn golden_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    footprint_tests::crate_dir()
         .join("golden")
         .join(format!("{name}.png"))
 }
