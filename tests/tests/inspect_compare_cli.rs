@@ -57,6 +57,23 @@ fn inspect_explains_a_ground_pixel_and_its_colour_adds_up() {
     assert!(v["fragments_area"].as_f64().unwrap() >= v["quad_area"].as_f64().unwrap());
     assert_eq!(v["stats"]["fragments"], 3);
     assert_eq!(v["stats"]["k"].as_f64().unwrap(), v["k"].as_f64().unwrap());
+    // Cells read per level: one entry per level, summing to the total, none below k.
+    let by_level: Vec<u64> = v["stats"]["cells_by_level"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .collect();
+    assert_eq!(by_level.len(), 14, "{v}");
+    assert_eq!(
+        by_level.iter().sum::<u64>(),
+        v["stats"]["cells_read"].as_u64().unwrap()
+    );
+    let k = v["k"].as_u64().unwrap() as usize;
+    assert!(
+        by_level[k] > 0 && by_level[k + 1..].iter().all(|&c| c == 0),
+        "{by_level:?}"
+    );
     for key in ["bilinear", "reference"] {
         assert_eq!(v["rgba"][key].as_array().unwrap().len(), 4, "{key}");
     }
