@@ -2,7 +2,7 @@
 //!
 //! - `quadtree` (this project's method): the quad is cut into fragments
 //!   ([`crate::fragments`]), each fragment's weighted colour is the paper's exact walk over
-//!   the level-k texture ([`crate::integrate`]), k chosen per pixel ([`crate::lod`]); the
+//!   the level-k texture ([`crate::integrate`](mod@crate::integrate)), k chosen per pixel ([`crate::lod`]); the
 //!   colour is Σ weighted / Σ area.
 //! - `sat`: the same fragments and k, integrated with a summed-area table of level k: an
 //!   independent exactness cross-check (and the classic constant-time baseline).

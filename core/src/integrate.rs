@@ -146,7 +146,7 @@ pub struct Integral {
     pub separation_level: u32,
     /// The paper's case for the largest in-range piece.
     pub case: Case,
-    /// How many in-range pieces the wrap split produced (1 for a fragment inside [0,1]²).
+    /// How many in-range pieces the wrap split produced (1 for a fragment inside \[0,1\]²).
     pub pieces: u32,
 }
 
@@ -231,7 +231,7 @@ pub struct PartialCell {
 /// What was read for one in-range piece.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct PieceTrace {
-    /// The piece, inside [0,1]².
+    /// The piece, inside \[0,1\]².
     pub rect: Rect,
     /// How many times it counts.
     pub scale: f64,
@@ -401,7 +401,7 @@ pub fn integrate<V: Visitor>(
     Ok(out)
 }
 
-/// Integrates the level-k texture over a rectangle that must lie inside [0,1]².
+/// Integrates the level-k texture over a rectangle that must lie inside \[0,1\]².
 pub fn integrate_in_range<V: Visitor>(
     pyramid: &Pyramid,
     rect: Rect,
@@ -687,9 +687,11 @@ pub struct ThinSum {
 /// end ones, lengthened by the bilinear widening, two): Σ over its cells of colour ×
 /// overlap, each cell wrapped on its own, so a fragment across the texture's edge needs no
 /// split. This is the walk's case 2.3 (2.2), and for two rows the walk's partial frame
-/// (no level-k cell of such a fragment can be whole unless both rows are, and then the
-/// same cells are read once each), without the fixed-point set-up, the level loop and the
-/// wrap split, which cost more than the few cells such a fragment reads.
+/// (every level-k cell of such a fragment is partial unless both rows are whole; then the
+/// walk may read an aligned pair of rows from the level above instead, the same value to
+/// f32 rounding, and this path reads the level-k cells), without the fixed-point set-up,
+/// the level loop and the wrap split, which cost more than the few cells such a fragment
+/// reads.
 ///
 /// Returns `None` when the fragment spans more than two level-k cells on both axes, is
 /// longer than one period and a cell, empty, inverted or not finite, or when k is deeper

@@ -1,7 +1,7 @@
 //! Footprint core: exact texture filtering over pixel footprints with a full quadtree.
 //!
 //! The path of one pixel: camera ray → hit → footprint quad in uv → axis-aligned fragments →
-//! [`integrate`] on the texture's [`quadtree::Pyramid`] → Σ weighted colour / Σ area.
+//! [`integrate()`] on the texture's [`quadtree::Pyramid`] → Σ weighted colour / Σ area.
 //! See `ARCHITECTURE.md` at the repository root for the code map and invariants.
 
 pub mod bvh;

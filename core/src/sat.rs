@@ -60,7 +60,7 @@ impl Sat {
         top * (1.0 - fy) + bottom * fy
     }
 
-    /// ∬ T_level over a rectangle inside [0,1]²; 16 table reads.
+    /// ∬ T_level over a rectangle inside \[0,1\]²; 16 table reads.
     pub fn integrate_in_range(&self, r: &Rect) -> DVec4 {
         self.f(r.u_max, r.v_max) - self.f(r.u_min, r.v_max) - self.f(r.u_max, r.v_min)
             + self.f(r.u_min, r.v_min)
