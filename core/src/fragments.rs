@@ -163,7 +163,10 @@ pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
 /// computing both covers (the estimate is coarse when slabs are as thick as the edges).
 /// Measured on builtin:checker at 640×360 against the box reference: 1.1 scores 39.695 dB
 /// like computing both covers always (39.693), 1.0 (always trust) 39.675; 1.1 computes
-/// both for fewer cuts than 1.25 and takes 2 % fewer instructions per frame.
+/// both for fewer cuts than 1.25 and takes 2 % fewer instructions per frame. A finer
+/// estimate (each edge's s/2 · Σ len² over the pieces the lines cut it into) picked the
+/// smaller cover in all of 40 000 random footprints, but deciding by it cost more than the
+/// double covers it saved (1 560–1 595 M instructions per 640×360 job against 1 545 M).
 const DECISIVE_RATIO: f64 = 1.1;
 
 /// The area that slabs of thickness `h` stacked along `axis` add to the polygon, estimated
