@@ -54,15 +54,22 @@ pub fn ceil_f(x: f64) -> f64 {
 /// per fragment.
 #[inline]
 pub fn floor_i64(x: f64) -> i64 {
-    let n = ((x + ROUNDING_MAGIC).to_bits() as i64).wrapping_sub(ROUNDING_MAGIC.to_bits() as i64);
+    let n = round_i64(x);
     n - ((n as f64) > x) as i64
 }
 
 /// ⌈x⌉ as an integer for |x| < 2^51 (see [`floor_i64`]).
 #[inline]
 pub fn ceil_i64(x: f64) -> i64 {
-    let n = ((x + ROUNDING_MAGIC).to_bits() as i64).wrapping_sub(ROUNDING_MAGIC.to_bits() as i64);
+    let n = round_i64(x);
     n + ((n as f64) < x) as i64
+}
+
+/// x rounded to the nearest integer (ties to even) for |x| < 2^51, read from the mantissa
+/// of the magic sum.
+#[inline]
+fn round_i64(x: f64) -> i64 {
+    ((x + ROUNDING_MAGIC).to_bits() as i64).wrapping_sub(ROUNDING_MAGIC.to_bits() as i64)
 }
 
 /// `a.min(b)` for values that are not NaN, as one instruction.

@@ -473,8 +473,13 @@ fn sum_cells(cells: &[Vec4]) -> DVec4 {
 /// Overlap of level-`k` cell `index` (side `cell`) with [lo, hi).
 #[inline]
 fn overlap(index: u32, cell: f64, lo: f64, hi: f64) -> f64 {
-    let a = index as f64 * cell;
-    max_f(min_f(hi, a + cell) - max_f(lo, a), 0.0)
+    overlap_from(index as f64 * cell, cell, lo, hi)
+}
+
+/// Overlap of the cell [start, start + cell) with [lo, hi).
+#[inline]
+fn overlap_from(start: f64, cell: f64, lo: f64, hi: f64) -> f64 {
+    max_f(min_f(hi, start + cell) - max_f(lo, start), 0.0)
 }
 
 /// The walk over one in-range, non-empty piece.
@@ -725,34 +730,33 @@ pub fn integrate_thin(
     let (c0, c1) = (floor_i64(u0), ceil_i64(u1) - 1);
     let side = 1i64 << k;
     let cell = inv_pow2(k);
+    let cells_read = ((r1 - r0 + 1) * (c1 - c0 + 1)) as u64;
+    let mut weighted = DVec4::ZERO;
     if r1 - r0 <= 1 && c1 - c0 <= side {
         // One run per row, weighted by the row's covered height.
-        let mut weighted = DVec4::ZERO;
         for r in r0..=r1 {
             let row = pyramid.row(k, wrap_cell(wrap_v, r, side));
             let run = thin_run((c0, c1), cell, (rect.u_min, rect.u_max), Some(row), |c| {
                 row[wrap_cell(wrap_u, c, side) as usize]
             });
-            let top = r as f64 * cell;
-            weighted += run * (min_f(rect.v_max, top + cell) - max_f(rect.v_min, top));
+            weighted += run * overlap_from(r as f64 * cell, cell, rect.v_min, rect.v_max);
         }
         Some(ThinSum {
             weighted,
-            cells_read: ((r1 - r0 + 1) * (c1 - c0 + 1)) as u64,
+            cells_read,
         })
     } else if c1 - c0 <= 1 && r1 - r0 <= side {
-        let mut weighted = DVec4::ZERO;
+        // One run per column, weighted by the column's covered width.
         for c in c0..=c1 {
             let col = wrap_cell(wrap_u, c, side);
             let run = thin_run((r0, r1), cell, (rect.v_min, rect.v_max), None, |r| {
                 pyramid.cell(k, wrap_cell(wrap_v, r, side), col)
             });
-            let left = c as f64 * cell;
-            weighted += run * (min_f(rect.u_max, left + cell) - max_f(rect.u_min, left));
+            weighted += run * overlap_from(c as f64 * cell, cell, rect.u_min, rect.u_max);
         }
         Some(ThinSum {
             weighted,
-            cells_read: ((c1 - c0 + 1) * (r1 - r0 + 1)) as u64,
+            cells_read,
         })
     } else {
         None
