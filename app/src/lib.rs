@@ -1,0 +1,1 @@
+//! The `footprint` application: the viewer (egui) and the command line.
