@@ -1,1 +1,6 @@
-//! The `footprint` application: the viewer (egui) and the command line.
+//! The `footprint` application: the egui viewer (`viewer`) and the command line (`cli`).
+//!
+//! The app draws and sends commands; everything it shows is computed by `footprint-core`.
+
+pub mod cli;
+pub mod viewer;

@@ -226,6 +226,21 @@ pub fn dolly(camera: &Camera, factor: f32) -> Camera {
     }
 }
 
+/// Pans the camera: moves the eye and the target together by `right` and `up` world units
+/// along the camera's right and up axes (what dragging the image with the middle button does).
+pub fn pan(camera: &Camera, right: f32, up: f32) -> Camera {
+    let (r, u, _) = camera.basis();
+    let shift = r * right + u * up;
+    if !shift.is_finite() {
+        return camera.clone();
+    }
+    Camera {
+        position: camera.position + shift,
+        target: camera.target + shift,
+        ..camera.clone()
+    }
+}
+
 /// A fly-camera step: moves by `forward`, `right` and `up` (world units along the camera's
 /// axes; up is world +Y), then turns by `yaw_rad` (positive turns left) and `pitch_rad`
 /// (positive looks up). The target moves with the eye, keeping its distance.
@@ -263,6 +278,16 @@ pub fn fly(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pan_moves_eye_and_target_together_across_the_view() {
+        let c = Camera::look_at(Vec3::new(0.0, 1.0, 5.0), Vec3::new(0.0, 1.0, 0.0), 0.8, 1.5);
+        let p = pan(&c, 2.0, -1.0);
+        assert!((p.position - c.position - Vec3::new(2.0, -1.0, 0.0)).length() < 1e-5);
+        assert!((p.target - c.target - Vec3::new(2.0, -1.0, 0.0)).length() < 1e-5);
+        assert!((p.forward() - c.forward()).length() < 1e-6);
+        assert_eq!(pan(&c, f32::NAN, 0.0), c);
+    }
 
     fn cam() -> Camera {
         Camera::look_at(

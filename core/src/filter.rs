@@ -379,16 +379,23 @@ pub struct FragmentDetail {
 pub struct FootprintFilter {
     method: Method,
     options: FilterOptions,
-    cache: PyramidCache,
+    cache: Arc<PyramidCache>,
 }
 
 impl FootprintFilter {
     /// A filter of `method` with `options`.
     pub fn new(method: Method, options: FilterOptions) -> Self {
+        Self::with_cache(method, options, Arc::new(PyramidCache::default()))
+    }
+
+    /// A filter of `method` with `options` that reads its pyramids from `cache`: the viewer
+    /// builds a new filter for every change of k or kernel, and sharing the cache keeps each
+    /// texture's pyramid built once per scene.
+    pub fn with_cache(method: Method, options: FilterOptions, cache: Arc<PyramidCache>) -> Self {
         Self {
             method,
             options,
-            cache: PyramidCache::default(),
+            cache,
         }
     }
 

@@ -11,6 +11,7 @@ pub mod fastmath;
 pub mod filter;
 pub mod footprint;
 pub mod fragments;
+pub mod inspect;
 pub mod integrate;
 pub mod lod;
 pub mod metrics;

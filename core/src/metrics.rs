@@ -123,6 +123,49 @@ pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
     (img, range)
 }
 
+/// The difference view of two equally sized sRGB images (tightly packed RGBA bytes): each
+/// pixel's largest channel difference |a − b| (in 8-bit units) times `gain`, mapped through
+/// the heat-map ramp from 0 (dark) to 255 (yellow), opaque. Returns `None` when the sizes
+/// differ. [`difference_ramp`] gives the legend's colours.
+pub fn difference_false_colour(a: &[u8], b: &[u8], gain: f32, out: &mut Vec<u8>) -> Option<()> {
+    if a.len() != b.len() || a.len() % 4 != 0 {
+        return None;
+    }
+    out.resize(a.len(), 0);
+    let gain = if gain.is_finite() { gain.max(0.0) } else { 1.0 };
+    for ((o, p), q) in out.chunks_exact_mut(4).zip(a.chunks_exact(4)).zip(b.chunks_exact(4)) {
+        let d = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
+        let c = ramp((d as f32 * gain / 255.0).min(1.0));
+        o.copy_from_slice(&[c[0], c[1], c[2], 255]);
+    }
+    Some(())
+}
+
+/// The split view as shown: columns left of `split_col` from `a`, the rest from `b`. `None`
+/// when the sizes differ.
+pub fn compose_split(
+    a: &image::RgbaImage,
+    b: &image::RgbaImage,
+    split_col: u32,
+) -> Option<image::RgbaImage> {
+    if a.dimensions() != b.dimensions() {
+        return None;
+    }
+    let mut out = b.clone();
+    for (x, y, p) in a.enumerate_pixels() {
+        if x < split_col {
+            out.put_pixel(x, y, *p);
+        }
+    }
+    Some(out)
+}
+
+/// The colour [`difference_false_colour`] gives a scaled difference `t` in [0, 1] (for the
+/// legend).
+pub fn difference_ramp(t: f32) -> [u8; 3] {
+    ramp(t)
+}
+
 /// A viridis-like ramp through five stops, t in [0, 1].
 fn ramp(t: f32) -> [u8; 3] {
     const STOPS: [[f32; 3]; 5] = [
@@ -169,6 +212,49 @@ pub fn psnr_rgb8(a: &image::RgbaImage, b: &image::RgbaImage) -> Option<f64> {
     } else {
         10.0 * (255.0 * 255.0 / mse).log10()
     })
+}
+
+/// Means of the per-pixel filter statistics over the pixels that hit geometry: what the
+/// render stats JSON, the bench and the viewer's stats panel report for a frame.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FrameStatMeans {
+    /// Pixels whose centre ray hit geometry (the means are over these).
+    pub hit_pixels: u64,
+    /// Mean cells read per pixel.
+    pub cells_read: f64,
+    /// Mean final level k.
+    pub k: f64,
+    /// Mean fragment count.
+    pub fragments: f64,
+    /// Mean cells read on each pyramid level (index = level, [`crate::render::LEVEL_SLOTS`]
+    /// entries).
+    pub cells_by_level: Vec<f64>,
+}
+
+/// The means of `fb`'s per-pixel statistics over its hit pixels (zeros when none hit).
+pub fn frame_stat_means(fb: &Framebuffer) -> FrameStatMeans {
+    let mut sum = [0.0; 3];
+    let mut by_level = vec![0.0; crate::render::LEVEL_SLOTS];
+    let mut n = 0u64;
+    for (h, s) in fb.hits().iter().zip(fb.stats()) {
+        if h.is_hit() {
+            sum[0] += s.cells_read as f64;
+            sum[1] += s.k as f64;
+            sum[2] += s.fragments as f64;
+            for (acc, c) in by_level.iter_mut().zip(s.cells_by_level.0) {
+                *acc += c as f64;
+            }
+            n += 1;
+        }
+    }
+    let d = n.max(1) as f64;
+    FrameStatMeans {
+        hit_pixels: n,
+        cells_read: sum[0] / d,
+        k: sum[1] / d,
+        fragments: sum[2] / d,
+        cells_by_level: by_level.into_iter().map(|v| v / d).collect(),
+    }
 }
 
 /// The absolute difference per RGB channel, scaled by `gain` (clamped), opaque.
@@ -222,6 +308,45 @@ pub fn flip_rgb8(test: &image::RgbaImage, reference: &image::RgbaImage) -> Optio
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn difference_false_colour_maps_the_largest_channel_difference() {
+        let a = [10u8, 20, 30, 255, 0, 0, 0, 255, 7, 7, 7, 255];
+        let b = [10u8, 20, 30, 255, 0, 255, 0, 255, 9, 7, 6, 255];
+        let mut out = Vec::new();
+        difference_false_colour(&a, &b, 4.0, &mut out).unwrap();
+        assert_eq!(&out[0..3], &ramp(0.0));
+        assert_eq!(&out[4..7], &ramp(1.0));
+        assert_eq!(&out[8..11], &ramp(8.0 / 255.0));
+        assert!(difference_false_colour(&a, &b[..8], 1.0, &mut out).is_none());
+    }
+
+    #[test]
+    fn compose_split_takes_a_left_of_the_line() {
+        let a = image::RgbaImage::from_pixel(4, 2, image::Rgba([1, 1, 1, 255]));
+        let b = image::RgbaImage::from_pixel(4, 2, image::Rgba([2, 2, 2, 255]));
+        let c = compose_split(&a, &b, 3).unwrap();
+        assert_eq!(c.get_pixel(2, 1)[0], 1);
+        assert_eq!(c.get_pixel(3, 0)[0], 2);
+        assert!(compose_split(&a, &image::RgbaImage::new(1, 1), 0).is_none());
+    }
+
+    #[test]
+    fn frame_stat_means_average_over_hit_pixels_only() {
+        let mut fb = Framebuffer::new(2, 1, glam::Vec4::ZERO);
+        let (hits, stats) = fb.pixels_mut_for_tests();
+        hits[0].mesh = 0;
+        stats[0].cells_read = 10;
+        stats[0].k = 3.0;
+        stats[0].cells_by_level = crate::render::LevelCells::single(2, 10);
+        stats[1].cells_read = 1000;
+        let m = frame_stat_means(&fb);
+        assert_eq!(m.hit_pixels, 1);
+        assert_eq!(m.cells_read, 10.0);
+        assert_eq!(m.k, 3.0);
+        assert_eq!(m.cells_by_level[2], 10.0);
+        assert_eq!(m.cells_by_level.len(), crate::render::LEVEL_SLOTS);
+    }
 
     #[test]
     fn flip_is_zero_for_identical_images_and_grows_with_the_error() {

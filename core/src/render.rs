@@ -141,6 +141,12 @@ impl Framebuffer {
         }
     }
 
+    /// The hits and statistics, writable: for tests of what is computed from them.
+    #[doc(hidden)]
+    pub fn pixels_mut_for_tests(&mut self) -> (&mut [PixelHit], &mut [FilterStats]) {
+        (&mut self.hits, &mut self.stats)
+    }
+
     /// Width in pixels.
     pub fn width_px(&self) -> u32 {
         self.width_px
@@ -191,6 +197,13 @@ impl Framebuffer {
         self.stats[self.index(x, y)]
     }
 
+    /// The image as straight-alpha sRGB bytes, row-major RGBA, written into `out` (resized
+    /// to fit) with [`crate::texture::encode_srgb8_fast`]: the same bytes as
+    /// [`Framebuffer::to_srgb8`] without a `powf` per channel, for display while tracing.
+    pub fn write_srgb8(&self, out: &mut Vec<u8>) {
+        srgb8_from_colors(&self.color, out);
+    }
+
     /// The image as straight-alpha sRGB bytes (for PNG export and display).
     pub fn to_srgb8(&self) -> image::RgbaImage {
         let bytes = self
@@ -200,6 +213,16 @@ impl Framebuffer {
             .collect();
         image::RgbaImage::from_raw(self.width_px, self.height_px, bytes)
             .expect("the buffer holds width × height RGBA pixels by construction")
+    }
+}
+
+/// Encodes linear premultiplied colours as straight-alpha sRGB RGBA bytes into `out` (resized
+/// to fit) with [`crate::texture::encode_srgb8_fast`]: what a presenting thread does with a
+/// copy of [`Framebuffer::colors`], outside the renderer's lock.
+pub fn srgb8_from_colors(colors: &[Vec4], out: &mut Vec<u8>) {
+    out.resize(colors.len() * 4, 0);
+    for (px, &c) in out.chunks_exact_mut(4).zip(colors) {
+        px.copy_from_slice(&crate::texture::encode_srgb8_fast(c));
     }
 }
 
@@ -355,9 +378,21 @@ impl FilterKind {
     /// The filter implementation; the footprint filters take `options` (k, fragments,
     /// reference samples), the point filters ignore them.
     pub fn build_with(self, options: &crate::filter::FilterOptions) -> Arc<dyn TextureFilter> {
+        self.build_shared(options, &Arc::new(crate::filter::PyramidCache::default()))
+    }
+
+    /// The filter implementation reading its pyramids from `cache`, so that filters built one
+    /// after another (the viewer's, at every change of k or kernel) share each texture's
+    /// pyramid instead of building it again.
+    pub fn build_shared(
+        self,
+        options: &crate::filter::FilterOptions,
+        cache: &Arc<crate::filter::PyramidCache>,
+    ) -> Arc<dyn TextureFilter> {
         use crate::filter::{FootprintFilter, Method};
-        let footprint =
-            |m| -> Arc<dyn TextureFilter> { Arc::new(FootprintFilter::new(m, *options)) };
+        let footprint = |m| -> Arc<dyn TextureFilter> {
+            Arc::new(FootprintFilter::with_cache(m, *options, Arc::clone(cache)))
+        };
         match self {
             FilterKind::Bilinear => Arc::new(PointFilter::Bilinear),
             FilterKind::Nearest => Arc::new(PointFilter::Nearest),
@@ -520,8 +555,12 @@ pub struct Progress {
     pub fraction_done: f32,
     /// The job ran to the end.
     pub finished: bool,
-    /// The job was cancelled (by [`Renderer::cancel`] or a newer job).
+    /// The job was cancelled (by [`Renderer::cancel`], a newer job, or a panic in a worker:
+    /// see [`JobReport::error`]).
     pub cancelled: bool,
+    /// The job re-filters a kept [`GBuffer`] instead of tracing its centre pass.
+    #[serde(default)]
+    pub refiltered: bool,
 }
 
 /// Timing of one finished pass.
@@ -546,6 +585,12 @@ pub struct JobReport {
     pub elapsed_secs: f64,
     /// Whether all passes finished.
     pub finished: bool,
+    /// Whether the centre pass re-filtered a kept [`GBuffer`] (no coarse passes, no trace).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub refiltered: bool,
+    /// Why the job stopped early, when a render worker panicked (the tile and the message).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 impl JobReport {
@@ -566,6 +611,39 @@ pub struct ShadedSample {
     pub stats: FilterStats,
 }
 
+/// The geometry of one full-resolution pixel-centre sample, kept so that a change of filter
+/// re-shades the image without tracing it again: the closest hit of the centre ray (or
+/// `None`). The footprint is not stored: it is a pure function of this hit and the pixel's
+/// corner rays (four ray–plane intersections, recomputed in a few nanoseconds), so the
+/// re-filtered pixel is bit for bit the traced one.
+pub type GBufferTexel = Option<Hit>;
+
+/// The G-buffer of one camera and image size: the hit of every pixel's centre sample.
+#[derive(Clone, Debug)]
+pub struct GBuffer {
+    /// The camera the hits were traced with.
+    pub camera: Camera,
+    /// Image width in pixels.
+    pub width_px: u32,
+    /// Image height in pixels.
+    pub height_px: u32,
+    /// One hit per pixel, row-major from the top.
+    pub hits: Vec<GBufferTexel>,
+}
+
+impl GBuffer {
+    /// Bytes each pixel costs in a G-buffer (the size of [`GBufferTexel`]).
+    pub const BYTES_PER_PIXEL: usize = std::mem::size_of::<GBufferTexel>();
+
+    /// Whether this G-buffer holds the centre hits of an image of `settings`' camera and size
+    /// (shading, filters and samples per pixel do not change the centre hits).
+    pub fn matches(&self, settings: &RenderSettings) -> bool {
+        self.width_px == settings.width_px
+            && self.height_px == settings.height_px
+            && self.camera == settings.camera
+    }
+}
+
 /// Traces and shades one sample: the ray through `sample_px` (continuous pixel coordinates),
 /// standing for the square region of `block_px` pixels whose top-left is `region_origin_px`.
 /// This is the whole path of one pixel; the tile loop and the inspector both call it.
@@ -580,32 +658,40 @@ pub fn shade_sample(
     block_px: u32,
 ) -> ShadedSample {
     let rays = settings.camera.rays(settings.width_px, settings.height_px);
-    shade_ray(
+    let ray = rays.ray(sample_px.x, sample_px.y);
+    let hit = bvh.closest_hit(scene, &ray);
+    shade_hit(
         scene,
         bvh,
         settings,
         filter,
         &rays,
-        rays.ray(sample_px.x, sample_px.y),
+        ray,
+        hit.as_ref(),
         region_origin_px,
         block_px,
         block_px as f32,
     )
 }
 
+/// Shades a traced sample: looks up the hit's texture with `filter` over the footprint of the
+/// square region (`region_origin_px`, `region_side_px`), applies the material and lighting.
+/// Both the tracing passes and the re-filtering of a [`GBuffer`] come through here, which is
+/// why a re-filtered image equals a traced one bit for bit.
 #[allow(clippy::too_many_arguments)]
-fn shade_ray(
+fn shade_hit(
     scene: &Scene,
     bvh: &Bvh,
     settings: &RenderSettings,
     filter: &dyn TextureFilter,
     rays: &RayGenerator,
     ray: Ray,
+    hit: Option<&Hit>,
     region_origin_px: Vec2,
     block_px: u32,
     region_side_px: f32,
 ) -> ShadedSample {
-    let Some(hit) = bvh.closest_hit(scene, &ray) else {
+    let Some(hit) = hit else {
         return ShadedSample {
             color: scene.background,
             hit: PixelHit::MISS,
@@ -627,7 +713,7 @@ fn shade_ray(
                 bvh,
                 camera: &settings.camera,
                 rays: *rays,
-                hit: &hit,
+                hit,
                 ray,
                 material,
                 binding,
@@ -707,20 +793,27 @@ fn tile_side_px(settings: &RenderSettings, pass: Pass) -> u32 {
     settings.tile_px.max(1).saturating_mul(pass.block_px.max(1))
 }
 
-/// One rendered tile of one pass, before it is copied into the framebuffer.
+/// One rendered tile of one pass, before it is copied into the framebuffers.
 struct TileResult {
     origin: UVec2,
     size: UVec2,
-    samples: Vec<ShadedSample>,
+    /// One layer of samples per filter of the job, each one sample per block, row-major.
+    layers: Vec<Vec<ShadedSample>>,
+    /// The traced centre hits, one per pixel, for the full-resolution centre pass only (the
+    /// G-buffer being filled); empty otherwise.
+    centre_hits: Vec<GBufferTexel>,
 }
 
+/// Renders one tile of `pass` with every filter of the job. With `gbuffer`, the
+/// full-resolution centre pass reads its hits from it instead of tracing.
 fn render_tile(
     scene: &Scene,
     bvh: &Bvh,
     settings: &RenderSettings,
-    filter: &dyn TextureFilter,
+    filters: &[Arc<dyn TextureFilter>],
     pass: Pass,
     origin: UVec2,
+    gbuffer: Option<&GBuffer>,
 ) -> TileResult {
     let side_px = tile_side_px(settings, pass);
     let size = UVec2::new(
@@ -729,7 +822,16 @@ fn render_tile(
     );
     let b = pass.block_px;
     let blocks = UVec2::new(size.x.div_ceil(b), size.y.div_ceil(b));
-    let mut samples = Vec::with_capacity((blocks.x * blocks.y) as usize);
+    let count = (blocks.x * blocks.y) as usize;
+    let mut layers: Vec<Vec<ShadedSample>> =
+        filters.iter().map(|_| Vec::with_capacity(count)).collect();
+    let centre_pass = b == 1 && pass.sample_index == 0;
+    let gbuffer = gbuffer.filter(|_| centre_pass);
+    let mut centre_hits = Vec::with_capacity(if centre_pass && gbuffer.is_none() {
+        count
+    } else {
+        0
+    });
     let rays = settings.camera.rays(settings.width_px, settings.height_px);
     for by in 0..blocks.y {
         for bx in 0..blocks.x {
@@ -743,6 +845,13 @@ fn render_tile(
             };
             let sample_px = region + offset;
             let ray = rays.ray(sample_px.x, sample_px.y);
+            let hit = match gbuffer {
+                Some(g) => g.hits[y as usize * g.width_px as usize + x as usize],
+                None => bvh.closest_hit(scene, &ray),
+            };
+            if centre_pass && gbuffer.is_none() {
+                centre_hits.push(hit);
+            }
             // At full resolution the footprint is centred on the ray; with n samples per
             // pixel each stands for 1/n of the pixel, so its region is 1/√n pixels wide.
             let (region_origin, region_side) = if b == 1 {
@@ -751,30 +860,39 @@ fn render_tile(
             } else {
                 (region, b as f32)
             };
-            samples.push(shade_ray(
-                scene,
-                bvh,
-                settings,
-                filter,
-                &rays,
-                ray,
-                region_origin,
-                b,
-                region_side,
-            ));
+            for (layer, filter) in layers.iter_mut().zip(filters) {
+                layer.push(shade_hit(
+                    scene,
+                    bvh,
+                    settings,
+                    filter.as_ref(),
+                    &rays,
+                    ray,
+                    hit.as_ref(),
+                    region_origin,
+                    b,
+                    region_side,
+                ));
+            }
         }
     }
     TileResult {
         origin,
         size,
-        samples,
+        layers,
+        centre_hits,
     }
 }
 
 struct State {
-    framebuffer: Framebuffer,
-    /// Running sums of the full-resolution samples of the current job.
-    accumulated: Vec<Vec4>,
+    /// One framebuffer per filter of the current job (at least one).
+    framebuffers: Vec<Framebuffer>,
+    /// Running sums of the full-resolution samples of the current job, per filter.
+    accumulated: Vec<Vec<Vec4>>,
+    /// The centre hits of the running job's full-resolution pass, while it is traced.
+    gbuffer_filling: Vec<GBufferTexel>,
+    /// The last complete G-buffer (from this job or an earlier one).
+    gbuffer: Option<Arc<GBuffer>>,
     progress: Progress,
     report: JobReport,
 }
@@ -790,13 +908,19 @@ struct Shared {
 
 impl Shared {
     fn lock(&self) -> MutexGuard<'_, State> {
-        // A worker that panicked cannot leave the state half-written in a way that matters
-        // (pixels are plain values), so a poisoned lock is still usable.
+        // Workers never panic while holding the lock (a tile is rendered before it is
+        // taken, and a panicking tile is caught outside it), and pixels are plain values, so
+        // a poisoned lock would still hold a consistent state.
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
 }
 
 /// Runs render jobs in the background and lets a caller poll progress and pixels.
+///
+/// A job renders one image per filter from the same rays (the viewer's compare: a second
+/// filter costs a filter pass, not a trace). The hits of the full-resolution centre pass
+/// are kept as a [`GBuffer`]; a later job with the same camera and size re-filters from it
+/// instead of tracing, skipping the coarse passes.
 ///
 /// ```no_run
 /// # use std::sync::Arc;
@@ -834,8 +958,10 @@ impl Renderer {
                 pool,
                 generation: AtomicU64::new(0),
                 state: Mutex::new(State {
-                    framebuffer: Framebuffer::new(1, 1, background),
+                    framebuffers: vec![Framebuffer::new(1, 1, background)],
                     accumulated: Vec::new(),
+                    gbuffer_filling: Vec::new(),
+                    gbuffer: None,
                     progress: Progress::default(),
                     report: JobReport::default(),
                 }),
@@ -849,19 +975,58 @@ impl Renderer {
         &self.shared.scene
     }
 
-    /// Cancels any running job and starts a new one; returns its generation. Returns at once.
+    /// The scene's BVH.
+    pub fn bvh(&self) -> &Arc<Bvh> {
+        &self.shared.bvh
+    }
+
+    /// Cancels any running job and starts a new one with one filter; returns its generation.
+    /// Returns at once.
     pub fn start(&self, settings: RenderSettings, filter: Arc<dyn TextureFilter>) -> u64 {
+        self.start_filters(settings, vec![filter])
+    }
+
+    /// Cancels any running job and starts one that renders an image per filter of `filters`
+    /// (at least one; an empty list renders with bilinear) from the same rays; returns its
+    /// generation at once. When the last complete G-buffer matches `settings` (same camera
+    /// and size), the job skips the coarse passes and the full-resolution centre pass reads
+    /// its hits from the G-buffer: a filter, kernel, k or shading change costs a filter pass,
+    /// not a trace. Jittered passes are traced as always.
+    pub fn start_filters(
+        &self,
+        settings: RenderSettings,
+        mut filters: Vec<Arc<dyn TextureFilter>>,
+    ) -> u64 {
+        if filters.is_empty() {
+            filters.push(FilterKind::Bilinear.build());
+        }
         let generation = self.shared.generation.fetch_add(1, Ordering::SeqCst) + 1;
-        let passes = settings.passes();
-        {
+        let mut passes = settings.passes();
+        let gbuffer = {
             let mut st = self.shared.lock();
-            let (w, h) = (settings.width_px, settings.height_px);
-            if st.framebuffer.width_px != w || st.framebuffer.height_px != h {
-                let version = st.framebuffer.version + 1;
-                st.framebuffer = Framebuffer::new(w, h, self.shared.scene.background);
-                st.framebuffer.version = version;
+            let gbuffer = st.gbuffer.clone().filter(|g| g.matches(&settings));
+            if gbuffer.is_some() {
+                passes.retain(|p| p.block_px == 1);
             }
-            st.accumulated = vec![Vec4::ZERO; w as usize * h as usize];
+            let (w, h) = (settings.width_px, settings.height_px);
+            let n = w as usize * h as usize;
+            let version = st.framebuffers.iter().map(|f| f.version).max().unwrap_or(0) + 1;
+            let background = self.shared.scene.background;
+            // A re-filter keeps the old pixels on screen until the new ones arrive; a new
+            // size starts from the background.
+            st.framebuffers.resize_with(filters.len(), || Framebuffer::new(w, h, background));
+            for fb in &mut st.framebuffers {
+                if fb.width_px != w || fb.height_px != h {
+                    *fb = Framebuffer::new(w, h, background);
+                }
+                fb.version = version;
+            }
+            st.accumulated = vec![vec![Vec4::ZERO; n]; filters.len()];
+            st.gbuffer_filling = if gbuffer.is_some() {
+                Vec::new()
+            } else {
+                vec![None; n]
+            };
             st.progress = Progress {
                 generation,
                 pass_index: 0,
@@ -870,15 +1035,27 @@ impl Renderer {
                 fraction_done: 0.0,
                 finished: false,
                 cancelled: false,
+                refiltered: gbuffer.is_some(),
             };
             st.report = JobReport {
                 generation,
+                refiltered: gbuffer.is_some(),
                 ..Default::default()
             };
-        }
+            gbuffer
+        };
         let shared = Arc::clone(&self.shared);
         std::thread::spawn(move || {
-            let job = || run_job(&shared, generation, &settings, filter.as_ref(), &passes);
+            let job = || {
+                run_job(
+                    &shared,
+                    generation,
+                    &settings,
+                    &filters,
+                    &passes,
+                    gbuffer.as_deref(),
+                )
+            };
             match &shared.pool {
                 Some(pool) => pool.install(job),
                 None => job(),
@@ -903,15 +1080,51 @@ impl Renderer {
         self.shared.lock().progress
     }
 
-    /// Calls `f` with the framebuffer (briefly holding the lock workers copy tiles under).
+    /// Calls `f` with the first filter's framebuffer (briefly holding the lock workers copy
+    /// tiles under).
     pub fn with_framebuffer<R>(&self, f: impl FnOnce(&Framebuffer) -> R) -> R {
-        f(&self.shared.lock().framebuffer)
+        f(&self.shared.lock().framebuffers[0])
     }
 
-    /// A copy of the framebuffer if its version is newer than `version`.
+    /// Calls `f` with every filter's framebuffer, in the order of the job's filters.
+    pub fn with_framebuffers<R>(&self, f: impl FnOnce(&[Framebuffer]) -> R) -> R {
+        f(&self.shared.lock().framebuffers)
+    }
+
+    /// A copy of the first framebuffer if its version is newer than `version`.
     pub fn framebuffer_if_newer(&self, version: u64) -> Option<Framebuffer> {
         let st = self.shared.lock();
-        (st.framebuffer.version > version).then(|| st.framebuffer.clone())
+        (st.framebuffers[0].version > version).then(|| st.framebuffers[0].clone())
+    }
+
+    /// The current framebuffer version (every framebuffer of a job shares it).
+    pub fn version(&self) -> u64 {
+        self.shared.lock().framebuffers[0].version
+    }
+
+    /// Blocks until the framebuffer version exceeds `version`, the job ends, or `timeout`
+    /// passes; returns the version then. For a presenting thread that must not spin.
+    pub fn wait_for_version(&self, version: u64, timeout: std::time::Duration) -> u64 {
+        let deadline = Instant::now() + timeout;
+        let mut st = self.shared.lock();
+        loop {
+            let v = st.framebuffers[0].version;
+            let now = Instant::now();
+            if v > version || now >= deadline {
+                return v;
+            }
+            st = self
+                .shared
+                .changed
+                .wait_timeout(st, deadline - now)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
+    }
+
+    /// The last complete G-buffer (the centre hits of the last finished full-resolution pass).
+    pub fn gbuffer(&self) -> Option<Arc<GBuffer>> {
+        self.shared.lock().gbuffer.clone()
     }
 
     /// Blocks until the current job finishes or is cancelled, and returns its report.
@@ -940,12 +1153,24 @@ impl Drop for Renderer {
     }
 }
 
+/// The message of a caught panic.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".to_owned()
+    }
+}
+
 fn run_job(
     shared: &Shared,
     generation: u64,
     settings: &RenderSettings,
-    filter: &dyn TextureFilter,
+    filters: &[Arc<dyn TextureFilter>],
     passes: &[Pass],
+    gbuffer: Option<&GBuffer>,
 ) {
     let job_start = Instant::now();
     let (w, h) = (settings.width_px, settings.height_px);
@@ -971,7 +1196,49 @@ fn run_job(
             if !current() {
                 return;
             }
-            let result = render_tile(&shared.scene, &shared.bvh, settings, filter, pass, origin);
+            // A panic in a filter or the tracer is caught per tile, outside the lock: the job
+            // stops with an error naming the tile, and the renderer stays usable.
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                render_tile(
+                    &shared.scene,
+                    &shared.bvh,
+                    settings,
+                    filters,
+                    pass,
+                    origin,
+                    gbuffer,
+                )
+            }));
+            let result = match result {
+                Ok(r) => r,
+                Err(payload) => {
+                    let message = format!(
+                        "render worker panicked on the tile at ({}, {}) of pass {} (1/{}): {}",
+                        origin.x,
+                        origin.y,
+                        pass_index + 1,
+                        pass.block_px,
+                        panic_message(payload.as_ref())
+                    );
+                    // Stop the job: its image can no longer be complete.
+                    if shared
+                        .generation
+                        .compare_exchange(
+                            generation,
+                            generation + 1,
+                            Ordering::SeqCst,
+                            Ordering::SeqCst,
+                        )
+                        .is_ok()
+                    {
+                        let mut st = shared.lock();
+                        if st.report.error.is_none() {
+                            st.report.error = Some(message);
+                        }
+                    }
+                    return;
+                }
+            };
             let mut st = shared.lock();
             // Checked again under the lock: a job cancelled while this tile rendered must not
             // overwrite the pixels of its successor.
@@ -979,9 +1246,11 @@ fn run_job(
                 return;
             }
             write_tile(&mut st, &result, pass);
-            let done = rays_done.fetch_add(result.samples.len() as u64, Ordering::Relaxed)
-                + result.samples.len() as u64;
+            let n = result.layers[0].len() as u64;
+            let done = rays_done.fetch_add(n, Ordering::Relaxed) + n;
             st.progress.fraction_done = ((rays_before + done) as f64 / total_rays as f64) as f32;
+            drop(st);
+            shared.changed.notify_all();
         });
         if !current() {
             let mut st = shared.lock();
@@ -1000,6 +1269,15 @@ fn run_job(
             elapsed_secs: pass_start.elapsed().as_secs_f64(),
             rays: pass.ray_count(w, h),
         });
+        if pass.block_px == 1 && pass.sample_index == 0 && gbuffer.is_none() {
+            let hits = std::mem::take(&mut st.gbuffer_filling);
+            st.gbuffer = Some(Arc::new(GBuffer {
+                camera: settings.camera.clone(),
+                width_px: w,
+                height_px: h,
+                hits,
+            }));
+        }
         drop(st);
         shared.changed.notify_all();
     }
@@ -1016,51 +1294,59 @@ fn run_job(
 
 fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
     let State {
-        framebuffer: fb,
+        framebuffers,
         accumulated,
+        gbuffer_filling,
         ..
     } = st;
-    // This runs under the framebuffer lock, so it works row by row with slice fills: a
-    // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's time.
-    let width = fb.width_px as usize;
+    let width = framebuffers[0].width_px as usize;
     let b = pass.block_px as usize;
     let tile_w = tile.size.x as usize;
     let blocks_x = tile_w.div_ceil(b);
-    for y in 0..tile.size.y as usize {
-        let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
-        let first_sample = (y / b) * blocks_x;
-        if b == 1 {
-            let samples = &tile.samples[first_sample..first_sample + tile_w];
-            let range = row..row + tile_w;
-            if pass.sample_index == 0 {
-                for (i, s) in range.zip(samples) {
-                    accumulated[i] = s.color;
-                    fb.color[i] = s.color;
-                    // Hits and stats describe the pixel-centre sample, which the inspector
-                    // reproduces; jittered samples only refine the colour.
-                    fb.hits[i] = s.hit;
-                    fb.stats[i] = s.stats;
-                }
-            } else {
-                let inv_n = 1.0 / (pass.sample_index as f32 + 1.0);
-                for (i, s) in range.zip(samples) {
-                    accumulated[i] += s.color;
-                    fb.color[i] = accumulated[i] * inv_n;
-                }
-            }
-        } else {
-            for (bx, s) in tile.samples[first_sample..first_sample + blocks_x]
-                .iter()
-                .enumerate()
-            {
-                let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
-                fb.color[range.clone()].fill(s.color);
-                fb.hits[range.clone()].fill(s.hit);
-                fb.stats[range].fill(s.stats);
-            }
+    if !tile.centre_hits.is_empty() {
+        for y in 0..tile.size.y as usize {
+            let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
+            gbuffer_filling[row..row + tile_w]
+                .copy_from_slice(&tile.centre_hits[y * tile_w..(y + 1) * tile_w]);
         }
     }
-    fb.version += 1;
+    for ((fb, accumulated), layer) in framebuffers.iter_mut().zip(accumulated).zip(&tile.layers) {
+        // This runs under the framebuffer lock, so it works row by row with slice fills: a
+        // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's
+        // time.
+        for y in 0..tile.size.y as usize {
+            let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
+            let first_sample = (y / b) * blocks_x;
+            if b == 1 {
+                let samples = &layer[first_sample..first_sample + tile_w];
+                let range = row..row + tile_w;
+                if pass.sample_index == 0 {
+                    for (i, s) in range.zip(samples) {
+                        accumulated[i] = s.color;
+                        fb.color[i] = s.color;
+                        // Hits and stats describe the pixel-centre sample, which the
+                        // inspector reproduces; jittered samples only refine the colour.
+                        fb.hits[i] = s.hit;
+                        fb.stats[i] = s.stats;
+                    }
+                } else {
+                    let inv_n = 1.0 / (pass.sample_index as f32 + 1.0);
+                    for (i, s) in range.zip(samples) {
+                        accumulated[i] += s.color;
+                        fb.color[i] = accumulated[i] * inv_n;
+                    }
+                }
+            } else {
+                for (bx, s) in layer[first_sample..first_sample + blocks_x].iter().enumerate() {
+                    let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
+                    fb.color[range.clone()].fill(s.color);
+                    fb.hits[range.clone()].fill(s.hit);
+                    fb.stats[range].fill(s.stats);
+                }
+            }
+        }
+        fb.version += 1;
+    }
 }
 
 /// Renders a whole job on the calling thread's pool and returns the framebuffer and report:
@@ -1148,8 +1434,14 @@ mod tests {
             9
         );
         assert_eq!(jitter(1, 2, 3, 0), Vec2::splat(0.5));
-        assert_eq!(jitter(1, 2, 3, 1), jitter(1, 2, 3, 1));
+        // Jitter depends on the seed, the pixel and the sample, and stays inside the pixel.
         assert_ne!(jitter(1, 2, 3, 1), jitter(2, 2, 3, 1));
+        assert_ne!(jitter(1, 2, 3, 1), jitter(1, 3, 3, 1));
+        assert_ne!(jitter(1, 2, 3, 1), jitter(1, 2, 3, 2));
+        for s in 1..200 {
+            let j = jitter(9, s, 2 * s, s);
+            assert!((0.0..1.0).contains(&j.x) && (0.0..1.0).contains(&j.y), "{j}");
+        }
     }
 
     #[test]
@@ -1193,11 +1485,12 @@ mod tests {
         let cam = scene.camera(0, 1.0).unwrap();
         let mut settings = RenderSettings::new(40, 24, cam);
         settings.coarse_blocks_px = vec![8];
-        let filter = FilterKind::Nearest.build();
-        let mut fb = Framebuffer::new(40, 24, Vec4::ZERO);
+        let filters = vec![FilterKind::Nearest.build()];
         let mut st = State {
-            framebuffer: fb.clone(),
-            accumulated: vec![Vec4::ZERO; 40 * 24],
+            framebuffers: vec![Framebuffer::new(40, 24, Vec4::ZERO)],
+            accumulated: vec![vec![Vec4::ZERO; 40 * 24]],
+            gbuffer_filling: vec![None; 40 * 24],
+            gbuffer: None,
             progress: Progress::default(),
             report: JobReport::default(),
         };
@@ -1213,20 +1506,195 @@ mod tests {
                 &scene,
                 &bvh,
                 &settings,
-                filter.as_ref(),
+                &filters,
                 pass,
                 UVec2::new(tx * 32, 0),
+                None,
             );
             assert_eq!(t.size, UVec2::new(if tx == 0 { 32 } else { 8 }, 24));
+            // Coarse passes do not fill the G-buffer.
+            assert!(t.centre_hits.is_empty());
             write_tile(&mut st, &t, pass);
         }
-        fb = st.framebuffer;
+        let fb = &st.framebuffers[0];
         for y in 0..24 {
             for x in 0..40 {
                 assert_eq!(fb.color(x, y), fb.color(x / 8 * 8, y / 8 * 8), "({x}, {y})");
                 assert_eq!(fb.color(x, y).w, 1.0);
             }
         }
+    }
+
+    /// The filters the G-buffer tests switch between, with non-default options so that the
+    /// re-filter is seen to honour them.
+    fn refilter_filters() -> Vec<Arc<dyn TextureFilter>> {
+        use crate::filter::{FilterOptions, PixelFilter};
+        use crate::lod::LodChoice;
+        let gauss = FilterOptions {
+            pixel_filter: PixelFilter::Gauss,
+            ..FilterOptions::default()
+        };
+        let fixed = FilterOptions {
+            lod: LodChoice::Fixed(3),
+            ..FilterOptions::default()
+        };
+        vec![
+            FilterKind::Quadtree.build(),
+            FilterKind::Quadtree.build_with(&gauss),
+            FilterKind::Quadtree.build_with(&fixed),
+            FilterKind::Ewa.build(),
+            FilterKind::Nearest.build(),
+            FilterKind::ClosedForm.build(),
+        ]
+    }
+
+    fn same_pixels(a: &Framebuffer, b: &Framebuffer) -> bool {
+        a.colors() == b.colors() && a.hits() == b.hits() && a.stats() == b.stats()
+    }
+
+    #[test]
+    fn refiltering_the_gbuffer_equals_a_fresh_render_bit_for_bit() {
+        for name in ["builtin:checker", "builtin:room"] {
+            let (scene, bvh) = setup(name);
+            let cam = scene.camera(0, 2.0).unwrap();
+            let mut settings = RenderSettings::new(96, 48, cam);
+            settings.tile_px = 16;
+            let renderer = Renderer::new(scene.clone(), bvh.clone());
+            renderer.start(settings.clone(), FilterKind::Bilinear.build());
+            let first = renderer.wait();
+            assert!(first.finished && !first.refiltered);
+            let gbuffer = renderer.gbuffer().expect("a finished centre pass keeps its hits");
+            assert!(gbuffer.matches(&settings));
+            assert_eq!(gbuffer.hits.len(), 96 * 48);
+            for filter in refilter_filters() {
+                renderer.start(settings.clone(), filter.clone());
+                let report = renderer.wait();
+                assert!(report.finished && report.refiltered, "{name} {}", filter.name());
+                // Only the centre pass ran: no coarse pass, no trace.
+                assert_eq!(report.passes.len(), 1);
+                let refiltered = renderer.with_framebuffer(Clone::clone);
+                let (fresh, fresh_report) =
+                    render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
+                assert!(!fresh_report.refiltered);
+                assert!(
+                    same_pixels(&refiltered, &fresh),
+                    "{name}: {} differs after re-filtering",
+                    filter.name()
+                );
+            }
+            // Shading is applied after the hit too: Lambert re-filters.
+            settings.shading = Shading::Lambert;
+            renderer.start(settings.clone(), FilterKind::Quadtree.build());
+            assert!(renderer.wait().refiltered);
+            let lit = renderer.with_framebuffer(Clone::clone);
+            let (fresh, _) = render_blocking(
+                scene.clone(),
+                bvh.clone(),
+                settings.clone(),
+                FilterKind::Quadtree.build(),
+            );
+            assert!(same_pixels(&lit, &fresh));
+            // A camera move traces again.
+            settings.camera = crate::camera::orbit(&settings.camera, 0.1, 0.0);
+            renderer.start(settings.clone(), FilterKind::Quadtree.build());
+            let moved = renderer.wait();
+            assert!(moved.finished && !moved.refiltered);
+            assert_eq!(moved.passes.len(), 4);
+        }
+    }
+
+    #[test]
+    fn jittered_passes_after_a_refilter_run_as_before() {
+        let (scene, bvh) = setup("builtin:sweep");
+        let cam = scene.camera(0, 1.5).unwrap();
+        let mut settings = RenderSettings::new(48, 32, cam);
+        settings.samples_per_pixel = 3;
+        settings.seed = 5;
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start(settings.clone(), FilterKind::Bilinear.build());
+        renderer.wait();
+        let quadtree = FilterKind::Quadtree.build();
+        renderer.start(settings.clone(), quadtree.clone());
+        let report = renderer.wait();
+        assert!(report.refiltered);
+        assert_eq!(report.passes.len(), 3);
+        let refiltered = renderer.with_framebuffer(Clone::clone);
+        let (fresh, _) = render_blocking(scene, bvh, settings, quadtree);
+        assert!(same_pixels(&refiltered, &fresh));
+    }
+
+    #[test]
+    fn a_job_with_several_filters_renders_each_as_alone() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 2.0).unwrap();
+        let mut settings = RenderSettings::new(64, 32, cam);
+        settings.samples_per_pixel = 2;
+        let filters = vec![FilterKind::Quadtree.build(), FilterKind::Bilinear.build()];
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start_filters(settings.clone(), filters.clone());
+        let report = renderer.wait();
+        assert!(report.finished);
+        // One trace for both: the rays are counted once.
+        assert_eq!(report.rays(), 8 * 4 + 16 * 8 + 32 * 16 + 2 * 64 * 32);
+        let both = renderer.with_framebuffers(|f| f.to_vec());
+        assert_eq!(both.len(), 2);
+        assert_eq!(both[0].version(), both[1].version());
+        for (fb, filter) in both.iter().zip(filters) {
+            let (alone, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter);
+            assert!(same_pixels(fb, &alone));
+        }
+        assert!(!same_pixels(&both[0], &both[1]));
+    }
+
+    /// A filter that panics on every sample whose hit is on the right half of the image.
+    struct PanicsOnTheRight;
+
+    impl TextureFilter for PanicsOnTheRight {
+        fn name(&self) -> &str {
+            "panics-on-the-right"
+        }
+        fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+            assert!(r.region_origin_px.x < 32.0, "this filter panics on purpose");
+            FilterSample {
+                color: Vec4::ONE,
+                stats: FilterStats::default(),
+            }
+        }
+    }
+
+    #[test]
+    fn a_panicking_filter_stops_the_job_with_an_error_and_the_renderer_works_on() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut settings = RenderSettings::new(64, 64, cam);
+        settings.tile_px = 16;
+        let renderer = Renderer::new(scene, bvh);
+        renderer.start(settings.clone(), Arc::new(PanicsOnTheRight));
+        let report = renderer.wait();
+        assert!(!report.finished);
+        assert!(renderer.progress().cancelled);
+        let error = report.error.expect("the panic is reported");
+        assert!(error.contains("panics on purpose"), "{error}");
+        assert!(error.contains("tile at ("), "{error}");
+        // The next job renders normally.
+        renderer.start(settings, FilterKind::Nearest.build());
+        let report = renderer.wait();
+        assert!(report.finished && report.error.is_none());
+    }
+
+    #[test]
+    fn the_display_encoding_is_the_export_encoding() {
+        let (scene, bvh) = setup("builtin:room");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let (fb, _) = render_blocking(
+            scene,
+            bvh,
+            RenderSettings::new(40, 30, cam),
+            FilterKind::Quadtree.build(),
+        );
+        let mut fast = Vec::new();
+        fb.write_srgb8(&mut fast);
+        assert_eq!(fast, fb.to_srgb8().into_raw());
     }
 
     #[test]

@@ -139,6 +139,62 @@ pub fn encode_srgb8(premultiplied_linear: Vec4) -> [u8; 4] {
     ]
 }
 
+/// The smallest linear value whose 8-bit sRGB code is at least `i`, for `i` in 1..=255
+/// (index 0 unused), found by bisection on the bits of positive `f32`s (which order like the
+/// values): with these, [`encode_srgb8_fast`] gives exactly [`encode_srgb8`]'s codes.
+fn srgb8_thresholds() -> &'static [f32; 256] {
+    static TABLE: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let code = |x: f32| (linear_to_srgb(x).clamp(0.0, 1.0) * 255.0 + 0.5) as u8;
+        let mut t = [0.0f32; 256];
+        for (i, slot) in t.iter_mut().enumerate().skip(1) {
+            // Invariant: code(lo) < i <= code(hi), with lo and hi as f32 bit patterns.
+            let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if (code(f32::from_bits(mid)) as usize) < i {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            *slot = f32::from_bits(hi);
+        }
+        t
+    })
+}
+
+/// [`encode_srgb8`] without a `powf` per channel: a binary search over the 255 linear
+/// thresholds of the 8-bit codes. The viewer encodes whole framebuffers with it while the
+/// tracer runs (a 1280 × 720 image in a few milliseconds instead of tens).
+#[inline]
+pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
+    let t = srgb8_thresholds();
+    let a = premultiplied_linear.w.clamp(0.0, 1.0);
+    let straight = if a > 0.0 {
+        premultiplied_linear.truncate() / a
+    } else {
+        glam::Vec3::ZERO
+    };
+    let q = |x: f32| -> u8 {
+        // NaN and negatives encode as 0, like the clamp in `encode_srgb8`.
+        if !(x > 0.0) {
+            return 0;
+        }
+        // The count of thresholds <= x, by an eight-step branch-light search.
+        let mut i = 0usize;
+        let mut step = 128usize;
+        while step > 0 {
+            if i + step <= 255 && t[i + step] <= x {
+                i += step;
+            }
+            step /= 2;
+        }
+        i as u8
+    };
+    [q(straight.x), q(straight.y), q(straight.z), (a * 255.0 + 0.5) as u8]
+}
+
 /// A decoded image in linear light with premultiplied alpha, row-major, row 0 at the top
 /// (v = 0 is the image's top edge, as in glTF).
 #[derive(Clone, Debug)]
@@ -383,6 +439,23 @@ mod tests {
             assert!((back - e).abs() < 1e-5, "{i}: {back}");
         }
         assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_fast_srgb8_encoder_gives_the_exact_codes() {
+        let t = srgb8_thresholds();
+        let mut values: Vec<f32> = (0..=200_000).map(|i| i as f32 / 200_000.0).collect();
+        // Each threshold and its neighbouring floats: where an off-by-one would show.
+        for &x in &t[1..] {
+            values.extend([f32::from_bits(x.to_bits() - 1), x, f32::from_bits(x.to_bits() + 1)]);
+        }
+        values.extend([-1.0, 0.0, 1.0, 2.0, f32::NAN, f32::INFINITY]);
+        for x in values {
+            for a in [1.0f32, 0.5] {
+                let c = Vec4::new(x * a, 0.25 * a, x * 0.5 * a, a);
+                assert_eq!(encode_srgb8_fast(c), encode_srgb8(c), "x = {x}, a = {a}");
+            }
+        }
     }
 
     #[test]

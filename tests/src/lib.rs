@@ -53,6 +53,31 @@ pub fn shared_assets() -> PathBuf {
     workspace_root().join("../shared/assets")
 }
 
+/// The variable `.ci/run` sets so that missing sample models fail the run instead of
+/// skipping the tests that need them.
+pub const REQUIRE_SAMPLES_VAR: &str = "FOOTPRINT_REQUIRE_SAMPLE_MODELS";
+
+/// The sample models folder if it exists. A clone of the repository alone has none: then the
+/// calling test prints a visible "skipped" line and returns, unless
+/// [`REQUIRE_SAMPLES_VAR`] is set (as CI sets it), when their absence fails the test.
+pub fn sample_models(test_name: &str) -> Option<PathBuf> {
+    let dir = shared_assets();
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    if std::env::var_os(REQUIRE_SAMPLES_VAR).is_some() {
+        panic!(
+            "{test_name}: the sample models are missing at {} and {REQUIRE_SAMPLES_VAR} is set",
+            dir.display()
+        );
+    }
+    eprintln!(
+        "skipped: no sample models ({test_name}: {} is absent)",
+        dir.display()
+    );
+    None
+}
+
 /// A fresh scratch folder for one test.
 pub fn scratch_dir(test_name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!(

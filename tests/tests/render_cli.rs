@@ -114,6 +114,9 @@ fn render_is_deterministic_for_a_seed() {
 
 #[test]
 fn render_loads_sample_models_and_their_cameras() {
+    if footprint_tests::sample_models("render_loads_sample_models_and_their_cameras").is_none() {
+        return;
+    }
     let dir = scratch_dir("render-gltf");
     let duck = shared_assets().join("Duck/Duck.glb");
     let png = dir.join("duck.png");

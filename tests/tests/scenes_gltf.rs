@@ -29,6 +29,9 @@ use footprint_tests::scratch_dir as scratch;
 
 #[test]
 fn texture_settings_samplers_are_read_per_texture() {
+    if footprint_tests::sample_models("texture_settings_samplers_are_read_per_texture").is_none() {
+        return;
+    }
     let scene = Scene::load(&asset("TextureSettingsTest/TextureSettingsTest.glb")).unwrap();
     // From the file's JSON: textures → samplers (wrapS, wrapT).
     let expect = [
@@ -76,6 +79,9 @@ fn texture_settings_samplers_are_read_per_texture() {
 
 #[test]
 fn texture_settings_test_shows_no_red_failure_marks() {
+    if footprint_tests::sample_models("texture_settings_test_shows_no_red_failure_marks").is_none() {
+        return;
+    }
     // The model is built so that any wrong wrap mode or a visible back face shows a red "X"
     // or a red box; the correct result has green marks only. Render it head-on and count
     // strongly red pixels.
@@ -114,6 +120,9 @@ fn texture_settings_test_shows_no_red_failure_marks() {
 
 #[test]
 fn texture_transform_parameters_and_uvs_match_hand_computed_values() {
+    if footprint_tests::sample_models("texture_transform_parameters_and_uvs_match_hand_computed_values").is_none() {
+        return;
+    }
     let path = asset("TextureTransformTest/TextureTransformTest.gltf");
     let scene = Scene::load(&path).unwrap();
     let t = |name: &str| material(&scene, name).base_color_texture.clone().unwrap();
@@ -160,6 +169,9 @@ fn texture_transform_parameters_and_uvs_match_hand_computed_values() {
 
 #[test]
 fn texture_transform_tex_coord_override_selects_the_second_uv_set() {
+    if footprint_tests::sample_models("texture_transform_tex_coord_override_selects_the_second_uv_set").is_none() {
+        return;
+    }
     let scene = Scene::load(&asset(
         "TextureTransformMultiTest/TextureTransformMultiTest.glb",
     ))
@@ -192,6 +204,9 @@ fn texture_transform_tex_coord_override_selects_the_second_uv_set() {
 
 #[test]
 fn negative_scale_keeps_front_faces_visible() {
+    if footprint_tests::sample_models("negative_scale_keeps_front_faces_visible").is_none() {
+        return;
+    }
     // Mirrored nodes flip the winding; the loader must flip it back, or single-sided
     // materials would vanish. Every pixel of the framed view that hits geometry must be a
     // front face.
@@ -395,6 +410,9 @@ fn broken_and_missing_files_are_errors_naming_the_file() {
 
 #[test]
 fn scene_cameras_come_from_the_node_hierarchy() {
+    if footprint_tests::sample_models("scene_cameras_come_from_the_node_hierarchy").is_none() {
+        return;
+    }
     let scene = Scene::load(&asset("Duck/Duck.glb")).unwrap();
     assert_eq!(scene.cameras.len(), 1);
     let cam = &scene.cameras[0].camera;

@@ -91,7 +91,7 @@ pub struct Args {
     #[arg(default_value = "builtin:checker")]
     scene: String,
     /// Texture filter.
-    #[arg(long, default_value = "bilinear", value_parser = filter_parser())]
+    #[arg(long, default_value = "quadtree", value_parser = filter_parser())]
     filter: FilterKind,
     /// Image size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
@@ -439,26 +439,12 @@ struct StatMeans {
 }
 
 fn stat_means(fb: &footprint_core::render::Framebuffer) -> StatMeans {
-    let mut sum = [0.0; 3];
-    let mut by_level = vec![0.0; footprint_core::render::LEVEL_SLOTS];
-    let mut n = 0usize;
-    for (h, s) in fb.hits().iter().zip(fb.stats()) {
-        if h.is_hit() {
-            sum[0] += s.cells_read as f64;
-            sum[1] += s.k as f64;
-            sum[2] += s.fragments as f64;
-            for (acc, c) in by_level.iter_mut().zip(s.cells_by_level.0) {
-                *acc += c as f64;
-            }
-            n += 1;
-        }
-    }
-    let n = n.max(1) as f64;
+    let m = footprint_core::metrics::frame_stat_means(fb);
     StatMeans {
-        cells_read: sum[0] / n,
-        k: sum[1] / n,
-        fragments: sum[2] / n,
-        cells_by_level: by_level.into_iter().map(|v| v / n).collect(),
+        cells_read: m.cells_read,
+        k: m.k,
+        fragments: m.fragments,
+        cells_by_level: m.cells_by_level,
     }
 }
 

@@ -386,17 +386,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     println!("{out}");
     if let Some(path) = &args.plot {
-        let panels: Vec<crate::plot::Panel> = args
+        let panels: Vec<crate::cli::plot::Panel> = args
             .scenes
             .iter()
-            .map(|scene| crate::plot::Panel {
+            .map(|scene| crate::cli::plot::Panel {
                 title: scene.trim_start_matches("builtin:").to_owned(),
                 x_name: "TIME / BILINEAR".into(),
                 y_name: "PSNR DB (BOX REF)".into(),
                 points: rows
                     .iter()
                     .filter(|r| &r.scene == scene)
-                    .map(|r| crate::plot::Point {
+                    .map(|r| crate::cli::plot::Point {
                         x: r.ratio_to_bilinear,
                         y: r.psnr_box_db,
                         label: r.filter.clone(),
@@ -404,7 +404,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                     .collect(),
             })
             .collect();
-        crate::plot::scatter(&panels)
+        crate::cli::plot::scatter(&panels)
             .save(path)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }

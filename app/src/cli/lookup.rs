@@ -19,8 +19,8 @@ use footprint_core::texture::{ColorSpace, Texture};
 use footprint_core::wrap::WrapMode;
 use glam::DVec2;
 
-use crate::cmd_integrate::WrapArg;
-use crate::cmd_render::{filter_parser, parse_fragments, parse_k, reconstruction_parser};
+use crate::cli::integrate::WrapArg;
+use crate::cli::render::{filter_parser, parse_fragments, parse_k, reconstruction_parser};
 
 /// Arguments of `footprint lookup`.
 #[derive(clap::Args, Debug)]

@@ -1,0 +1,63 @@
+//! `footprint view` (and a bare `footprint`): open the viewer.
+
+use std::path::PathBuf;
+
+use footprint_core::render::FilterKind;
+
+use super::render::{Size, filter_parser, parse_size};
+
+/// Arguments of `footprint view`.
+#[derive(clap::Args, Debug, Default)]
+#[command(after_help = "\
+Opens the interactive viewer: the scene renders progressively (passes at 1/8, 1/4, 1/2, then
+full resolution, then jittered passes up to the sample budget), with filter A (default
+quadtree) left and filter B (default bilinear) right of a draggable split line. Changing the
+filter, k, kernel, fragments or reconstruction re-filters the kept G-buffer without tracing
+again. Press F1 or ? in the window for every shortcut.
+
+With --screenshot the window opens, waits for --after-passes passes (default: the whole
+job), saves the whole window (UI included) as PNG and exits 0; stored settings are ignored
+so the picture is reproducible. Exit status 2 when the scene cannot be loaded or the
+screenshot cannot be taken.")]
+pub struct Args {
+    /// The scene: builtin:checker (default), builtin:sweep, builtin:room, or a .gltf/.glb file.
+    pub scene: Option<String>,
+    /// Filter A (the left side).
+    #[arg(long, value_parser = filter_parser())]
+    pub filter: Option<FilterKind>,
+    /// A fixed render size WIDTHxHEIGHT (default: the size follows the viewport panel).
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<Size>,
+    /// Save a screenshot of the whole window to this PNG, then exit.
+    #[arg(long)]
+    pub screenshot: Option<PathBuf>,
+    /// With --screenshot: take it once this many passes have finished (e.g. 4: the three
+    /// coarse passes and the full-resolution one).
+    #[arg(long, requires = "screenshot", value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub after_passes: Option<u32>,
+    /// Run a timing script in the window (launch to first full image, 12 camera moves to
+    /// their first and full image, 12 k switches re-filtered, UI frame times while tracing)
+    /// and write the figures to this JSON file, then exit.
+    #[arg(long, value_name = "FILE.json", conflicts_with = "screenshot")]
+    pub measure: Option<PathBuf>,
+}
+
+/// Opens the viewer.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    if let Some(scene) = &args.scene
+        && !scene.starts_with("builtin:")
+        && !std::path::Path::new(scene).is_file()
+    {
+        anyhow::bail!("cannot read scene {scene}: no such file");
+    }
+    crate::viewer::run(crate::viewer::ViewOptions {
+        scene: args.scene.clone(),
+        filter: args.filter,
+        size: args.size.map(|s| [s.width_px, s.height_px]),
+        screenshot: args.screenshot.clone(),
+        after_passes: args.after_passes.map(|n| n as usize),
+        ignore_stored_settings: args.screenshot.is_some() || args.measure.is_some(),
+        measure: args.measure.clone(),
+        launched: Some(std::time::Instant::now()),
+    })
+}

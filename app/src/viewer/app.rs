@@ -1,0 +1,1265 @@
+//! The eframe app: draws the [`Viewer`]'s state and turns clicks, drags and keys into
+//! [`Command`]s. Nothing here computes an image.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use egui::{
+    Align2, Color32, ColorImage, Key, PointerButton, Pos2, Rect, Sense, Stroke, TextureHandle,
+    TextureOptions, Vec2,
+};
+use footprint_core::filter::{PixelFilter, Reconstruction};
+use footprint_core::fragments::FragmentMode;
+use footprint_core::glam;
+use footprint_core::lod::{DEFAULT_LOD_BIAS, LodChoice};
+use footprint_core::render::{FilterKind, Shading};
+use footprint_core::texture::linear_to_srgb;
+
+use super::command::{Command, GESTURES};
+use super::settings::{CompareMode, RenderSize, ViewerSettings};
+use super::{FileDialogs, FixedDialogs, NativeDialogs, ViewOptions, Viewer};
+
+/// The built-in scenes offered in the Scene menu.
+pub const BUILTIN_SCENES: [&str; 3] = ["builtin:checker", "builtin:sweep", "builtin:room"];
+
+/// The window icon, made by `scripts/make_icon.py`.
+const ICON_PNG: &[u8] = include_bytes!("../../../assets/icon.png");
+
+/// A screenshot being taken (`--screenshot`).
+struct ScreenshotJob {
+    path: PathBuf,
+    after_passes: Option<usize>,
+    requested: bool,
+    started: Instant,
+    image: Arc<Mutex<Option<Arc<ColorImage>>>>,
+    /// Set when the file is written or the run failed; read after the window closes.
+    outcome: Arc<Mutex<Option<Result<(), String>>>>,
+}
+
+/// The timing script of `footprint view --measure`: what docs/benchmarks.md reports for the
+/// viewer, measured in the real window.
+struct Measure {
+    path: PathBuf,
+    launched: Instant,
+    step: usize,
+    step_started: Option<Instant>,
+    launch_to_full_secs: Option<f64>,
+    move_to_first_image_secs: Vec<f64>,
+    move_to_full_image_secs: Vec<f64>,
+    refilter_secs: Vec<f64>,
+    tracing_frame_secs: Vec<f64>,
+    outcome: Arc<Mutex<Option<Result<(), String>>>>,
+}
+
+/// Camera moves, then filter/k switches, in the timing script.
+const MEASURE_MOVES: usize = 12;
+const MEASURE_SWITCHES: usize = 12;
+
+/// The value below which a share `q` of the sorted `v` lies.
+fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[((s.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The viewer window.
+pub struct ViewerApp {
+    /// The logic and state.
+    pub viewer: Viewer,
+    tex_a: Option<TextureHandle>,
+    tex_b: Option<TextureHandle>,
+    tex_diff: Option<TextureHandle>,
+    diff_for: Option<(u64, u32)>,
+    uploaded_version: u64,
+    shown_frames: u64,
+    screenshot: Option<ScreenshotJob>,
+    measure: Option<Measure>,
+    frame_start: Option<Instant>,
+    persist: bool,
+    /// The pixel under the cursor (render pixels) and whether it is on B's side.
+    pub hovered: Option<(u32, u32, bool)>,
+    /// Seconds each of the last UI frames took on the CPU (for the frame-time figures).
+    pub frame_secs: Vec<f64>,
+    last_frame: Option<Instant>,
+    /// Where the viewport was drawn last frame (tests aim their drags with it).
+    pub viewport_rect: Option<Rect>,
+    /// Where the status bar was drawn last frame (tests mask it in snapshots).
+    pub status_rect: Option<Rect>,
+}
+
+impl ViewerApp {
+    /// A viewer app. `blocking` renders every job to completion before the frame is drawn
+    /// (tests: no race with the tracer).
+    pub fn new(
+        ctx: &egui::Context,
+        settings: ViewerSettings,
+        dialogs: Box<dyn FileDialogs>,
+        blocking: bool,
+    ) -> Self {
+        let wake_ctx = ctx.clone();
+        let wake: Arc<dyn Fn() + Send + Sync> = Arc::new(move || wake_ctx.request_repaint());
+        Self {
+            viewer: Viewer::new(settings, wake, dialogs, blocking),
+            tex_a: None,
+            tex_b: None,
+            tex_diff: None,
+            diff_for: None,
+            uploaded_version: 0,
+            shown_frames: 0,
+            screenshot: None,
+            measure: None,
+            frame_start: None,
+            persist: true,
+            hovered: None,
+            frame_secs: Vec::new(),
+            last_frame: None,
+            viewport_rect: None,
+            status_rect: None,
+        }
+    }
+
+    /// The app as `footprint view` starts it, from eframe's creation context.
+    fn from_creation(
+        cc: &eframe::CreationContext<'_>,
+        options: &ViewOptions,
+        outcome: Arc<Mutex<Option<Result<(), String>>>>,
+    ) -> Self {
+        let stored: Option<ViewerSettings> = if options.ignore_stored_settings {
+            None
+        } else {
+            cc.storage
+                .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
+        };
+        let mut settings = stored.unwrap_or_default();
+        if let Some(scene) = &options.scene {
+            settings.scene = scene.clone();
+            settings.camera = 0;
+        }
+        if let Some(f) = options.filter {
+            settings.filter_a = f;
+        }
+        if let Some([w, h]) = options.size {
+            settings.size = RenderSize::Fixed {
+                width_px: w,
+                height_px: h,
+            };
+        }
+        let dialogs: Box<dyn FileDialogs> = if options.screenshot.is_some() || options.measure.is_some() {
+            Box::new(FixedDialogs::default())
+        } else {
+            Box::new(NativeDialogs)
+        };
+        let mut app = Self::new(&cc.egui_ctx, settings, dialogs, false);
+        app.persist = !options.ignore_stored_settings;
+        if let Some(path) = &options.measure {
+            app.persist = false;
+            app.measure = Some(Measure {
+                path: path.clone(),
+                launched: options.launched.unwrap_or_else(Instant::now),
+                step: 0,
+                step_started: None,
+                launch_to_full_secs: None,
+                move_to_first_image_secs: Vec::new(),
+                move_to_full_image_secs: Vec::new(),
+                refilter_secs: Vec::new(),
+                tracing_frame_secs: Vec::new(),
+                outcome: Arc::clone(&outcome),
+            });
+        }
+        if let Some(path) = &options.screenshot {
+            app.screenshot = Some(ScreenshotJob {
+                path: path.clone(),
+                after_passes: options.after_passes,
+                requested: false,
+                started: Instant::now(),
+                image: Arc::new(Mutex::new(None)),
+                outcome,
+            });
+        }
+        app
+    }
+
+    /// The texture of side A, once an image arrived.
+    pub fn texture_a(&self) -> Option<&TextureHandle> {
+        self.tex_a.as_ref()
+    }
+
+    fn upload(&mut self, ctx: &egui::Context) {
+        if !self.viewer.frame_dirty {
+            return;
+        }
+        let Some(frame) = &self.viewer.frame else {
+            return;
+        };
+        self.viewer.frame_dirty = false;
+        let size = [frame.size[0] as usize, frame.size[1] as usize];
+        let set = |slot: &mut Option<TextureHandle>, name: &str, bytes: &[u8]| {
+            let image = ColorImage::from_rgba_unmultiplied(size, bytes);
+            match slot {
+                // One texture per side, updated in place: never a new texture per frame.
+                Some(t) => t.set(image, TextureOptions::NEAREST),
+                None => *slot = Some(ctx.load_texture(name, image, TextureOptions::NEAREST)),
+            }
+        };
+        set(&mut self.tex_a, "footprint-a", &frame.a);
+        set(&mut self.tex_b, "footprint-b", &frame.b);
+        self.uploaded_version = frame.version;
+    }
+
+    fn upload_difference(&mut self, ctx: &egui::Context) {
+        let Some(frame) = &self.viewer.frame else {
+            return;
+        };
+        let gain = self.viewer.settings.difference_gain;
+        let key = (frame.version, gain.to_bits());
+        if self.diff_for == Some(key) && self.tex_diff.is_some() {
+            return;
+        }
+        let mut out = Vec::new();
+        if footprint_core::metrics::difference_false_colour(&frame.a, &frame.b, gain, &mut out)
+            .is_none()
+        {
+            return;
+        }
+        let image =
+            ColorImage::from_rgba_unmultiplied([frame.size[0] as usize, frame.size[1] as usize], &out);
+        match &mut self.tex_diff {
+            Some(t) => t.set(image, TextureOptions::NEAREST),
+            None => {
+                self.tex_diff = Some(ctx.load_texture("footprint-diff", image, TextureOptions::NEAREST))
+            }
+        }
+        self.diff_for = Some(key);
+    }
+
+    fn menu_bar(&self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
+        let item = |ui: &mut egui::Ui, out: &mut Vec<Command>, c: Command| {
+            let mut b = egui::Button::new(c.name());
+            if let Some(s) = c.shortcut() {
+                b = b.shortcut_text(ui.ctx().format_shortcut(&s));
+            }
+            if ui.add(b).on_hover_text(c.help()).clicked() {
+                out.push(c);
+            }
+        };
+        egui::MenuBar::new().ui(ui, |ui| {
+            ui.menu_button("File", |ui| {
+                item(ui, out, Command::OpenFile);
+                ui.menu_button("Recent files", |ui| {
+                    if self.viewer.settings.recent_files.is_empty() {
+                        ui.label("none yet");
+                    }
+                    for f in &self.viewer.settings.recent_files {
+                        if ui.button(f).clicked() {
+                            out.push(Command::OpenScene(f.clone()));
+                        }
+                    }
+                });
+                item(ui, out, Command::ReloadScene);
+                ui.separator();
+                item(ui, out, Command::SaveImage);
+                item(ui, out, Command::SaveView);
+                ui.separator();
+                item(ui, out, Command::Quit);
+            });
+            ui.menu_button("Scene", |ui| {
+                for s in BUILTIN_SCENES {
+                    if ui.button(s).clicked() {
+                        out.push(Command::OpenScene(s.to_owned()));
+                    }
+                }
+                ui.separator();
+                item(ui, out, Command::FrameScene);
+                if let Some(scene) = &self.viewer.scene {
+                    for (i, c) in scene.scene.cameras.iter().enumerate() {
+                        if ui.button(format!("Camera {i}: {}", c.name)).clicked() {
+                            out.push(Command::SceneCamera(i));
+                        }
+                    }
+                }
+            });
+            ui.menu_button("View", |ui| {
+                for m in CompareMode::ALL {
+                    if ui
+                        .radio(self.viewer.settings.compare == m, m.label())
+                        .clicked()
+                    {
+                        out.push(Command::SetCompare(m));
+                    }
+                }
+                ui.separator();
+                item(ui, out, Command::SwapFilters);
+                item(ui, out, Command::FlipAB);
+                item(ui, out, Command::RenderReference);
+                ui.separator();
+                item(ui, out, Command::ZoomFit);
+                item(ui, out, Command::ZoomOneToOne);
+                item(ui, out, Command::ZoomIn);
+                item(ui, out, Command::ZoomOut);
+                ui.separator();
+                item(ui, out, Command::ToggleControls);
+                item(ui, out, Command::Rerender);
+            });
+            ui.menu_button("Help", |ui| item(ui, out, Command::ToggleHelp));
+        });
+    }
+
+    fn controls(&self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
+        let s = &self.viewer.settings;
+        let filter_combo = |ui: &mut egui::Ui, label: &str, current: FilterKind| {
+            let mut chosen = current;
+            egui::ComboBox::from_label(label)
+                .selected_text(current.name())
+                .show_ui(ui, |ui| {
+                    for &f in FilterKind::ALL {
+                        ui.selectable_value(&mut chosen, f, f.name());
+                    }
+                });
+            (chosen != current).then_some(chosen)
+        };
+        ui.heading("Filters");
+        if let Some(f) = filter_combo(ui, "Filter A (left)", s.filter_a) {
+            out.push(Command::SetFilterA(f));
+        }
+        if let Some(f) = filter_combo(ui, "Filter B (right)", s.filter_b) {
+            out.push(Command::SetFilterB(f));
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Swap A ⇄ B").clicked() {
+                out.push(Command::SwapFilters);
+            }
+        });
+        ui.separator();
+        ui.label("Pixel kernel");
+        ui.horizontal(|ui| {
+            for p in PixelFilter::ALL {
+                if ui.radio(s.pixel_filter == *p, p.name()).clicked() {
+                    out.push(Command::SetPixelFilter(*p));
+                }
+            }
+        });
+        ui.label("Final level k");
+        let finest = self.finest_level();
+        ui.horizontal(|ui| {
+            let auto = matches!(s.k, LodChoice::Auto { bias } if bias == DEFAULT_LOD_BIAS);
+            let bias = matches!(s.k, LodChoice::Auto { .. }) && !auto;
+            let fixed = matches!(s.k, LodChoice::Fixed(_));
+            if ui.radio(auto, "auto").clicked() {
+                out.push(Command::SetK(LodChoice::default()));
+            }
+            if ui.radio(fixed, "fixed").clicked() && !fixed {
+                out.push(Command::SetK(LodChoice::Fixed(finest.min(8))));
+            }
+            if ui.radio(bias, "bias").clicked() && !bias {
+                out.push(Command::SetK(LodChoice::Auto { bias: 2.0 }));
+            }
+        });
+        match s.k {
+            LodChoice::Fixed(k) => {
+                let mut v = k;
+                if ui
+                    .add(egui::Slider::new(&mut v, 0..=finest.max(1)).text("k"))
+                    .changed()
+                {
+                    out.push(Command::SetK(LodChoice::Fixed(v)));
+                }
+            }
+            LodChoice::Auto { bias } => {
+                let mut v = bias;
+                if ui
+                    .add(egui::Slider::new(&mut v, -4.0..=4.0).step_by(0.25).text("bias"))
+                    .changed()
+                {
+                    out.push(Command::SetK(LodChoice::Auto { bias: v }));
+                }
+            }
+        }
+        ui.label("Fragments");
+        ui.horizontal(|ui| {
+            let f = s.fragments;
+            if ui.radio(f == FragmentMode::BoundingBox, "bbox").clicked() {
+                out.push(Command::SetFragments(FragmentMode::BoundingBox));
+            }
+            if ui.radio(matches!(f, FragmentMode::Slabs(_)), "slabs").clicked()
+                && !matches!(f, FragmentMode::Slabs(_))
+            {
+                out.push(Command::SetFragments(FragmentMode::Slabs(4)));
+            }
+            if ui.radio(f == FragmentMode::CellSlabs, "cells").clicked() {
+                out.push(Command::SetFragments(FragmentMode::CellSlabs));
+            }
+        });
+        if let FragmentMode::Slabs(n) = s.fragments {
+            let mut v = n;
+            if ui
+                .add(egui::Slider::new(&mut v, 1..=footprint_core::fragments::MAX_SLABS).text("N"))
+                .changed()
+            {
+                out.push(Command::SetFragments(FragmentMode::Slabs(v)));
+            }
+        }
+        ui.label("Texel reconstruction");
+        ui.horizontal(|ui| {
+            for r in Reconstruction::ALL {
+                if ui.radio(s.reconstruction == *r, r.name()).clicked() {
+                    out.push(Command::SetReconstruction(*r));
+                }
+            }
+        });
+        ui.label("Shading");
+        ui.horizontal(|ui| {
+            for sh in [Shading::Unlit, Shading::Lambert] {
+                let name = Command::SetShading(sh).name();
+                if ui.radio(s.shading == sh, name).clicked() {
+                    out.push(Command::SetShading(sh));
+                }
+            }
+        });
+        ui.separator();
+        ui.heading("Compare");
+        for m in CompareMode::ALL {
+            if ui.radio(s.compare == m, m.label()).clicked() {
+                out.push(Command::SetCompare(m));
+            }
+        }
+        let mut split = s.split;
+        if ui
+            .add(egui::Slider::new(&mut split, 0.0..=1.0).text("split"))
+            .changed()
+        {
+            out.push(Command::SetSplit(split));
+        }
+        if s.compare == CompareMode::Difference {
+            let mut gain = s.difference_gain;
+            if ui
+                .add(egui::Slider::new(&mut gain, 1.0..=256.0).logarithmic(true).text("gain"))
+                .changed()
+            {
+                out.push(Command::SetDifferenceGain(gain));
+            }
+            difference_legend(ui, gain);
+        }
+        ui.separator();
+        ui.heading("Render");
+        let mut follow = matches!(s.size, RenderSize::FollowPanel { .. });
+        if ui.checkbox(&mut follow, "Size follows the panel").changed() {
+            out.push(Command::SetSize(if follow {
+                RenderSize::FollowPanel { scale: 1.0 }
+            } else {
+                let [w, h] = self.viewer.render_size();
+                RenderSize::Fixed {
+                    width_px: w,
+                    height_px: h,
+                }
+            }));
+        }
+        match s.size {
+            RenderSize::FollowPanel { scale } => {
+                let mut v = scale;
+                if ui
+                    .add(egui::Slider::new(&mut v, 0.1..=2.0).text("resolution scale"))
+                    .changed()
+                {
+                    out.push(Command::SetSize(RenderSize::FollowPanel { scale: v }));
+                }
+            }
+            RenderSize::Fixed {
+                width_px,
+                height_px,
+            } => {
+                ui.horizontal(|ui| {
+                    let (mut w, mut h) = (width_px, height_px);
+                    let a = ui.add(egui::DragValue::new(&mut w).range(16..=8192).suffix(" px"));
+                    ui.label("×");
+                    let b = ui.add(egui::DragValue::new(&mut h).range(16..=8192).suffix(" px"));
+                    if a.changed() || b.changed() {
+                        out.push(Command::SetSize(RenderSize::Fixed {
+                            width_px: w,
+                            height_px: h,
+                        }));
+                    }
+                });
+                ui.horizontal(|ui| {
+                    for (w, h) in [(640, 360), (1280, 720), (1920, 1080)] {
+                        if ui.button(format!("{w}×{h}")).clicked() {
+                            out.push(Command::SetSize(RenderSize::Fixed {
+                                width_px: w,
+                                height_px: h,
+                            }));
+                        }
+                    }
+                });
+            }
+        }
+        let [w, h] = self.viewer.render_size();
+        ui.label(format!("render size {w} × {h}"));
+        let mut budget = s.sample_budget;
+        if ui
+            .add(egui::Slider::new(&mut budget, 1..=64).text("samples / pixel"))
+            .changed()
+        {
+            out.push(Command::SetSampleBudget(budget));
+        }
+        ui.separator();
+        ui.heading("Reference");
+        let mut n = s.reference_samples;
+        if ui
+            .add(egui::Slider::new(&mut n, 2..=32).text("rays per axis"))
+            .changed()
+        {
+            out.push(Command::SetReferenceSamples(n));
+        }
+        if ui
+            .button("Render reference")
+            .on_hover_text(Command::RenderReference.help())
+            .clicked()
+        {
+            out.push(Command::RenderReference);
+        }
+        if let Some(p) = self.viewer.reference_progress() {
+            if p.finished {
+                ui.label(format!("reference done ({n}×{n} rays per pixel, {})", s.pixel_filter.name()));
+            } else if !p.cancelled {
+                ui.add(egui::ProgressBar::new(p.fraction_done).text("reference"));
+            }
+        }
+        if let Some(m) = &self.viewer.metrics {
+            egui::Grid::new("metrics").striped(true).show(ui, |ui| {
+                ui.label("");
+                ui.label("PSNR dB");
+                ui.label("FLIP");
+                ui.end_row();
+                ui.label(format!("A {}", s.filter_a.name()));
+                ui.label(format!("{:.2}", m.psnr_a_db));
+                ui.label(format!("{:.4}", m.flip_a));
+                ui.end_row();
+                ui.label(format!("B {}", s.filter_b.name()));
+                ui.label(format!("{:.2}", m.psnr_b_db));
+                ui.label(format!("{:.4}", m.flip_b));
+                ui.end_row();
+            });
+        }
+        if s.panels.stats {
+            ui.separator();
+            ui.heading("Frame statistics");
+            if let Some([a, b]) = self.viewer.frame_stats() {
+                egui::Grid::new("stats").striped(true).show(ui, |ui| {
+                    ui.label("");
+                    ui.label("A");
+                    ui.label("B");
+                    ui.end_row();
+                    ui.label("mean k");
+                    ui.label(format!("{:.2}", a.k));
+                    ui.label(format!("{:.2}", b.k));
+                    ui.end_row();
+                    ui.label("fragments / px");
+                    ui.label(format!("{:.2}", a.fragments));
+                    ui.label(format!("{:.2}", b.fragments));
+                    ui.end_row();
+                    ui.label("cells read / px");
+                    ui.label(format!("{:.1}", a.cells_read));
+                    ui.label(format!("{:.1}", b.cells_read));
+                    ui.end_row();
+                });
+            }
+            if let Some(scene) = &self.viewer.scene {
+                ui.label(format!(
+                    "{} triangles, {} textures, loaded in {:.2} s",
+                    scene.scene.triangle_count(),
+                    scene.scene.textures.len(),
+                    scene.load_secs
+                ));
+                ui.label(format!(
+                    "G-buffer: {} bytes per pixel",
+                    footprint_core::render::GBuffer::BYTES_PER_PIXEL
+                ));
+            }
+        }
+    }
+
+    fn finest_level(&self) -> u32 {
+        self.viewer
+            .scene
+            .as_ref()
+            .and_then(|s| {
+                s.scene
+                    .textures
+                    .iter()
+                    .map(|t| t.width_px().max(t.height_px()).next_power_of_two().trailing_zeros())
+                    .max()
+            })
+            .unwrap_or(footprint_core::quadtree::MAX_LEVEL)
+            .min(footprint_core::quadtree::MAX_LEVEL)
+    }
+
+    fn status_bar(&self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            if let Some((spec, secs)) = self.viewer.loading() {
+                ui.spinner();
+                ui.label(format!("loading {spec} ({secs:.1} s)"));
+                ui.separator();
+            }
+            if let Some((p, report)) = self.viewer.progress() {
+                let spp = report.passes.iter().filter(|x| x.pass.block_px == 1).count();
+                let rays: u64 = report.passes.iter().map(|x| x.rays).sum();
+                let secs: f64 = report.passes.iter().map(|x| x.elapsed_secs).sum();
+                let rate = if secs > 0.0 { rays as f64 / secs / 1e6 } else { 0.0 };
+                let text = if p.finished {
+                    format!("done: {spp} samples/px, {rate:.2} M rays/s")
+                } else if let Some(e) = &report.error {
+                    format!("stopped: {e}")
+                } else {
+                    format!(
+                        "pass {}/{} (1/{}), {spp} samples/px, {rate:.2} M rays/s{}",
+                        p.pass_index + 1,
+                        p.pass_count,
+                        p.block_px,
+                        if p.refiltered { ", re-filtered" } else { "" }
+                    )
+                };
+                ui.add(
+                    egui::ProgressBar::new(p.fraction_done)
+                        .desired_width(180.0)
+                        .text(format!("{:.0} %", p.fraction_done * 100.0)),
+                );
+                ui.label(text);
+                ui.separator();
+            }
+            if let Some((x, y, b)) = self.hovered
+                && let Some((c, hit, st)) = self.viewer.pixel(x, y, b)
+            {
+                let srgb = footprint_core::texture::encode_srgb8(c);
+                let side = if b { "B" } else { "A" };
+                let mut t = format!(
+                    "{side} ({x}, {y})  sRGB {} {} {}  linear {:.4} {:.4} {:.4}",
+                    srgb[0], srgb[1], srgb[2], c.x, c.y, c.z
+                );
+                if hit.is_hit() {
+                    t += &format!(
+                        "  k {:.2}  fragments {}  cells {}  uv {:.4}, {:.4}",
+                        st.k, st.fragments, st.cells_read, hit.uv.x, hit.uv.y
+                    );
+                } else {
+                    t += "  (background)";
+                }
+                ui.monospace(t);
+            }
+            if let Some(n) = &self.viewer.notice {
+                ui.separator();
+                ui.label(n);
+            }
+        });
+    }
+
+    fn viewport(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
+        let rect = ui.available_rect_before_wrap();
+        self.viewport_rect = Some(rect);
+        let ppp = ui.ctx().pixels_per_point();
+        self.viewer.panel_px = [rect.width() * ppp, rect.height() * ppp];
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        let painter = ui.painter_at(rect);
+        painter.rect_filled(rect, 0.0, Color32::from_gray(24));
+        let Some(frame) = &self.viewer.frame else {
+            painter.text(
+                rect.center(),
+                Align2::CENTER_CENTER,
+                if self.viewer.loading().is_some() {
+                    "loading…"
+                } else {
+                    "no scene"
+                },
+                egui::FontId::proportional(20.0),
+                Color32::GRAY,
+            );
+            return;
+        };
+        let img = Vec2::new(frame.size[0] as f32, frame.size[1] as f32);
+        let fit = (rect.width() / img.x).min(rect.height() / img.y);
+        let points_per_px = match self.viewer.view.zoom {
+            Some(z) => z / ppp,
+            None => fit,
+        };
+        let centre = rect.center() + to_egui(self.viewer.view.offset);
+        let image_rect = Rect::from_center_size(centre, img * points_per_px);
+        let compare = if self.viewer.peek_b {
+            CompareMode::OnlyB
+        } else {
+            self.viewer.settings.compare
+        };
+        let uv = |x0: f32, x1: f32| Rect::from_min_max(Pos2::new(x0, 0.0), Pos2::new(x1, 1.0));
+        let split = self.viewer.settings.split;
+        let split_x = image_rect.left() + split * image_rect.width();
+        match compare {
+            CompareMode::Split => {
+                if let (Some(a), Some(b)) = (&self.tex_a, &self.tex_b) {
+                    let left = Rect::from_min_max(image_rect.min, Pos2::new(split_x, image_rect.bottom()));
+                    let right = Rect::from_min_max(Pos2::new(split_x, image_rect.top()), image_rect.max);
+                    painter.image(a.id(), left, uv(0.0, split), Color32::WHITE);
+                    painter.image(b.id(), right, uv(split, 1.0), Color32::WHITE);
+                    painter.line_segment(
+                        [
+                            Pos2::new(split_x, image_rect.top().max(rect.top())),
+                            Pos2::new(split_x, image_rect.bottom().min(rect.bottom())),
+                        ],
+                        Stroke::new(2.0, Color32::WHITE),
+                    );
+                }
+            }
+            CompareMode::OnlyA | CompareMode::OnlyB => {
+                let t = if compare == CompareMode::OnlyA {
+                    &self.tex_a
+                } else {
+                    &self.tex_b
+                };
+                if let Some(t) = t {
+                    painter.image(t.id(), image_rect, uv(0.0, 1.0), Color32::WHITE);
+                }
+            }
+            CompareMode::Difference => {
+                if let Some(t) = &self.tex_diff {
+                    painter.image(t.id(), image_rect, uv(0.0, 1.0), Color32::WHITE);
+                }
+            }
+        }
+        // Labels naming what each side shows.
+        let s = &self.viewer.settings;
+        let label = |pos: Pos2, align: Align2, text: String| {
+            let galley_rect = painter.text(
+                pos,
+                align,
+                &text,
+                egui::FontId::proportional(14.0),
+                Color32::WHITE,
+            );
+            let _ = galley_rect;
+        };
+        let top = rect.top() + 6.0;
+        match compare {
+            CompareMode::Split => {
+                label(
+                    Pos2::new(rect.left() + 8.0, top),
+                    Align2::LEFT_TOP,
+                    format!("A: {}", self.viewer.describe_filter(s.filter_a)),
+                );
+                label(
+                    Pos2::new(rect.right() - 8.0, top),
+                    Align2::RIGHT_TOP,
+                    format!("B: {}", self.viewer.describe_filter(s.filter_b)),
+                );
+            }
+            CompareMode::OnlyA => label(
+                Pos2::new(rect.left() + 8.0, top),
+                Align2::LEFT_TOP,
+                format!("A: {}", self.viewer.describe_filter(s.filter_a)),
+            ),
+            CompareMode::OnlyB => label(
+                Pos2::new(rect.left() + 8.0, top),
+                Align2::LEFT_TOP,
+                format!("B: {}", self.viewer.describe_filter(s.filter_b)),
+            ),
+            CompareMode::Difference => label(
+                Pos2::new(rect.left() + 8.0, top),
+                Align2::LEFT_TOP,
+                format!(
+                    "|A − B| × {:.0}: {} vs {}",
+                    s.difference_gain,
+                    s.filter_a.name(),
+                    s.filter_b.name()
+                ),
+            ),
+        }
+
+        // Hover: which rendered pixel, and which side.
+        self.hovered = response.hover_pos().and_then(|p| {
+            let local = (p - image_rect.min) / points_per_px;
+            (local.x >= 0.0 && local.y >= 0.0 && local.x < img.x && local.y < img.y).then(|| {
+                let on_b = match compare {
+                    CompareMode::Split => p.x >= split_x,
+                    CompareMode::OnlyB => true,
+                    _ => false,
+                };
+                (local.x as u32, local.y as u32, on_b)
+            })
+        });
+
+        // Gestures → commands.
+        let (modifiers, zoom_delta, scroll, dt) = ui.input(|i| {
+            (
+                i.modifiers,
+                i.zoom_delta(),
+                i.smooth_scroll_delta,
+                i.stable_dt.min(0.1),
+            )
+        });
+        let near_split = compare == CompareMode::Split
+            && response
+                .interact_pointer_pos()
+                .or(response.hover_pos())
+                .is_some_and(|p| (p.x - split_x).abs() < 6.0);
+        if near_split {
+            ui.ctx().set_cursor_icon(egui::CursorIcon::ResizeHorizontal);
+        }
+        let delta = response.drag_delta();
+        if response.dragged_by(PointerButton::Primary) {
+            if near_split && !modifiers.any() {
+                if let Some(p) = response.interact_pointer_pos() {
+                    out.push(Command::SetSplit(
+                        (p.x - image_rect.left()) / image_rect.width().max(1.0),
+                    ));
+                }
+            } else if modifiers.command {
+                self.fix_fit_zoom(out, fit, ppp);
+                out.push(Command::PanImage(to_glam(delta)));
+            } else if modifiers.shift {
+                out.push(self.camera_pan(delta, rect.height()));
+            } else {
+                out.push(Command::Orbit {
+                    yaw_rad: -delta.x * 0.008,
+                    pitch_rad: delta.y * 0.008,
+                });
+            }
+        }
+        if response.dragged_by(PointerButton::Middle) {
+            out.push(self.camera_pan(delta, rect.height()));
+        }
+        if response.hovered() {
+            if zoom_delta != 1.0 {
+                self.fix_fit_zoom(out, fit, ppp);
+                let cursor = response.hover_pos().map_or(Vec2::ZERO, |p| p - rect.center());
+                out.push(Command::ZoomAt {
+                    factor: zoom_delta,
+                    cursor: to_glam(cursor),
+                });
+            } else if scroll.y != 0.0 {
+                out.push(Command::Dolly((-scroll.y * 0.002).exp()));
+            }
+        }
+        let flying = ui.input(|i| i.pointer.button_down(PointerButton::Secondary)) && response.hovered()
+            || response.dragged_by(PointerButton::Secondary);
+        if flying {
+            let distance = self
+                .viewer
+                .camera
+                .as_ref()
+                .map_or(1.0, |c| (c.target - c.position).length());
+            let speed = distance * dt;
+            let (f, r, u) = ui.input(|i| {
+                let axis = |pos: Key, neg: Key| {
+                    (i.key_down(pos) as i32 - i.key_down(neg) as i32) as f32
+                };
+                (axis(Key::W, Key::S), axis(Key::D, Key::A), axis(Key::E, Key::Q))
+            });
+            if delta != Vec2::ZERO || f != 0.0 || r != 0.0 || u != 0.0 {
+                out.push(Command::Fly {
+                    forward: f * speed,
+                    right: r * speed,
+                    up: u * speed,
+                    yaw_rad: -delta.x * 0.004,
+                    pitch_rad: -delta.y * 0.004,
+                });
+            }
+            if f != 0.0 || r != 0.0 || u != 0.0 {
+                ui.ctx().request_repaint();
+            }
+        }
+    }
+
+    /// Before the first hand zoom, "fit" becomes the number it stands for.
+    fn fix_fit_zoom(&self, out: &mut Vec<Command>, fit_points_per_px: f32, ppp: f32) {
+        if self.viewer.view.zoom.is_none() {
+            out.push(Command::SetFitZoom(fit_points_per_px * ppp));
+        }
+    }
+
+    fn camera_pan(&self, delta: Vec2, panel_height_points: f32) -> Command {
+        let (distance, fov) = self.viewer.camera.as_ref().map_or((1.0, 0.8), |c| {
+            ((c.target - c.position).length(), c.vertical_fov_rad)
+        });
+        // World units per point at the target's distance.
+        let s = 2.0 * distance * (fov * 0.5).tan() / panel_height_points.max(1.0);
+        Command::PanCamera {
+            right: -delta.x * s,
+            up: delta.y * s,
+        }
+    }
+
+    fn windows(&self, ctx: &egui::Context, out: &mut Vec<Command>) {
+        if self.viewer.settings.panels.help {
+            let mut open = true;
+            egui::Window::new("Help: shortcuts")
+                .open(&mut open)
+                .resizable(false)
+                .show(ctx, |ui| {
+                    egui::Grid::new("help").striped(true).show(ui, |ui| {
+                        for c in Command::listed() {
+                            ui.monospace(c.shortcut().map_or_else(String::new, |s| ctx.format_shortcut(&s)));
+                            ui.label(c.name());
+                            ui.label(c.help());
+                            ui.end_row();
+                        }
+                        ui.monospace("?");
+                        ui.label("Help");
+                        ui.label("This window");
+                        ui.end_row();
+                        for (g, what) in GESTURES {
+                            ui.monospace(*g);
+                            ui.label("");
+                            ui.label(*what);
+                            ui.end_row();
+                        }
+                    });
+                });
+            if !open {
+                out.push(Command::ToggleHelp);
+            }
+        }
+        if let Some(e) = &self.viewer.error {
+            egui::Modal::new(egui::Id::new("error")).show(ctx, |ui| {
+                ui.heading("Error");
+                ui.label(e);
+                if ui.button("OK").clicked() {
+                    out.push(Command::DismissError);
+                }
+            });
+        }
+        if let Some(p) = &self.viewer.pending_overwrite {
+            egui::Modal::new(egui::Id::new("overwrite")).show(ctx, |ui| {
+                ui.label(format!("{} exists. Overwrite it?", p.path.display()));
+                ui.horizontal(|ui| {
+                    if ui.button("Overwrite").clicked() {
+                        out.push(Command::ConfirmOverwrite(true));
+                    }
+                    if ui.button("Cancel").clicked() {
+                        out.push(Command::ConfirmOverwrite(false));
+                    }
+                });
+            });
+        }
+    }
+
+    fn follow_screenshot(&mut self, ctx: &egui::Context) {
+        let Some(job) = &mut self.screenshot else {
+            return;
+        };
+        if job.started.elapsed() > Duration::from_secs(600) {
+            *job.outcome.lock().unwrap_or_else(|e| e.into_inner()) =
+                Some(Err("no complete image within 600 s".into()));
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        let taken = job.image.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some(img) = taken {
+            let rgba: Vec<u8> = img.pixels.iter().flat_map(|c| c.to_array()).collect();
+            let result = image::RgbaImage::from_raw(img.size[0] as u32, img.size[1] as u32, rgba)
+                .ok_or_else(|| "screenshot has the wrong size".to_owned())
+                .and_then(|i| {
+                    super::export::write_png(&job.path, &i, &self.viewer.metadata(true))
+                        .map_err(|e| format!("{e:#}"))
+                });
+            *job.outcome.lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        if job.requested {
+            ctx.request_repaint();
+            return;
+        }
+        if let Some(e) = &self.viewer.error
+            && self.viewer.scene.is_none()
+        {
+            *job.outcome.lock().unwrap_or_else(|e| e.into_inner()) = Some(Err(e.clone()));
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        let Some((progress, report)) = self.viewer.progress() else {
+            ctx.request_repaint_after(Duration::from_millis(50));
+            return;
+        };
+        let enough = match job.after_passes {
+            Some(n) => report.passes.len() >= n || progress.finished,
+            None => progress.finished,
+        };
+        let renderer_version = self
+            .viewer
+            .scene
+            .as_ref()
+            .map_or(0, |s| s.renderer.version());
+        // The image on screen must be the one the passes made: uploaded, and drawn at least
+        // once since.
+        let current = enough
+            && self.uploaded_version == renderer_version
+            && self.viewer.frame.as_ref().is_some_and(|f| f.version == renderer_version);
+        if current && self.shown_frames > 2 {
+            job.requested = true;
+            let slot = Arc::clone(&job.image);
+            let wake = ctx.clone();
+            ctx.request_screenshot(move |img| {
+                *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(img);
+                wake.request_repaint();
+            });
+        }
+        ctx.request_repaint_after(Duration::from_millis(30));
+    }
+}
+
+impl ViewerApp {
+    /// One step of the timing script per frame: wait for the first full image, then move the
+    /// camera and time the first and the full image, then switch k and filter and time the
+    /// re-filter, then write the figures and close.
+    fn follow_measure(&mut self, ctx: &egui::Context) {
+        let Some(m) = &mut self.measure else {
+            return;
+        };
+        ctx.request_repaint();
+        let Some((progress, _)) = self.viewer.progress() else {
+            return;
+        };
+        if !progress.finished
+            && let Some(&t) = self.frame_secs.last()
+            && m.launch_to_full_secs.is_some()
+        {
+            m.tracing_frame_secs.push(t);
+        }
+        if m.launch_to_full_secs.is_none() {
+            if progress.finished && self.viewer.frame.is_some() {
+                m.launch_to_full_secs = Some(m.launched.elapsed().as_secs_f64());
+            }
+            return;
+        }
+        let moves = MEASURE_MOVES;
+        let switches = MEASURE_SWITCHES;
+        if m.step < moves + switches {
+            match m.step_started {
+                None => {
+                    let c = if m.step < moves {
+                        Command::Orbit {
+                            yaw_rad: 0.03,
+                            pitch_rad: 0.0,
+                        }
+                    } else if m.step % 2 == 0 {
+                        Command::SetK(LodChoice::Fixed(6))
+                    } else {
+                        Command::SetK(LodChoice::default())
+                    };
+                    self.viewer.apply(c);
+                    self.viewer.update();
+                    m.step_started = Some(Instant::now());
+                }
+                Some(t) => {
+                    if m.step < moves
+                        && m.move_to_first_image_secs.len() == m.step
+                        && let Some(first) = self.viewer.first_image_secs
+                    {
+                        m.move_to_first_image_secs.push(first);
+                    }
+                    if progress.finished && self.viewer.frame.as_ref().is_some_and(|f| {
+                        self.viewer.scene.as_ref().is_some_and(|s| s.renderer.version() == f.version)
+                    }) {
+                        let secs = t.elapsed().as_secs_f64();
+                        if m.step < moves {
+                            if m.move_to_first_image_secs.len() == m.step {
+                                m.move_to_first_image_secs.push(secs);
+                            }
+                            m.move_to_full_image_secs.push(secs);
+                        } else {
+                            m.refilter_secs.push(secs);
+                        }
+                        m.step += 1;
+                        m.step_started = None;
+                    }
+                }
+            }
+            return;
+        }
+        let [w, h] = self.viewer.render_size();
+        let report = serde_json::json!({
+            "render_size": [w, h],
+            "filters": [self.viewer.settings.filter_a.name(), self.viewer.settings.filter_b.name()],
+            "launch_to_first_full_image_secs": m.launch_to_full_secs,
+            "camera_move_to_first_image_secs_p50": quantile(&m.move_to_first_image_secs, 0.5),
+            "camera_move_to_first_image_secs_max": quantile(&m.move_to_first_image_secs, 1.0),
+            "camera_move_to_full_image_secs_p50": quantile(&m.move_to_full_image_secs, 0.5),
+            "refilter_k_change_secs_p50": quantile(&m.refilter_secs, 0.5),
+            "refilter_k_change_secs_max": quantile(&m.refilter_secs, 1.0),
+            "ui_frame_secs_while_tracing_p50": quantile(&m.tracing_frame_secs, 0.5),
+            "ui_frame_secs_while_tracing_p95": quantile(&m.tracing_frame_secs, 0.95),
+            "ui_frames_while_tracing": m.tracing_frame_secs.len(),
+            "gbuffer_bytes_per_pixel": footprint_core::render::GBuffer::BYTES_PER_PIXEL,
+        });
+        let result = serde_json::to_string_pretty(&report)
+            .map_err(|e| e.to_string())
+            .and_then(|text| std::fs::write(&m.path, text).map_err(|e| format!("{}: {e}", m.path.display())));
+        *m.outcome.lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
+        self.measure = None;
+        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+    }
+}
+
+fn difference_legend(ui: &mut egui::Ui, gain: f32) {
+    let (rect, _) = ui.allocate_exact_size(Vec2::new(ui.available_width().min(220.0), 14.0), Sense::hover());
+    let steps = 32;
+    for i in 0..steps {
+        let t = i as f32 / (steps - 1) as f32;
+        let c = footprint_core::metrics::difference_ramp(t);
+        let x0 = rect.left() + rect.width() * i as f32 / steps as f32;
+        let x1 = rect.left() + rect.width() * (i + 1) as f32 / steps as f32;
+        ui.painter().rect_filled(
+            Rect::from_min_max(Pos2::new(x0, rect.top()), Pos2::new(x1, rect.bottom())),
+            0.0,
+            Color32::from_rgb(c[0], c[1], c[2]),
+        );
+    }
+    ui.horizontal(|ui| {
+        ui.label("0");
+        ui.label(format!("… {:.1} of 255 (8-bit sRGB, largest channel)", 255.0 / gain));
+    });
+}
+
+fn to_glam(v: Vec2) -> glam::Vec2 {
+    glam::Vec2::new(v.x, v.y)
+}
+
+fn to_egui(v: glam::Vec2) -> Vec2 {
+    Vec2::new(v.x, v.y)
+}
+
+/// Shows the linear value as the display would: for tooltips.
+#[allow(dead_code)]
+fn display_value(linear: f32) -> f32 {
+    linear_to_srgb(linear)
+}
+
+impl eframe::App for ViewerApp {
+    fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+        let start = Instant::now();
+        self.frame_start = Some(start);
+        let mut commands = Command::from_input(ctx);
+        self.viewer.peek_b = !ctx.egui_wants_keyboard_input() && ctx.input(|i| i.key_down(Key::B));
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .filter_map(|f| f.path.clone())
+                .collect()
+        });
+        for p in dropped {
+            if Viewer::is_scene_file(&p) {
+                commands.push(Command::OpenScene(p.to_string_lossy().into_owned()));
+            } else {
+                self.viewer.error = Some(format!(
+                    "{}: not a glTF file (.gltf or .glb)",
+                    p.display()
+                ));
+            }
+        }
+        for c in commands {
+            self.viewer.apply(c);
+        }
+        self.viewer.update();
+        self.upload(ctx);
+        if self.viewer.settings.compare == CompareMode::Difference {
+            self.upload_difference(ctx);
+        }
+        if self.viewer.quit_requested {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        self.follow_screenshot(ctx);
+        self.follow_measure(ctx);
+        // While a scene loads, the spinner needs frames.
+        if self.viewer.loading().is_some() {
+            ctx.request_repaint_after(Duration::from_millis(50));
+        }
+        self.last_frame = Some(start);
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        // The frame's CPU time counts from the start of `logic`, which runs just before.
+        let start = self.frame_start.take().unwrap_or_else(Instant::now);
+        let mut out = Vec::new();
+        egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui, &mut out));
+        let status = egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        self.status_rect = Some(status.response.rect);
+        if self.viewer.settings.panels.controls {
+            egui::Panel::left("controls")
+                .resizable(true)
+                .default_size(260.0)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui, &mut out));
+                });
+        }
+        egui::CentralPanel::default()
+            .frame(egui::Frame::NONE)
+            .show(ui, |ui| self.viewport(ui, &mut out));
+        let ctx = ui.ctx().clone();
+        self.windows(&ctx, &mut out);
+        for c in out {
+            self.viewer.apply(c);
+        }
+        // Commands from this frame (a new filter, a camera move) start their job now, so
+        // the next frame already shows its first image.
+        self.viewer.update();
+        self.upload(&ctx);
+        self.shown_frames += 1;
+        self.frame_secs.push(start.elapsed().as_secs_f64());
+        if self.frame_secs.len() > 4096 {
+            self.frame_secs.drain(..2048);
+        }
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        if self.persist {
+            eframe::set_value(storage, eframe::APP_KEY, &self.viewer.settings);
+        }
+    }
+}
+
+fn icon() -> Option<egui::IconData> {
+    let img = image::load_from_memory(ICON_PNG).ok()?.to_rgba8();
+    Some(egui::IconData {
+        width: img.width(),
+        height: img.height(),
+        rgba: img.into_raw(),
+    })
+}
+
+/// Opens the window and runs until it closes. With `--screenshot`, returns the outcome of
+/// the screenshot (an error exits 2).
+pub fn run_native(options: ViewOptions) -> anyhow::Result<()> {
+    let mut viewport = egui::ViewportBuilder::default()
+        .with_title("Footprint")
+        .with_inner_size([1280.0, 800.0])
+        .with_drag_and_drop(true);
+    if let Some(i) = icon() {
+        viewport = viewport.with_icon(Arc::new(i));
+    }
+    let native = eframe::NativeOptions {
+        viewport,
+        renderer: eframe::Renderer::Wgpu,
+        persist_window: !options.ignore_stored_settings,
+        ..Default::default()
+    };
+    let outcome: Arc<Mutex<Option<Result<(), String>>>> = Arc::new(Mutex::new(None));
+    let for_app = Arc::clone(&outcome);
+    let wants_shot = options.screenshot.is_some() || options.measure.is_some();
+    eframe::run_native(
+        "footprint",
+        native,
+        Box::new(move |cc| Ok(Box::new(ViewerApp::from_creation(cc, &options, for_app)))),
+    )
+    .map_err(|e| anyhow::anyhow!("the viewer window failed: {e}"))?;
+    if wants_shot {
+        match outcome.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            Some(Ok(())) => Ok(()),
+            Some(Err(e)) => Err(anyhow::anyhow!("screenshot: {e}")),
+            None => Err(anyhow::anyhow!(
+                "the window closed before the screenshot or the measurement was done"
+            )),
+        }
+    } else {
+        Ok(())
+    }
+}

@@ -1,0 +1,315 @@
+//! Every action the viewer's user can take, as one enum: buttons, menu entries and keyboard
+//! shortcuts all send a [`Command`], and [`super::Viewer::apply`] is the only place that
+//! acts on one. Names, shortcuts and help texts live here, so the menus and the help window
+//! are generated from one table (as rerun's `UICommand`).
+
+use egui::{Key, KeyboardShortcut, Modifiers};
+use footprint_core::filter::{PixelFilter, Reconstruction};
+use footprint_core::fragments::FragmentMode;
+use footprint_core::glam::Vec2;
+use footprint_core::lod::LodChoice;
+use footprint_core::render::{FilterKind, Shading};
+
+use super::settings::{CompareMode, RenderSize};
+
+/// A user action.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    /// Open a glTF file (a file dialog, or the injected path in tests).
+    OpenFile,
+    /// Load this scene (`builtin:NAME` or a path).
+    OpenScene(String),
+    /// Reload the current scene from disk.
+    ReloadScene,
+    /// Save the rendered image of filter A (render resolution, no UI) as PNG.
+    SaveImage,
+    /// Save the compare or difference view as shown (render resolution) as PNG.
+    SaveView,
+    /// Frame the whole scene.
+    FrameScene,
+    /// Go to the scene's camera N.
+    SceneCamera(usize),
+    /// Filter of side A.
+    SetFilterA(FilterKind),
+    /// Filter of side B.
+    SetFilterB(FilterKind),
+    /// Swap the filters of A and B.
+    SwapFilters,
+    /// Switch between showing A and B (or leave the difference view).
+    FlipAB,
+    /// Compare mode.
+    SetCompare(CompareMode),
+    /// Unlit or Lambert shading.
+    SetShading(Shading),
+    /// Render the reference for the current kernel in the background, then PSNR and FLIP.
+    RenderReference,
+    /// Fit the image to the panel.
+    ZoomFit,
+    /// One rendered pixel per screen pixel.
+    ZoomOneToOne,
+    /// Magnify the image (nearest filtering: pixels become squares).
+    ZoomIn,
+    /// Shrink the image.
+    ZoomOut,
+    /// Show or hide the controls panel.
+    ToggleControls,
+    /// Show or hide the help window.
+    ToggleHelp,
+    /// Re-trace from scratch (drops the G-buffer).
+    Rerender,
+    /// Close the viewer.
+    Quit,
+    /// The pixel kernel (box or Gaussian).
+    SetPixelFilter(PixelFilter),
+    /// The final level k.
+    SetK(LodChoice),
+    /// The cut into fragments.
+    SetFragments(FragmentMode),
+    /// The texel reconstruction.
+    SetReconstruction(Reconstruction),
+    /// The render size.
+    SetSize(RenderSize),
+    /// Full-resolution samples per pixel to stop at.
+    SetSampleBudget(u32),
+    /// Reference samples per pixel axis.
+    SetReferenceSamples(u32),
+    /// The split line, 0 to 1 of the image width.
+    SetSplit(f32),
+    /// Gain of the difference view.
+    SetDifferenceGain(f32),
+    /// Zoom the image by `factor` keeping the point at `cursor` (points from the panel
+    /// centre) in place.
+    ZoomAt {
+        /// Magnification factor.
+        factor: f32,
+        /// The fixed point, in points from the panel centre.
+        cursor: Vec2,
+    },
+    /// Pan the image by this many points.
+    PanImage(Vec2),
+    /// The zoom "fit" currently means (sent before the first hand zoom).
+    SetFitZoom(f32),
+    /// Orbit the camera around its target.
+    Orbit {
+        /// Turn around world up.
+        yaw_rad: f32,
+        /// Raise the eye.
+        pitch_rad: f32,
+    },
+    /// Pan the camera (world units along its right and up axes).
+    PanCamera {
+        /// Along the camera's right axis.
+        right: f32,
+        /// Along the camera's up axis.
+        up: f32,
+    },
+    /// Dolly: scale the distance to the target.
+    Dolly(f32),
+    /// A fly step (see [`footprint_core::camera::fly`]).
+    Fly {
+        /// Forward, world units.
+        forward: f32,
+        /// Right, world units.
+        right: f32,
+        /// Up, world units.
+        up: f32,
+        /// Turn left.
+        yaw_rad: f32,
+        /// Look up.
+        pitch_rad: f32,
+    },
+    /// Answer to "overwrite the file?".
+    ConfirmOverwrite(bool),
+    /// Close the error window.
+    DismissError,
+}
+
+const fn key(k: Key) -> KeyboardShortcut {
+    KeyboardShortcut::new(Modifiers::NONE, k)
+}
+
+const fn ctrl(k: Key) -> KeyboardShortcut {
+    KeyboardShortcut::new(Modifiers::COMMAND, k)
+}
+
+impl Command {
+    /// The commands with a fixed meaning, in the order the help window lists them.
+    pub fn listed() -> Vec<Command> {
+        vec![
+            Command::OpenFile,
+            Command::ReloadScene,
+            Command::SaveImage,
+            Command::SaveView,
+            Command::FrameScene,
+            Command::SwapFilters,
+            Command::FlipAB,
+            Command::SetCompare(CompareMode::Split),
+            Command::SetCompare(CompareMode::Difference),
+            Command::RenderReference,
+            Command::ZoomFit,
+            Command::ZoomOneToOne,
+            Command::ZoomIn,
+            Command::ZoomOut,
+            Command::ToggleControls,
+            Command::ToggleHelp,
+            Command::Rerender,
+            Command::Quit,
+        ]
+    }
+
+    /// The name shown in menus and the help window.
+    pub fn name(&self) -> String {
+        match self {
+            Command::OpenFile => "Open glTF…".into(),
+            Command::OpenScene(s) => format!("Open {s}"),
+            Command::ReloadScene => "Reload scene".into(),
+            Command::SaveImage => "Save image (filter A)…".into(),
+            Command::SaveView => "Save view as shown…".into(),
+            Command::FrameScene => "Frame the scene".into(),
+            Command::SceneCamera(i) => format!("Scene camera {i}"),
+            Command::SetFilterA(f) => format!("A: {}", f.name()),
+            Command::SetFilterB(f) => format!("B: {}", f.name()),
+            Command::SwapFilters => "Swap A and B".into(),
+            Command::FlipAB => "Flip A/B".into(),
+            Command::SetCompare(m) => m.label().into(),
+            Command::SetShading(Shading::Unlit) => "Unlit".into(),
+            Command::SetShading(Shading::Lambert) => "Lambert".into(),
+            Command::RenderReference => "Render reference".into(),
+            Command::ZoomFit => "Zoom to fit".into(),
+            Command::ZoomOneToOne => "Zoom 1:1".into(),
+            Command::ZoomIn => "Zoom in".into(),
+            Command::ZoomOut => "Zoom out".into(),
+            Command::ToggleControls => "Controls panel".into(),
+            Command::ToggleHelp => "Help".into(),
+            Command::Rerender => "Re-trace".into(),
+            Command::Quit => "Quit".into(),
+            other => format!("{other:?}"),
+        }
+    }
+
+    /// What the command does, for the help window and tooltips.
+    pub fn help(&self) -> &'static str {
+        match self {
+            Command::OpenFile => "Open a .gltf or .glb file; the current scene stays if it fails",
+            Command::OpenScene(_) => "Load a built-in scene or a recent file",
+            Command::ReloadScene => "Load the current scene again from disk",
+            Command::SaveImage => "Filter A's image at render resolution, sRGB PNG with metadata",
+            Command::SaveView => "The split or difference view at render resolution, as shown",
+            Command::FrameScene => "Move the camera so the whole scene is in view",
+            Command::SceneCamera(_) => "One of the scene's own cameras",
+            Command::SetFilterA(_) | Command::SetFilterB(_) => "Choose a side's filter",
+            Command::SwapFilters => "Exchange the filters of A and B",
+            Command::FlipAB => "Show A alone, then B alone (hold B to peek at B)",
+            Command::SetCompare(CompareMode::Split) => "A left, B right of a draggable line",
+            Command::SetCompare(CompareMode::Difference) => "|A − B| × gain in false colour",
+            Command::SetCompare(_) => "How A and B are shown",
+            Command::SetShading(_) => "Lighting of the hits",
+            Command::RenderReference => {
+                "Supersampled reference for the current kernel; then PSNR and FLIP of A and B"
+            }
+            Command::ZoomFit => "Fit the rendered image to the panel",
+            Command::ZoomOneToOne => "One rendered pixel per screen pixel",
+            Command::ZoomIn => "Magnify (nearest: rendered pixels become squares)",
+            Command::ZoomOut => "Shrink the image",
+            Command::ToggleControls => "Show or hide the controls on the left",
+            Command::ToggleHelp => "This window",
+            Command::Rerender => "Trace again from the coarse passes (drops the G-buffer)",
+            Command::Quit => "Close the viewer (settings are saved)",
+            _ => "A control or gesture of the viewer",
+        }
+    }
+
+    /// The keyboard shortcut, if the command has one.
+    pub fn shortcut(&self) -> Option<KeyboardShortcut> {
+        Some(match self {
+            Command::OpenFile => ctrl(Key::O),
+            Command::ReloadScene => ctrl(Key::R),
+            Command::SaveImage => ctrl(Key::S),
+            Command::SaveView => KeyboardShortcut::new(
+                Modifiers {
+                    shift: true,
+                    ..Modifiers::COMMAND
+                },
+                Key::S,
+            ),
+            Command::FrameScene => key(Key::F),
+            Command::SwapFilters => key(Key::X),
+            Command::FlipAB => key(Key::Tab),
+            Command::SetCompare(CompareMode::Split) => key(Key::V),
+            Command::SetCompare(CompareMode::Difference) => key(Key::G),
+            Command::RenderReference => key(Key::R),
+            Command::ZoomFit => key(Key::Num0),
+            Command::ZoomOneToOne => key(Key::Num1),
+            Command::ZoomIn => key(Key::Plus),
+            Command::ZoomOut => key(Key::Minus),
+            Command::ToggleControls => key(Key::C),
+            Command::ToggleHelp => key(Key::F1),
+            Command::Rerender => key(Key::F5),
+            Command::Quit => ctrl(Key::Q),
+            _ => return None,
+        })
+    }
+
+    /// The commands whose shortcut was pressed this frame (consuming the keys), plus `?` for
+    /// help. Text fields with focus keep their keys.
+    pub fn from_input(ctx: &egui::Context) -> Vec<Command> {
+        if ctx.egui_wants_keyboard_input() {
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        // Longer chords first, so Ctrl+Shift+S is not also read as Ctrl+S.
+        let mut listed = Self::listed();
+        listed.sort_by_key(|c| {
+            std::cmp::Reverse(c.shortcut().map_or(0, |s| {
+                let m = s.modifiers;
+                m.alt as u8 + m.ctrl as u8 + m.shift as u8 + m.command as u8 + m.mac_cmd as u8
+            }))
+        });
+        ctx.input_mut(|i| {
+            for c in listed {
+                if let Some(s) = c.shortcut()
+                    && i.consume_shortcut(&s)
+                {
+                    out.push(c);
+                }
+            }
+            if i.events
+                .iter()
+                .any(|e| matches!(e, egui::Event::Text(t) if t == "?"))
+            {
+                out.push(Command::ToggleHelp);
+            }
+        });
+        out
+    }
+}
+
+/// The shortcuts that are not commands but gestures on the viewport, for the help window.
+pub const GESTURES: &[(&str, &str)] = &[
+    ("Left drag", "Orbit the camera around its target"),
+    ("Middle drag / Shift + left drag", "Pan the camera"),
+    ("Wheel", "Dolly towards or away from the target"),
+    ("Right drag + W A S D / Q E", "Fly: look around, move forward, left, back, right, down, up"),
+    ("Ctrl + wheel", "Zoom the image around the cursor"),
+    ("Ctrl + drag", "Pan the zoomed image"),
+    ("Drag the split line", "Move the compare split"),
+    ("Hold B", "Show B while held"),
+    ("Drop a .gltf / .glb", "Open it"),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_listed_command_has_a_distinct_shortcut_and_help() {
+        let listed = Command::listed();
+        let mut seen = Vec::new();
+        for c in &listed {
+            let s = c.shortcut().unwrap_or_else(|| panic!("{} has no shortcut", c.name()));
+            assert!(!seen.contains(&s), "{} reuses a shortcut", c.name());
+            seen.push(s);
+            assert!(!c.help().is_empty());
+        }
+    }
+}

@@ -1,0 +1,959 @@
+//! The interactive viewer: state, logic and drawing apart.
+//!
+//! - [`settings`]: what persists ([`ViewerSettings`], serde).
+//! - [`command`]: every user action as a [`Command`], with its name, shortcut and help.
+//! - this module: [`Viewer`], the logic. It owns the loaded scene, the renderer and the
+//!   presenting thread, and is the only place that applies a command. It knows no egui
+//!   widget, so tests drive it directly.
+//! - [`app`]: [`app::ViewerApp`], the eframe app: reads the state, draws it, turns input into
+//!   commands.
+//! - [`export`]: PNG files with text metadata, written atomically.
+//!
+//! Everything shown is computed by `footprint-core`: the renderer (which re-filters from its
+//! G-buffer when only the filter changed), the sRGB encoding, the difference view, the
+//! metrics.
+
+pub mod app;
+pub mod command;
+pub mod export;
+pub mod settings;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, TryRecvError};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use footprint_core::bvh::Bvh;
+use footprint_core::camera::{self, Camera};
+use footprint_core::filter::{Method, PixelFilter, PyramidCache};
+use footprint_core::metrics;
+use footprint_core::render::{
+    FilterKind, FilterStats, JobReport, PixelHit, Progress, RenderSettings, Renderer,
+};
+use footprint_core::scene::Scene;
+use footprint_core::glam::{Vec2, Vec4};
+
+pub use command::Command;
+pub use settings::{CompareMode, RenderSize, ViewerSettings};
+
+/// Where the file dialogs come from: rfd in the app, a fixed answer in tests and headless
+/// runs (rfd returns `None` at once without a desktop portal).
+pub trait FileDialogs: Send {
+    /// A glTF file to open, or `None` when cancelled.
+    fn open_gltf(&mut self) -> Option<PathBuf>;
+    /// A PNG path to save to (the dialog suggests `suggested_name`), or `None`.
+    fn save_png(&mut self, suggested_name: &str) -> Option<PathBuf>;
+}
+
+/// The native dialogs (rfd).
+pub struct NativeDialogs;
+
+impl FileDialogs for NativeDialogs {
+    fn open_gltf(&mut self) -> Option<PathBuf> {
+        rfd::FileDialog::new()
+            .add_filter("glTF 2.0", &["gltf", "glb"])
+            .pick_file()
+    }
+
+    fn save_png(&mut self, suggested_name: &str) -> Option<PathBuf> {
+        rfd::FileDialog::new()
+            .add_filter("PNG image", &["png"])
+            .set_file_name(suggested_name)
+            .save_file()
+    }
+}
+
+/// Dialogs that answer with fixed paths (tests, `--screenshot` runs).
+#[derive(Default)]
+pub struct FixedDialogs {
+    /// What "open" answers.
+    pub open: Option<PathBuf>,
+    /// What "save" answers.
+    pub save: Option<PathBuf>,
+}
+
+impl FileDialogs for FixedDialogs {
+    fn open_gltf(&mut self) -> Option<PathBuf> {
+        self.open.clone()
+    }
+
+    fn save_png(&mut self, _suggested_name: &str) -> Option<PathBuf> {
+        self.save.clone()
+    }
+}
+
+/// A scene ready to render: the scene, its BVH, the renderer and the pyramid cache every
+/// filter built for it shares.
+pub struct LoadedScene {
+    /// `builtin:NAME` or the path.
+    pub spec: String,
+    /// The scene.
+    pub scene: Arc<Scene>,
+    /// The main renderer (filters A and B in one job).
+    pub renderer: Arc<Renderer>,
+    /// The reference renderer (a job of its own, so the main image stays interactive).
+    pub reference: Arc<Renderer>,
+    /// One pyramid per texture for every filter of this scene.
+    pub cache: Arc<PyramidCache>,
+    /// Seconds the load and BVH build took.
+    pub load_secs: f64,
+}
+
+fn load_scene(spec: &str) -> Result<LoadedScene, String> {
+    let start = Instant::now();
+    // A panic inside a crate the loader calls becomes an error naming the file: the viewer
+    // keeps the scene it shows.
+    let loaded = std::panic::catch_unwind(|| Scene::load(spec)).map_err(|p| {
+        format!(
+            "{spec}: the loader panicked: {}",
+            p.downcast_ref::<String>()
+                .cloned()
+                .or_else(|| p.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+                .unwrap_or_default()
+        )
+    })?;
+    let scene = Arc::new(loaded.map_err(|e| e.to_string())?);
+    if scene.triangle_count() == 0 {
+        return Err(format!("{spec}: the scene has no triangles to show"));
+    }
+    let bvh = Arc::new(Bvh::build(&scene));
+    Ok(LoadedScene {
+        spec: spec.to_owned(),
+        renderer: Arc::new(Renderer::new(Arc::clone(&scene), Arc::clone(&bvh))),
+        reference: Arc::new(Renderer::new(Arc::clone(&scene), bvh)),
+        scene,
+        cache: Arc::new(PyramidCache::default()),
+        load_secs: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// A scene being loaded off the UI thread.
+struct Loading {
+    spec: String,
+    started: Instant,
+    result: Receiver<Result<LoadedScene, String>>,
+}
+
+/// What the current main job was started for; a different key starts a new job (the
+/// renderer itself decides whether it re-filters its G-buffer or traces).
+#[derive(Clone, Debug, PartialEq)]
+struct JobKey {
+    render: RenderSettings,
+    filters: [FilterKind; 2],
+    options: footprint_core::filter::FilterOptions,
+}
+
+/// What the reference was rendered for.
+#[derive(Clone, Debug, PartialEq)]
+struct ReferenceKey {
+    render: RenderSettings,
+    pixel_filter: PixelFilter,
+    samples: u32,
+}
+
+/// The images to show, encoded to sRGB bytes by the presenting thread.
+#[derive(Clone, Debug, Default)]
+pub struct DisplayFrame {
+    /// The framebuffer version they show.
+    pub version: u64,
+    /// Width and height in pixels.
+    pub size: [u32; 2],
+    /// Filter A's image, RGBA bytes.
+    pub a: Vec<u8>,
+    /// Filter B's image, RGBA bytes.
+    pub b: Vec<u8>,
+}
+
+/// A thread that waits for new framebuffer versions, encodes them and wakes the UI: the UI
+/// frame then only uploads the bytes, and never waits on the tracer.
+struct Presenter {
+    stop: Arc<AtomicBool>,
+    latest: Arc<Mutex<Option<DisplayFrame>>>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Presenter {
+    fn start(renderer: Arc<Renderer>, wake: Arc<dyn Fn() + Send + Sync>) -> Self {
+        let stop = Arc::new(AtomicBool::new(false));
+        let latest = Arc::new(Mutex::new(None));
+        let thread = {
+            let (stop, latest) = (Arc::clone(&stop), Arc::clone(&latest));
+            std::thread::Builder::new()
+                .name("footprint-presenter".into())
+                .spawn(move || {
+                    let mut shown = 0u64;
+                    while !stop.load(Ordering::Relaxed) {
+                        let v = renderer.wait_for_version(shown, Duration::from_millis(100));
+                        if v <= shown {
+                            continue;
+                        }
+                        let frame = encode_frame(&renderer);
+                        shown = frame.version;
+                        *latest.lock().unwrap_or_else(|e| e.into_inner()) = Some(frame);
+                        wake();
+                        // At most ~60 presented frames per second: the rest of the time the
+                        // cores trace.
+                        std::thread::sleep(Duration::from_millis(16));
+                    }
+                })
+                .ok()
+        };
+        Self {
+            stop,
+            latest,
+            thread,
+        }
+    }
+
+    fn take(&self) -> Option<DisplayFrame> {
+        self.latest.lock().unwrap_or_else(|e| e.into_inner()).take()
+    }
+}
+
+impl Drop for Presenter {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Copies the colours out under the renderer's lock (a memcpy) and encodes them outside it.
+fn encode_frame(renderer: &Renderer) -> DisplayFrame {
+    let (version, size, colors): (u64, [u32; 2], Vec<Vec<Vec4>>) =
+        renderer.with_framebuffers(|fbs| {
+            (
+                fbs[0].version(),
+                [fbs[0].width_px(), fbs[0].height_px()],
+                fbs.iter().map(|f| f.colors().to_vec()).collect(),
+            )
+        });
+    let mut frame = DisplayFrame {
+        version,
+        size,
+        ..Default::default()
+    };
+    footprint_core::render::srgb8_from_colors(&colors[0], &mut frame.a);
+    let b = colors.get(1).unwrap_or(&colors[0]);
+    footprint_core::render::srgb8_from_colors(b, &mut frame.b);
+    frame
+}
+
+/// PSNR and FLIP of A and B against the reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferenceMetrics {
+    /// PSNR of A, dB.
+    pub psnr_a_db: f64,
+    /// PSNR of B, dB.
+    pub psnr_b_db: f64,
+    /// Mean FLIP of A.
+    pub flip_a: f64,
+    /// Mean FLIP of B.
+    pub flip_b: f64,
+}
+
+/// A save that waits for the user's "overwrite?" answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PendingOverwrite {
+    /// The file that exists.
+    pub path: PathBuf,
+    /// Whether it is the view as shown (or filter A's image).
+    pub view: bool,
+}
+
+/// The image view's zoom and pan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImageView {
+    /// Physical screen pixels per rendered pixel; `None` fits the image to the panel.
+    pub zoom: Option<f32>,
+    /// Offset of the image centre from the panel centre, in points.
+    pub offset: Vec2,
+}
+
+impl Default for ImageView {
+    fn default() -> Self {
+        Self {
+            zoom: None,
+            offset: Vec2::ZERO,
+        }
+    }
+}
+
+/// The largest magnification (physical pixels per rendered pixel).
+pub const MAX_ZOOM: f32 = 128.0;
+
+/// How the viewer was started.
+#[derive(Clone, Debug, Default)]
+pub struct ViewOptions {
+    /// Overrides the stored scene.
+    pub scene: Option<String>,
+    /// Overrides filter A.
+    pub filter: Option<FilterKind>,
+    /// A fixed render size.
+    pub size: Option<[u32; 2]>,
+    /// Save a screenshot of the window here, then exit.
+    pub screenshot: Option<PathBuf>,
+    /// Passes to wait for before the screenshot.
+    pub after_passes: Option<usize>,
+    /// Ignore stored settings (screenshots and tests are reproducible).
+    pub ignore_stored_settings: bool,
+    /// Run the timing script (camera moves, filter and k switches) and write its figures
+    /// here as JSON, then exit.
+    pub measure: Option<PathBuf>,
+    /// When the process started (the launch time of the measurement).
+    pub launched: Option<Instant>,
+}
+
+/// The viewer's logic and state.
+pub struct Viewer {
+    /// What persists.
+    pub settings: ViewerSettings,
+    /// The scene shown (kept while another one loads, and when a load fails).
+    pub scene: Option<LoadedScene>,
+    loading: Option<Loading>,
+    /// The current view.
+    pub camera: Option<Camera>,
+    /// The last error, shown until dismissed.
+    pub error: Option<String>,
+    /// A short message (a file saved), shown in the status bar.
+    pub notice: Option<String>,
+    /// The panel size in physical pixels, from the last frame.
+    pub panel_px: [f32; 2],
+    job: Option<JobKey>,
+    /// When the current job started.
+    pub job_started: Option<Instant>,
+    /// Latency of the last job's first image (seconds from start to the first new version).
+    pub first_image_secs: Option<f64>,
+    presenter: Option<Presenter>,
+    /// The last frame taken from the presenter (or encoded synchronously).
+    pub frame: Option<DisplayFrame>,
+    /// Set when `frame` changed and the textures need an upload.
+    pub frame_dirty: bool,
+    reference_key: Option<ReferenceKey>,
+    reference_image: Option<(u64, image::RgbaImage)>,
+    /// PSNR and FLIP against the reference, once both are ready.
+    pub metrics: Option<ReferenceMetrics>,
+    metrics_for: Option<(u64, u64)>,
+    /// Wakes the UI from other threads.
+    wake: Arc<dyn Fn() + Send + Sync>,
+    /// Render to completion before returning from [`Viewer::update`] (tests, no races).
+    pub blocking: bool,
+    dialogs: Box<dyn FileDialogs>,
+    /// Zoom and pan of the image.
+    pub view: ImageView,
+    /// Show B while the key is held.
+    pub peek_b: bool,
+    /// A save waiting for confirmation.
+    pub pending_overwrite: Option<PendingOverwrite>,
+    /// Set by [`Command::Quit`].
+    pub quit_requested: bool,
+    /// Forces the next job to trace (drops the G-buffer match by a new renderer).
+    force_retrace: bool,
+}
+
+impl Viewer {
+    /// A viewer with `settings`, waking the UI through `wake`. Starts loading the settings'
+    /// scene.
+    pub fn new(
+        mut settings: ViewerSettings,
+        wake: Arc<dyn Fn() + Send + Sync>,
+        dialogs: Box<dyn FileDialogs>,
+        blocking: bool,
+    ) -> Self {
+        settings.sanitize();
+        let mut v = Self {
+            settings,
+            scene: None,
+            loading: None,
+            camera: None,
+            error: None,
+            notice: None,
+            panel_px: [1280.0, 720.0],
+            job: None,
+            job_started: None,
+            first_image_secs: None,
+            presenter: None,
+            frame: None,
+            frame_dirty: false,
+            reference_key: None,
+            reference_image: None,
+            metrics: None,
+            metrics_for: None,
+            wake,
+            blocking,
+            dialogs,
+            view: ImageView::default(),
+            peek_b: false,
+            pending_overwrite: None,
+            quit_requested: false,
+            force_retrace: false,
+        };
+        let spec = v.settings.scene.clone();
+        v.begin_load(&spec);
+        // A stored scene that no longer loads falls back to the built-in one.
+        if v.blocking && v.scene.is_none() && spec != "builtin:checker" {
+            v.begin_load("builtin:checker");
+        }
+        v
+    }
+
+    /// Whether a scene is being loaded (the UI shows a spinner).
+    pub fn loading(&self) -> Option<(&str, f64)> {
+        self.loading
+            .as_ref()
+            .map(|l| (l.spec.as_str(), l.started.elapsed().as_secs_f64()))
+    }
+
+    fn begin_load(&mut self, spec: &str) {
+        if self.blocking {
+            let result = load_scene(spec);
+            self.finish_load(spec, result);
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let wake = Arc::clone(&self.wake);
+        let owned = spec.to_owned();
+        std::thread::spawn(move || {
+            let _ = tx.send(load_scene(&owned));
+            wake();
+        });
+        self.loading = Some(Loading {
+            spec: spec.to_owned(),
+            started: Instant::now(),
+            result: rx,
+        });
+    }
+
+    fn finish_load(&mut self, spec: &str, result: Result<LoadedScene, String>) {
+        self.loading = None;
+        match result {
+            Ok(loaded) => {
+                self.presenter = None;
+                self.scene = Some(loaded);
+                self.settings.scene = spec.to_owned();
+                if !spec.starts_with("builtin:") {
+                    self.settings.remember_file(spec);
+                }
+                let aspect = self.aspect();
+                let scene = &self.scene.as_ref().expect("just set").scene;
+                // A stored camera index the scene lacks falls back to its first view.
+                if scene.camera(self.settings.camera, aspect).is_none() {
+                    self.settings.camera = 0;
+                }
+                self.camera = scene.camera(self.settings.camera, aspect);
+                self.job = None;
+                self.frame = None;
+                self.reference_key = None;
+                self.reference_image = None;
+                self.metrics = None;
+                self.error = None;
+            }
+            Err(message) => {
+                // The scene shown before stays.
+                self.error = Some(message);
+                if !spec.starts_with("builtin:") {
+                    self.settings.recent_files.retain(|f| f != spec);
+                }
+            }
+        }
+    }
+
+    fn aspect(&self) -> f32 {
+        let [w, h] = self.render_size();
+        w as f32 / h as f32
+    }
+
+    /// The size the next job renders at.
+    pub fn render_size(&self) -> [u32; 2] {
+        self.settings.size.resolve(self.panel_px)
+    }
+
+    /// The settings the main job renders with.
+    pub fn render_settings(&self) -> Option<RenderSettings> {
+        let camera = self.camera.clone()?;
+        let [w, h] = self.render_size();
+        let mut s = RenderSettings::new(w, h, camera.with_aspect(w as f32 / h as f32));
+        s.shading = self.settings.shading;
+        s.samples_per_pixel = self.settings.sample_budget;
+        Some(s)
+    }
+
+    /// Applies one command: the only place state changes.
+    pub fn apply(&mut self, command: Command) {
+        match command {
+            Command::OpenFile => {
+                if let Some(path) = self.dialogs.open_gltf() {
+                    self.begin_load(&path.to_string_lossy());
+                }
+            }
+            Command::OpenScene(spec) => self.begin_load(&spec),
+            Command::ReloadScene => {
+                let spec = self.settings.scene.clone();
+                self.begin_load(&spec);
+            }
+            Command::SaveImage => self.save(false, None),
+            Command::SaveView => self.save(true, None),
+            Command::FrameScene => {
+                if let Some(s) = &self.scene {
+                    let (lo, hi) = s.scene.bounds().unwrap_or((Vec3Like::MIN, Vec3Like::MAX));
+                    let fov = self
+                        .camera
+                        .as_ref()
+                        .map_or(45f32.to_radians(), |c| c.vertical_fov_rad);
+                    self.camera = Some(Camera::frame_bounds(lo, hi, fov, self.aspect()));
+                }
+            }
+            Command::SceneCamera(i) => {
+                if let Some(s) = &self.scene
+                    && let Some(c) = s.scene.camera(i, self.aspect())
+                {
+                    self.settings.camera = i;
+                    self.camera = Some(c);
+                }
+            }
+            Command::SetFilterA(f) => self.settings.filter_a = f,
+            Command::SetFilterB(f) => self.settings.filter_b = f,
+            Command::SwapFilters => {
+                std::mem::swap(&mut self.settings.filter_a, &mut self.settings.filter_b);
+            }
+            Command::FlipAB => {
+                self.settings.compare = match self.settings.compare {
+                    CompareMode::OnlyA => CompareMode::OnlyB,
+                    _ => CompareMode::OnlyA,
+                };
+            }
+            Command::SetCompare(m) => self.settings.compare = m,
+            Command::SetShading(s) => self.settings.shading = s,
+            Command::SetPixelFilter(p) => self.settings.pixel_filter = p,
+            Command::SetK(k) => self.settings.k = k,
+            Command::SetFragments(f) => self.settings.fragments = f,
+            Command::SetReconstruction(r) => self.settings.reconstruction = r,
+            Command::SetSize(s) => self.settings.size = s,
+            Command::SetSampleBudget(n) => self.settings.sample_budget = n.clamp(1, 64),
+            Command::SetReferenceSamples(n) => self.settings.reference_samples = n.clamp(2, 32),
+            Command::SetSplit(t) => {
+                if t.is_finite() {
+                    self.settings.split = t.clamp(0.0, 1.0);
+                }
+            }
+            Command::SetDifferenceGain(g) => {
+                if g.is_finite() {
+                    self.settings.difference_gain = g.clamp(1.0, 256.0);
+                }
+            }
+            Command::RenderReference => self.start_reference(),
+            Command::ZoomFit => self.view = ImageView::default(),
+            Command::ZoomOneToOne => {
+                self.view = ImageView {
+                    zoom: Some(1.0),
+                    offset: Vec2::ZERO,
+                }
+            }
+            Command::ZoomIn => self.zoom_by(2.0, Vec2::ZERO),
+            Command::ZoomOut => self.zoom_by(0.5, Vec2::ZERO),
+            Command::ZoomAt { factor, cursor } => self.zoom_by(factor, cursor),
+            Command::PanImage(delta) => {
+                if delta.is_finite() {
+                    self.view.offset += delta;
+                }
+            }
+            Command::SetFitZoom(z) => {
+                // Turning "fit" into a number the first time the user zooms by hand.
+                if self.view.zoom.is_none() && z.is_finite() && z > 0.0 {
+                    self.view.zoom = Some(z);
+                }
+            }
+            Command::Orbit { yaw_rad, pitch_rad } => {
+                self.move_camera(|c| camera::orbit(c, yaw_rad, pitch_rad));
+            }
+            Command::PanCamera { right, up } => self.move_camera(|c| camera::pan(c, right, up)),
+            Command::Dolly(factor) => self.move_camera(|c| camera::dolly(c, factor)),
+            Command::Fly {
+                forward,
+                right,
+                up,
+                yaw_rad,
+                pitch_rad,
+            } => self.move_camera(|c| camera::fly(c, forward, right, up, yaw_rad, pitch_rad)),
+            Command::ToggleControls => {
+                self.settings.panels.controls = !self.settings.panels.controls;
+            }
+            Command::ToggleHelp => self.settings.panels.help = !self.settings.panels.help,
+            Command::Rerender => {
+                self.force_retrace = true;
+                self.job = None;
+            }
+            Command::ConfirmOverwrite(yes) => {
+                if let Some(p) = self.pending_overwrite.take()
+                    && yes
+                {
+                    self.save(p.view, Some(p.path));
+                }
+            }
+            Command::DismissError => self.error = None,
+            Command::Quit => self.quit_requested = true,
+        }
+    }
+
+    fn move_camera(&mut self, f: impl FnOnce(&Camera) -> Camera) {
+        if let Some(c) = &self.camera {
+            let moved = f(c);
+            if moved.position.is_finite() && moved.target.is_finite() {
+                self.camera = Some(moved);
+            }
+        }
+    }
+
+    fn zoom_by(&mut self, factor: f32, cursor_from_centre: Vec2) {
+        if !(factor.is_finite() && factor > 0.0) {
+            return;
+        }
+        let old = self.view.zoom.unwrap_or(1.0);
+        let new = (old * factor).clamp(1.0 / 16.0, MAX_ZOOM);
+        let f = new / old;
+        // Keep the image point under the cursor where it is.
+        self.view.offset = cursor_from_centre + (self.view.offset - cursor_from_centre) * f;
+        self.view.zoom = Some(new);
+    }
+
+    /// Once per UI frame: finishes loads, starts the job the settings ask for, takes the
+    /// presenter's frame, follows the reference. Returns whether something visible changed.
+    pub fn update(&mut self) -> bool {
+        let mut changed = false;
+        if let Some(l) = &self.loading {
+            match l.result.try_recv() {
+                Ok(result) => {
+                    let spec = l.spec.clone();
+                    self.finish_load(&spec, result);
+                    changed = true;
+                }
+                Err(TryRecvError::Empty) => {}
+                Err(TryRecvError::Disconnected) => {
+                    let spec = l.spec.clone();
+                    self.finish_load(&spec, Err(format!("{spec}: the loader stopped")));
+                }
+            }
+        }
+        self.ensure_job();
+        if let Some(p) = &self.presenter
+            && let Some(frame) = p.take()
+        {
+            self.take_frame(frame);
+            changed = true;
+        }
+        self.follow_reference();
+        changed
+    }
+
+    fn take_frame(&mut self, frame: DisplayFrame) {
+        if let (None, Some(t)) = (self.first_image_secs, self.job_started)
+            && frame.version > 0
+        {
+            self.first_image_secs = Some(t.elapsed().as_secs_f64());
+        }
+        self.frame = Some(frame);
+        self.frame_dirty = true;
+    }
+
+    fn ensure_job(&mut self) {
+        let (Some(scene), Some(render)) = (&self.scene, self.render_settings()) else {
+            return;
+        };
+        let key = JobKey {
+            render,
+            filters: [self.settings.filter_a, self.settings.filter_b],
+            options: self.settings.filter_options(),
+        };
+        if self.job.as_ref() == Some(&key) {
+            return;
+        }
+        if self.force_retrace {
+            // A fresh renderer has no G-buffer: the job traces from the coarse passes.
+            self.force_retrace = false;
+            let renderer = Arc::new(Renderer::new(
+                Arc::clone(&scene.scene),
+                Arc::clone(scene.renderer.bvh()),
+            ));
+            self.scene.as_mut().expect("checked").renderer = renderer;
+            self.presenter = None;
+        }
+        let scene = self.scene.as_ref().expect("checked");
+        let filters = key
+            .filters
+            .iter()
+            .map(|f| f.build_shared(&key.options, &scene.cache))
+            .collect();
+        scene.renderer.start_filters(key.render.clone(), filters);
+        self.job_started = Some(Instant::now());
+        self.first_image_secs = None;
+        self.job = Some(key);
+        if self.blocking {
+            scene.renderer.wait();
+            let frame = encode_frame(&scene.renderer);
+            self.take_frame(frame);
+        } else if self.presenter.is_none() {
+            self.presenter = Some(Presenter::start(
+                Arc::clone(&scene.renderer),
+                Arc::clone(&self.wake),
+            ));
+        }
+    }
+
+    /// The main job's progress and report.
+    pub fn progress(&self) -> Option<(Progress, JobReport)> {
+        let s = self.scene.as_ref()?;
+        Some((s.renderer.progress(), s.renderer.report()))
+    }
+
+    /// The reference job's progress, if one was started for the current view.
+    pub fn reference_progress(&self) -> Option<Progress> {
+        self.reference_key.as_ref()?;
+        Some(self.scene.as_ref()?.reference.progress())
+    }
+
+    fn reference_key_now(&self) -> Option<ReferenceKey> {
+        let mut render = self.render_settings()?;
+        render.samples_per_pixel = 1;
+        render.coarse_blocks_px = Vec::new();
+        Some(ReferenceKey {
+            render,
+            pixel_filter: self.settings.pixel_filter,
+            samples: self.settings.reference_samples,
+        })
+    }
+
+    fn start_reference(&mut self) {
+        let (Some(key), Some(scene)) = (self.reference_key_now(), &self.scene) else {
+            return;
+        };
+        let options = footprint_core::filter::FilterOptions {
+            reference_samples_per_axis: key.samples,
+            pixel_filter: key.pixel_filter,
+            ..self.settings.filter_options()
+        };
+        let filter = FilterKind::Reference.build_shared(&options, &scene.cache);
+        scene.reference.start(key.render.clone(), filter);
+        self.reference_key = Some(key);
+        self.reference_image = None;
+        self.metrics = None;
+        self.metrics_for = None;
+        if self.blocking {
+            scene.reference.wait();
+        }
+    }
+
+    fn follow_reference(&mut self) {
+        let Some(key) = &self.reference_key else {
+            return;
+        };
+        // A camera, size or kernel change makes the reference stale: drop it.
+        if self.reference_key_now().as_ref() != Some(key) {
+            if let Some(s) = &self.scene {
+                s.reference.cancel();
+            }
+            self.reference_key = None;
+            self.reference_image = None;
+            self.metrics = None;
+            return;
+        }
+        let Some(scene) = &self.scene else { return };
+        let progress = scene.reference.progress();
+        if progress.finished && self.reference_image.is_none() {
+            let img = scene.reference.with_framebuffer(|fb| fb.to_srgb8());
+            self.reference_image = Some((progress.generation, img));
+            (self.wake)();
+        }
+        let Some((ref_gen, reference)) = &self.reference_image else {
+            return;
+        };
+        let main = scene.renderer.progress();
+        if !main.finished {
+            return;
+        }
+        let version = scene.renderer.version();
+        if self.metrics_for == Some((*ref_gen, version)) {
+            return;
+        }
+        let (a, b) = scene
+            .renderer
+            .with_framebuffers(|f| (f[0].to_srgb8(), f.get(1).unwrap_or(&f[0]).to_srgb8()));
+        let psnr = |x| metrics::psnr_rgb8(x, reference).unwrap_or(f64::NAN);
+        let flip = |x| metrics::flip_rgb8(x, reference).map_or(f64::NAN, |f| f.mean);
+        self.metrics = Some(ReferenceMetrics {
+            psnr_a_db: psnr(&a),
+            psnr_b_db: psnr(&b),
+            flip_a: flip(&a),
+            flip_b: flip(&b),
+        });
+        self.metrics_for = Some((*ref_gen, version));
+    }
+
+    /// Colour (linear premultiplied), hit and statistics of pixel (`x`, `y`) of side `b`
+    /// (false: A).
+    pub fn pixel(&self, x: u32, y: u32, b: bool) -> Option<(Vec4, PixelHit, FilterStats)> {
+        let s = self.scene.as_ref()?;
+        s.renderer.with_framebuffers(|fbs| {
+            let fb = if b { fbs.get(1)? } else { &fbs[0] };
+            (x < fb.width_px() && y < fb.height_px())
+                .then(|| (fb.color(x, y), fb.hit(x, y), fb.stat(x, y)))
+        })
+    }
+
+    /// Means of filter A's statistics over the frame (the stats panel).
+    pub fn frame_stats(&self) -> Option<[metrics::FrameStatMeans; 2]> {
+        let s = self.scene.as_ref()?;
+        Some(s.renderer.with_framebuffers(|f| {
+            [
+                metrics::frame_stat_means(&f[0]),
+                metrics::frame_stat_means(f.get(1).unwrap_or(&f[0])),
+            ]
+        }))
+    }
+
+    /// The name of each side's filter with its options, for labels and metadata.
+    pub fn describe_filter(&self, kind: FilterKind) -> String {
+        let s = &self.settings;
+        let footprint = !matches!(
+            kind,
+            FilterKind::Bilinear | FilterKind::Nearest | FilterKind::Reference
+        );
+        if !footprint {
+            return kind.name().to_owned();
+        }
+        let method = match kind {
+            FilterKind::Quadtree => Some(Method::Quadtree),
+            FilterKind::Sat => Some(Method::Sat),
+            _ => None,
+        };
+        let mut d = format!("{} ({}", kind.name(), s.pixel_filter.name());
+        if method.is_some() {
+            d += &format!(", k {}, {}", s.k.name(), s.fragments.name());
+        }
+        if matches!(kind, FilterKind::Quadtree | FilterKind::Sat | FilterKind::ClosedForm) {
+            d += &format!(", {} texels", s.reconstruction.name());
+        }
+        d + ")"
+    }
+
+    /// The image a save writes: filter A's (`view` false) or the view as shown.
+    pub fn image_to_save(&self, view: bool) -> Option<image::RgbaImage> {
+        let s = self.scene.as_ref()?;
+        let (a, b) = s
+            .renderer
+            .with_framebuffers(|f| (f[0].to_srgb8(), f.get(1).unwrap_or(&f[0]).to_srgb8()));
+        if !view {
+            return Some(a);
+        }
+        let compare = if self.peek_b {
+            CompareMode::OnlyB
+        } else {
+            self.settings.compare
+        };
+        Some(match compare {
+            CompareMode::OnlyA => a,
+            CompareMode::OnlyB => b,
+            CompareMode::Split => {
+                let col = (self.settings.split * a.width() as f32).round() as u32;
+                metrics::compose_split(&a, &b, col)?
+            }
+            CompareMode::Difference => {
+                let mut out = Vec::new();
+                metrics::difference_false_colour(
+                    a.as_raw(),
+                    b.as_raw(),
+                    self.settings.difference_gain,
+                    &mut out,
+                )?;
+                image::RgbaImage::from_raw(a.width(), a.height(), out)?
+            }
+        })
+    }
+
+    /// The text metadata written into saved PNGs.
+    pub fn metadata(&self, view: bool) -> Vec<(String, String)> {
+        let s = &self.settings;
+        let cam = self.camera.as_ref().map_or_else(String::new, |c| {
+            format!(
+                "position {:?} target {:?} vertical_fov_rad {}",
+                c.position.to_array(),
+                c.target.to_array(),
+                c.vertical_fov_rad
+            )
+        });
+        let spp = self
+            .progress()
+            .map_or(0, |(_, r)| r.passes.iter().filter(|p| p.pass.block_px == 1).count());
+        vec![
+            ("Software".into(), format!("footprint {}", env!("CARGO_PKG_VERSION"))),
+            ("footprint:scene".into(), s.scene.clone()),
+            ("footprint:camera".into(), cam),
+            ("footprint:filter_a".into(), self.describe_filter(s.filter_a)),
+            ("footprint:filter_b".into(), self.describe_filter(s.filter_b)),
+            ("footprint:kernel".into(), s.pixel_filter.name().into()),
+            ("footprint:k".into(), s.k.name()),
+            ("footprint:fragments".into(), s.fragments.name()),
+            ("footprint:reconstruction".into(), s.reconstruction.name().into()),
+            ("footprint:samples_per_pixel".into(), spp.to_string()),
+            (
+                "footprint:image".into(),
+                if view {
+                    format!("view as shown ({})", s.compare.label())
+                } else {
+                    "filter A".into()
+                },
+            ),
+        ]
+    }
+
+    fn save(&mut self, view: bool, confirmed: Option<PathBuf>) {
+        let path = match confirmed {
+            Some(p) => p,
+            None => {
+                let name = if view {
+                    "footprint-view.png"
+                } else {
+                    "footprint.png"
+                };
+                let Some(p) = self.dialogs.save_png(name) else {
+                    return;
+                };
+                if p.exists() {
+                    // Never overwrite without asking.
+                    self.pending_overwrite = Some(PendingOverwrite { path: p, view });
+                    return;
+                }
+                p
+            }
+        };
+        let Some(img) = self.image_to_save(view) else {
+            self.error = Some("nothing rendered yet to save".into());
+            return;
+        };
+        match export::write_png(&path, &img, &self.metadata(view)) {
+            Ok(()) => self.notice = Some(format!("saved {}", path.display())),
+            Err(e) => self.error = Some(format!("{e:#}")),
+        }
+    }
+
+    /// Whether `path` names a file the viewer opens (a dropped file).
+    pub fn is_scene_file(path: &Path) -> bool {
+        path.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+    }
+}
+
+/// Bounds used when a scene reports none (it always has triangles once loaded).
+struct Vec3Like;
+
+impl Vec3Like {
+    const MIN: footprint_core::glam::Vec3 = footprint_core::glam::Vec3::splat(-1.0);
+    const MAX: footprint_core::glam::Vec3 = footprint_core::glam::Vec3::splat(1.0);
+}
+
+/// Runs the viewer window until it is closed.
+pub fn run(options: ViewOptions) -> anyhow::Result<()> {
+    app::run_native(options)
+}

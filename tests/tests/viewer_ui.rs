@@ -1,0 +1,257 @@
+//! The viewer driven as a user drives it, headless on lavapipe through egui_kittest: it
+//! opens on builtin:checker and reaches the full pass, filter and k switches re-filter
+//! without tracing, the split line drags, A/B flips, an export equals the framebuffer, and a
+//! bad file keeps the previous scene. The viewer runs in its deterministic mode (every job
+//! renders to completion before the frame is drawn), so no test races the tracer.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use egui::{Key, Modifiers, Pos2};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use footprint::viewer::app::ViewerApp;
+use footprint::viewer::{Command, CompareMode, FixedDialogs, RenderSize, ViewerSettings};
+use footprint_core::bvh::Bvh;
+use footprint_core::lod::LodChoice;
+use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+use footprint_core::scene::Scene;
+
+const RENDER: [u32; 2] = [320, 180];
+
+fn settings() -> ViewerSettings {
+    ViewerSettings {
+        size: RenderSize::Fixed {
+            width_px: RENDER[0],
+            height_px: RENDER[1],
+        },
+        // One sample per pixel: the image is the G-buffer's, so re-filtering is exact.
+        sample_budget: 1,
+        ..Default::default()
+    }
+}
+
+fn harness_with(settings: ViewerSettings, dialogs: FixedDialogs) -> Harness<'static, ViewerApp> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1100.0, 720.0))
+        .wgpu()
+        .build_eframe(move |cc| ViewerApp::new(&cc.egui_ctx, settings, Box::new(dialogs), true));
+    h.run_steps(3);
+    h
+}
+
+fn harness() -> Harness<'static, ViewerApp> {
+    harness_with(settings(), FixedDialogs::default())
+}
+
+/// The same view rendered by core alone, for comparison with what the viewer shows.
+fn fresh_render(app: &ViewerApp, filter: Arc<dyn footprint_core::render::TextureFilter>) -> footprint_core::render::Framebuffer {
+    let scene = Arc::clone(&app.viewer.scene.as_ref().unwrap().scene);
+    let bvh = Arc::new(Bvh::build(&scene));
+    let settings: RenderSettings = app.viewer.render_settings().unwrap();
+    render_blocking(scene, bvh, settings, filter).0
+}
+
+fn side_a(app: &ViewerApp) -> footprint_core::render::Framebuffer {
+    app.viewer
+        .scene
+        .as_ref()
+        .unwrap()
+        .renderer
+        .with_framebuffer(Clone::clone)
+}
+
+#[test]
+fn opens_on_builtin_checker_and_reaches_the_full_pass() {
+    let h = harness();
+    let app = h.state();
+    assert_eq!(app.viewer.settings.scene, "builtin:checker");
+    let (progress, report) = app.viewer.progress().unwrap();
+    assert!(progress.finished, "{progress:?}");
+    // Three coarse passes and the full-resolution one.
+    assert_eq!(report.passes.len(), 4);
+    let frame = app.viewer.frame.as_ref().unwrap();
+    assert_eq!(frame.size, RENDER);
+    let tex = app.texture_a().expect("the image was uploaded");
+    assert_eq!(tex.size(), [RENDER[0] as usize, RENDER[1] as usize]);
+    // The compare opens with quadtree left and bilinear right.
+    assert_eq!(app.viewer.settings.filter_a, FilterKind::Quadtree);
+    assert_eq!(app.viewer.settings.filter_b, FilterKind::Bilinear);
+    assert_eq!(app.viewer.settings.compare, CompareMode::Split);
+    // What is shown is what core renders for that view.
+    let fresh = fresh_render(app, FilterKind::Quadtree.build());
+    assert_eq!(side_a(app).colors(), fresh.colors());
+}
+
+#[test]
+fn choosing_a_filter_in_the_menu_refilters_without_tracing() {
+    let mut h = harness();
+    h.get_by_label("Filter A (left)").click();
+    h.run_steps(2);
+    h.get_by_label("ewa").click();
+    h.run_steps(3);
+    let app = h.state();
+    assert_eq!(app.viewer.settings.filter_a, FilterKind::Ewa);
+    let (progress, report) = app.viewer.progress().unwrap();
+    assert!(progress.finished);
+    assert!(report.refiltered, "a filter change must not trace again");
+    assert_eq!(report.passes.len(), 1);
+    let fresh = fresh_render(app, FilterKind::Ewa.build());
+    assert_eq!(side_a(app).colors(), fresh.colors());
+}
+
+#[test]
+fn a_fixed_k_changes_the_cells_read_and_refilters() {
+    let mut h = harness();
+    let before = footprint_core::metrics::frame_stat_means(&side_a(h.state()));
+    h.get_by_label("fixed").click();
+    h.run_steps(3);
+    let app = h.state();
+    let LodChoice::Fixed(k) = app.viewer.settings.k else {
+        panic!("k is {:?}", app.viewer.settings.k);
+    };
+    assert!(app.viewer.progress().unwrap().1.refiltered);
+    let after = footprint_core::metrics::frame_stat_means(&side_a(app));
+    assert!((after.k - k as f64).abs() < 1e-6, "mean k {} for fixed {k}", after.k);
+    assert_ne!(before.cells_read, after.cells_read);
+}
+
+#[test]
+fn dragging_the_split_line_moves_it() {
+    let mut h = harness();
+    assert_eq!(h.state().viewer.settings.split, 0.5);
+    // The viewport is right of the controls panel; find the line from the panel geometry:
+    // the image is fitted and centred, so the line is at the viewport's centre.
+    let viewport = h.state().viewport_rect.expect("the viewport was laid out");
+    let line = Pos2::new(viewport.center().x, viewport.center().y);
+    h.drag_at(line);
+    h.run_steps(1);
+    h.hover_at(Pos2::new(line.x + viewport.width() * 0.2, line.y));
+    h.run_steps(1);
+    h.drop_at(Pos2::new(line.x + viewport.width() * 0.2, line.y));
+    h.run_steps(2);
+    let split = h.state().viewer.settings.split;
+    assert!(split > 0.6 && split < 0.8, "split {split}");
+}
+
+#[test]
+fn tab_flips_between_a_and_b_and_holding_b_peeks() {
+    let mut h = harness();
+    h.key_press(Key::Tab);
+    h.run_steps(1);
+    assert_eq!(h.state().viewer.settings.compare, CompareMode::OnlyA);
+    h.key_press(Key::Tab);
+    h.run_steps(1);
+    assert_eq!(h.state().viewer.settings.compare, CompareMode::OnlyB);
+    h.key_down(Key::B);
+    h.run_steps(1);
+    assert!(h.state().viewer.peek_b);
+    h.key_up(Key::B);
+    h.run_steps(1);
+    assert!(!h.state().viewer.peek_b);
+}
+
+fn scratch(name: &str) -> PathBuf {
+    footprint_tests::scratch_dir(name)
+}
+
+#[test]
+fn ctrl_s_saves_the_framebuffer_and_asks_before_overwriting() {
+    let dir = scratch("viewer-export");
+    let path = dir.join("shot.png");
+    let dialogs = FixedDialogs {
+        open: None,
+        save: Some(path.clone()),
+    };
+    let mut h = harness_with(settings(), dialogs);
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    let saved = image::open(&path).expect("saved").to_rgba8();
+    assert_eq!(saved, side_a(h.state()).to_srgb8(), "the PNG is the framebuffer");
+    let text = footprint::viewer::export::read_png_text(&path).unwrap();
+    let get = |k: &str| text.iter().find(|(a, _)| a == k).map(|(_, v)| v.clone());
+    assert_eq!(get("footprint:scene").as_deref(), Some("builtin:checker"));
+    assert!(get("footprint:filter_a").unwrap().starts_with("quadtree"));
+    assert_eq!(get("footprint:samples_per_pixel").as_deref(), Some("1"));
+    assert!(get("Software").unwrap().starts_with("footprint "));
+    // A second save finds the file and asks first.
+    let before = std::fs::metadata(&path).unwrap().modified().unwrap();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    assert!(h.state().viewer.pending_overwrite.is_some());
+    assert_eq!(std::fs::metadata(&path).unwrap().modified().unwrap(), before);
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    assert!(h.state().viewer.pending_overwrite.is_none());
+    // The view as shown (split) is saved too.
+    let view = dir.join("view.png");
+    h.state_mut().viewer.apply(Command::SetCompare(CompareMode::Difference));
+    let img = h.state().viewer.image_to_save(true).unwrap();
+    footprint::viewer::export::write_png(&view, &img, &[]).unwrap();
+    assert_eq!(image::open(&view).unwrap().to_rgba8().dimensions(), (RENDER[0], RENDER[1]));
+}
+
+#[test]
+fn a_broken_file_shows_an_error_naming_it_and_keeps_the_scene() {
+    let dir = scratch("viewer-broken");
+    let broken = dir.join("broken.gltf");
+    std::fs::write(&broken, b"{ this is not json").unwrap();
+    let dialogs = FixedDialogs {
+        open: Some(broken.clone()),
+        save: None,
+    };
+    let mut h = harness_with(settings(), dialogs);
+    let version_before = h.state().viewer.frame.as_ref().unwrap().version;
+    h.key_press_modifiers(Modifiers::COMMAND, Key::O);
+    h.run_steps(3);
+    let app = h.state();
+    let error = app.viewer.error.clone().expect("an error is shown");
+    assert!(error.contains("broken.gltf"), "{error}");
+    assert_eq!(app.viewer.settings.scene, "builtin:checker");
+    assert!(app.viewer.scene.is_some());
+    assert!(app.viewer.frame.as_ref().unwrap().version >= version_before);
+    // The error window names the file and closes with OK.
+    h.get_by_label_contains("broken.gltf");
+    h.get_by_label("OK").click();
+    h.run_steps(2);
+    assert!(h.state().viewer.error.is_none());
+}
+
+#[test]
+fn the_help_window_lists_every_shortcut_from_the_commands() {
+    let mut h = harness();
+    h.key_press(Key::F1);
+    h.run_steps(2);
+    for c in Command::listed() {
+        h.get_by_label(&c.name());
+    }
+}
+
+#[test]
+fn snapshot_of_the_viewer_on_builtin_checker() {
+    let mut s = settings();
+    // The statistics panel shows load times, which vary between runs.
+    s.panels.stats = false;
+    let mut h = harness_with(s, FixedDialogs::default());
+    // The status bar shows rays per second: mask it.
+    let status = h.state().status_rect.expect("laid out");
+    h.mask(status);
+    h.snapshot("viewer_checker");
+}
+
+#[test]
+fn scene_menu_loads_a_builtin_and_the_scene_changes() {
+    let mut h = harness();
+    h.state_mut()
+        .viewer
+        .apply(Command::OpenScene("builtin:room".into()));
+    h.run_steps(3);
+    let app = h.state();
+    assert_eq!(app.viewer.settings.scene, "builtin:room");
+    assert!(app.viewer.progress().unwrap().0.finished);
+    let scene = Scene::load("builtin:room").unwrap();
+    assert_eq!(
+        app.viewer.scene.as_ref().unwrap().scene.triangle_count(),
+        scene.triangle_count()
+    );
+}

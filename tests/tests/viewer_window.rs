@@ -1,0 +1,122 @@
+//! The viewer in a real window: `footprint view --screenshot` under Xvfb opens the window,
+//! waits for the passes, saves the whole window and exits 0. Skipped (with a visible line)
+//! where Xvfb is not installed, unless CI's variable asks for it.
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use footprint_tests::{REQUIRE_SAMPLES_VAR, footprint_bin, scratch_dir};
+
+/// An Xvfb server on a display of its own, stopped on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start_xvfb() -> Option<Xvfb> {
+    let found = Command::new("sh")
+        .args(["-c", "command -v Xvfb"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        if std::env::var_os(REQUIRE_SAMPLES_VAR).is_some() {
+            panic!("Xvfb is not installed and {REQUIRE_SAMPLES_VAR} is set (CI installs it)");
+        }
+        eprintln!("skipped: no Xvfb (the real-window test needs it; CI installs it)");
+        return None;
+    }
+    // A display number unlikely to be taken by a developer's own server.
+    let display = format!(":{}", 90 + std::process::id() % 60);
+    let child = Command::new("Xvfb")
+        .args([display.as_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start Xvfb");
+    // Wait for its socket.
+    let socket = format!("/tmp/.X11-unix/X{}", &display[1..]);
+    let start = Instant::now();
+    while !std::path::Path::new(&socket).exists() && start.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    Some(Xvfb { child, display })
+}
+
+#[test]
+fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
+    let Some(x) = start_xvfb() else {
+        return;
+    };
+    let dir = scratch_dir("viewer-window");
+    let shot = dir.join("window.png");
+    let runtime = dir.join("xdg");
+    std::fs::create_dir_all(&runtime).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700)).unwrap();
+    }
+    let out = Command::new(footprint_bin())
+        .args([
+            "view",
+            "builtin:checker",
+            "--size",
+            "480x270",
+            "--screenshot",
+            shot.to_str().unwrap(),
+            "--after-passes",
+            "4",
+        ])
+        .env("DISPLAY", &x.display)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("run footprint view");
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstderr: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&shot).expect("the screenshot was saved").to_rgba8();
+    assert!(img.width() >= 640 && img.height() >= 400, "{:?}", img.dimensions());
+    // Not blank: the window holds the checkerboard's near-black and near-white texels and the
+    // UI's greys; count them over the whole window.
+    let (mut dark, mut bright) = (0usize, 0usize);
+    let mut distinct = std::collections::HashSet::new();
+    for p in img.pixels() {
+        let l = (p[0] as u32 + p[1] as u32 + p[2] as u32) / 3;
+        if l < 40 {
+            dark += 1;
+        }
+        if l > 215 {
+            bright += 1;
+        }
+        distinct.insert([p[0] / 8, p[1] / 8, p[2] / 8]);
+    }
+    let n = (img.width() * img.height()) as usize;
+    assert!(bright > n / 50, "only {bright} bright pixels of {n}");
+    assert!(dark > n / 50, "only {dark} dark pixels of {n}");
+    assert!(distinct.len() > 50, "only {} colours", distinct.len());
+    // The metadata says what the window showed.
+    let text = footprint::viewer::export::read_png_text(&shot).unwrap();
+    assert!(text.iter().any(|(k, v)| k == "footprint:scene" && v == "builtin:checker"));
+}
+
+#[test]
+fn view_refuses_a_missing_scene_with_exit_code_2() {
+    let out = Command::new(footprint_bin())
+        .args(["view", "no/such/scene.glb", "--screenshot", "x.png"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no/such/scene.glb"), "{err}");
+}
