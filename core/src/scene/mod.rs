@@ -4,10 +4,12 @@
 //! A [`Scene`] is plain data, flattened on load: every glTF primitive instance becomes one
 //! [`Mesh`] with world-space positions, so the tracer never walks a node hierarchy. Textures
 //! are decoded once into [`Texture`]s (linear light, premultiplied) and shared by index.
+//! [`write_gltf`] exports a scene as glTF 2.0 that loads back to the same scene.
 
 mod builtin;
 pub mod font;
 mod gltf_load;
+mod gltf_write;
 mod procedural;
 
 use std::path::PathBuf;
@@ -20,8 +22,9 @@ use crate::texture::{Texture, TextureError};
 use crate::wrap::WrapMode;
 
 pub use builtin::{BUILTIN_NAMES, BUILTIN_PREFIX, builtin};
+pub use gltf_write::write_gltf;
 
-/// Errors from loading a scene. Every variant names the file (or built-in scene) and what is
+/// Errors from loading or exporting a scene. Every variant names the file (or built-in scene) and what is
 /// wrong with it.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -102,6 +105,31 @@ pub enum SceneError {
         image: usize,
         /// The decoder's error (in the message, so not also a `source`).
         cause: TextureError,
+    },
+    /// An exported file could not be written (or moved into place).
+    #[error("cannot write {path}: {cause}")]
+    Write {
+        /// The file that failed.
+        path: PathBuf,
+        /// The underlying I/O error (in the message, so not also a `source`).
+        cause: std::io::Error,
+    },
+    /// A texture could not be encoded as the PNG that export writes.
+    #[error("cannot encode texture image {path}: {cause}")]
+    EncodeImage {
+        /// The image file that was to be written.
+        path: PathBuf,
+        /// The encoder's error (in the message, so not also a `source`).
+        cause: image::ImageError,
+    },
+    /// The scene cannot be exported as asked (a bad file name, or scene data glTF cannot
+    /// hold: an index out of range, a non-finite number, ...).
+    #[error("cannot export glTF file {path}: {reason}")]
+    Export {
+        /// The glTF file to be written.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
     },
     /// `builtin:NAME` with a name that does not exist.
     #[error("unknown built-in scene {name:?} (known: {})", BUILTIN_NAMES.join(", "))]
