@@ -44,7 +44,8 @@ const CAMERA_ZNEAR: f32 = 0.01;
 ///   the mesh has normals, every non-empty TEXCOORD_n, u32 indices) and one node with the
 ///   identity transform per [`Mesh`], since a `Mesh` is already in world space. Meshes without
 ///   triangles are skipped: glTF accessors cannot be empty and they render nothing.
-/// - **Materials.** Base colour factor and texture (with its uv set), the sampler's wrap
+/// - **Materials.** Those the exported meshes use, in order (so a scene whose materials
+///   are all used reloads with the same indices). Base colour factor and texture (with its uv set), the sampler's wrap
 ///   modes (filters LINEAR / LINEAR_MIPMAP_LINEAR, the closest standard hint of an area
 ///   filter: the scene does not model filters), `KHR_texture_transform` when not the
 ///   identity, alpha mode and cutoff, double-sidedness. Metallic 0, roughness 1 and
@@ -123,8 +124,30 @@ fn build_document(scene: &Scene, images: Vec<Value>) -> Result<Value, String> {
     let mut sampler_of: HashMap<(WrapMode, WrapMode), usize> = HashMap::new();
     let mut textures: Vec<Value> = Vec::new();
     let mut texture_of: HashMap<(usize, usize), usize> = HashMap::new();
+    // Only materials some exported mesh uses are written, in order: the loader appends
+    // glTF's default material to every scene, and writing it back unused would add one more
+    // on every export of a loaded scene.
+    let mut used = vec![false; scene.materials.len()];
+    for mesh in scene.meshes.iter().filter(|m| !m.triangles.is_empty()) {
+        match used.get_mut(mesh.material) {
+            Some(u) => *u = true,
+            None => {
+                return Err(format!(
+                    "mesh {:?} uses material {} but the scene has {}",
+                    mesh.name,
+                    mesh.material,
+                    scene.materials.len()
+                ));
+            }
+        }
+    }
+    let mut gltf_material_of = vec![usize::MAX; scene.materials.len()];
     let mut materials = Vec::with_capacity(scene.materials.len());
-    for material in &scene.materials {
+    for (index, material) in scene.materials.iter().enumerate() {
+        if !used[index] {
+            continue;
+        }
+        gltf_material_of[index] = materials.len();
         let what = format!("material {:?}", material.name);
         let mut pbr = json!({
             "baseColorFactor": finite_vec4(&what, material.base_color_factor)?,
@@ -192,14 +215,6 @@ fn build_document(scene: &Scene, images: Vec<Value>) -> Result<Value, String> {
         if mesh.triangles.is_empty() {
             continue;
         }
-        if mesh.material >= scene.materials.len() {
-            return Err(format!(
-                "mesh {:?} uses material {} but the scene has {}",
-                mesh.name,
-                mesh.material,
-                scene.materials.len()
-            ));
-        }
         let attributes = bin.mesh_attributes(mesh)?;
         let indices = bin.indices(&mesh.triangles);
         nodes.push(json!({ "name": mesh.name, "mesh": meshes.len() }));
@@ -208,7 +223,7 @@ fn build_document(scene: &Scene, images: Vec<Value>) -> Result<Value, String> {
             "primitives": [{
                 "attributes": attributes,
                 "indices": indices,
-                "material": mesh.material,
+                "material": gltf_material_of[mesh.material],
                 "mode": 4,
             }],
         }));
@@ -219,7 +234,10 @@ fn build_document(scene: &Scene, images: Vec<Value>) -> Result<Value, String> {
         let what = format!("camera {:?}", named.name);
         let c = &named.camera;
         if !(c.vertical_fov_rad > 0.0 && c.vertical_fov_rad < std::f32::consts::PI) {
-            return Err(format!("{what}: vertical field of view {}", c.vertical_fov_rad));
+            return Err(format!(
+                "{what}: vertical field of view {}",
+                c.vertical_fov_rad
+            ));
         }
         if !(c.aspect.is_finite() && c.aspect > 0.0) {
             return Err(format!("{what}: aspect {}", c.aspect));
@@ -371,7 +389,11 @@ impl BinaryBuffer {
     fn mesh_attributes(&mut self, mesh: &Mesh) -> Result<Value, String> {
         let n = mesh.positions.len();
         let bad = |reason: String| format!("mesh {:?}: {reason}", mesh.name);
-        if let Some(t) = mesh.triangles.iter().find(|t| t.iter().any(|&i| i as usize >= n)) {
+        if let Some(t) = mesh
+            .triangles
+            .iter()
+            .find(|t| t.iter().any(|&i| i as usize >= n))
+        {
             return Err(bad(format!("triangle {t:?} out of range ({n} vertices)")));
         }
         // glTF requires POSITION's bounds, so they are also where non-finite positions are
@@ -390,7 +412,10 @@ impl BinaryBuffer {
         let mut attributes = json!({ "POSITION": position });
         if !mesh.normals.is_empty() {
             if mesh.normals.len() != n {
-                return Err(bad(format!("{} normals for {n} vertices", mesh.normals.len())));
+                return Err(bad(format!(
+                    "{} normals for {n} vertices",
+                    mesh.normals.len()
+                )));
             }
             let view = self.floats(mesh.normals.iter().flat_map(|v| v.to_array()));
             attributes["NORMAL"] = json!(self.accessor(view, n, FLOAT, "VEC3"));
@@ -448,7 +473,11 @@ fn encode_png(texture: &Texture) -> Result<Vec<u8>, image::ImageError> {
             let a = t.w.clamp(0.0, 1.0);
             // Straight alpha from premultiplied; a transparent texel's colour is lost, and its
             // premultiplied colour is zero whatever is written.
-            let straight = if a > 0.0 { t.truncate() / a } else { Vec3::ZERO };
+            let straight = if a > 0.0 {
+                t.truncate() / a
+            } else {
+                Vec3::ZERO
+            };
             [
                 nearest_srgb16(straight.x),
                 nearest_srgb16(straight.y),
@@ -484,7 +513,10 @@ fn nearest_srgb16(linear: f32) -> u16 {
 
 fn png_bytes(img: &image::DynamicImage) -> Result<Vec<u8>, image::ImageError> {
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )?;
     Ok(bytes)
 }
 
