@@ -44,11 +44,11 @@ const CAMERA_ZNEAR: f32 = 0.01;
 ///   the mesh has normals, every non-empty TEXCOORD_n, u32 indices) and one node with the
 ///   identity transform per [`Mesh`], since a `Mesh` is already in world space. Meshes without
 ///   triangles are skipped: glTF accessors cannot be empty and they render nothing.
-/// - **Materials.** Those the exported meshes use, in order (so a scene whose materials
-///   are all used reloads with the same indices). Base colour factor and texture (with its uv set), the sampler's wrap
-///   modes (filters LINEAR / LINEAR_MIPMAP_LINEAR, the closest standard hint of an area
-///   filter: the scene does not model filters), `KHR_texture_transform` when not the
-///   identity, alpha mode and cutoff, double-sidedness. Metallic 0, roughness 1 and
+/// - **Materials.** Those the exported meshes use, in order (so a scene whose materials are
+///   all used reloads with the same indices): base colour factor and texture (with its uv
+///   set), the sampler's wrap modes (filters LINEAR / LINEAR_MIPMAP_LINEAR, the closest
+///   standard hint of an area filter: the scene does not model filters),
+///   `KHR_texture_transform` when not the identity, alpha mode and cutoff, double-sidedness. Metallic 0, roughness 1 and
 ///   `KHR_materials_unlit` (used, not required) ask other renderers for the unlit look that
 ///   Footprint judges filters on.
 /// - **Cameras.** One perspective camera node per [`super::NamedCamera`], its matrix the
@@ -59,13 +59,13 @@ const CAMERA_ZNEAR: f32 = 0.01;
 ///   reloads bit for bit. Any other (the built-ins are drawn in floating-point sRGB) is
 ///   written as 16-bit RGBA, each channel the code whose decode by the loader is nearest:
 ///   the reloaded texels are then within 1.8e-5 of the originals (half a 16-bit step times
-///   the sRGB curve's steepest slope, 2.4 at the top), and exporting the reloaded scene again
+///   the sRGB decode's steepest slope, 2.4 / 1.055 at 1.0), and exporting the reloaded scene again
 ///   writes the same codes. Values outside [0, 1] (float images) are clamped.
 ///
 /// Nothing is written until the whole set is encoded; the files are then written under
-/// temporary names in the target folder and renamed into place, the `.gltf` last, so that an
-/// error never leaves a `.gltf` pointing at missing or stale images; on error the files of
-/// this call are removed. Errors name the file.
+/// temporary names in the target folder and renamed into place, the `.gltf` last, so that a
+/// failed export never leaves a new `.gltf` beside missing or half-written images; on error
+/// the files of this call are removed. Errors name the file.
 pub fn write_gltf(scene: &Scene, path: &Path) -> Result<Vec<PathBuf>, SceneError> {
     let export_error = |reason: String| SceneError::Export {
         path: path.to_owned(),
