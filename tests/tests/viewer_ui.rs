@@ -10,8 +10,8 @@ use std::sync::Arc;
 use egui::{Key, Modifiers, Pos2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use footprint::viewer::app::ViewerApp;
-use footprint::viewer::{Command, CompareMode, FixedDialogs, RenderSize, ViewerSettings};
+use footprint_app::viewer::app::ViewerApp;
+use footprint_app::viewer::{Command, CompareMode, FixedDialogs, RenderSize, ViewerSettings};
 use footprint_core::bvh::Bvh;
 use footprint_core::lod::LodChoice;
 use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
@@ -168,7 +168,7 @@ fn ctrl_s_saves_the_framebuffer_and_asks_before_overwriting() {
     h.run_steps(2);
     let saved = image::open(&path).expect("saved").to_rgba8();
     assert_eq!(saved, side_a(h.state()).to_srgb8(), "the PNG is the framebuffer");
-    let text = footprint::viewer::export::read_png_text(&path).unwrap();
+    let text = footprint_app::viewer::export::read_png_text(&path).unwrap();
     let get = |k: &str| text.iter().find(|(a, _)| a == k).map(|(_, v)| v.clone());
     assert_eq!(get("footprint:scene").as_deref(), Some("builtin:checker"));
     assert!(get("footprint:filter_a").unwrap().starts_with("quadtree"));
@@ -187,7 +187,7 @@ fn ctrl_s_saves_the_framebuffer_and_asks_before_overwriting() {
     let view = dir.join("view.png");
     h.state_mut().viewer.apply(Command::SetCompare(CompareMode::Difference));
     let img = h.state().viewer.image_to_save(true).unwrap();
-    footprint::viewer::export::write_png(&view, &img, &[]).unwrap();
+    footprint_app::viewer::export::write_png(&view, &img, &[]).unwrap();
     assert_eq!(image::open(&view).unwrap().to_rgba8().dimensions(), (RENDER[0], RENDER[1]));
 }
 

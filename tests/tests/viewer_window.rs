@@ -106,7 +106,7 @@ fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
     assert!(dark > n / 50, "only {dark} dark pixels of {n}");
     assert!(distinct.len() > 50, "only {} colours", distinct.len());
     // The metadata says what the window showed.
-    let text = footprint::viewer::export::read_png_text(&shot).unwrap();
+    let text = footprint_app::viewer::export::read_png_text(&shot).unwrap();
     assert!(text.iter().any(|(k, v)| k == "footprint:scene" && v == "builtin:checker"));
 }
 

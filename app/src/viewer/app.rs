@@ -329,7 +329,7 @@ impl ViewerApp {
             out.push(Command::SetFilterB(f));
         }
         ui.horizontal(|ui| {
-            if ui.button("Swap A ⇄ B").clicked() {
+            if ui.button("Swap A and B").clicked() {
                 out.push(Command::SwapFilters);
             }
         });
@@ -918,7 +918,7 @@ impl ViewerApp {
             }
         }
         if let Some(e) = &self.viewer.error {
-            egui::Modal::new(egui::Id::new("error")).show(ctx, |ui| {
+            egui::Modal::new(egui::Id::unique("error")).show(ctx, |ui| {
                 ui.heading("Error");
                 ui.label(e);
                 if ui.button("OK").clicked() {
@@ -927,7 +927,7 @@ impl ViewerApp {
             });
         }
         if let Some(p) = &self.viewer.pending_overwrite {
-            egui::Modal::new(egui::Id::new("overwrite")).show(ctx, |ui| {
+            egui::Modal::new(egui::Id::unique("overwrite")).show(ctx, |ui| {
                 ui.label(format!("{} exists. Overwrite it?", p.path.display()));
                 ui.horizontal(|ui| {
                     if ui.button("Overwrite").clicked() {
@@ -1143,7 +1143,8 @@ impl eframe::App for ViewerApp {
             i.raw
                 .dropped_files
                 .iter()
-                .filter_map(|f| f.path.clone())
+                .map(|f| f.path().to_owned())
+                .filter(|p| !p.as_os_str().is_empty())
                 .collect()
         });
         for p in dropped {
