@@ -1033,6 +1033,32 @@ mod tests {
     use super::*;
 
     #[test]
+    fn regression_a_pyramid_built_inside_a_render_worker_steals_no_tile() {
+        // Many lookups of fresh textures from a rayon pool: a pyramid build that split its
+        // rows let its worker steal a sibling lookup, which re-entered the cache's borrowed
+        // thread-local list ("RefCell already borrowed") in the viewer's first job.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let textures: Vec<Arc<Texture>> = (0..4)
+            .map(|i| {
+                let pixels = vec![Vec4::splat(i as f32 / 4.0); 1024 * 1024];
+                Arc::new(Texture::from_linear_premultiplied("big", 1024, 1024, pixels).unwrap())
+            })
+            .collect();
+        let cache = PyramidCache::default();
+        pool.install(|| {
+            use rayon::prelude::*;
+            (0..256usize).into_par_iter().for_each(|i| {
+                let t = &textures[i % textures.len()];
+                let level0 = cache.with(t, |p| p.pyramid().cell(0, 0, 0));
+                assert!((level0.x - (i % 4) as f32 / 4.0).abs() < 1e-6);
+            });
+        });
+    }
+
+    #[test]
     fn the_cache_builds_each_pyramid_once_and_frees_it_with_the_cache() {
         let texture = Arc::new(Texture::solid("grey", Vec4::splat(0.5)));
         let other = Arc::new(Texture::solid("grey too", Vec4::splat(0.5)));

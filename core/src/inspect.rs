@@ -17,7 +17,9 @@ use crate::filter::{FilterOptions, FootprintFilter, Method, PyramidCache, reques
 use crate::footprint::FootprintKind;
 use crate::fragments::total_area;
 use crate::integrate::Trace;
-use crate::render::{FilterKind, FilterStats, RenderSettings, SampleRequest, full_res_region_side_px};
+use crate::render::{
+    FilterKind, FilterStats, RenderSettings, SampleRequest, full_res_region_side_px,
+};
 use crate::scene::Scene;
 
 /// What the pixel's centre ray hit.
@@ -206,8 +208,12 @@ pub fn inspect_pixel(
         height_px,
     };
     let chosen = filter.build_shared(options, cache).sample(&request);
-    let bilinear = FilterKind::Bilinear.build_shared(options, cache).sample(&request);
-    let reference = FilterKind::Reference.build_shared(options, cache).sample(&request);
+    let bilinear = FilterKind::Bilinear
+        .build_shared(options, cache)
+        .sample(&request);
+    let reference = FilterKind::Reference
+        .build_shared(options, cache)
+        .sample(&request);
 
     let footprint = request_footprint(&request);
     let quadtree = FootprintFilter::with_cache(Method::Quadtree, *options, Arc::clone(cache));

@@ -133,7 +133,11 @@ pub fn difference_false_colour(a: &[u8], b: &[u8], gain: f32, out: &mut Vec<u8>)
     }
     out.resize(a.len(), 0);
     let gain = if gain.is_finite() { gain.max(0.0) } else { 1.0 };
-    for ((o, p), q) in out.chunks_exact_mut(4).zip(a.chunks_exact(4)).zip(b.chunks_exact(4)) {
+    for ((o, p), q) in out
+        .chunks_exact_mut(4)
+        .zip(a.chunks_exact(4))
+        .zip(b.chunks_exact(4))
+    {
         let d = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
         let c = ramp((d as f32 * gain / 255.0).min(1.0));
         o.copy_from_slice(&[c[0], c[1], c[2], 255]);

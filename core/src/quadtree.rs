@@ -111,6 +111,7 @@ impl Pyramid {
             coarse
                 .par_chunks_mut(side)
                 .enumerate()
+                .with_min_len(split_min_len())
                 .for_each(|(row, out)| {
                     let top = &fine[2 * row * fine_side..(2 * row + 1) * fine_side];
                     let bottom = &fine[(2 * row + 1) * fine_side..(2 * row + 2) * fine_side];
@@ -219,6 +220,20 @@ pub fn resample_area_exact(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4>
 }
 
 /// [`resample_area_exact`] writing into `out` (`side²` texels).
+/// The smallest piece a parallel loop of the pyramid build is split into: one row outside
+/// rayon's pool, and no split at all inside it. A build inside a render worker (a texture's
+/// first lookup) must not split: a split lets the worker steal another tile while it builds,
+/// and that tile's lookup would re-enter the pyramid cache (its thread-local shortcut list is
+/// borrowed, or the texture's `OnceLock` is held by this very thread) and panic or deadlock.
+/// Regression: `regression_a_pyramid_built_inside_a_render_worker_steals_no_tile`.
+fn split_min_len() -> usize {
+    if rayon::current_thread_index().is_some() {
+        usize::MAX
+    } else {
+        1
+    }
+}
+
 fn resample_area_exact_into(src: &[Vec4], w: u32, h: u32, side: u32, out: &mut [Vec4]) {
     if w == side && h == side {
         out.copy_from_slice(src);
@@ -231,6 +246,7 @@ fn resample_area_exact_into(src: &[Vec4], w: u32, h: u32, side: u32, out: &mut [
     let mut mid = vec![DVec4::ZERO; h * side_us];
     mid.par_chunks_mut(side_us)
         .enumerate()
+        .with_min_len(split_min_len())
         .for_each(|(y, out)| {
             let row = &src[y * w..(y + 1) * w];
             for (j, o) in out.iter_mut().enumerate() {
@@ -243,6 +259,7 @@ fn resample_area_exact_into(src: &[Vec4], w: u32, h: u32, side: u32, out: &mut [
         });
     out.par_chunks_mut(side_us)
         .enumerate()
+        .with_min_len(split_min_len())
         .for_each(|(j, out_row)| {
             for (x, o) in out_row.iter_mut().enumerate() {
                 let mut acc = DVec4::ZERO;

@@ -1014,7 +1014,8 @@ impl Renderer {
             let background = self.shared.scene.background;
             // A re-filter keeps the old pixels on screen until the new ones arrive; a new
             // size starts from the background.
-            st.framebuffers.resize_with(filters.len(), || Framebuffer::new(w, h, background));
+            st.framebuffers
+                .resize_with(filters.len(), || Framebuffer::new(w, h, background));
             for fb in &mut st.framebuffers {
                 if fb.width_px != w || fb.height_px != h {
                     *fb = Framebuffer::new(w, h, background);
@@ -1337,7 +1338,10 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
                     }
                 }
             } else {
-                for (bx, s) in layer[first_sample..first_sample + blocks_x].iter().enumerate() {
+                for (bx, s) in layer[first_sample..first_sample + blocks_x]
+                    .iter()
+                    .enumerate()
+                {
                     let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
                     fb.color[range.clone()].fill(s.color);
                     fb.hits[range.clone()].fill(s.hit);
@@ -1440,7 +1444,10 @@ mod tests {
         assert_ne!(jitter(1, 2, 3, 1), jitter(1, 2, 3, 2));
         for s in 1..200 {
             let j = jitter(9, s, 2 * s, s);
-            assert!((0.0..1.0).contains(&j.x) && (0.0..1.0).contains(&j.y), "{j}");
+            assert!(
+                (0.0..1.0).contains(&j.x) && (0.0..1.0).contains(&j.y),
+                "{j}"
+            );
         }
     }
 
@@ -1563,13 +1570,19 @@ mod tests {
             renderer.start(settings.clone(), FilterKind::Bilinear.build());
             let first = renderer.wait();
             assert!(first.finished && !first.refiltered);
-            let gbuffer = renderer.gbuffer().expect("a finished centre pass keeps its hits");
+            let gbuffer = renderer
+                .gbuffer()
+                .expect("a finished centre pass keeps its hits");
             assert!(gbuffer.matches(&settings));
             assert_eq!(gbuffer.hits.len(), 96 * 48);
             for filter in refilter_filters() {
                 renderer.start(settings.clone(), filter.clone());
                 let report = renderer.wait();
-                assert!(report.finished && report.refiltered, "{name} {}", filter.name());
+                assert!(
+                    report.finished && report.refiltered,
+                    "{name} {}",
+                    filter.name()
+                );
                 // Only the centre pass ran: no coarse pass, no trace.
                 assert_eq!(report.passes.len(), 1);
                 let refiltered = renderer.with_framebuffer(Clone::clone);

@@ -192,7 +192,12 @@ pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
         }
         i as u8
     };
-    [q(straight.x), q(straight.y), q(straight.z), (a * 255.0 + 0.5) as u8]
+    [
+        q(straight.x),
+        q(straight.y),
+        q(straight.z),
+        (a * 255.0 + 0.5) as u8,
+    ]
 }
 
 /// A decoded image in linear light with premultiplied alpha, row-major, row 0 at the top
@@ -447,7 +452,11 @@ mod tests {
         let mut values: Vec<f32> = (0..=200_000).map(|i| i as f32 / 200_000.0).collect();
         // Each threshold and its neighbouring floats: where an off-by-one would show.
         for &x in &t[1..] {
-            values.extend([f32::from_bits(x.to_bits() - 1), x, f32::from_bits(x.to_bits() + 1)]);
+            values.extend([
+                f32::from_bits(x.to_bits() - 1),
+                x,
+                f32::from_bits(x.to_bits() + 1),
+            ]);
         }
         values.extend([-1.0, 0.0, 1.0, 2.0, f32::NAN, f32::INFINITY]);
         for x in values {

@@ -153,11 +153,10 @@ fn assert_cameras_equal(original: &Scene, loaded: &Scene) {
 /// Returns the largest colour difference seen.
 fn assert_renders_match(original: &Scene, loaded: &Scene, tolerance: f32) -> f32 {
     let original = Arc::new(original.clone());
-    // glTF has no background colour; the loader uses its own, so the original's is put back
-    // to compare what the file does hold.
-    let mut loaded = loaded.clone();
-    loaded.background = original.background;
-    let loaded = Arc::new(loaded);
+    // glTF has no background colour; the writer records it in the scene's extras and the
+    // loader reads it back.
+    assert_eq!(loaded.background, original.background);
+    let loaded = Arc::new(loaded.clone());
     let mut worst = 0.0f32;
     for index in 0..original.cameras.len() {
         // Both renders use the original camera, so that any difference comes from the

@@ -79,7 +79,8 @@ fn texture_settings_samplers_are_read_per_texture() {
 
 #[test]
 fn texture_settings_test_shows_no_red_failure_marks() {
-    if footprint_tests::sample_models("texture_settings_test_shows_no_red_failure_marks").is_none() {
+    if footprint_tests::sample_models("texture_settings_test_shows_no_red_failure_marks").is_none()
+    {
         return;
     }
     // The model is built so that any wrong wrap mode or a visible back face shows a red "X"
@@ -120,7 +121,11 @@ fn texture_settings_test_shows_no_red_failure_marks() {
 
 #[test]
 fn texture_transform_parameters_and_uvs_match_hand_computed_values() {
-    if footprint_tests::sample_models("texture_transform_parameters_and_uvs_match_hand_computed_values").is_none() {
+    if footprint_tests::sample_models(
+        "texture_transform_parameters_and_uvs_match_hand_computed_values",
+    )
+    .is_none()
+    {
         return;
     }
     let path = asset("TextureTransformTest/TextureTransformTest.gltf");
@@ -169,7 +174,11 @@ fn texture_transform_parameters_and_uvs_match_hand_computed_values() {
 
 #[test]
 fn texture_transform_tex_coord_override_selects_the_second_uv_set() {
-    if footprint_tests::sample_models("texture_transform_tex_coord_override_selects_the_second_uv_set").is_none() {
+    if footprint_tests::sample_models(
+        "texture_transform_tex_coord_override_selects_the_second_uv_set",
+    )
+    .is_none()
+    {
         return;
     }
     let scene = Scene::load(&asset(

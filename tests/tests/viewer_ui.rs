@@ -45,7 +45,10 @@ fn harness() -> Harness<'static, ViewerApp> {
 }
 
 /// The same view rendered by core alone, for comparison with what the viewer shows.
-fn fresh_render(app: &ViewerApp, filter: Arc<dyn footprint_core::render::TextureFilter>) -> footprint_core::render::Framebuffer {
+fn fresh_render(
+    app: &ViewerApp,
+    filter: Arc<dyn footprint_core::render::TextureFilter>,
+) -> footprint_core::render::Framebuffer {
     let scene = Arc::clone(&app.viewer.scene.as_ref().unwrap().scene);
     let bvh = Arc::new(Bvh::build(&scene));
     let settings: RenderSettings = app.viewer.render_settings().unwrap();
@@ -111,9 +114,25 @@ fn a_fixed_k_changes_the_cells_read_and_refilters() {
         panic!("k is {:?}", app.viewer.settings.k);
     };
     assert!(app.viewer.progress().unwrap().1.refiltered);
-    let after = footprint_core::metrics::frame_stat_means(&side_a(app));
-    assert!((after.k - k as f64).abs() < 1e-6, "mean k {} for fixed {k}", after.k);
+    let fb = side_a(app);
+    let after = footprint_core::metrics::frame_stat_means(&fb);
+    // Every textured pixel integrates on k, or on its texture's finest level if that is
+    // coarser.
+    let loaded = app.viewer.scene.as_ref().unwrap();
+    let mut checked = 0;
+    for (h, st) in fb.hits().iter().zip(fb.stats()) {
+        if !h.is_hit() || st.fragments == 0 {
+            continue;
+        }
+        let material = loaded.scene.material_of(h.mesh);
+        let texture = &loaded.scene.textures[material.base_color_texture.as_ref().unwrap().texture];
+        let finest = loaded.cache.get(texture).pyramid().finest_level();
+        assert_eq!(st.k, k.min(finest) as f32);
+        checked += 1;
+    }
+    assert!(checked > 1000, "only {checked} textured pixels");
     assert_ne!(before.cells_read, after.cells_read);
+    assert!(app.viewer.progress().unwrap().1.error.is_none());
 }
 
 #[test]
@@ -135,12 +154,12 @@ fn dragging_the_split_line_moves_it() {
 }
 
 #[test]
-fn tab_flips_between_a_and_b_and_holding_b_peeks() {
+fn t_flips_between_a_and_b_and_holding_b_peeks() {
     let mut h = harness();
-    h.key_press(Key::Tab);
+    h.key_press(Key::T);
     h.run_steps(1);
     assert_eq!(h.state().viewer.settings.compare, CompareMode::OnlyA);
-    h.key_press(Key::Tab);
+    h.key_press(Key::T);
     h.run_steps(1);
     assert_eq!(h.state().viewer.settings.compare, CompareMode::OnlyB);
     h.key_down(Key::B);
@@ -167,7 +186,11 @@ fn ctrl_s_saves_the_framebuffer_and_asks_before_overwriting() {
     h.key_press_modifiers(Modifiers::COMMAND, Key::S);
     h.run_steps(2);
     let saved = image::open(&path).expect("saved").to_rgba8();
-    assert_eq!(saved, side_a(h.state()).to_srgb8(), "the PNG is the framebuffer");
+    assert_eq!(
+        saved,
+        side_a(h.state()).to_srgb8(),
+        "the PNG is the framebuffer"
+    );
     let text = footprint_app::viewer::export::read_png_text(&path).unwrap();
     let get = |k: &str| text.iter().find(|(a, _)| a == k).map(|(_, v)| v.clone());
     assert_eq!(get("footprint:scene").as_deref(), Some("builtin:checker"));
@@ -179,16 +202,24 @@ fn ctrl_s_saves_the_framebuffer_and_asks_before_overwriting() {
     h.key_press_modifiers(Modifiers::COMMAND, Key::S);
     h.run_steps(2);
     assert!(h.state().viewer.pending_overwrite.is_some());
-    assert_eq!(std::fs::metadata(&path).unwrap().modified().unwrap(), before);
+    assert_eq!(
+        std::fs::metadata(&path).unwrap().modified().unwrap(),
+        before
+    );
     h.get_by_label("Cancel").click();
     h.run_steps(2);
     assert!(h.state().viewer.pending_overwrite.is_none());
     // The view as shown (split) is saved too.
     let view = dir.join("view.png");
-    h.state_mut().viewer.apply(Command::SetCompare(CompareMode::Difference));
+    h.state_mut()
+        .viewer
+        .apply(Command::SetCompare(CompareMode::Difference));
     let img = h.state().viewer.image_to_save(true).unwrap();
     footprint_app::viewer::export::write_png(&view, &img, &[]).unwrap();
-    assert_eq!(image::open(&view).unwrap().to_rgba8().dimensions(), (RENDER[0], RENDER[1]));
+    assert_eq!(
+        image::open(&view).unwrap().to_rgba8().dimensions(),
+        (RENDER[0], RENDER[1])
+    );
 }
 
 #[test]
@@ -220,10 +251,20 @@ fn a_broken_file_shows_an_error_naming_it_and_keeps_the_scene() {
 #[test]
 fn the_help_window_lists_every_shortcut_from_the_commands() {
     let mut h = harness();
+    let count = |h: &Harness<'static, ViewerApp>, name: &str| h.query_all_by_label(name).count();
+    let closed: Vec<usize> = Command::listed()
+        .iter()
+        .map(|c| count(&h, &c.name()))
+        .collect();
     h.key_press(Key::F1);
     h.run_steps(2);
-    for c in Command::listed() {
-        h.get_by_label(&c.name());
+    assert!(h.state().viewer.settings.panels.help);
+    for (c, before) in Command::listed().iter().zip(closed) {
+        assert!(
+            count(&h, &c.name()) > before,
+            "the help window does not list {}",
+            c.name()
+        );
     }
 }
 

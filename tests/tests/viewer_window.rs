@@ -35,7 +35,14 @@ fn start_xvfb() -> Option<Xvfb> {
     // A display number unlikely to be taken by a developer's own server.
     let display = format!(":{}", 90 + std::process::id() % 60);
     let child = Command::new("Xvfb")
-        .args([display.as_str(), "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+        .args([
+            display.as_str(),
+            "-screen",
+            "0",
+            "1280x800x24",
+            "-nolisten",
+            "tcp",
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -85,8 +92,14 @@ fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
         out.status.code(),
         String::from_utf8_lossy(&out.stderr)
     );
-    let img = image::open(&shot).expect("the screenshot was saved").to_rgba8();
-    assert!(img.width() >= 640 && img.height() >= 400, "{:?}", img.dimensions());
+    let img = image::open(&shot)
+        .expect("the screenshot was saved")
+        .to_rgba8();
+    assert!(
+        img.width() >= 640 && img.height() >= 400,
+        "{:?}",
+        img.dimensions()
+    );
     // Not blank: the window holds the checkerboard's near-black and near-white texels and the
     // UI's greys; count them over the whole window.
     let (mut dark, mut bright) = (0usize, 0usize);
@@ -107,7 +120,10 @@ fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
     assert!(distinct.len() > 50, "only {} colours", distinct.len());
     // The metadata says what the window showed.
     let text = footprint_app::viewer::export::read_png_text(&shot).unwrap();
-    assert!(text.iter().any(|(k, v)| k == "footprint:scene" && v == "builtin:checker"));
+    assert!(
+        text.iter()
+            .any(|(k, v)| k == "footprint:scene" && v == "builtin:checker")
+    );
 }
 
 #[test]

@@ -89,6 +89,8 @@ pub struct ViewerApp {
     pub viewport_rect: Option<Rect>,
     /// Where the status bar was drawn last frame (tests mask it in snapshots).
     pub status_rect: Option<Rect>,
+    /// The current primary drag began on the split line (it moves the line, not the camera).
+    dragging_split: bool,
 }
 
 impl ViewerApp {
@@ -119,6 +121,7 @@ impl ViewerApp {
             last_frame: None,
             viewport_rect: None,
             status_rect: None,
+            dragging_split: false,
         }
     }
 
@@ -148,11 +151,12 @@ impl ViewerApp {
                 height_px: h,
             };
         }
-        let dialogs: Box<dyn FileDialogs> = if options.screenshot.is_some() || options.measure.is_some() {
-            Box::new(FixedDialogs::default())
-        } else {
-            Box::new(NativeDialogs)
-        };
+        let dialogs: Box<dyn FileDialogs> =
+            if options.screenshot.is_some() || options.measure.is_some() {
+                Box::new(FixedDialogs::default())
+            } else {
+                Box::new(NativeDialogs)
+            };
         let mut app = Self::new(&cc.egui_ctx, settings, dialogs, false);
         app.persist = !options.ignore_stored_settings;
         if let Some(path) = &options.measure {
@@ -225,12 +229,15 @@ impl ViewerApp {
         {
             return;
         }
-        let image =
-            ColorImage::from_rgba_unmultiplied([frame.size[0] as usize, frame.size[1] as usize], &out);
+        let image = ColorImage::from_rgba_unmultiplied(
+            [frame.size[0] as usize, frame.size[1] as usize],
+            &out,
+        );
         match &mut self.tex_diff {
             Some(t) => t.set(image, TextureOptions::NEAREST),
             None => {
-                self.tex_diff = Some(ctx.load_texture("footprint-diff", image, TextureOptions::NEAREST))
+                self.tex_diff =
+                    Some(ctx.load_texture("footprint-diff", image, TextureOptions::NEAREST))
             }
         }
         self.diff_for = Some(key);
@@ -371,7 +378,11 @@ impl ViewerApp {
             LodChoice::Auto { bias } => {
                 let mut v = bias;
                 if ui
-                    .add(egui::Slider::new(&mut v, -4.0..=4.0).step_by(0.25).text("bias"))
+                    .add(
+                        egui::Slider::new(&mut v, -4.0..=4.0)
+                            .step_by(0.25)
+                            .text("bias"),
+                    )
                     .changed()
                 {
                     out.push(Command::SetK(LodChoice::Auto { bias: v }));
@@ -384,7 +395,9 @@ impl ViewerApp {
             if ui.radio(f == FragmentMode::BoundingBox, "bbox").clicked() {
                 out.push(Command::SetFragments(FragmentMode::BoundingBox));
             }
-            if ui.radio(matches!(f, FragmentMode::Slabs(_)), "slabs").clicked()
+            if ui
+                .radio(matches!(f, FragmentMode::Slabs(_)), "slabs")
+                .clicked()
                 && !matches!(f, FragmentMode::Slabs(_))
             {
                 out.push(Command::SetFragments(FragmentMode::Slabs(4)));
@@ -436,7 +449,11 @@ impl ViewerApp {
         if s.compare == CompareMode::Difference {
             let mut gain = s.difference_gain;
             if ui
-                .add(egui::Slider::new(&mut gain, 1.0..=256.0).logarithmic(true).text("gain"))
+                .add(
+                    egui::Slider::new(&mut gain, 1.0..=256.0)
+                        .logarithmic(true)
+                        .text("gain"),
+                )
                 .changed()
             {
                 out.push(Command::SetDifferenceGain(gain));
@@ -522,7 +539,10 @@ impl ViewerApp {
         }
         if let Some(p) = self.viewer.reference_progress() {
             if p.finished {
-                ui.label(format!("reference done ({n}×{n} rays per pixel, {})", s.pixel_filter.name()));
+                ui.label(format!(
+                    "reference done ({n}×{n} rays per pixel, {})",
+                    s.pixel_filter.name()
+                ));
             } else if !p.cancelled {
                 ui.add(egui::ProgressBar::new(p.fraction_done).text("reference"));
             }
@@ -589,7 +609,12 @@ impl ViewerApp {
                 s.scene
                     .textures
                     .iter()
-                    .map(|t| t.width_px().max(t.height_px()).next_power_of_two().trailing_zeros())
+                    .map(|t| {
+                        t.width_px()
+                            .max(t.height_px())
+                            .next_power_of_two()
+                            .trailing_zeros()
+                    })
                     .max()
             })
             .unwrap_or(footprint_core::quadtree::MAX_LEVEL)
@@ -604,10 +629,18 @@ impl ViewerApp {
                 ui.separator();
             }
             if let Some((p, report)) = self.viewer.progress() {
-                let spp = report.passes.iter().filter(|x| x.pass.block_px == 1).count();
+                let spp = report
+                    .passes
+                    .iter()
+                    .filter(|x| x.pass.block_px == 1)
+                    .count();
                 let rays: u64 = report.passes.iter().map(|x| x.rays).sum();
                 let secs: f64 = report.passes.iter().map(|x| x.elapsed_secs).sum();
-                let rate = if secs > 0.0 { rays as f64 / secs / 1e6 } else { 0.0 };
+                let rate = if secs > 0.0 {
+                    rays as f64 / secs / 1e6
+                } else {
+                    0.0
+                };
                 let text = if p.finished {
                     format!("done: {spp} samples/px, {rate:.2} M rays/s")
                 } else if let Some(e) = &report.error {
@@ -696,8 +729,10 @@ impl ViewerApp {
         match compare {
             CompareMode::Split => {
                 if let (Some(a), Some(b)) = (&self.tex_a, &self.tex_b) {
-                    let left = Rect::from_min_max(image_rect.min, Pos2::new(split_x, image_rect.bottom()));
-                    let right = Rect::from_min_max(Pos2::new(split_x, image_rect.top()), image_rect.max);
+                    let left =
+                        Rect::from_min_max(image_rect.min, Pos2::new(split_x, image_rect.bottom()));
+                    let right =
+                        Rect::from_min_max(Pos2::new(split_x, image_rect.top()), image_rect.max);
                     painter.image(a.id(), left, uv(0.0, split), Color32::WHITE);
                     painter.image(b.id(), right, uv(split, 1.0), Color32::WHITE);
                     painter.line_segment(
@@ -795,17 +830,21 @@ impl ViewerApp {
                 i.stable_dt.min(0.1),
             )
         });
-        let near_split = compare == CompareMode::Split
-            && response
-                .interact_pointer_pos()
-                .or(response.hover_pos())
-                .is_some_and(|p| (p.x - split_x).abs() < 6.0);
-        if near_split {
+        let on_split = |p: Pos2| compare == CompareMode::Split && (p.x - split_x).abs() < 6.0;
+        if response.hover_pos().is_some_and(on_split) || self.dragging_split {
             ui.ctx().set_cursor_icon(egui::CursorIcon::ResizeHorizontal);
+        }
+        if response.drag_started_by(PointerButton::Primary) {
+            // Where the press was, not where the pointer is once the drag is recognised.
+            let origin = ui.input(|i| i.pointer.press_origin());
+            self.dragging_split = !modifiers.any() && origin.is_some_and(on_split);
+        }
+        if !response.dragged() {
+            self.dragging_split = false;
         }
         let delta = response.drag_delta();
         if response.dragged_by(PointerButton::Primary) {
-            if near_split && !modifiers.any() {
+            if self.dragging_split {
                 if let Some(p) = response.interact_pointer_pos() {
                     out.push(Command::SetSplit(
                         (p.x - image_rect.left()) / image_rect.width().max(1.0),
@@ -829,7 +868,9 @@ impl ViewerApp {
         if response.hovered() {
             if zoom_delta != 1.0 {
                 self.fix_fit_zoom(out, fit, ppp);
-                let cursor = response.hover_pos().map_or(Vec2::ZERO, |p| p - rect.center());
+                let cursor = response
+                    .hover_pos()
+                    .map_or(Vec2::ZERO, |p| p - rect.center());
                 out.push(Command::ZoomAt {
                     factor: zoom_delta,
                     cursor: to_glam(cursor),
@@ -838,7 +879,8 @@ impl ViewerApp {
                 out.push(Command::Dolly((-scroll.y * 0.002).exp()));
             }
         }
-        let flying = ui.input(|i| i.pointer.button_down(PointerButton::Secondary)) && response.hovered()
+        let flying = ui.input(|i| i.pointer.button_down(PointerButton::Secondary))
+            && response.hovered()
             || response.dragged_by(PointerButton::Secondary);
         if flying {
             let distance = self
@@ -848,10 +890,13 @@ impl ViewerApp {
                 .map_or(1.0, |c| (c.target - c.position).length());
             let speed = distance * dt;
             let (f, r, u) = ui.input(|i| {
-                let axis = |pos: Key, neg: Key| {
-                    (i.key_down(pos) as i32 - i.key_down(neg) as i32) as f32
-                };
-                (axis(Key::W, Key::S), axis(Key::D, Key::A), axis(Key::E, Key::Q))
+                let axis =
+                    |pos: Key, neg: Key| (i.key_down(pos) as i32 - i.key_down(neg) as i32) as f32;
+                (
+                    axis(Key::W, Key::S),
+                    axis(Key::D, Key::A),
+                    axis(Key::E, Key::Q),
+                )
             });
             if delta != Vec2::ZERO || f != 0.0 || r != 0.0 || u != 0.0 {
                 out.push(Command::Fly {
@@ -896,7 +941,10 @@ impl ViewerApp {
                 .show(ctx, |ui| {
                     egui::Grid::new("help").striped(true).show(ui, |ui| {
                         for c in Command::listed() {
-                            ui.monospace(c.shortcut().map_or_else(String::new, |s| ctx.format_shortcut(&s)));
+                            ui.monospace(
+                                c.shortcut()
+                                    .map_or_else(String::new, |s| ctx.format_shortcut(&s)),
+                            );
                             ui.label(c.name());
                             ui.label(c.help());
                             ui.end_row();
@@ -992,7 +1040,11 @@ impl ViewerApp {
         // once since.
         let current = enough
             && self.uploaded_version == renderer_version
-            && self.viewer.frame.as_ref().is_some_and(|f| f.version == renderer_version);
+            && self
+                .viewer
+                .frame
+                .as_ref()
+                .is_some_and(|f| f.version == renderer_version);
         if current && self.shown_frames > 2 {
             job.requested = true;
             let slot = Arc::clone(&job.image);
@@ -1056,9 +1108,14 @@ impl ViewerApp {
                     {
                         m.move_to_first_image_secs.push(first);
                     }
-                    if progress.finished && self.viewer.frame.as_ref().is_some_and(|f| {
-                        self.viewer.scene.as_ref().is_some_and(|s| s.renderer.version() == f.version)
-                    }) {
+                    if progress.finished
+                        && self.viewer.frame.as_ref().is_some_and(|f| {
+                            self.viewer
+                                .scene
+                                .as_ref()
+                                .is_some_and(|s| s.renderer.version() == f.version)
+                        })
+                    {
                         let secs = t.elapsed().as_secs_f64();
                         if m.step < moves {
                             if m.move_to_first_image_secs.len() == m.step {
@@ -1092,7 +1149,9 @@ impl ViewerApp {
         });
         let result = serde_json::to_string_pretty(&report)
             .map_err(|e| e.to_string())
-            .and_then(|text| std::fs::write(&m.path, text).map_err(|e| format!("{}: {e}", m.path.display())));
+            .and_then(|text| {
+                std::fs::write(&m.path, text).map_err(|e| format!("{}: {e}", m.path.display()))
+            });
         *m.outcome.lock().unwrap_or_else(|e| e.into_inner()) = Some(result);
         self.measure = None;
         ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -1100,7 +1159,10 @@ impl ViewerApp {
 }
 
 fn difference_legend(ui: &mut egui::Ui, gain: f32) {
-    let (rect, _) = ui.allocate_exact_size(Vec2::new(ui.available_width().min(220.0), 14.0), Sense::hover());
+    let (rect, _) = ui.allocate_exact_size(
+        Vec2::new(ui.available_width().min(220.0), 14.0),
+        Sense::hover(),
+    );
     let steps = 32;
     for i in 0..steps {
         let t = i as f32 / (steps - 1) as f32;
@@ -1115,7 +1177,10 @@ fn difference_legend(ui: &mut egui::Ui, gain: f32) {
     }
     ui.horizontal(|ui| {
         ui.label("0");
-        ui.label(format!("… {:.1} of 255 (8-bit sRGB, largest channel)", 255.0 / gain));
+        ui.label(format!(
+            "… {:.1} of 255 (8-bit sRGB, largest channel)",
+            255.0 / gain
+        ));
     });
 }
 
@@ -1151,10 +1216,8 @@ impl eframe::App for ViewerApp {
             if Viewer::is_scene_file(&p) {
                 commands.push(Command::OpenScene(p.to_string_lossy().into_owned()));
             } else {
-                self.viewer.error = Some(format!(
-                    "{}: not a glTF file (.gltf or .glb)",
-                    p.display()
-                ));
+                self.viewer.error =
+                    Some(format!("{}: not a glTF file (.gltf or .glb)", p.display()));
             }
         }
         for c in commands {

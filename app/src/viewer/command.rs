@@ -234,7 +234,7 @@ impl Command {
             ),
             Command::FrameScene => key(Key::F),
             Command::SwapFilters => key(Key::X),
-            Command::FlipAB => key(Key::Tab),
+            Command::FlipAB => key(Key::T),
             Command::SetCompare(CompareMode::Split) => key(Key::V),
             Command::SetCompare(CompareMode::Difference) => key(Key::G),
             Command::RenderReference => key(Key::R),
@@ -289,7 +289,10 @@ pub const GESTURES: &[(&str, &str)] = &[
     ("Left drag", "Orbit the camera around its target"),
     ("Middle drag / Shift + left drag", "Pan the camera"),
     ("Wheel", "Dolly towards or away from the target"),
-    ("Right drag + W A S D / Q E", "Fly: look around, move forward, left, back, right, down, up"),
+    (
+        "Right drag + W A S D / Q E",
+        "Fly: look around, move forward, left, back, right, down, up",
+    ),
     ("Ctrl + wheel", "Zoom the image around the cursor"),
     ("Ctrl + drag", "Pan the zoomed image"),
     ("Drag the split line", "Move the compare split"),
@@ -306,7 +309,9 @@ mod tests {
         let listed = Command::listed();
         let mut seen = Vec::new();
         for c in &listed {
-            let s = c.shortcut().unwrap_or_else(|| panic!("{} has no shortcut", c.name()));
+            let s = c
+                .shortcut()
+                .unwrap_or_else(|| panic!("{} has no shortcut", c.name()));
             assert!(!seen.contains(&s), "{} reuses a shortcut", c.name());
             seen.push(s);
             assert!(!c.help().is_empty());

@@ -10,7 +10,11 @@ use anyhow::Context;
 /// Writes `image` to `path` with `text` as PNG tEXt chunks (keyword, value), replacing an
 /// existing file only by a rename of the complete new one. The caller asks before
 /// overwriting.
-pub fn write_png(path: &Path, image: &image::RgbaImage, text: &[(String, String)]) -> anyhow::Result<()> {
+pub fn write_png(
+    path: &Path,
+    image: &image::RgbaImage,
+    text: &[(String, String)],
+) -> anyhow::Result<()> {
     let folder = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
         _ => std::path::PathBuf::from("."),
@@ -18,7 +22,11 @@ pub fn write_png(path: &Path, image: &image::RgbaImage, text: &[(String, String)
     let name = path
         .file_name()
         .with_context(|| format!("{} has no file name", path.display()))?;
-    let tmp = folder.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let tmp = folder.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let result = (|| -> anyhow::Result<()> {
         let file = std::fs::File::create(&tmp)
             .with_context(|| format!("cannot create {}", tmp.display()))?;
@@ -31,7 +39,10 @@ pub fn write_png(path: &Path, image: &image::RgbaImage, text: &[(String, String)
             for (k, v) in text {
                 // tEXt is Latin-1: keep what fits, so a path with other characters still
                 // saves.
-                let v: String = v.chars().map(|c| if (c as u32) < 256 { c } else { '?' }).collect();
+                let v: String = v
+                    .chars()
+                    .map(|c| if (c as u32) < 256 { c } else { '?' })
+                    .collect();
                 encoder
                     .add_text_chunk(k.clone(), v)
                     .with_context(|| format!("PNG text chunk {k:?}"))?;
@@ -54,7 +65,8 @@ pub fn write_png(path: &Path, image: &image::RgbaImage, text: &[(String, String)
 
 /// The tEXt chunks of a PNG file (for tests and for reading settings back).
 pub fn read_png_text(path: &Path) -> anyhow::Result<Vec<(String, String)>> {
-    let file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
     let decoder = png::Decoder::new(std::io::BufReader::new(file));
     let reader = decoder.read_info()?;
     Ok(reader
@@ -74,7 +86,9 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("footprint-export-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("x.png");
-        let img = image::RgbaImage::from_fn(5, 3, |x, y| image::Rgba([x as u8 * 40, y as u8 * 80, 7, 255]));
+        let img = image::RgbaImage::from_fn(5, 3, |x, y| {
+            image::Rgba([x as u8 * 40, y as u8 * 80, 7, 255])
+        });
         let text = vec![("footprint:scene".to_owned(), "builtin:checker".to_owned())];
         write_png(&path, &img, &text).unwrap();
         let back = image::open(&path).unwrap().to_rgba8();

@@ -27,12 +27,12 @@ use std::time::{Duration, Instant};
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::{self, Camera};
 use footprint_core::filter::{Method, PixelFilter, PyramidCache};
+use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::metrics;
 use footprint_core::render::{
     FilterKind, FilterStats, JobReport, PixelHit, Progress, RenderSettings, Renderer,
 };
 use footprint_core::scene::Scene;
-use footprint_core::glam::{Vec2, Vec4};
 
 pub use command::Command;
 pub use settings::{CompareMode, RenderSize, ViewerSettings};
@@ -118,12 +118,18 @@ fn load_scene(spec: &str) -> Result<LoadedScene, String> {
         return Err(format!("{spec}: the scene has no triangles to show"));
     }
     let bvh = Arc::new(Bvh::build(&scene));
+    // Every pyramid is built here, off the UI thread and with both cores, so that the first
+    // image and the first re-filter do not wait for one.
+    let cache = Arc::new(PyramidCache::default());
+    for t in &scene.textures {
+        let _ = cache.get(t);
+    }
     Ok(LoadedScene {
         spec: spec.to_owned(),
         renderer: Arc::new(Renderer::new(Arc::clone(&scene), Arc::clone(&bvh))),
         reference: Arc::new(Renderer::new(Arc::clone(&scene), bvh)),
         scene,
-        cache: Arc::new(PyramidCache::default()),
+        cache,
         load_secs: start.elapsed().as_secs_f64(),
     })
 }
@@ -831,7 +837,10 @@ impl Viewer {
         if method.is_some() {
             d += &format!(", k {}, {}", s.k.name(), s.fragments.name());
         }
-        if matches!(kind, FilterKind::Quadtree | FilterKind::Sat | FilterKind::ClosedForm) {
+        if matches!(
+            kind,
+            FilterKind::Quadtree | FilterKind::Sat | FilterKind::ClosedForm
+        ) {
             d += &format!(", {} texels", s.reconstruction.name());
         }
         d + ")"
@@ -882,19 +891,31 @@ impl Viewer {
                 c.vertical_fov_rad
             )
         });
-        let spp = self
-            .progress()
-            .map_or(0, |(_, r)| r.passes.iter().filter(|p| p.pass.block_px == 1).count());
+        let spp = self.progress().map_or(0, |(_, r)| {
+            r.passes.iter().filter(|p| p.pass.block_px == 1).count()
+        });
         vec![
-            ("Software".into(), format!("footprint {}", env!("CARGO_PKG_VERSION"))),
+            (
+                "Software".into(),
+                format!("footprint {}", env!("CARGO_PKG_VERSION")),
+            ),
             ("footprint:scene".into(), s.scene.clone()),
             ("footprint:camera".into(), cam),
-            ("footprint:filter_a".into(), self.describe_filter(s.filter_a)),
-            ("footprint:filter_b".into(), self.describe_filter(s.filter_b)),
+            (
+                "footprint:filter_a".into(),
+                self.describe_filter(s.filter_a),
+            ),
+            (
+                "footprint:filter_b".into(),
+                self.describe_filter(s.filter_b),
+            ),
             ("footprint:kernel".into(), s.pixel_filter.name().into()),
             ("footprint:k".into(), s.k.name()),
             ("footprint:fragments".into(), s.fragments.name()),
-            ("footprint:reconstruction".into(), s.reconstruction.name().into()),
+            (
+                "footprint:reconstruction".into(),
+                s.reconstruction.name().into(),
+            ),
             ("footprint:samples_per_pixel".into(), spp.to_string()),
             (
                 "footprint:image".into(),

@@ -78,7 +78,11 @@ impl RenderSize {
         let clamp = |v: f32| (v.round() as i64).clamp(1, MAX_VIEW_SIDE_PX as i64) as u32;
         match self {
             RenderSize::FollowPanel { scale } => {
-                let s = if scale.is_finite() { scale.clamp(0.1, 2.0) } else { 1.0 };
+                let s = if scale.is_finite() {
+                    scale.clamp(0.1, 2.0)
+                } else {
+                    1.0
+                };
                 [clamp(panel_px[0] * s), clamp(panel_px[1] * s)]
             }
             RenderSize::Fixed {

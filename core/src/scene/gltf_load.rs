@@ -29,6 +29,10 @@ pub(super) fn load_path(path: &Path) -> Result<Scene, SceneError> {
     load_bytes(path, &bytes)
 }
 
+/// The scene-extras key under which [`super::write_gltf`] stores the background colour
+/// (linear premultiplied RGBA).
+pub(super) const BACKGROUND_EXTRA: &str = "footprint_background_linear_premultiplied";
+
 /// Loads a glTF document from memory; `path` is used for messages and to resolve URIs.
 pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|cause| SceneError::Gltf {
@@ -107,10 +111,23 @@ pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError>
     let default_material = scene.materials.len();
     scene.materials.push(Material::default());
 
-    let roots: Vec<gltf::Node> = match document
+    let shown_scene = document
         .default_scene()
-        .or_else(|| document.scenes().next())
+        .or_else(|| document.scenes().next());
+    // Footprint's own exports (`write_gltf`) record the background in the scene's extras:
+    // glTF has no field for it, and without it an exported built-in would not render as the
+    // built-in. Anything else there is ignored.
+    if let Some(bg) = shown_scene
+        .as_ref()
+        .and_then(|s| s.extras().as_ref())
+        .and_then(|raw| serde_json::from_str::<serde_json::Value>(raw.get()).ok())
+        .and_then(|v| v.get(BACKGROUND_EXTRA).cloned())
+        .and_then(|v| serde_json::from_value::<[f32; 4]>(v).ok())
+        .filter(|c| c.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)))
     {
+        scene.background = Vec4::from_array(bg);
+    }
+    let roots: Vec<gltf::Node> = match shown_scene {
         Some(s) => s.nodes().collect(),
         // A file without scenes still has nodes; treat the parentless ones as roots.
         None => {

@@ -5,7 +5,7 @@
 //! (world-space vertices, bit for bit), materials, texture bindings, cameras and texels (bit
 //! for bit when a texture is exactly 8-bit sRGB, else within 16-bit quantisation; see
 //! [`write_gltf`]). What glTF cannot hold is left out: the background colour and the
-//! Lambert light (the background is recorded in the scene's `extras` for the record only).
+//! Lambert light (the background is recorded in the scene's `extras`, which the loader reads back).
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -280,9 +280,9 @@ fn build_document(scene: &Scene, images: Vec<Value>) -> Result<Value, String> {
         "scenes": [{
             "name": scene.name,
             "nodes": roots,
-            // Not glTF; no loader reads it, but the colour is not lost from the file.
+            // Not glTF: the background, which Footprint's loader reads back.
             "extras": {
-                "footprint_background_linear_premultiplied":
+                super::gltf_load::BACKGROUND_EXTRA:
                     [background.x, background.y, background.z, background.w],
             },
         }],
