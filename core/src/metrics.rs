@@ -128,7 +128,7 @@ pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
 /// the heat-map ramp from 0 (dark) to 255 (yellow), opaque. Returns `None` when the sizes
 /// differ. [`difference_ramp`] gives the legend's colours.
 pub fn difference_false_colour(a: &[u8], b: &[u8], gain: f32, out: &mut Vec<u8>) -> Option<()> {
-    if a.len() != b.len() || a.len() % 4 != 0 {
+    if a.len() != b.len() || !a.len().is_multiple_of(4) {
         return None;
     }
     out.resize(a.len(), 0);

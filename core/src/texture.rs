@@ -178,7 +178,7 @@ pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
     };
     let q = |x: f32| -> u8 {
         // NaN and negatives encode as 0, like the clamp in `encode_srgb8`.
-        if !(x > 0.0) {
+        if x.is_nan() || x <= 0.0 {
             return 0;
         }
         // The count of thresholds <= x, by an eight-step branch-light search.
