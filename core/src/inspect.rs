@@ -262,3 +262,260 @@ pub fn inspect_pixel(
     out.stats = Some(chosen.stats);
     Some(out)
 }
+
+/// A quadtree cell the walk read, as a rectangle to draw over the texture.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OverlayCell {
+    /// Its level.
+    pub level: u32,
+    /// [u_min, v_min, u_max, v_max] in unit uv, inside \[0,1\]².
+    pub rect: [f64; 4],
+    /// Read whole (through itself or as part of a strip) or, on level k, with a partial
+    /// weight.
+    pub whole: bool,
+    /// The share of the cell that counts: 1 for whole cells, overlap / cell area for partial.
+    pub weight: f64,
+}
+
+/// What the inspector draws over the texture, from one inspection: the quad, the fragments
+/// and every cell the walk read. The quad and fragments are moved by whole texture periods
+/// (`period_shift`) so that they lie over the tile the cells are drawn in.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InspectorOverlay {
+    /// Whole periods subtracted from the quad's and fragments' uv.
+    pub period_shift: [f64; 2],
+    /// The footprint quad's corners.
+    pub quad: [[f64; 2]; 4],
+    /// The fragments' rectangles, in the quadtree filter's order.
+    pub fragments: Vec<[f64; 4]>,
+    /// Every cell read, coarse strips first, with the fragment it belongs to.
+    pub cells: Vec<(usize, OverlayCell)>,
+    /// Whole cells per level (index = level).
+    pub whole_by_level: Vec<u64>,
+    /// Partial cells per level.
+    pub partial_by_level: Vec<u64>,
+}
+
+impl PixelInspection {
+    /// The overlay to draw, or `None` for a pixel without a textured hit.
+    pub fn overlay(&self) -> Option<InspectorOverlay> {
+        let footprint = self.footprint.as_ref()?;
+        let fragments = self.fragments.as_ref()?;
+        let centre = footprint
+            .uv
+            .iter()
+            .fold([0.0, 0.0], |a, p| [a[0] + p[0] * 0.25, a[1] + p[1] * 0.25]);
+        let shift = [centre[0].floor(), centre[1].floor()];
+        let shift = [
+            if shift[0].is_finite() { shift[0] } else { 0.0 },
+            if shift[1].is_finite() { shift[1] } else { 0.0 },
+        ];
+        let mut out = InspectorOverlay {
+            period_shift: shift,
+            quad: footprint.uv.map(|p| [p[0] - shift[0], p[1] - shift[1]]),
+            fragments: fragments
+                .iter()
+                .map(|f| {
+                    [
+                        f.rect[0] - shift[0],
+                        f.rect[1] - shift[1],
+                        f.rect[2] - shift[0],
+                        f.rect[3] - shift[1],
+                    ]
+                })
+                .collect(),
+            cells: Vec::new(),
+            whole_by_level: vec![0; crate::render::LEVEL_SLOTS],
+            partial_by_level: vec![0; crate::render::LEVEL_SLOTS],
+        };
+        let slot = |level: u32| (level as usize).min(crate::render::LEVEL_SLOTS - 1);
+        for (i, f) in fragments.iter().enumerate() {
+            for piece in &f.trace.pieces {
+                for s in &piece.whole_strips {
+                    let size = 1.0 / (1u64 << s.level) as f64;
+                    for col in s.col_start..s.col_end {
+                        out.cells.push((
+                            i,
+                            OverlayCell {
+                                level: s.level,
+                                rect: [
+                                    col as f64 * size,
+                                    s.row as f64 * size,
+                                    (col + 1) as f64 * size,
+                                    (s.row + 1) as f64 * size,
+                                ],
+                                whole: true,
+                                weight: 1.0,
+                            },
+                        ));
+                    }
+                    out.whole_by_level[slot(s.level)] += (s.col_end - s.col_start) as u64;
+                }
+                for c in &piece.partial_cells {
+                    let size = 1.0 / (1u64 << c.level) as f64;
+                    out.cells.push((
+                        i,
+                        OverlayCell {
+                            level: c.level,
+                            rect: [
+                                c.col as f64 * size,
+                                c.row as f64 * size,
+                                (c.col + 1) as f64 * size,
+                                (c.row + 1) as f64 * size,
+                            ],
+                            whole: false,
+                            weight: c.overlap_area / (size * size),
+                        },
+                    ));
+                    out.partial_by_level[slot(c.level)] += 1;
+                }
+            }
+        }
+        Some(out)
+    }
+}
+
+/// A window of one pyramid level around `centre_uv` (wrapped into \[0,1\)), at most
+/// `max_side` cells on a side, as sRGB bytes: the inspector's texture view. Returns the image
+/// and the uv rectangle [u_min, v_min, u_max, v_max] it covers.
+pub fn level_window(
+    pyramid: &crate::quadtree::Pyramid,
+    level: u32,
+    centre_uv: [f64; 2],
+    max_side: u32,
+) -> (image::RgbaImage, [f64; 4]) {
+    let level = level.min(pyramid.finest_level());
+    let cells = 1u64 << level;
+    let side = (max_side.max(1) as u64).min(cells);
+    let wrap = |x: f64| {
+        let f = x - x.floor();
+        if f.is_finite() { f } else { 0.0 }
+    };
+    let start = |c: f64| -> u64 {
+        let centre_cell = (wrap(c) * cells as f64) as i64;
+        (centre_cell - side as i64 / 2).clamp(0, (cells - side) as i64) as u64
+    };
+    let (col0, row0) = (start(centre_uv[0]), start(centre_uv[1]));
+    let img = image::RgbaImage::from_fn(side as u32, side as u32, |x, y| {
+        let c = pyramid.cell(level, (row0 + y as u64) as u32, (col0 + x as u64) as u32);
+        image::Rgba(crate::texture::encode_srgb8_fast(c))
+    });
+    let size = 1.0 / cells as f64;
+    (
+        img,
+        [
+            col0 as f64 * size,
+            row0 as f64 * size,
+            (col0 + side) as f64 * size,
+            (row0 + side) as f64 * size,
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::render_blocking;
+
+    fn setup() -> (Arc<Scene>, Arc<Bvh>, RenderSettings) {
+        let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+        let bvh = Arc::new(Bvh::build(&scene));
+        let camera = scene.camera(0, 2.0).unwrap();
+        (scene, bvh, RenderSettings::new(160, 80, camera))
+    }
+
+    #[test]
+    fn the_inspection_is_what_the_renderer_integrated() {
+        let (scene, bvh, settings) = setup();
+        let options = FilterOptions::default();
+        let cache = Arc::new(PyramidCache::default());
+        let filter = FilterKind::Quadtree.build_shared(&options, &cache);
+        let (fb, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter);
+        let mut textured = 0;
+        for (x, y) in [(80, 70), (20, 60), (150, 45), (100, 42), (5, 5)] {
+            let i = inspect_pixel(
+                &scene,
+                &bvh,
+                &settings,
+                FilterKind::Quadtree,
+                &options,
+                &cache,
+                x,
+                y,
+            )
+            .unwrap();
+            let stats = fb.stat(x, y);
+            if let Some(s) = &i.stats {
+                textured += 1;
+                // Same statistics as the framebuffer's pixel: the same sample was filtered.
+                assert_eq!(*s, stats, "pixel ({x}, {y})");
+                assert_eq!(i.k, Some(stats.k as u32));
+                let frags = i.fragments.as_ref().unwrap();
+                assert_eq!(frags.len() as u32, stats.fragments);
+                // The overlay's cells per level are the walk's, level by level.
+                let o = i.overlay().unwrap();
+                for level in 0..crate::render::LEVEL_SLOTS {
+                    assert_eq!(
+                        o.whole_by_level[level] + o.partial_by_level[level],
+                        stats.cells_by_level.0[level] as u64,
+                        "pixel ({x}, {y}) level {level}"
+                    );
+                }
+                // The listed pieces sum to the returned colour (Σ weighted / Σ area).
+                let (w, a) = frags.iter().fold(([0.0f64; 4], 0.0), |(w, a), f| {
+                    ([0, 1, 2, 3].map(|c| w[c] + f.weighted_rgba[c]), a + f.area)
+                });
+                let colour = i.rgba.as_ref().unwrap()["quadtree"];
+                for c in 0..4 {
+                    assert!(
+                        (w[c] / a - colour[c] as f64).abs() < 1e-5,
+                        "pixel ({x}, {y}) channel {c}"
+                    );
+                }
+            }
+        }
+        assert!(textured >= 3);
+        assert!(
+            inspect_pixel(
+                &scene,
+                &bvh,
+                &settings,
+                FilterKind::Quadtree,
+                &options,
+                &cache,
+                160,
+                0
+            )
+            .is_none()
+        );
+    }
+
+    #[test]
+    fn the_level_window_shows_the_pyramid_cells_around_the_centre() {
+        let texture = Arc::new(crate::texture::Texture::solid(
+            "grey",
+            glam::Vec4::splat(0.5),
+        ));
+        let cache = PyramidCache::default();
+        let p = cache.get(&texture);
+        let (img, rect) = level_window(p.pyramid(), 0, [0.3, -0.7], 64);
+        assert_eq!(img.dimensions(), (1, 1));
+        assert_eq!(rect, [0.0, 0.0, 1.0, 1.0]);
+        let (scene, _, _) = setup();
+        let big = cache.get(&scene.textures[1]);
+        let n = big.pyramid().finest_level();
+        let (img, rect) = level_window(big.pyramid(), n, [0.999, 0.5], 32);
+        assert_eq!(img.dimensions(), (32, 32));
+        // Clamped at the texture's right edge.
+        assert!((rect[2] - 1.0).abs() < 1e-12);
+        let cell = big.pyramid().cell(
+            n,
+            (rect[1] * (1u64 << n) as f64) as u32,
+            ((1u64 << n) - 1) as u32,
+        );
+        assert_eq!(
+            img.get_pixel(31, 0).0,
+            crate::texture::encode_srgb8_fast(cell)
+        );
+    }
+}

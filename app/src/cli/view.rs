@@ -35,11 +35,26 @@ pub struct Args {
     /// coarse passes and the full-resolution one).
     #[arg(long, requires = "screenshot", value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub after_passes: Option<u32>,
+    /// Open the pixel inspector on pixel X,Y of the render (0-based from the top-left).
+    #[arg(long, value_name = "X,Y", value_parser = parse_pixel)]
+    pub inspect: Option<[u32; 2]>,
     /// Run a timing script in the window (launch to first full image, 12 camera moves to
     /// their first and full image, 12 k switches re-filtered, UI frame times while tracing)
     /// and write the figures to this JSON file, then exit.
     #[arg(long, value_name = "FILE.json", conflicts_with = "screenshot")]
     pub measure: Option<PathBuf>,
+}
+
+fn parse_pixel(text: &str) -> Result<[u32; 2], String> {
+    let (x, y) = text
+        .split_once(',')
+        .ok_or_else(|| format!("pixel {text:?} is not X,Y"))?;
+    let coord = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("pixel {text:?}: {v:?} is not a whole number"))
+    };
+    Ok([coord(x)?, coord(y)?])
 }
 
 /// Opens the viewer.
@@ -58,6 +73,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         after_passes: args.after_passes.map(|n| n as usize),
         ignore_stored_settings: args.screenshot.is_some() || args.measure.is_some(),
         measure: args.measure.clone(),
+        inspect: args.inspect,
         launched: Some(std::time::Instant::now()),
     })
 }

@@ -91,6 +91,14 @@ pub struct ViewerApp {
     pub status_rect: Option<Rect>,
     /// The current primary drag began on the split line (it moves the line, not the camera).
     dragging_split: bool,
+    tex_level: Option<(TextureHandle, u64)>,
+    /// The texture view's pan and zoom (egui::Scene), kept between frames.
+    level_scene_rect: Rect,
+    /// The walk replay: levels up to this one are drawn (`None`: all).
+    pub replay_level: Option<u32>,
+    replay_playing: Option<Instant>,
+    /// The fragment the pointer is over, in the texture view or the table.
+    hovered_fragment: Option<usize>,
 }
 
 impl ViewerApp {
@@ -122,6 +130,11 @@ impl ViewerApp {
             viewport_rect: None,
             status_rect: None,
             dragging_split: false,
+            tex_level: None,
+            level_scene_rect: Rect::ZERO,
+            replay_level: None,
+            replay_playing: None,
+            hovered_fragment: None,
         }
     }
 
@@ -158,6 +171,9 @@ impl ViewerApp {
                 Box::new(NativeDialogs)
             };
         let mut app = Self::new(&cc.egui_ctx, settings, dialogs, false);
+        if let Some(p) = options.inspect {
+            app.viewer.apply(Command::Inspect(p));
+        }
         app.persist = !options.ignore_stored_settings;
         if let Some(path) = &options.measure {
             app.persist = false;
@@ -821,6 +837,22 @@ impl ViewerApp {
             })
         });
 
+        if response.clicked()
+            && let Some((x, y, _)) = self.hovered
+        {
+            out.push(Command::Inspect([x, y]));
+        }
+        // The inspected pixel stays marked.
+        if let Some([x, y]) = self.viewer.inspected {
+            let min = image_rect.min + Vec2::new(x as f32, y as f32) * points_per_px;
+            let r = Rect::from_min_size(min, Vec2::splat(points_per_px.max(1.0)));
+            painter.rect_stroke(
+                r.expand(2.0),
+                0.0,
+                Stroke::new(2.0, Color32::YELLOW),
+                egui::StrokeKind::Outside,
+            );
+        }
         // Gestures → commands.
         let (modifiers, zoom_delta, scroll, dt) = ui.input(|i| {
             (
@@ -987,6 +1019,456 @@ impl ViewerApp {
                 });
             });
         }
+    }
+
+    fn inspector(&mut self, ctx: &egui::Context, out: &mut Vec<Command>) {
+        let Some([x, y]) = self.viewer.inspected else {
+            return;
+        };
+        // Arrow keys move the inspected pixel.
+        if !ctx.egui_wants_keyboard_input() {
+            ctx.input_mut(|i| {
+                for (k, d) in [
+                    (Key::ArrowLeft, [-1, 0]),
+                    (Key::ArrowRight, [1, 0]),
+                    (Key::ArrowUp, [0, -1]),
+                    (Key::ArrowDown, [0, 1]),
+                ] {
+                    if i.consume_key(egui::Modifiers::NONE, k) {
+                        out.push(Command::MoveInspected(d));
+                    }
+                }
+            });
+        }
+        let mut open = true;
+        egui::Window::new(format!("Pixel inspector ({x}, {y})"))
+            .id(egui::Id::unique("inspector"))
+            .open(&mut open)
+            .default_width(460.0)
+            .default_pos(Pos2::new(ctx.content_rect().right() - 480.0, 40.0))
+            .vscroll(true)
+            .show(ctx, |ui| self.inspector_contents(ui, out));
+        if !open {
+            out.push(Command::CloseInspector);
+        }
+    }
+
+    fn inspector_contents(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
+        let Some(i) = self.viewer.inspection.clone() else {
+            ui.label("outside the image");
+            return;
+        };
+        let Some(hit) = &i.hit else {
+            ui.label("The centre ray hit nothing (background).");
+            return;
+        };
+        egui::Grid::new("inspect-hit")
+            .num_columns(2)
+            .show(ui, |ui| {
+                ui.label("mesh");
+                ui.label(format!("{} ({})", hit.mesh_name, hit.mesh));
+                ui.end_row();
+                ui.label("triangle");
+                ui.label(hit.triangle.to_string());
+                ui.end_row();
+                if let Some(scene) = &self.viewer.scene {
+                    let m = scene.scene.material_of(hit.mesh);
+                    ui.label("material");
+                    ui.label(m.name.clone());
+                    ui.end_row();
+                }
+                if let Some(uv) = hit.uv {
+                    ui.label("uv");
+                    ui.monospace(format!("{:.6}, {:.6}", uv[0], uv[1]));
+                    ui.end_row();
+                }
+            });
+        let Some(Some(tex)) = &i.texture else {
+            ui.label("untextured material");
+            return;
+        };
+        let (Some(fp), Some(k), Some(frags), Some(rgba)) =
+            (&i.footprint, i.k, &i.fragments, &i.rgba)
+        else {
+            return;
+        };
+        egui::Grid::new("inspect-tex")
+            .num_columns(2)
+            .show(ui, |ui| {
+                ui.label("texture");
+                ui.label(format!(
+                    "{} ({}), {} × {}, N = {}, wrap {} / {}",
+                    tex.name,
+                    tex.index,
+                    tex.width_px,
+                    tex.height_px,
+                    tex.finest_level,
+                    tex.wrap_u,
+                    tex.wrap_v
+                ));
+                ui.end_row();
+                if let Some(uv) = hit.uv {
+                    ui.label("texel");
+                    ui.monospace(format!(
+                        "{:.2}, {:.2}",
+                        uv[0] * tex.width_px as f64,
+                        uv[1] * tex.height_px as f64
+                    ));
+                    ui.end_row();
+                }
+                ui.label("footprint");
+                ui.label(format!(
+                    "{:?}, {:.3} texels² ({:.3e} uv²)",
+                    fp.kind, fp.area_texels, fp.area_uv
+                ));
+                ui.end_row();
+                for (name, c) in ["top-left", "top-right", "bottom-right", "bottom-left"]
+                    .iter()
+                    .zip(fp.uv.iter().zip(&fp.texels))
+                {
+                    ui.label(*name);
+                    ui.monospace(format!(
+                        "uv {:.5}, {:.5}   texels {:.2}, {:.2}",
+                        c.0[0], c.0[1], c.1[0], c.1[1]
+                    ));
+                    ui.end_row();
+                }
+                ui.label("k");
+                ui.label(format!(
+                    "{k}{}",
+                    if self.viewer.inspect_k.is_some() {
+                        " (what-if)"
+                    } else {
+                        ""
+                    }
+                ));
+                ui.end_row();
+            });
+        // What-if k for this pixel alone.
+        ui.horizontal(|ui| {
+            let mut what_if = self.viewer.inspect_k.is_some();
+            if ui.checkbox(&mut what_if, "what-if k").changed() {
+                out.push(Command::SetInspectK(what_if.then_some(k)));
+            }
+            if let Some(mut wk) = self.viewer.inspect_k
+                && ui
+                    .add(egui::Slider::new(&mut wk, 0..=tex.finest_level))
+                    .changed()
+            {
+                out.push(Command::SetInspectK(Some(wk)));
+            }
+        });
+        // Colours side by side.
+        let reference = rgba.get("reference").copied().unwrap_or([0.0; 4]);
+        egui::Grid::new("inspect-rgba")
+            .striped(true)
+            .show(ui, |ui| {
+                ui.label("");
+                ui.label("linear RGBA (premultiplied)");
+                ui.label("− reference");
+                ui.end_row();
+                let mut names: Vec<&String> = rgba.keys().collect();
+                names.sort_by_key(|n| (n.as_str() != i.filter.as_str(), n.as_str() == "reference"));
+                for name in names {
+                    let c = rgba[name];
+                    ui.horizontal(|ui| {
+                        let srgb = footprint_core::texture::encode_srgb8(
+                            footprint_core::glam::Vec4::from_array(c),
+                        );
+                        let (r, _) = ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
+                        ui.painter().rect_filled(
+                            r,
+                            2.0,
+                            Color32::from_rgb(srgb[0], srgb[1], srgb[2]),
+                        );
+                        ui.label(name.as_str());
+                    });
+                    ui.monospace(format!("{:.4} {:.4} {:.4} {:.3}", c[0], c[1], c[2], c[3]));
+                    ui.monospace(format!(
+                        "{:+.4} {:+.4} {:+.4}",
+                        c[0] - reference[0],
+                        c[1] - reference[1],
+                        c[2] - reference[2]
+                    ));
+                    ui.end_row();
+                }
+            });
+        ui.label(format!("inspected in {:.1} ms", self.viewer.inspection_ms));
+        ui.separator();
+        self.texture_view(ui, out, tex.finest_level, k);
+        ui.separator();
+        // Tables.
+        let quad_area = i.quad_area.unwrap_or(0.0);
+        let frag_area = i.fragments_area.unwrap_or(0.0);
+        ui.label(format!(
+            "Σ fragment area {frag_area:.4e} against the quad's {quad_area:.4e}: the cut {} {:.2} %",
+            if frag_area >= quad_area { "added" } else { "lost" },
+            if quad_area > 0.0 { (frag_area - quad_area).abs() / quad_area * 100.0 } else { 0.0 }
+        ));
+        let size = [tex.width_px as f64, tex.height_px as f64];
+        egui::CollapsingHeader::new(format!("Fragments ({})", frags.len()))
+            .default_open(true)
+            .show(ui, |ui| {
+                egui::Grid::new("inspect-frags")
+                    .striped(true)
+                    .show(ui, |ui| {
+                        for h in ["#", "rect (texels)", "area", "cells", "case"] {
+                            ui.strong(h);
+                        }
+                        ui.end_row();
+                        for (n, f) in frags.iter().enumerate() {
+                            let hl = self.hovered_fragment == Some(n);
+                            let text = |t: String| {
+                                let rt = egui::RichText::new(t).monospace();
+                                if hl { rt.color(Color32::YELLOW) } else { rt }
+                            };
+                            let r = ui.label(text(n.to_string()));
+                            let r2 = ui.label(text(format!(
+                                "[{:.1}, {:.1}] – [{:.1}, {:.1}]",
+                                f.rect[0] * size[0],
+                                f.rect[1] * size[1],
+                                f.rect[2] * size[0],
+                                f.rect[3] * size[1]
+                            )));
+                            ui.label(text(format!("{:.3e}", f.area)));
+                            ui.label(text(f.cells_read.to_string()));
+                            ui.label(text(f.case.to_owned()));
+                            if r.hovered() || r2.hovered() {
+                                self.hovered_fragment = Some(n);
+                            }
+                            ui.end_row();
+                        }
+                    });
+            });
+        if let Some(o) = &self.viewer.overlay {
+            egui::CollapsingHeader::new("Levels")
+                .default_open(true)
+                .show(ui, |ui| {
+                    egui::Grid::new("inspect-levels")
+                        .striped(true)
+                        .show(ui, |ui| {
+                            for h in ["level", "whole", "partial", "share of colour"] {
+                                ui.strong(h);
+                            }
+                            ui.end_row();
+                            let total_w: f64 = frags.iter().map(|f| f.weighted_rgba[3]).sum();
+                            for level in 0..o.whole_by_level.len() {
+                                let (w, p) = (o.whole_by_level[level], o.partial_by_level[level]);
+                                if w + p == 0 {
+                                    continue;
+                                }
+                                let share: f64 = frags
+                                    .iter()
+                                    .flat_map(|f| &f.trace.pieces)
+                                    .map(|pc| {
+                                        let whole: f64 = pc
+                                            .whole_strips
+                                            .iter()
+                                            .filter(|s| s.level as usize == level)
+                                            .map(|s| s.colour_sum[3] / 4f64.powi(s.level as i32))
+                                            .sum();
+                                        let part: f64 = pc
+                                            .partial_cells
+                                            .iter()
+                                            .filter(|c| c.level as usize == level)
+                                            .map(|c| c.colour[3] as f64 * c.overlap_area)
+                                            .sum();
+                                        (whole + part) * pc.scale
+                                    })
+                                    .sum();
+                                let (rect, _) =
+                                    ui.allocate_exact_size(Vec2::splat(10.0), Sense::hover());
+                                ui.painter()
+                                    .rect_filled(rect, 1.0, level_colour(level as u32));
+                                ui.label(format!("{level}"));
+                                ui.label(w.to_string());
+                                ui.label(p.to_string());
+                                ui.label(if total_w > 0.0 {
+                                    format!("{:.1} % (of alpha)", share / total_w * 100.0)
+                                } else {
+                                    "–".into()
+                                });
+                                ui.end_row();
+                            }
+                        });
+                });
+        }
+        if let Some(st) = &i.stats {
+            ui.label(format!(
+                "filter {}: k {:.2}, {} fragments, {} cells read",
+                i.filter, st.k, st.fragments, st.cells_read
+            ));
+        }
+    }
+
+    fn texture_view(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>, finest: u32, k: u32) {
+        let Some((img, uv_rect, level, counter)) = &self.viewer.level_view else {
+            return;
+        };
+        let (level, counter, uv_rect) = (*level, *counter, *uv_rect);
+        if self.tex_level.as_ref().is_none_or(|(_, c)| *c != counter) {
+            let ci = ColorImage::from_rgba_unmultiplied(
+                [img.width() as usize, img.height() as usize],
+                img.as_raw(),
+            );
+            match &mut self.tex_level {
+                Some((t, c)) => {
+                    t.set(ci, TextureOptions::NEAREST);
+                    *c = counter;
+                }
+                None => {
+                    self.tex_level = Some((
+                        ui.ctx()
+                            .load_texture("footprint-level", ci, TextureOptions::NEAREST),
+                        counter,
+                    ))
+                }
+            }
+        }
+        ui.horizontal(|ui| {
+            let mut l = level;
+            if ui
+                .add(egui::Slider::new(&mut l, 0..=finest).text("texture level"))
+                .changed()
+            {
+                out.push(Command::SetInspectLevel(Some(l)));
+            }
+            if ui.button("k").on_hover_text("show level k").clicked() {
+                out.push(Command::SetInspectLevel(None));
+            }
+        });
+        let Some(o) = self.viewer.overlay.clone() else {
+            return;
+        };
+        ui.horizontal(|ui| {
+            let mut upto = self.replay_level.unwrap_or(k);
+            let r = ui.add(egui::Slider::new(&mut upto, 0..=k).text("walk up to level"));
+            if r.changed() {
+                self.replay_level = Some(upto);
+                self.replay_playing = None;
+            }
+            if ui
+                .button(if self.replay_playing.is_some() {
+                    "⏸"
+                } else {
+                    "▶ replay"
+                })
+                .clicked()
+            {
+                self.replay_playing = if self.replay_playing.is_some() {
+                    None
+                } else {
+                    Some(Instant::now())
+                };
+            }
+        });
+        if let Some(t0) = self.replay_playing {
+            // Coarse to fine, half a second per level.
+            let l = (t0.elapsed().as_secs_f32() / 0.5) as u32;
+            if l > k {
+                self.replay_playing = None;
+                self.replay_level = None;
+            } else {
+                self.replay_level = Some(l);
+                ui.ctx().request_repaint_after(Duration::from_millis(30));
+            }
+        }
+        let upto = self.replay_level.unwrap_or(k);
+        let counts: Vec<String> = (0..=upto as usize)
+            .filter(|&l| o.whole_by_level[l] + o.partial_by_level[l] > 0)
+            .map(|l| format!("L{l}: {}", o.whole_by_level[l] + o.partial_by_level[l]))
+            .collect();
+        ui.label(format!(
+            "cells read up to level {upto}: {}",
+            counts.join(", ")
+        ));
+        let Some((tex, _)) = &self.tex_level else {
+            return;
+        };
+        let tex_id = tex.id();
+        let side = 300.0f32;
+        let (frame_rect, _) = ui.allocate_exact_size(Vec2::splat(side), Sense::hover());
+        let mut child = ui.new_child(egui::UiBuilder::new().max_rect(frame_rect));
+        let mut scene_rect = self.level_scene_rect;
+        let mut hovered = None;
+        egui::Scene::new()
+            .zoom_range(0.05..=256.0)
+            .show(&mut child, &mut scene_rect, |ui| {
+                let content = Rect::from_min_size(Pos2::ZERO, Vec2::splat(side));
+                ui.allocate_rect(content, Sense::hover());
+                let p = ui.painter();
+                p.image(
+                    tex_id,
+                    content,
+                    Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                    Color32::WHITE,
+                );
+                // uv → scene points.
+                let w = (uv_rect[2] - uv_rect[0]).max(1e-12);
+                let h = (uv_rect[3] - uv_rect[1]).max(1e-12);
+                let to = |u: f64, v: f64| {
+                    Pos2::new(
+                        ((u - uv_rect[0]) / w) as f32 * side,
+                        ((v - uv_rect[1]) / h) as f32 * side,
+                    )
+                };
+                for (_, c) in o.cells.iter().filter(|(_, c)| c.level <= upto) {
+                    let r = Rect::from_min_max(to(c.rect[0], c.rect[1]), to(c.rect[2], c.rect[3]));
+                    let col = level_colour(c.level);
+                    if c.whole {
+                        p.rect_filled(r, 0.0, col.gamma_multiply(0.35));
+                        p.rect_stroke(r, 0.0, Stroke::new(0.5, col), egui::StrokeKind::Inside);
+                    } else {
+                        p.rect_stroke(r, 0.0, Stroke::new(1.0, col), egui::StrokeKind::Inside);
+                    }
+                }
+                let pointer = ui.ctx().pointer_hover_pos();
+                for (n, f) in o.fragments.iter().enumerate() {
+                    let r = Rect::from_min_max(to(f[0], f[1]), to(f[2], f[3]));
+                    let hl = self.hovered_fragment == Some(n);
+                    p.rect_stroke(
+                        r,
+                        0.0,
+                        Stroke::new(
+                            if hl { 2.5 } else { 1.0 },
+                            if hl { Color32::YELLOW } else { Color32::WHITE },
+                        ),
+                        egui::StrokeKind::Middle,
+                    );
+                    p.text(
+                        r.center(),
+                        Align2::CENTER_CENTER,
+                        n.to_string(),
+                        egui::FontId::monospace(9.0),
+                        Color32::WHITE,
+                    );
+                    if pointer.is_some_and(|q| ui.response().rect.contains(q))
+                        && ui
+                            .input(|i| i.pointer.hover_pos())
+                            .is_some_and(|q| r.contains(q))
+                    {
+                        hovered = Some(n);
+                    }
+                }
+                let quad: Vec<Pos2> = o.quad.iter().map(|q| to(q[0], q[1])).collect();
+                p.add(egui::Shape::closed_line(
+                    quad,
+                    Stroke::new(2.0, Color32::from_rgb(255, 200, 0)),
+                ));
+            });
+        self.level_scene_rect = scene_rect;
+        if hovered.is_some() {
+            self.hovered_fragment = hovered;
+        }
+        ui.horizontal_wrapped(|ui| {
+            ui.label("levels:");
+            for l in 0..=k {
+                let (r, _) = ui.allocate_exact_size(Vec2::splat(10.0), Sense::hover());
+                ui.painter().rect_filled(r, 1.0, level_colour(l));
+                ui.label(l.to_string());
+            }
+            ui.label("filled: whole cells, outlined: partial level-k cells; yellow: the quad; white: fragments");
+        });
     }
 
     fn follow_screenshot(&mut self, ctx: &egui::Context) {
@@ -1158,6 +1640,28 @@ impl ViewerApp {
     }
 }
 
+/// A distinct colour per pyramid level, for the cells the walk read.
+fn level_colour(level: u32) -> Color32 {
+    const PALETTE: [[u8; 3]; 14] = [
+        [230, 25, 75],
+        [245, 130, 48],
+        [255, 225, 25],
+        [210, 245, 60],
+        [60, 180, 75],
+        [70, 240, 240],
+        [0, 130, 200],
+        [145, 30, 180],
+        [240, 50, 230],
+        [250, 190, 212],
+        [170, 110, 40],
+        [128, 0, 0],
+        [0, 0, 128],
+        [128, 128, 128],
+    ];
+    let c = PALETTE[(level as usize).min(13)];
+    Color32::from_rgb(c[0], c[1], c[2])
+}
+
 fn difference_legend(ui: &mut egui::Ui, gain: f32) {
     let (rect, _) = ui.allocate_exact_size(
         Vec2::new(ui.available_width().min(220.0), 14.0),
@@ -1260,6 +1764,7 @@ impl eframe::App for ViewerApp {
             .show(ui, |ui| self.viewport(ui, &mut out));
         let ctx = ui.ctx().clone();
         self.windows(&ctx, &mut out);
+        self.inspector(&ctx, &mut out);
         for c in out {
             self.viewer.apply(c);
         }

@@ -118,6 +118,16 @@ pub enum Command {
         /// Look up.
         pitch_rad: f32,
     },
+    /// Open the pixel inspector on this pixel (render pixels from the top-left).
+    Inspect([u32; 2]),
+    /// Move the inspected pixel by (dx, dy).
+    MoveInspected([i32; 2]),
+    /// A what-if k for the inspected pixel alone (`None`: the global setting).
+    SetInspectK(Option<u32>),
+    /// The pyramid level the inspector's texture view shows (`None`: the pixel's k).
+    SetInspectLevel(Option<u32>),
+    /// Close the pixel inspector.
+    CloseInspector,
     /// Answer to "overwrite the file?".
     ConfirmOverwrite(bool),
     /// Close the error window.

@@ -28,6 +28,8 @@ use footprint_core::bvh::Bvh;
 use footprint_core::camera::{self, Camera};
 use footprint_core::filter::{Method, PixelFilter, PyramidCache};
 use footprint_core::glam::{Vec2, Vec4};
+use footprint_core::inspect::{InspectorOverlay, PixelInspection, inspect_pixel, level_window};
+use footprint_core::lod::LodChoice;
 use footprint_core::metrics;
 use footprint_core::render::{
     FilterKind, FilterStats, JobReport, PixelHit, Progress, RenderSettings, Renderer,
@@ -305,6 +307,8 @@ pub struct ViewOptions {
     pub after_passes: Option<usize>,
     /// Ignore stored settings (screenshots and tests are reproducible).
     pub ignore_stored_settings: bool,
+    /// Open the inspector on this pixel.
+    pub inspect: Option<[u32; 2]>,
     /// Run the timing script (camera moves, filter and k switches) and write its figures
     /// here as JSON, then exit.
     pub measure: Option<PathBuf>,
@@ -357,6 +361,22 @@ pub struct Viewer {
     pub quit_requested: bool,
     /// Forces the next job to trace (drops the G-buffer match by a new renderer).
     force_retrace: bool,
+    /// The pixel the inspector shows.
+    pub inspected: Option<[u32; 2]>,
+    /// A what-if k for the inspected pixel alone.
+    pub inspect_k: Option<u32>,
+    /// The pyramid level the texture view shows (`None`: the pixel's k).
+    pub inspect_level: Option<u32>,
+    /// The inspection of [`Viewer::inspected`] with filter A (core's `inspect_pixel`).
+    pub inspection: Option<PixelInspection>,
+    /// What the texture view draws over the texture.
+    pub overlay: Option<InspectorOverlay>,
+    /// The texture view's image: a window of one pyramid level, the uv rectangle it covers,
+    /// its level, and a change counter for the upload.
+    pub level_view: Option<(image::RgbaImage, [f64; 4], u32, u64)>,
+    /// Milliseconds the last inspection took (click to data).
+    pub inspection_ms: f64,
+    inspection_key: Option<String>,
 }
 
 impl Viewer {
@@ -395,6 +415,14 @@ impl Viewer {
             pending_overwrite: None,
             quit_requested: false,
             force_retrace: false,
+            inspected: None,
+            inspect_k: None,
+            inspect_level: None,
+            inspection: None,
+            overlay: None,
+            level_view: None,
+            inspection_ms: 0.0,
+            inspection_key: None,
         };
         let spec = v.settings.scene.clone();
         v.begin_load(&spec);
@@ -599,6 +627,29 @@ impl Viewer {
                 }
             }
             Command::DismissError => self.error = None,
+            Command::Inspect(p) => {
+                let [w, h] = self.render_size();
+                if p[0] < w && p[1] < h {
+                    self.inspected = Some(p);
+                }
+            }
+            Command::MoveInspected([dx, dy]) => {
+                if let Some([x, y]) = self.inspected {
+                    let [w, h] = self.render_size();
+                    let nx = (x as i64 + dx as i64).clamp(0, w as i64 - 1) as u32;
+                    let ny = (y as i64 + dy as i64).clamp(0, h as i64 - 1) as u32;
+                    self.inspected = Some([nx, ny]);
+                }
+            }
+            Command::SetInspectK(k) => self.inspect_k = k,
+            Command::SetInspectLevel(l) => self.inspect_level = l,
+            Command::CloseInspector => {
+                self.inspected = None;
+                self.inspection = None;
+                self.overlay = None;
+                self.level_view = None;
+                self.inspection_key = None;
+            }
             Command::Quit => self.quit_requested = true,
         }
     }
@@ -650,7 +701,59 @@ impl Viewer {
             changed = true;
         }
         self.follow_reference();
+        changed |= self.follow_inspection();
         changed
+    }
+
+    /// Recomputes the inspection when the pixel, the view or a setting changed: the same
+    /// core function as `footprint inspect`, on the renderer's pyramids and footprint region.
+    fn follow_inspection(&mut self) -> bool {
+        let (Some([x, y]), Some(scene), Some(render)) =
+            (self.inspected, &self.scene, self.render_settings())
+        else {
+            return false;
+        };
+        let mut options = self.settings.filter_options();
+        if let Some(k) = self.inspect_k {
+            options.lod = LodChoice::Fixed(k);
+        }
+        let key = format!(
+            "{x},{y} {:?} {:?} {:?} {:?} {:?}",
+            render, self.settings.filter_a, options, self.inspect_level, scene.spec
+        );
+        if self.inspection_key.as_ref() == Some(&key) {
+            return false;
+        }
+        let start = Instant::now();
+        let inspection = inspect_pixel(
+            &scene.scene,
+            scene.renderer.bvh(),
+            &render,
+            self.settings.filter_a,
+            &options,
+            &scene.cache,
+            x,
+            y,
+        );
+        self.overlay = inspection.as_ref().and_then(|i| i.overlay());
+        self.level_view = inspection.as_ref().and_then(|i| {
+            let tex = i.texture.as_ref()?.as_ref()?;
+            let k = i.k?;
+            let level = self.inspect_level.unwrap_or(k).min(tex.finest_level);
+            let o = self.overlay.as_ref()?;
+            let centre = o
+                .quad
+                .iter()
+                .fold([0.0, 0.0], |a, p| [a[0] + p[0] * 0.25, a[1] + p[1] * 0.25]);
+            let prepared = scene.cache.get(&scene.scene.textures[tex.index]);
+            let (img, rect) = level_window(prepared.pyramid(), level, centre, 256);
+            let counter = self.level_view.as_ref().map_or(0, |v| v.3 + 1);
+            Some((img, rect, level, counter))
+        });
+        self.inspection = inspection;
+        self.inspection_ms = start.elapsed().as_secs_f64() * 1e3;
+        self.inspection_key = Some(key);
+        true
     }
 
     fn take_frame(&mut self, frame: DisplayFrame) {
