@@ -268,7 +268,8 @@ pub fn inspect_pixel(
 pub struct OverlayCell {
     /// Its level.
     pub level: u32,
-    /// [u_min, v_min, u_max, v_max] in unit uv, inside \[0,1\]².
+    /// [u_min, v_min, u_max, v_max] in unit uv: the cell's own rectangle in \[0,1\]²
+    /// moved by whole periods next to the (shifted) quad.
     pub rect: [f64; 4],
     /// Read whole (through itself or as part of a strip) or, on level k, with a partial
     /// weight.
@@ -369,6 +370,27 @@ impl PixelInspection {
                     ));
                     out.partial_by_level[slot(c.level)] += 1;
                 }
+            }
+        }
+        // Cells live in \[0,1\]²; a quad across a wrap boundary reads cells on the far side
+        // of the tile. Each cell is moved by whole periods to the copy nearest the quad, so
+        // the drawing shows them where they are integrated.
+        let qc = out
+            .quad
+            .iter()
+            .fold([0.0, 0.0], |a, p| [a[0] + p[0] * 0.25, a[1] + p[1] * 0.25]);
+        for (_, c) in &mut out.cells {
+            let cu = (c.rect[0] + c.rect[2]) * 0.5;
+            let cv = (c.rect[1] + c.rect[3]) * 0.5;
+            let du = (qc[0] - cu).round();
+            let dv = (qc[1] - cv).round();
+            if du.is_finite() && dv.is_finite() {
+                c.rect = [
+                    c.rect[0] + du,
+                    c.rect[1] + dv,
+                    c.rect[2] + du,
+                    c.rect[3] + dv,
+                ];
             }
         }
         Some(out)

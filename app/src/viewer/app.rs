@@ -1044,8 +1044,8 @@ impl ViewerApp {
         egui::Window::new(format!("Pixel inspector ({x}, {y})"))
             .id(egui::Id::unique("inspector"))
             .open(&mut open)
-            .default_width(460.0)
-            .default_pos(Pos2::new(ctx.content_rect().right() - 480.0, 40.0))
+            .default_size([470.0, (ctx.content_rect().height() - 80.0).max(300.0)])
+            .default_pos(Pos2::new(ctx.content_rect().right() - 490.0, 40.0))
             .vscroll(true)
             .show(ctx, |ui| self.inspector_contents(ui, out));
         if !open {
@@ -1307,6 +1307,24 @@ impl ViewerApp {
         };
         let (level, counter, uv_rect) = (*level, *counter, *uv_rect);
         if self.tex_level.as_ref().is_none_or(|(_, c)| *c != counter) {
+            // A new pixel or level: frame the footprint (with room for its neighbourhood)
+            // rather than the whole window of cells.
+            if let Some(o) = &self.viewer.overlay {
+                let side = 360.0f32;
+                let w = (uv_rect[2] - uv_rect[0]).max(1e-12);
+                let h = (uv_rect[3] - uv_rect[1]).max(1e-12);
+                let to = |u: f64, v: f64| {
+                    Pos2::new(
+                        ((u - uv_rect[0]) / w) as f32 * side,
+                        ((v - uv_rect[1]) / h) as f32 * side,
+                    )
+                };
+                let pts: Vec<Pos2> = o.quad.iter().map(|q| to(q[0], q[1])).collect();
+                let r = Rect::from_points(&pts);
+                let cell = side / img.width().max(1) as f32;
+                let extent = (r.width().max(r.height()) * 1.4).max(cell * 6.0).min(side);
+                self.level_scene_rect = Rect::from_center_size(r.center(), Vec2::splat(extent));
+            }
             let ci = ColorImage::from_rgba_unmultiplied(
                 [img.width() as usize, img.height() as usize],
                 img.as_raw(),
@@ -1349,10 +1367,11 @@ impl ViewerApp {
             }
             if ui
                 .button(if self.replay_playing.is_some() {
-                    "⏸"
+                    "Stop"
                 } else {
-                    "▶ replay"
+                    "Replay"
                 })
+                .on_hover_text("Replay the walk coarse to fine, half a second per level")
                 .clicked()
             {
                 self.replay_playing = if self.replay_playing.is_some() {
@@ -1386,7 +1405,7 @@ impl ViewerApp {
             return;
         };
         let tex_id = tex.id();
-        let side = 300.0f32;
+        let side = 360.0f32;
         let (frame_rect, _) = ui.allocate_exact_size(Vec2::splat(side), Sense::hover());
         let mut child = ui.new_child(egui::UiBuilder::new().max_rect(frame_rect));
         let mut scene_rect = self.level_scene_rect;
@@ -1397,12 +1416,36 @@ impl ViewerApp {
                 let content = Rect::from_min_size(Pos2::ZERO, Vec2::splat(side));
                 ui.allocate_rect(content, Sense::hover());
                 let p = ui.painter();
-                p.image(
-                    tex_id,
-                    content,
-                    Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
-                    Color32::WHITE,
-                );
+                // A window that holds the whole level is drawn 3 × 3 times: the quad may
+                // cross a wrap boundary, and its cells are drawn next to it.
+                let whole = uv_rect == [0.0, 0.0, 1.0, 1.0];
+                let tiles: &[(f32, f32)] = if whole {
+                    &[
+                        (-1.0, -1.0),
+                        (0.0, -1.0),
+                        (1.0, -1.0),
+                        (-1.0, 0.0),
+                        (0.0, 0.0),
+                        (1.0, 0.0),
+                        (-1.0, 1.0),
+                        (0.0, 1.0),
+                        (1.0, 1.0),
+                    ]
+                } else {
+                    &[(0.0, 0.0)]
+                };
+                for &(dx, dy) in tiles {
+                    p.image(
+                        tex_id,
+                        content.translate(Vec2::new(dx, dy) * side),
+                        Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                        if (dx, dy) == (0.0, 0.0) {
+                            Color32::WHITE
+                        } else {
+                            Color32::from_gray(170)
+                        },
+                    );
+                }
                 // uv → scene points.
                 let w = (uv_rect[2] - uv_rect[0]).max(1e-12);
                 let h = (uv_rect[3] - uv_rect[1]).max(1e-12);
