@@ -561,6 +561,9 @@ pub struct Progress {
     /// The job re-filters a kept [`GBuffer`] instead of tracing its centre pass.
     #[serde(default)]
     pub refiltered: bool,
+    /// Passes of the job that have finished (the first complete image is after one).
+    #[serde(default)]
+    pub passes_done: usize,
 }
 
 /// Timing of one finished pass.
@@ -1010,17 +1013,24 @@ impl Renderer {
             }
             let (w, h) = (settings.width_px, settings.height_px);
             let n = w as usize * h as usize;
-            let version = st.framebuffers.iter().map(|f| f.version).max().unwrap_or(0) + 1;
+            let version = st.framebuffers.iter().map(|f| f.version).max().unwrap_or(0);
             let background = self.shared.scene.background;
-            // A re-filter keeps the old pixels on screen until the new ones arrive; a new
-            // size starts from the background.
-            st.framebuffers
-                .resize_with(filters.len(), || Framebuffer::new(w, h, background));
+            // A new job keeps the old pixels (and their version) until its first tile
+            // arrives, so a viewer shows no blank frame; a new size or filter count starts
+            // from the background, which is a new version. All framebuffers of a job share
+            // one version.
+            let fresh = st.framebuffers.len() != filters.len()
+                || st
+                    .framebuffers
+                    .iter()
+                    .any(|f| f.width_px != w || f.height_px != h);
+            if fresh {
+                st.framebuffers = (0..filters.len())
+                    .map(|_| Framebuffer::new(w, h, background))
+                    .collect();
+            }
             for fb in &mut st.framebuffers {
-                if fb.width_px != w || fb.height_px != h {
-                    *fb = Framebuffer::new(w, h, background);
-                }
-                fb.version = version;
+                fb.version = version + fresh as u64;
             }
             st.accumulated = vec![vec![Vec4::ZERO; n]; filters.len()];
             st.gbuffer_filling = if gbuffer.is_some() {
@@ -1037,6 +1047,7 @@ impl Renderer {
                 finished: false,
                 cancelled: false,
                 refiltered: gbuffer.is_some(),
+                passes_done: 0,
             };
             st.report = JobReport {
                 generation,
@@ -1090,6 +1101,16 @@ impl Renderer {
     /// Calls `f` with every filter's framebuffer, in the order of the job's filters.
     pub fn with_framebuffers<R>(&self, f: impl FnOnce(&[Framebuffer]) -> R) -> R {
         f(&self.shared.lock().framebuffers)
+    }
+
+    /// Calls `f` with the framebuffers and the progress they belong to, read under one lock
+    /// (a presenting thread labels each image with its job and pass).
+    pub fn with_framebuffers_and_progress<R>(
+        &self,
+        f: impl FnOnce(&[Framebuffer], &Progress) -> R,
+    ) -> R {
+        let st = self.shared.lock();
+        f(&st.framebuffers, &st.progress)
     }
 
     /// A copy of the first framebuffer if its version is newer than `version`.
@@ -1270,6 +1291,7 @@ fn run_job(
             elapsed_secs: pass_start.elapsed().as_secs_f64(),
             rays: pass.ray_count(w, h),
         });
+        st.progress.passes_done = pass_index + 1;
         if pass.block_px == 1 && pass.sample_index == 0 && gbuffer.is_none() {
             let hits = std::mem::take(&mut st.gbuffer_filling);
             st.gbuffer = Some(Arc::new(GBuffer {

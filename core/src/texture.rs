@@ -164,14 +164,41 @@ fn srgb8_thresholds() -> &'static [f32; 256] {
     })
 }
 
-/// [`encode_srgb8`] without a `powf` per channel: a binary search over the 255 linear
-/// thresholds of the 8-bit codes. The viewer encodes whole framebuffers with it while the
-/// tracer runs (a 1280 × 720 image in a few milliseconds instead of tens).
+/// Buckets of the linear range [0, 1) in the fast encoder's table: 2^16, so no bucket holds
+/// more than one threshold (the closest two, near black, are 1/(255 · 12.92) ≈ 3e-4 apart,
+/// twenty buckets).
+const SRGB8_BUCKETS: usize = 1 << 16;
+
+/// For each bucket, the 8-bit code of its lower edge (the count of thresholds at or below it).
+fn srgb8_bucket_codes() -> &'static [u8] {
+    static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let t = srgb8_thresholds();
+        let mut code = 0usize;
+        (0..SRGB8_BUCKETS)
+            .map(|i| {
+                let x = i as f32 / SRGB8_BUCKETS as f32;
+                while code < 255 && t[code + 1] <= x {
+                    code += 1;
+                }
+                code as u8
+            })
+            .collect()
+    })
+}
+
+/// [`encode_srgb8`] without a `powf` per channel: the code of the value's bucket in a table
+/// of 2^16, then at most one comparison with the next code's threshold, which makes it exact
+/// (the count of thresholds at or below the value). The viewer encodes whole framebuffers
+/// with it while the tracer runs (a 1280 × 720 image in a few milliseconds instead of tens).
 #[inline]
 pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
     let t = srgb8_thresholds();
+    let buckets = srgb8_bucket_codes();
     let a = premultiplied_linear.w.clamp(0.0, 1.0);
-    let straight = if a > 0.0 {
+    let straight = if a == 1.0 {
+        premultiplied_linear.truncate()
+    } else if a > 0.0 {
         premultiplied_linear.truncate() / a
     } else {
         glam::Vec3::ZERO
@@ -181,16 +208,14 @@ pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
         if x.is_nan() || x <= 0.0 {
             return 0;
         }
-        // The count of thresholds <= x, by an eight-step branch-light search.
-        let mut i = 0usize;
-        let mut step = 128usize;
-        while step > 0 {
-            if i + step <= 255 && t[i + step] <= x {
-                i += step;
-            }
-            step /= 2;
+        if x >= 1.0 {
+            return 255;
         }
-        i as u8
+        let mut code = buckets[(x * SRGB8_BUCKETS as f32) as usize] as usize;
+        while code < 255 && t[code + 1] <= x {
+            code += 1;
+        }
+        code as u8
     };
     [
         q(straight.x),

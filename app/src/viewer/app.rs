@@ -48,6 +48,9 @@ struct Measure {
     move_to_first_image_secs: Vec<f64>,
     move_to_full_image_secs: Vec<f64>,
     refilter_secs: Vec<f64>,
+    refilter_first_secs: Vec<f64>,
+    first_pass_render_secs: Vec<f64>,
+    refilter_pass_render_secs: Vec<f64>,
     tracing_frame_secs: Vec<f64>,
     outcome: Arc<Mutex<Option<Result<(), String>>>>,
 }
@@ -186,6 +189,9 @@ impl ViewerApp {
                 move_to_first_image_secs: Vec::new(),
                 move_to_full_image_secs: Vec::new(),
                 refilter_secs: Vec::new(),
+                refilter_first_secs: Vec::new(),
+                first_pass_render_secs: Vec::new(),
+                refilter_pass_render_secs: Vec::new(),
                 tracing_frame_secs: Vec::new(),
                 outcome: Arc::clone(&outcome),
             });
@@ -216,9 +222,8 @@ impl ViewerApp {
             return;
         };
         self.viewer.frame_dirty = false;
-        let size = [frame.size[0] as usize, frame.size[1] as usize];
-        let set = |slot: &mut Option<TextureHandle>, name: &str, bytes: &[u8]| {
-            let image = ColorImage::from_rgba_unmultiplied(size, bytes);
+        let set = |slot: &mut Option<TextureHandle>, name: &str, image: &Arc<ColorImage>| {
+            let image = Arc::clone(image);
             match slot {
                 // One texture per side, updated in place: never a new texture per frame.
                 Some(t) => t.set(image, TextureOptions::NEAREST),
@@ -240,8 +245,13 @@ impl ViewerApp {
             return;
         }
         let mut out = Vec::new();
-        if footprint_core::metrics::difference_false_colour(&frame.a, &frame.b, gain, &mut out)
-            .is_none()
+        if footprint_core::metrics::difference_false_colour(
+            frame.a.as_raw(),
+            frame.b.as_raw(),
+            gain,
+            &mut out,
+        )
+        .is_none()
         {
             return;
         }
@@ -582,7 +592,8 @@ impl ViewerApp {
         if s.panels.stats {
             ui.separator();
             ui.heading("Frame statistics");
-            if let Some([a, b]) = self.viewer.frame_stats() {
+            if let Some(stats) = self.viewer.frame_stats() {
+                let [a, b] = &*stats;
                 egui::Grid::new("stats").striped(true).show(ui, |ui| {
                     ui.label("");
                     ui.label("A");
@@ -1591,7 +1602,8 @@ impl ViewerApp {
         let Some(m) = &mut self.measure else {
             return;
         };
-        ctx.request_repaint();
+        // Frames come when the presenter has news; this only keeps the script moving.
+        ctx.request_repaint_after(Duration::from_millis(100));
         let Some((progress, _)) = self.viewer.progress() else {
             return;
         };
@@ -1627,11 +1639,23 @@ impl ViewerApp {
                     m.step_started = Some(Instant::now());
                 }
                 Some(t) => {
-                    if m.step < moves
-                        && m.move_to_first_image_secs.len() == m.step
-                        && let Some(first) = self.viewer.first_image_secs
-                    {
-                        m.move_to_first_image_secs.push(first);
+                    // The first image of the job (its first pass on screen), once per step.
+                    if let Some(first) = self.viewer.first_image_secs {
+                        if m.step < moves && m.move_to_first_image_secs.len() == m.step {
+                            m.move_to_first_image_secs.push(first);
+                            if let Some((_, r)) = self.viewer.progress()
+                                && let Some(p) = r.passes.first()
+                            {
+                                m.first_pass_render_secs.push(p.elapsed_secs);
+                            }
+                        } else if m.step >= moves && m.refilter_first_secs.len() == m.step - moves {
+                            m.refilter_first_secs.push(first);
+                            if let Some((_, r)) = self.viewer.progress()
+                                && let Some(p) = r.passes.first()
+                            {
+                                m.refilter_pass_render_secs.push(p.elapsed_secs);
+                            }
+                        }
                     }
                     if progress.finished
                         && self.viewer.frame.as_ref().is_some_and(|f| {
@@ -1648,6 +1672,9 @@ impl ViewerApp {
                             }
                             m.move_to_full_image_secs.push(secs);
                         } else {
+                            if m.refilter_first_secs.len() == m.step - moves {
+                                m.refilter_first_secs.push(secs);
+                            }
                             m.refilter_secs.push(secs);
                         }
                         m.step += 1;
@@ -1664,9 +1691,12 @@ impl ViewerApp {
             "launch_to_first_full_image_secs": m.launch_to_full_secs,
             "camera_move_to_first_image_secs_p50": quantile(&m.move_to_first_image_secs, 0.5),
             "camera_move_to_first_image_secs_max": quantile(&m.move_to_first_image_secs, 1.0),
+            "camera_move_first_pass_render_secs_p50": quantile(&m.first_pass_render_secs, 0.5),
+            "refilter_pass_render_secs_p50": quantile(&m.refilter_pass_render_secs, 0.5),
             "camera_move_to_full_image_secs_p50": quantile(&m.move_to_full_image_secs, 0.5),
-            "refilter_k_change_secs_p50": quantile(&m.refilter_secs, 0.5),
-            "refilter_k_change_secs_max": quantile(&m.refilter_secs, 1.0),
+            "refilter_k_change_to_refiltered_image_secs_p50": quantile(&m.refilter_first_secs, 0.5),
+            "refilter_k_change_to_refiltered_image_secs_max": quantile(&m.refilter_first_secs, 1.0),
+            "refilter_k_change_to_all_samples_secs_p50": quantile(&m.refilter_secs, 0.5),
             "ui_frame_secs_while_tracing_p50": quantile(&m.tracing_frame_secs, 0.5),
             "ui_frame_secs_while_tracing_p95": quantile(&m.tracing_frame_secs, 0.95),
             "ui_frames_while_tracing": m.tracing_frame_secs.len(),

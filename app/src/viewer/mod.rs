@@ -165,12 +165,20 @@ struct ReferenceKey {
 pub struct DisplayFrame {
     /// The framebuffer version they show.
     pub version: u64,
+    /// The job they belong to.
+    pub generation: u64,
+    /// Passes of that job finished when they were read.
+    pub passes_done: usize,
     /// Width and height in pixels.
     pub size: [u32; 2],
-    /// Filter A's image, RGBA bytes.
-    pub a: Vec<u8>,
-    /// Filter B's image, RGBA bytes.
-    pub b: Vec<u8>,
+    /// Filter A's image (straight sRGB, opaque but for BLEND over a transparent background),
+    /// ready for a texture upload.
+    pub a: Arc<egui::ColorImage>,
+    /// Filter B's image.
+    pub b: Arc<egui::ColorImage>,
+    /// Means of A's and B's per-pixel statistics, recomputed once per finished pass (not
+    /// per tile: they cost a pass over the framebuffer under the renderer's lock).
+    pub stats: Option<Arc<[metrics::FrameStatMeans; 2]>>,
 }
 
 /// A thread that waits for new framebuffer versions, encodes them and wakes the UI: the UI
@@ -191,18 +199,34 @@ impl Presenter {
                 .name("footprint-presenter".into())
                 .spawn(move || {
                     let mut shown = 0u64;
+                    let mut last: Option<DisplayFrame> = None;
                     while !stop.load(Ordering::Relaxed) {
                         let v = renderer.wait_for_version(shown, Duration::from_millis(100));
-                        if v <= shown {
+                        // A finished pass also counts as news (its statistics), as does the
+                        // first look.
+                        let progress = renderer.progress();
+                        let pass_news = last.as_ref().is_none_or(|l| {
+                            l.generation != progress.generation
+                                || l.passes_done != progress.passes_done
+                        });
+                        if v <= shown && !pass_news {
                             continue;
                         }
-                        let frame = encode_frame(&renderer);
+                        let frame = encode_frame(&renderer, last.as_ref());
                         shown = frame.version;
+                        // A job's first image, and each finished pass, go out at once;
+                        // tiles in between at most ten times a second, so that the two
+                        // cores filter rather than encode (an encode of both 1280 × 720
+                        // sides costs a core about 15 ms).
+                        let pace = last.as_ref().is_some_and(|l| {
+                            l.generation == frame.generation && frame.passes_done == l.passes_done
+                        });
+                        last = Some(frame.clone());
                         *latest.lock().unwrap_or_else(|e| e.into_inner()) = Some(frame);
                         wake();
-                        // At most ~60 presented frames per second: the rest of the time the
-                        // cores trace.
-                        std::thread::sleep(Duration::from_millis(16));
+                        if pace {
+                            std::thread::sleep(Duration::from_millis(100));
+                        }
                     }
                 })
                 .ok()
@@ -229,24 +253,64 @@ impl Drop for Presenter {
 }
 
 /// Copies the colours out under the renderer's lock (a memcpy) and encodes them outside it.
-fn encode_frame(renderer: &Renderer) -> DisplayFrame {
-    let (version, size, colors): (u64, [u32; 2], Vec<Vec<Vec4>>) =
-        renderer.with_framebuffers(|fbs| {
+/// `last` is the previous frame: its statistics are kept unless a pass finished since.
+fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFrame {
+    let keep_stats = |g: u64, p: usize| {
+        last.filter(|l| l.generation == g && l.passes_done == p)
+            .and_then(|l| l.stats.clone())
+    };
+    type Copied = (
+        u64,
+        u64,
+        usize,
+        [u32; 2],
+        Vec<Vec<Vec4>>,
+        Option<Arc<[metrics::FrameStatMeans; 2]>>,
+    );
+    let (version, generation, passes_done, size, colors, stats): Copied = renderer
+        .with_framebuffers_and_progress(|fbs, progress| {
+            let stats = keep_stats(progress.generation, progress.passes_done).or_else(|| {
+                Some(Arc::new([
+                    metrics::frame_stat_means(&fbs[0]),
+                    metrics::frame_stat_means(fbs.get(1).unwrap_or(&fbs[0])),
+                ]))
+            });
             (
                 fbs[0].version(),
+                progress.generation,
+                progress.passes_done,
                 [fbs[0].width_px(), fbs[0].height_px()],
                 fbs.iter().map(|f| f.colors().to_vec()).collect(),
+                stats,
             )
         });
-    let mut frame = DisplayFrame {
-        version,
-        size,
-        ..Default::default()
+    let image = |c: &[Vec4]| {
+        let pixels = c
+            .iter()
+            .map(|&v| {
+                let [r, g, b, a] = footprint_core::texture::encode_srgb8_fast(v);
+                egui::Color32::from_rgba_unmultiplied(r, g, b, a)
+            })
+            .collect();
+        Arc::new(egui::ColorImage::new(
+            [size[0] as usize, size[1] as usize],
+            pixels,
+        ))
     };
-    footprint_core::render::srgb8_from_colors(&colors[0], &mut frame.a);
-    let b = colors.get(1).unwrap_or(&colors[0]);
-    footprint_core::render::srgb8_from_colors(b, &mut frame.b);
-    frame
+    let a = image(&colors[0]);
+    let b = match colors.get(1) {
+        Some(c) => image(c),
+        None => Arc::clone(&a),
+    };
+    DisplayFrame {
+        version,
+        generation,
+        passes_done,
+        size,
+        a,
+        b,
+        stats,
+    }
 }
 
 /// PSNR and FLIP of A and B against the reference.
@@ -334,6 +398,8 @@ pub struct Viewer {
     job: Option<JobKey>,
     /// When the current job started.
     pub job_started: Option<Instant>,
+    /// The current job's generation.
+    pub job_generation: u64,
     /// Latency of the last job's first image (seconds from start to the first new version).
     pub first_image_secs: Option<f64>,
     presenter: Option<Presenter>,
@@ -399,6 +465,7 @@ impl Viewer {
             panel_px: [1280.0, 720.0],
             job: None,
             job_started: None,
+            job_generation: 0,
             first_image_secs: None,
             presenter: None,
             frame: None,
@@ -757,8 +824,11 @@ impl Viewer {
     }
 
     fn take_frame(&mut self, frame: DisplayFrame) {
+        // The first image of a job: its first pass complete (the 1/8 pass after a camera
+        // move, the re-filtered centre pass after a filter change).
         if let (None, Some(t)) = (self.first_image_secs, self.job_started)
-            && frame.version > 0
+            && frame.generation == self.job_generation
+            && frame.passes_done >= 1
         {
             self.first_image_secs = Some(t.elapsed().as_secs_f64());
         }
@@ -794,13 +864,13 @@ impl Viewer {
             .iter()
             .map(|f| f.build_shared(&key.options, &scene.cache))
             .collect();
-        scene.renderer.start_filters(key.render.clone(), filters);
+        self.job_generation = scene.renderer.start_filters(key.render.clone(), filters);
         self.job_started = Some(Instant::now());
         self.first_image_secs = None;
         self.job = Some(key);
         if self.blocking {
             scene.renderer.wait();
-            let frame = encode_frame(&scene.renderer);
+            let frame = encode_frame(&scene.renderer, None);
             self.take_frame(frame);
         } else if self.presenter.is_none() {
             self.presenter = Some(Presenter::start(
@@ -911,14 +981,8 @@ impl Viewer {
     }
 
     /// Means of filter A's statistics over the frame (the stats panel).
-    pub fn frame_stats(&self) -> Option<[metrics::FrameStatMeans; 2]> {
-        let s = self.scene.as_ref()?;
-        Some(s.renderer.with_framebuffers(|f| {
-            [
-                metrics::frame_stat_means(&f[0]),
-                metrics::frame_stat_means(f.get(1).unwrap_or(&f[0])),
-            ]
-        }))
+    pub fn frame_stats(&self) -> Option<Arc<[metrics::FrameStatMeans; 2]>> {
+        self.frame.as_ref()?.stats.clone()
     }
 
     /// The name of each side's filter with its options, for labels and metadata.
