@@ -681,7 +681,7 @@ impl Poly {
 }
 
 /// Whether a polygon is convex (every turn the same way; collinear points allowed).
-fn is_convex(polygon: &[DVec2]) -> bool {
+pub(crate) fn is_convex(polygon: &[DVec2]) -> bool {
     let n = polygon.len();
     let (mut pos, mut neg) = (false, false);
     for i in 0..n {

@@ -32,9 +32,10 @@ use std::sync::{Arc, OnceLock, RwLock};
 
 use glam::{DVec2, DVec4, Vec2, Vec4};
 
+use crate::exact::integrate_quad;
 use crate::fastmath::{ceil_f, floor_f};
 use crate::footprint::{Footprint, clamp_anisotropy};
-use crate::fragments::{FragmentMode, cut, widen_to_texel};
+use crate::fragments::{FragmentMode, cut, widen_quad_to_texel, widen_to_texel};
 use crate::integrate::{Integral, Rect, Trace, integrate, integrate_thin};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
@@ -417,6 +418,20 @@ impl FootprintFilter {
         wrap_u: WrapMode,
         wrap_v: WrapMode,
     ) -> FilterSample {
+        self.filter_footprint_on(prepared, footprint, wrap_u, wrap_v, None)
+    }
+
+    /// [`FootprintFilter::filter_footprint`] with the final level given (`quadtree`, `sat`;
+    /// `None`: chosen from this footprint by the options' [`LodChoice`]). The Gaussian
+    /// kernel's squares take the level of the pixel's own footprint this way.
+    pub fn filter_footprint_on(
+        &self,
+        prepared: &PreparedTexture,
+        footprint: &Footprint,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+        k: Option<u32>,
+    ) -> FilterSample {
         let footprint = if footprint.uv.iter().all(|p| p.is_finite()) {
             *footprint
         } else {
@@ -428,7 +443,7 @@ impl FootprintFilter {
         };
         match self.method {
             Method::Quadtree | Method::Sat => FRAGMENTS.with_borrow_mut(|buf| {
-                self.fragments_filter(prepared, &footprint, wrap_u, wrap_v, buf)
+                self.fragments_filter(prepared, &footprint, wrap_u, wrap_v, k, buf)
             }),
             Method::Trilinear => trilinear(prepared.pyramid(), &footprint, wrap_u, wrap_v),
             Method::Ewa => ewa(prepared.pyramid(), &footprint, wrap_u, wrap_v),
@@ -445,12 +460,55 @@ impl FootprintFilter {
         }
     }
 
+    /// [`FragmentMode::Exact`]: the quad (widened for the bilinear reconstruction) integrated
+    /// exactly on level k; `None` when [`integrate_quad`] refuses it (not convex, too many
+    /// rows), and the caller cuts it into cell slabs instead.
+    fn exact_quad(
+        &self,
+        pyramid: &Pyramid,
+        quad: &[DVec2; 4],
+        k: u32,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+    ) -> Option<FilterSample> {
+        let quad = match self.options.reconstruction {
+            Reconstruction::Nearest => *quad,
+            Reconstruction::Bilinear => {
+                widen_quad_to_texel(quad, crate::fastmath::inv_pow2(pyramid.finest_level()))
+            }
+        };
+        let mut by_level = LevelCells::default();
+        let q = integrate_quad(
+            pyramid,
+            &quad,
+            k,
+            wrap_u,
+            wrap_v,
+            &mut CountLevels(&mut by_level),
+        )?;
+        if !positive(q.area) || !q.weighted.is_finite() {
+            return None;
+        }
+        Some(FilterSample {
+            color: (q.weighted / q.area).as_vec4(),
+            stats: FilterStats {
+                k: k as f32,
+                // The inspector's pieces: inner runs and rectangles, and boundary cells.
+                fragments: (q.inner_pieces + q.boundary_cells).min(u32::MAX as u64) as u32,
+                cells_read: q.cells_read.min(u32::MAX as u64) as u32,
+                cells_by_level: by_level,
+            },
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn fragments_filter(
         &self,
         prepared: &PreparedTexture,
         footprint: &Footprint,
         wrap_u: WrapMode,
         wrap_v: WrapMode,
+        k: Option<u32>,
         buf: &mut Vec<Rect>,
     ) -> FilterSample {
         let pyramid = prepared.pyramid();
@@ -469,7 +527,7 @@ impl FootprintFilter {
                 },
             };
         }
-        let mut k = self.options.lod.choose(footprint, finest);
+        let mut k = k.unwrap_or_else(|| self.options.lod.choose(footprint, finest));
         if self.method == Method::Sat {
             k = k.min(SAT_MAX_LEVEL);
         }
@@ -480,6 +538,12 @@ impl FootprintFilter {
             period_shift(footprint.centre_uv.y, wrap_v),
         );
         let quad = footprint.uv.map(|p| p - shift);
+        if self.method == Method::Quadtree
+            && self.options.fragments == FragmentMode::Exact
+            && let Some(s) = self.exact_quad(pyramid, &quad, k, wrap_u, wrap_v)
+        {
+            return s;
+        }
         cut(&quad, self.options.fragments, k, buf);
         if self.options.reconstruction == Reconstruction::Bilinear {
             widen_to_texel(buf, crate::fastmath::inv_pow2(finest));
@@ -554,6 +618,34 @@ impl FootprintFilter {
     ) -> (u32, Vec<FragmentDetail>) {
         let pyramid = prepared.pyramid();
         let k = self.options.lod.choose(footprint, pyramid.finest_level());
+        if self.options.fragments == FragmentMode::Exact && footprint.area_uv() > 0.0 {
+            // One detail: the quad's bounding box, with the trace of the exact integral
+            // (inner runs and walked rectangles as whole strips, boundary cells as partial
+            // cells with their overlap areas), the same code path as the filter.
+            let quad = match self.options.reconstruction {
+                Reconstruction::Nearest => footprint.uv,
+                Reconstruction::Bilinear => widen_quad_to_texel(
+                    &footprint.uv,
+                    crate::fastmath::inv_pow2(pyramid.finest_level()),
+                ),
+            };
+            let mut trace = Trace::default();
+            if let Some(q) = integrate_quad(pyramid, &quad, k, wrap_u, wrap_v, &mut trace) {
+                let detail = FragmentDetail {
+                    rect: crate::fragments::bounding_box(&quad),
+                    integral: Integral {
+                        weighted: q.weighted,
+                        area: q.area,
+                        cells_read: q.cells_read,
+                        separation_level: 0,
+                        case: crate::integrate::Case::General,
+                        pieces: trace.pieces.len() as u32,
+                    },
+                    trace,
+                };
+                return (k, vec![detail]);
+            }
+        }
         let mut rects = Vec::new();
         if footprint.area_uv() > 0.0 {
             cut(&footprint.uv, self.options.fragments, k, &mut rects);
@@ -999,6 +1091,16 @@ impl FootprintFilter {
         let (positions, uvs) = (r.triangle_positions(), r.triangle_uvs());
         let mut color = DVec4::ZERO;
         let mut stats = FilterStats::default();
+        // Every square takes k from the pixel's own footprint: the outer squares, 2.2 px
+        // wide, would otherwise read coarser levels and blur what the kernel weights most.
+        let k_pixel = match std::env::var("FOOTPRINT_GAUSS_K").as_deref() {
+            Ok("own") => None,
+            _ => Some(
+                self.options
+                    .lod
+                    .choose(&request_footprint(r), prepared.pyramid().finest_level()),
+            ),
+        };
         for (half_px, weight) in GAUSS_SQUARES {
             let h = half_px * block;
             let ray = |dx: f64, dy: f64| {
@@ -1007,7 +1109,13 @@ impl FootprintFilter {
             };
             let corners = [ray(-h, -h), ray(h, -h), ray(h, h), ray(-h, h)];
             let footprint = Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv);
-            let s = self.filter_footprint(prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
+            let s = self.filter_footprint_on(
+                prepared,
+                &footprint,
+                r.binding.wrap_u,
+                r.binding.wrap_v,
+                k_pixel,
+            );
             color += s.color.as_dvec4() * weight;
             stats.k += s.stats.k * weight as f32;
             stats.fragments += s.stats.fragments;

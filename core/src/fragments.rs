@@ -12,7 +12,12 @@
 //!   columns), one per row the quad crosses (coarsened to at most [`MAX_SLABS`]), so no walk
 //!   starts or ends inside a whole cell across the slab.
 //!
-//! Every mode covers the quad: Σ fragment area ≥ quad area, with equality only for an
+//! - [`FragmentMode::Exact`] (the default): no cover at all. The quad is integrated exactly
+//!   on level k by [`crate::exact::integrate_quad`]: per level-k row an inner span of whole
+//!   cells and boundary cells weighted by their exact overlap. [`cut`] gives its cell slabs
+//!   (for the callers that need rectangles: `sat`, and a quad the exact path refuses).
+//!
+//! Every cover mode covers the quad: Σ fragment area ≥ quad area, with equality only for an
 //! axis-aligned rectangle. The pixel colour is Σ weighted / Σ area over the fragments, so the
 //! excess area is the cut's error (it adds texture from outside the footprint).
 
@@ -35,27 +40,40 @@ pub enum FragmentMode {
     Slabs(u32),
     /// Slabs aligned to level-k cell rows or columns (`cells`).
     CellSlabs,
+    /// No cover: the exact integral over the quad itself on level k (`exact`,
+    /// [`crate::exact::integrate_quad`]); as rectangles (for `sat`), the cell slabs.
+    Exact,
 }
 
 impl Default for FragmentMode {
-    /// `cells`: on the ground of `builtin:checker` it reads the fewest cells of all cuts
-    /// (21 per pixel against 37 for `slabs:4`) and scores the best PSNR but `slabs:16`'s
-    /// against the reference; see docs/benchmarks.md ("Filters (issue 4)").
+    /// `exact`: the box integral over the footprint itself, with no excess area; see
+    /// docs/benchmarks.md ("Exact over the quad (issue 12)") for what it gains over `cells`.
     fn default() -> Self {
-        FragmentMode::CellSlabs
+        FragmentMode::Exact
     }
 }
 
-/// A `--fragments` value that is not `bbox`, `slabs:N` (1 ≤ N ≤ [`MAX_SLABS`]) or `cells`.
+/// A `--fragments` value that is not `exact`, `bbox`, `slabs:N` (1 ≤ N ≤ [`MAX_SLABS`]) or
+/// `cells`.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("fragments {0:?} is not bbox, slabs:N (N from 1 to 64) or cells")]
+#[error("fragments {0:?} is not exact, bbox, slabs:N (N from 1 to 64) or cells")]
 pub struct FragmentModeError(pub String);
 
 impl FragmentMode {
-    /// Parses `bbox`, `slabs:N` or `cells`.
+    /// Every mode without a parameter, and `slabs:4` for the parameterised one, in menu
+    /// order (the default first).
+    pub const MENU: &'static [FragmentMode] = &[
+        FragmentMode::Exact,
+        FragmentMode::CellSlabs,
+        FragmentMode::Slabs(4),
+        FragmentMode::BoundingBox,
+    ];
+
+    /// Parses `exact`, `bbox`, `slabs:N` or `cells`.
     pub fn parse(text: &str) -> Result<Self, FragmentModeError> {
         let err = || FragmentModeError(text.to_owned());
         match text {
+            "exact" => Ok(Self::Exact),
             "bbox" => Ok(Self::BoundingBox),
             "cells" => Ok(Self::CellSlabs),
             _ => {
@@ -79,13 +97,15 @@ impl FragmentMode {
             Self::BoundingBox => "bbox".to_owned(),
             Self::Slabs(n) => format!("slabs:{n}"),
             Self::CellSlabs => "cells".to_owned(),
+            Self::Exact => "exact".to_owned(),
         }
     }
 }
 
 /// Cuts the quad (or any simple polygon) into fragments, appending them to `out` (which is
 /// cleared first, so a caller can reuse one buffer per thread). `k` is the final level (for
-/// [`FragmentMode::CellSlabs`]). A polygon without area gives its (possibly zero-area)
+/// [`FragmentMode::CellSlabs`] and [`FragmentMode::Exact`], which is cut as cell slabs here).
+/// A polygon without area gives its (possibly zero-area)
 /// bounding box. Non-finite points give no fragments.
 pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
     out.clear();
@@ -99,7 +119,7 @@ pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
             return;
         }
         FragmentMode::Slabs(n) => n.clamp(1, MAX_SLABS),
-        FragmentMode::CellSlabs => 0,
+        FragmentMode::CellSlabs | FragmentMode::Exact => 0,
     };
     // Slabs stacked along v (each spanning a v-interval, as wide in u as the polygon there),
     // or along u: the one estimated to add less area (see `excess_estimate`; computing
@@ -107,7 +127,7 @@ pub fn cut(polygon: &[DVec2], mode: FragmentMode, k: u32, out: &mut Vec<Rect>) {
     // almost every case, see the test `the_estimated_axis_is_the_smaller_cover`).
     let (extent_u, extent_v) = (bbox.width(), bbox.height());
     let thickness = |extent: f64, lo: f64, hi: f64| match mode {
-        FragmentMode::CellSlabs => inv_pow2(cell_slab_level(lo, hi, k)),
+        FragmentMode::CellSlabs | FragmentMode::Exact => inv_pow2(cell_slab_level(lo, hi, k)),
         _ => extent / n_slabs as f64,
     };
     let h_v = thickness(extent_v, bbox.v_min, bbox.v_max);
@@ -586,6 +606,79 @@ pub fn widen_to_texel(fragments: &mut [Rect], texel: f64) {
     }
 }
 
+/// The quad widened so that the box over it has the second moments of the box over the
+/// *bilinear* reconstruction of texels of side `texel`: the quad's covariance (of the uniform
+/// density over it) Σ grows to Σ' = Σ + texel²/12 · I, the covariance of the box convolved
+/// with a one-texel box, by the linear map A = Σ'^½ Σ^-½ about the centroid (A Σ Aᵀ = Σ').
+/// For an axis-aligned rectangle this is [`widen_to_texel`] (each side L → √(L² + texel²));
+/// like it, it is exact in the two limits (a vanishing quad becomes the bilinear value's
+/// one-texel box, a large one is unchanged) and approximate between them (the exact kernel
+/// is the quad convolved with the texel box, not a quad). A quad without area, or not
+/// finite, is returned as it is.
+pub fn widen_quad_to_texel(quad: &[DVec2; 4], texel: f64) -> [DVec2; 4] {
+    let Some((centroid, [sxx, sxy, syy])) = polygon_covariance(quad) else {
+        return *quad;
+    };
+    let eps = texel * texel / 12.0;
+    let det = sxx * syy - sxy * sxy;
+    if !(det > 0.0) {
+        return *quad;
+    }
+    // √ of a symmetric positive definite 2×2 M: (M + √det·I) / √(tr M + 2√det).
+    let sqrt_sym = |a: f64, b: f64, c: f64| {
+        let r = (a * c - b * b).sqrt();
+        let t = (a + c + 2.0 * r).sqrt();
+        [(a + r) / t, b / t, (c + r) / t]
+    };
+    let [pa, pb, pc] = sqrt_sym(sxx + eps, sxy, syy + eps);
+    let [qa, qb, qc] = sqrt_sym(sxx, sxy, syy);
+    // Σ^-½ = inverse of [qa qb; qb qc].
+    let qdet = qa * qc - qb * qb;
+    let (ia, ib, ic) = (qc / qdet, -qb / qdet, qa / qdet);
+    // A = Σ'^½ Σ^-½.
+    let m = [
+        pa * ia + pb * ib,
+        pa * ib + pb * ic,
+        pb * ia + pc * ib,
+        pb * ib + pc * ic,
+    ];
+    quad.map(|p| {
+        let d = p - centroid;
+        centroid + DVec2::new(m[0] * d.x + m[1] * d.y, m[2] * d.x + m[3] * d.y)
+    })
+}
+
+/// The centroid and covariance [σuu, σuv, σvv] of the uniform density over a simple
+/// polygon, from its moments about the first point (for precision); `None` without area.
+pub fn polygon_covariance(polygon: &[DVec2]) -> Option<(DVec2, [f64; 3])> {
+    let n = polygon.len();
+    if n < 3 {
+        return None;
+    }
+    let o = polygon[0];
+    let (mut a, mut cx, mut cy, mut ixx, mut iyy, mut ixy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (p, q) = (polygon[i] - o, polygon[(i + 1) % n] - o);
+        let cross = p.x * q.y - q.x * p.y;
+        a += cross;
+        cx += (p.x + q.x) * cross;
+        cy += (p.y + q.y) * cross;
+        ixx += (p.x * p.x + p.x * q.x + q.x * q.x) * cross;
+        iyy += (p.y * p.y + p.y * q.y + q.y * q.y) * cross;
+        ixy += (p.x * q.y + 2.0 * p.x * p.y + 2.0 * q.x * q.y + q.x * p.y) * cross;
+    }
+    a *= 0.5;
+    if !(a != 0.0) || !a.is_finite() {
+        return None;
+    }
+    let (mx, my) = (cx / (6.0 * a), cy / (6.0 * a));
+    let (exx, eyy, exy) = (ixx / (12.0 * a), iyy / (12.0 * a), ixy / (24.0 * a));
+    Some((
+        o + DVec2::new(mx, my),
+        [exx - mx * mx, exy - mx * my, eyy - my * my],
+    ))
+}
+
 /// Σ area over fragments.
 pub fn total_area(fragments: &[Rect]) -> f64 {
     fragments.iter().map(Rect::area).sum()
@@ -619,6 +712,7 @@ mod tests {
             FragmentMode::BoundingBox,
             FragmentMode::Slabs(7),
             FragmentMode::CellSlabs,
+            FragmentMode::Exact,
         ] {
             assert_eq!(FragmentMode::parse(&m.name()), Ok(m));
         }

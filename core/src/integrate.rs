@@ -793,7 +793,7 @@ fn thin_run(
 /// Wraps a level cell index into `0..side` (a power of two) under `wrap`, in integers: the
 /// same cell [`WrapMode::wrap_index`] picks.
 #[inline]
-fn wrap_cell(wrap: WrapMode, i: i64, side: i64) -> u32 {
+pub(crate) fn wrap_cell(wrap: WrapMode, i: i64, side: i64) -> u32 {
     if (0..side).contains(&i) {
         return i as u32;
     }

@@ -7,6 +7,7 @@
 pub mod bvh;
 pub mod camera;
 pub mod closed_form;
+pub mod exact;
 pub mod fastmath;
 pub mod filter;
 pub mod footprint;
