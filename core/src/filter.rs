@@ -160,6 +160,11 @@ impl PixelFilter {
     }
 }
 
+/// Measurement switch (temporary): whether the Gaussian squares take the pixel's k.
+#[doc(hidden)]
+pub static GAUSS_K_FROM_PIXEL: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(true);
+
 /// σ of the Gaussian pixel filter, in pixels.
 pub const GAUSS_SIGMA_PX: f64 = 0.5;
 
@@ -1093,9 +1098,9 @@ impl FootprintFilter {
         let mut stats = FilterStats::default();
         // Every square takes k from the pixel's own footprint: the outer squares, 2.2 px
         // wide, would otherwise read coarser levels and blur what the kernel weights most.
-        let k_pixel = match std::env::var("FOOTPRINT_GAUSS_K").as_deref() {
-            Ok("own") => None,
-            _ => Some(
+        let k_pixel = match GAUSS_K_FROM_PIXEL.load(Ordering::Relaxed) {
+            false => None,
+            true => Some(
                 self.options
                     .lod
                     .choose(&request_footprint(r), prepared.pyramid().finest_level()),

@@ -1,0 +1,239 @@
+//! The exact integral over the quad (`exact::integrate_quad`, fragment mode `exact`) against
+//! brute-force clipping of every level-k cell (`fragments::exact_polygon_integral`) on random
+//! convex quads, k and wrap modes; a constant texture; the trace (the inspector's pieces)
+//! against the result; the cost against the perimeter; the filter's default path.
+
+use std::sync::Arc;
+
+use footprint_core::exact::integrate_quad;
+use footprint_core::filter::{
+    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+};
+use footprint_core::footprint::{Footprint, FootprintKind, polygon_area};
+use footprint_core::fragments::{FragmentMode, exact_polygon_integral, widen_quad_to_texel};
+use footprint_core::integrate::{NoTrace, Rect, Trace, integrate};
+use footprint_core::quadtree::Pyramid;
+use footprint_core::testing::random_texture;
+use footprint_core::texture::Texture;
+use footprint_core::wrap::WrapMode;
+use glam::{DVec2, Vec4};
+use proptest::prelude::*;
+
+const WRAPS: [WrapMode; 3] = [
+    WrapMode::Repeat,
+    WrapMode::MirroredRepeat,
+    WrapMode::ClampToEdge,
+];
+
+/// The finest level of the test textures.
+const N: u32 = 7;
+
+fn pyramid() -> &'static Pyramid {
+    static P: std::sync::OnceLock<Pyramid> = std::sync::OnceLock::new();
+    P.get_or_init(|| Pyramid::build(&random_texture(1 << N, 1 << N, 12)))
+}
+
+/// A footprint-like convex quad: a parallelogram of any orientation and anisotropy, its
+/// far side tapered as perspective does; `size` is the major half-axis in level-k cells.
+fn quad(centre: DVec2, angle: f64, size: f64, aniso: f64, taper: f64, k: u32) -> [DVec2; 4] {
+    let cell = 1.0 / (1u64 << k) as f64;
+    let (a, b) = (DVec2::from_angle(angle), DVec2::from_angle(angle).perp());
+    let (da, db) = (a * size * cell, b * (size * cell / aniso));
+    [
+        centre - da - db,
+        centre + da - db * taper,
+        centre + da + db * taper,
+        centre - da + db,
+    ]
+}
+
+/// The footprint of a quad (centre: the mean of its corners, inside a convex quad).
+fn footprint(q: [DVec2; 4]) -> Footprint {
+    Footprint {
+        uv: q,
+        centre_uv: (q[0] + q[1] + q[2] + q[3]) * 0.25,
+        kind: FootprintKind::Exact,
+    }
+}
+
+fn quad_strategy() -> impl Strategy<Value = ([DVec2; 4], u32, usize)> {
+    (
+        (-1.5f64..2.5, -1.5f64..2.5),
+        0.0f64..std::f64::consts::TAU,
+        // From a fraction of a cell to a hundred cells along the major axis.
+        -2.0f64..7.0,
+        0.0f64..5.0,
+        1.0f64..2.0,
+        0u32..=N,
+        0usize..3,
+        any::<bool>(),
+    )
+        .prop_map(|((cx, cy), angle, log_size, log_aniso, taper, k, w, flip)| {
+            let mut q = quad(
+                DVec2::new(cx, cy),
+                angle,
+                log_size.exp2(),
+                log_aniso.exp2(),
+                taper,
+                k,
+            );
+            if flip {
+                q.reverse();
+            }
+            (q, k, w)
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(600))]
+
+    /// ∬ T_k over the quad equals Σ over level-k cells of colour × area(cell ∩ quad).
+    #[test]
+    fn the_exact_integral_matches_clipping_every_cell((q, k, w) in quad_strategy()) {
+        let p = pyramid();
+        let wrap = WRAPS[w];
+        let got = integrate_quad(p, &q, k, wrap, wrap, &mut NoTrace).expect("a convex quad");
+        let (want, area) = exact_polygon_integral(p, &q, k, wrap, wrap, 1 << 24).expect("oracle");
+        prop_assert!((got.area - area).abs() <= 1e-12 * area.max(1e-300));
+        // Relative to the integral of the brightest colour (≤ 1) over the quad.
+        let err = (got.weighted - want).abs().max_element();
+        prop_assert!(err <= 1e-6 * area, "{q:?} k {k} {wrap:?}: {got:?} vs {want} (area {area})");
+    }
+
+    /// The trace lists every read: its weighted sum is the result and its cell count the
+    /// cells read; the cost stays linear in the perimeter.
+    #[test]
+    fn the_trace_is_the_result_and_the_cost_follows_the_perimeter((q, k, w) in quad_strategy()) {
+        let p = pyramid();
+        let wrap = WRAPS[w];
+        let mut trace = Trace::default();
+        let got = integrate_quad(p, &q, k, wrap, wrap, &mut trace).expect("a convex quad");
+        let err = (trace.weighted_sum() - got.weighted).abs().max_element();
+        prop_assert!(err <= 1e-9 * got.area.max(1e-300));
+        prop_assert_eq!(trace.cells(), got.cells_read);
+        let s = (1u64 << k) as f64;
+        let perimeter: f64 = (0..4).map(|i| (q[(i + 1) % 4] - q[i]).length() * s).sum();
+        // Boundary cells ≈ the cells the edges cross (≤ 2 per unit of perimeter plus one per
+        // row end); the inner staircase is walked as rectangles halving down the rows, each
+        // halving level costing about the perimeter again: O(perimeter · log perimeter),
+        // never the area.
+        let bound = 3.0 * perimeter * (perimeter + 2.0).log2() + 16.0;
+        prop_assert!((got.cells_read as f64) <= bound, "{} cells, bound {bound}", got.cells_read);
+    }
+
+    /// A constant texture gives the constant, through the default filter (exact, bilinear
+    /// widening) and with the nearest reconstruction.
+    #[test]
+    fn a_constant_texture_gives_the_constant((q, _k, w) in quad_strategy()) {
+        let grey = Vec4::new(0.25, 0.5, 0.75, 1.0);
+        let tex = Arc::new(Texture::from_linear_premultiplied(
+            "grey", 1 << N, 1 << N, vec![grey; 1 << (2 * N)]).unwrap());
+        let prepared = PreparedTexture::new(tex);
+        let wrap = WRAPS[w];
+        for reconstruction in [Reconstruction::Bilinear, Reconstruction::Nearest] {
+            let f = FootprintFilter::new(Method::Quadtree, FilterOptions {
+                reconstruction,
+                ..FilterOptions::default()
+            });
+            let fp = footprint(q);
+            let c = f.filter_footprint(&prepared, &fp, wrap, wrap).color;
+            prop_assert!((c - grey).abs().max_element() < 1e-6, "{c} {reconstruction:?}");
+        }
+    }
+}
+
+#[test]
+fn exact_is_the_default_and_the_inspector_pieces_sum_to_the_filter_colour() {
+    assert_eq!(FilterOptions::default().fragments, FragmentMode::Exact);
+    let prepared = PreparedTexture::new(Arc::new(random_texture(1 << N, 1 << N, 3)));
+    let mut rng = footprint_core::testing::Lcg::new(7);
+    for i in 0..300 {
+        let q = quad(
+            DVec2::new(rng.next_f64(), rng.next_f64()),
+            rng.next_f64() * 6.3,
+            (rng.next_f64() * 6.0 - 1.0).exp2(),
+            (rng.next_f64() * 4.0).exp2(),
+            1.0 + rng.next_f64(),
+            3 + i % 5,
+        );
+        let fp = footprint(q);
+        for reconstruction in [Reconstruction::Bilinear, Reconstruction::Nearest] {
+            let f = FootprintFilter::new(
+                Method::Quadtree,
+                FilterOptions {
+                    reconstruction,
+                    ..FilterOptions::default()
+                },
+            );
+            let wrap = WrapMode::Repeat;
+            let colour = f.filter_footprint(&prepared, &fp, wrap, wrap).color;
+            let (_k, details) = f.quadtree_details(&prepared, &fp, wrap, wrap);
+            assert_eq!(details.len(), 1);
+            let d = &details[0];
+            let mean = d.trace.weighted_sum() / d.integral.area;
+            assert!(
+                (mean.as_vec4() - colour).abs().max_element() < 1e-5,
+                "{q:?}: {mean} vs {colour}"
+            );
+        }
+    }
+}
+
+#[test]
+fn an_axis_aligned_rectangle_widens_as_the_fragments_do() {
+    let r = Rect::new(0.2, 0.3, 0.5, 0.35);
+    let q = [
+        DVec2::new(r.u_min, r.v_min),
+        DVec2::new(r.u_max, r.v_min),
+        DVec2::new(r.u_max, r.v_max),
+        DVec2::new(r.u_min, r.v_max),
+    ];
+    let texel = 0.02;
+    let w = widen_quad_to_texel(&q, texel);
+    let mut rects = [r];
+    footprint_core::fragments::widen_to_texel(&mut rects, texel);
+    let got = footprint_core::fragments::bounding_box(&w);
+    for (a, b) in [
+        (got.u_min, rects[0].u_min),
+        (got.v_min, rects[0].v_min),
+        (got.u_max, rects[0].u_max),
+        (got.v_max, rects[0].v_max),
+    ] {
+        assert!((a - b).abs() < 1e-12, "{got:?} vs {:?}", rects[0]);
+    }
+    // A rotated quad keeps its centroid and gains texel²/12 of variance on every axis.
+    let q = quad(DVec2::new(0.5, 0.5), 0.7, 3.0, 4.0, 1.5, 6);
+    let w = widen_quad_to_texel(&q, texel);
+    let (c0, s0) = footprint_core::fragments::polygon_covariance(&q).unwrap();
+    let (c1, s1) = footprint_core::fragments::polygon_covariance(&w).unwrap();
+    assert!((c0 - c1).length() < 1e-12);
+    let eps = texel * texel / 12.0;
+    assert!((s1[0] - s0[0] - eps).abs() < 1e-12 && (s1[2] - s0[2] - eps).abs() < 1e-12);
+    assert!((s1[1] - s0[1]).abs() < 1e-12);
+    assert!(polygon_area(&w).abs() > polygon_area(&q).abs());
+}
+
+#[test]
+fn a_large_quad_at_fine_k_walks_its_inside() {
+    let p = pyramid();
+    let q = quad(DVec2::new(0.4, 0.6), 0.4, 50.0, 1.5, 1.2, N);
+    let got = integrate_quad(p, &q, N, WrapMode::Repeat, WrapMode::Repeat, &mut NoTrace).unwrap();
+    let (want, area) =
+        exact_polygon_integral(p, &q, N, WrapMode::Repeat, WrapMode::Repeat, 1 << 24).unwrap();
+    assert!((got.weighted - want).abs().max_element() <= 1e-6 * area);
+    assert!(got.walked_rects > 0);
+    // Far fewer reads than the cells inside (≈ area × 4^N).
+    let inside = area * (1u64 << (2 * N)) as f64;
+    assert!((got.cells_read as f64) < inside * 0.5, "{} of {inside}", got.cells_read);
+    // And a walked rectangle is the walk itself.
+    let r = Rect::new(0.25, 0.25, 0.75, 0.5);
+    let rq = [
+        DVec2::new(0.25, 0.25),
+        DVec2::new(0.75, 0.25),
+        DVec2::new(0.75, 0.5),
+        DVec2::new(0.25, 0.5),
+    ];
+    let a = integrate_quad(p, &rq, 5, WrapMode::Repeat, WrapMode::Repeat, &mut NoTrace).unwrap();
+    let b = integrate(p, r, 5, WrapMode::Repeat, WrapMode::Repeat, &mut NoTrace).unwrap();
+    assert_eq!(a.cells_read, b.cells_read);
+}
