@@ -119,29 +119,81 @@ impl Strip {
         (lo <= hi).then_some((lo, hi))
     }
 
-    /// −∮ v du over the strip's boundary within the column u ∈ [c0, c1]: the strip's
-    /// signed area there (positive for the orientation of the caller's `sign`).
-    #[inline]
-    fn column_area(&self, c0: f64, c1: f64) -> f64 {
+    /// The strip's edges as [`Edges`] for [`Edges::column_area`].
+    fn edges(&self) -> Edges {
         let pts = self.points();
         let n = pts.len();
-        let mut sum = 0.0;
+        let mut e = Edges {
+            items: [[0.0; 5]; MAX_POINTS + 4],
+            len: 0,
+        };
         for i in 0..n {
             let (a, b) = (pts[i], pts[(i + 1) % n]);
-            if a.x == b.x {
+            // Vertical edges add nothing to ∮ v du, nor do edges along the row's top line
+            // (v = 0 there).
+            if a.x == b.x || (a.y == 0.0 && b.y == 0.0) {
                 continue;
             }
-            let x0 = a.x.clamp(c0, c1);
-            let x1 = b.x.clamp(c0, c1);
-            if x0 == x1 {
-                continue;
+            let (l, r, sign) = if a.x < b.x { (a, b, -1.0) } else { (b, a, 1.0) };
+            let slope = (r.y - l.y) / (r.x - l.x);
+            e.items[e.len] = [l.x, r.x, l.y, slope, sign];
+            e.len += 1;
+        }
+        e
+    }
+}
+
+/// A strip's edges that contribute to −∮ v du, each as [u_left, u_right, v_left, slope,
+/// sign] (sign: −1 for an edge running towards +u, whose −∮ is −∫ du), so a column's area
+/// costs no division.
+struct Edges {
+    items: [[f64; 5]; MAX_POINTS + 4],
+    len: usize,
+}
+
+impl Edges {
+    /// −∮ v du over the strip's boundary within the column u ∈ [c0, c1]: the strip's signed
+    /// area there (positive for the orientation of the caller's `sign`). The column's own
+    /// vertical sides add nothing to ∮ v du, so the edges clipped to the column suffice.
+    #[inline]
+    fn column_area(&self, c0: f64, c1: f64) -> f64 {
+        let mut sum = 0.0;
+        for &[l, r, v, slope, sign] in &self.items[..self.len] {
+            let x0 = max_f(l, c0);
+            let x1 = min_f(r, c1);
+            if x1 > x0 {
+                // (x1 − x0) · (v(x0) + v(x1)), v(x) = v_left + slope · (x − u_left).
+                sum += sign * (x1 - x0) * (2.0 * v + slope * (x0 + x1 - 2.0 * l));
             }
-            let slope = (b.y - a.y) / (b.x - a.x);
-            let y0 = a.y + slope * (x0 - a.x);
-            let y1 = a.y + slope * (x1 - a.x);
-            sum -= (x1 - x0) * (y0 + y1);
         }
         sum * 0.5
+    }
+
+    /// The moments ∬ 1, ∬ s, ∬ t, ∬ s·t of the strip within the column u ∈ [c0, c0 + 1]
+    /// (s = u − c0, t = v local to the row), signed as [`Edges::column_area`]: by Green's
+    /// theorem ∬ f = −∮ F du with ∂F/∂t = f (F = t, s·t, t²/2, s·t²/2), each clipped edge
+    /// by two-point Gauss–Legendre, exact for these cubics.
+    #[inline]
+    fn column_moments(&self, c0: f64) -> [f64; 4] {
+        const NODE: f64 = 0.577_350_269_189_625_8; // 1/√3
+        let mut m = [0.0; 4];
+        for &[l, r, v, slope, sign] in &self.items[..self.len] {
+            let x0 = max_f(l, c0);
+            let x1 = min_f(r, c0 + 1.0);
+            if x1 > x0 {
+                let (mid, half) = ((x0 + x1) * 0.5, (x1 - x0) * 0.5);
+                let w = sign * half;
+                for x in [mid - half * NODE, mid + half * NODE] {
+                    let t = v + slope * (x - l);
+                    let s = x - c0;
+                    m[0] += w * t;
+                    m[1] += w * s * t;
+                    m[2] += w * 0.5 * t * t;
+                    m[3] += w * 0.5 * s * t * t;
+                }
+            }
+        }
+        m
     }
 }
 
@@ -182,6 +234,50 @@ pub fn integrate_quad<V: Visitor>(
     wrap_v: WrapMode,
     visitor: &mut V,
 ) -> Option<QuadIntegral> {
+    integrate_grid(pyramid, polygon, k, false, wrap_u, wrap_v, visitor)
+}
+
+/// ∬ over a convex polygon of the *bilinear* reconstruction of the texels (level N,
+/// interpolated between texel centres with the wrap modes, as
+/// [`crate::texture::Texture::bilinear`] and the `reference` filter see it), exactly: the
+/// same rows as [`integrate_quad`] on the grid of squares between four texel centres (on
+/// each of which the texture is one bilinear polynomial). An inner square weighs each of its
+/// four texels ¼ (four shifted runs or walks, each a quarter); a boundary square gives its
+/// four texels the moments ∬ (1−s)(1−t), ∬ s(1−t), ∬ (1−s)t, ∬ st of its overlap, from
+/// Green's theorem along the clipped edges (two-point Gauss–Legendre, exact for the cubic
+/// integrands). Every texel weight is reported to `visitor` as a partial cell (weight as
+/// its overlap area), the quarter runs as whole strips of a quarter of their sum.
+///
+/// `None` as for [`integrate_quad`] (on level N).
+pub fn integrate_quad_bilinear<V: Visitor>(
+    pyramid: &Pyramid,
+    polygon: &[DVec2],
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    visitor: &mut V,
+) -> Option<QuadIntegral> {
+    integrate_grid(
+        pyramid,
+        polygon,
+        pyramid.finest_level(),
+        true,
+        wrap_u,
+        wrap_v,
+        visitor,
+    )
+}
+
+/// [`integrate_quad`] (`dual` false: level-k cells) or [`integrate_quad_bilinear`] (`dual`
+/// true, k = N: the squares between texel centres).
+fn integrate_grid<V: Visitor>(
+    pyramid: &Pyramid,
+    polygon: &[DVec2],
+    k: u32,
+    dual: bool,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    visitor: &mut V,
+) -> Option<QuadIntegral> {
     let n = polygon.len();
     if !(3..=MAX_POINTS).contains(&n)
         || k > pyramid.finest_level()
@@ -191,9 +287,11 @@ pub fn integrate_quad<V: Visitor>(
         return None;
     }
     let s = pow2(k);
+    // The dual grid's square (j, c) spans texel centres j … j+1 and c … c+1.
+    let offset = if dual { 0.5 } else { 0.0 };
     let mut pts = [DVec2::ZERO; MAX_POINTS];
     for (q, p) in pts.iter_mut().zip(polygon) {
-        *q = *p * s;
+        *q = *p * s - offset;
     }
     let pts = &pts[..n];
     let bb = crate::fragments::bounding_box(pts);
@@ -218,7 +316,12 @@ pub fn integrate_quad<V: Visitor>(
     let side = 1i64 << k;
     let (row0, rows) = (r0 as i64, (r1 - r0) as usize);
     visitor.piece(
-        Rect::new(bb.u_min / s, bb.v_min / s, bb.u_max / s, bb.v_max / s),
+        Rect::new(
+            (bb.u_min + offset) / s,
+            (bb.v_min + offset) / s,
+            (bb.u_max + offset) / s,
+            (bb.v_max + offset) / s,
+        ),
         1.0,
     );
     SPANS.with_borrow_mut(|spans| {
@@ -243,22 +346,50 @@ pub fn integrate_quad<V: Visitor>(
                 _ => (c_end, c_end),
             };
             spans.push((lo, hi));
+            let edges = strip.edges();
             let wrow = wrap_cell(wrap_v, row, side);
             let cells = pyramid.row(k, wrow);
+            let next = if dual {
+                pyramid.row(k, wrap_cell(wrap_v, row + 1, side))
+            } else {
+                cells
+            };
+            let wrow_next = wrap_cell(wrap_v, row + 1, side);
             let left = c_first..lo.min(c_end);
             let right = hi.max(c_first).max(lo.min(c_end))..c_end;
             for col in left.chain(right) {
                 let c0 = col as f64;
-                // Rounding can leave a sliver a hair outside [0, 1] cell.
-                let a = (strip.column_area(c0, c0 + 1.0) * sign).clamp(0.0, 1.0);
-                if a > 0.0 {
-                    let wcol = wrap_cell(wrap_u, col, side);
-                    let c = cells[wcol as usize];
-                    visitor.partial_cell(k, wrow, wcol, a * inv_s2, c);
-                    boundary += c.as_dvec4() * a;
-                    out.cells_read += 1;
-                    out.boundary_cells += 1;
+                let wcol = wrap_cell(wrap_u, col, side);
+                if !dual {
+                    // Rounding can leave a sliver a hair outside [0, 1] cell.
+                    let a = (edges.column_area(c0, c0 + 1.0) * sign).clamp(0.0, 1.0);
+                    if a > 0.0 {
+                        let c = cells[wcol as usize];
+                        visitor.partial_cell(k, wrow, wcol, a * inv_s2, c);
+                        boundary += c.as_dvec4() * a;
+                        out.cells_read += 1;
+                        out.boundary_cells += 1;
+                    }
+                    continue;
                 }
+                let [m0, ms, mt, mst] = edges.column_moments(c0).map(|m| m * sign);
+                if !(m0 > 0.0) {
+                    continue;
+                }
+                let wcol_next = wrap_cell(wrap_u, col + 1, side);
+                // ∬ of the bilinear patch: each corner texel by its tent moment.
+                let corners = [
+                    (wrow, wcol, cells[wcol as usize], m0 - ms - mt + mst),
+                    (wrow, wcol_next, cells[wcol_next as usize], ms - mst),
+                    (wrow_next, wcol, next[wcol as usize], mt - mst),
+                    (wrow_next, wcol_next, next[wcol_next as usize], mst),
+                ];
+                for (r, c, colour, w) in corners {
+                    visitor.partial_cell(k, r, c, w * inv_s2, colour);
+                    boundary += colour.as_dvec4() * w;
+                }
+                out.cells_read += 4;
+                out.boundary_cells += 1;
             }
         }
         out.weighted += boundary * inv_s2;
@@ -271,6 +402,7 @@ pub fn integrate_quad<V: Visitor>(
             inv_s2,
             spans: &spans[..],
             row0,
+            dual,
         };
         ctx.cover(0, rows, i64::MIN, i64::MAX, visitor, &mut out);
     });
@@ -287,6 +419,31 @@ struct Cover<'a> {
     inv_s2: f64,
     spans: &'a [(i64, i64)],
     row0: i64,
+    /// The squares between texel centres (bilinear): every inner piece is the mean of its
+    /// four corner-shifted copies.
+    dual: bool,
+}
+
+/// Passes everything on with every piece's scale multiplied by `scale` (the quarter walks of
+/// the bilinear inner rectangles).
+struct Scaled<'a, V> {
+    inner: &'a mut V,
+    scale: f64,
+}
+
+impl<V: Visitor> Visitor for Scaled<'_, V> {
+    #[inline]
+    fn piece(&mut self, rect: Rect, scale: f64) {
+        self.inner.piece(rect, scale * self.scale);
+    }
+    #[inline]
+    fn whole_strip(&mut self, level: u32, row: u32, cols: std::ops::Range<u32>, sum: DVec4) {
+        self.inner.whole_strip(level, row, cols, sum);
+    }
+    #[inline]
+    fn partial_cell(&mut self, level: u32, row: u32, col: u32, area: f64, colour: glam::Vec4) {
+        self.inner.partial_cell(level, row, col, area, colour);
+    }
 }
 
 impl Cover<'_> {
@@ -326,20 +483,35 @@ impl Cover<'_> {
                     hi_min as f64 / s,
                     (self.row0 + b as i64) as f64 / s,
                 );
-                // Aligned, finite and ordered: the walk cannot refuse it.
-                if let Ok(i) = integrate(
-                    self.pyramid,
-                    rect,
-                    self.k,
-                    self.wrap_u,
-                    self.wrap_v,
-                    visitor,
-                ) {
-                    out.weighted += i.weighted;
-                    out.cells_read += i.cells_read;
-                    out.inner_pieces += 1;
-                    out.walked_rects += 1;
+                // Aligned, finite and ordered: the walk cannot refuse it. On the dual grid the
+                // squares' bilinear integral is the mean of the four texel rectangles shifted
+                // by (0 or 1, 0 or 1) texels: each texel weighs ¼ per square it is a corner of.
+                let shifts: &[(f64, f64)] = if self.dual {
+                    &[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)]
+                } else {
+                    &[(0.0, 0.0)]
+                };
+                let scale = 1.0 / shifts.len() as f64;
+                for &(du, dv) in shifts {
+                    let r = Rect::new(
+                        rect.u_min + du / s,
+                        rect.v_min + dv / s,
+                        rect.u_max + du / s,
+                        rect.v_max + dv / s,
+                    );
+                    let mut v = Scaled {
+                        inner: &mut *visitor,
+                        scale,
+                    };
+                    if let Ok(i) =
+                        integrate(self.pyramid, r, self.k, self.wrap_u, self.wrap_v, &mut v)
+                    {
+                        out.weighted += i.weighted * scale;
+                        out.cells_read += i.cells_read;
+                        out.inner_pieces += 1;
+                    }
                 }
+                out.walked_rects += 1;
                 // What follows counts once, outside the walk's (possibly scaled) pieces.
                 visitor.piece(rect, 1.0);
                 let mid = a + (b - a) / 2;
@@ -363,13 +535,29 @@ impl Cover<'_> {
         for j in a..b {
             let (lo, hi) = self.span(j, cl, ch);
             if hi > lo {
-                self.run(self.row0 + j as i64, lo, hi, visitor, out);
+                let row = self.row0 + j as i64;
+                if self.dual {
+                    for (dr, dc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                        self.run(row + dr, lo + dc, hi + dc, 0.25, visitor, out);
+                    }
+                } else {
+                    self.run(row, lo, hi, 1.0, visitor, out);
+                }
             }
         }
     }
 
-    /// Whole cells [lo, hi) of `row`, summed from level k, one strip per wrap period.
-    fn run<V: Visitor>(&self, row: i64, lo: i64, hi: i64, visitor: &mut V, out: &mut QuadIntegral) {
+    /// Whole cells [lo, hi) of `row`, summed from level k, one strip per wrap period, each
+    /// counted `weight` times.
+    fn run<V: Visitor>(
+        &self,
+        row: i64,
+        lo: i64,
+        hi: i64,
+        weight: f64,
+        visitor: &mut V,
+        out: &mut QuadIntegral,
+    ) {
         let side = self.side;
         let wrow = wrap_cell(self.wrap_v, row, side);
         let cells = self.pyramid.row(self.k, wrow);
@@ -401,7 +589,7 @@ impl Cover<'_> {
             let sum = cells[c0 as usize..c1 as usize]
                 .iter()
                 .fold(DVec4::ZERO, |acc, c| acc + c.as_dvec4())
-                * times;
+                * (times * weight);
             visitor.whole_strip(self.k, wrow, c0 as u32..c1 as u32, sum);
             out.weighted += sum * self.inv_s2;
             out.cells_read += (c1 - c0) as u64;

@@ -476,17 +476,12 @@ impl FootprintFilter {
         wrap_u: WrapMode,
         wrap_v: WrapMode,
     ) -> Option<FilterSample> {
-        let quad = match self.options.reconstruction {
-            Reconstruction::Nearest => *quad,
-            Reconstruction::Bilinear => {
-                widen_quad_to_texel(quad, crate::fastmath::inv_pow2(pyramid.finest_level()))
-            }
-        };
         let mut by_level = LevelCells::default();
-        let q = integrate_quad(
+        let q = exact_quad_integral(
             pyramid,
-            &quad,
+            quad,
             k,
+            self.options.reconstruction,
             wrap_u,
             wrap_v,
             &mut CountLevels(&mut by_level),
@@ -627,17 +622,11 @@ impl FootprintFilter {
             // One detail: the quad's bounding box, with the trace of the exact integral
             // (inner runs and walked rectangles as whole strips, boundary cells as partial
             // cells with their overlap areas), the same code path as the filter.
-            let quad = match self.options.reconstruction {
-                Reconstruction::Nearest => footprint.uv,
-                Reconstruction::Bilinear => widen_quad_to_texel(
-                    &footprint.uv,
-                    crate::fastmath::inv_pow2(pyramid.finest_level()),
-                ),
-            };
             let mut trace = Trace::default();
-            if let Some(q) = integrate_quad(pyramid, &quad, k, wrap_u, wrap_v, &mut trace) {
+            let (rec, uv) = (self.options.reconstruction, &footprint.uv);
+            if let Some(q) = exact_quad_integral(pyramid, uv, k, rec, wrap_u, wrap_v, &mut trace) {
                 let detail = FragmentDetail {
-                    rect: crate::fragments::bounding_box(&quad),
+                    rect: crate::fragments::bounding_box(uv),
                     integral: Integral {
                         weighted: q.weighted,
                         area: q.area,
@@ -671,6 +660,34 @@ impl FootprintFilter {
             })
             .collect();
         (k, details)
+    }
+}
+
+/// The exact integral over the quad for [`FragmentMode::Exact`]: with the bilinear
+/// reconstruction on the texels (k = N) the exact bilinear integral
+/// ([`crate::exact::integrate_quad_bilinear`]); on a coarser level the quad widened by the
+/// texel's variance ([`widen_quad_to_texel`], whose error against the exact bilinear box is
+/// small once the footprint spans several texels, see docs/benchmarks.md) integrated on
+/// level k; with the nearest reconstruction the quad itself.
+fn exact_quad_integral<V: crate::integrate::Visitor>(
+    pyramid: &Pyramid,
+    quad: &[DVec2; 4],
+    k: u32,
+    reconstruction: Reconstruction,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    visitor: &mut V,
+) -> Option<crate::exact::QuadIntegral> {
+    let finest = pyramid.finest_level();
+    match reconstruction {
+        Reconstruction::Nearest => integrate_quad(pyramid, quad, k, wrap_u, wrap_v, visitor),
+        Reconstruction::Bilinear if k == finest => {
+            crate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor)
+        }
+        Reconstruction::Bilinear => {
+            let widened = widen_quad_to_texel(quad, crate::fastmath::inv_pow2(finest));
+            integrate_quad(pyramid, &widened, k, wrap_u, wrap_v, visitor)
+        }
     }
 }
 

@@ -5,7 +5,8 @@
 
 use std::sync::Arc;
 
-use footprint_core::exact::integrate_quad;
+use footprint_core::closed_form::bilinear_polygon_integral;
+use footprint_core::exact::{integrate_quad, integrate_quad_bilinear};
 use footprint_core::filter::{
     FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
 };
@@ -68,20 +69,22 @@ fn quad_strategy() -> impl Strategy<Value = ([DVec2; 4], u32, usize)> {
         0usize..3,
         any::<bool>(),
     )
-        .prop_map(|((cx, cy), angle, log_size, log_aniso, taper, k, w, flip)| {
-            let mut q = quad(
-                DVec2::new(cx, cy),
-                angle,
-                log_size.exp2(),
-                log_aniso.exp2(),
-                taper,
-                k,
-            );
-            if flip {
-                q.reverse();
-            }
-            (q, k, w)
-        })
+        .prop_map(
+            |((cx, cy), angle, log_size, log_aniso, taper, k, w, flip)| {
+                let mut q = quad(
+                    DVec2::new(cx, cy),
+                    angle,
+                    log_size.exp2(),
+                    log_aniso.exp2(),
+                    taper,
+                    k,
+                );
+                if flip {
+                    q.reverse();
+                }
+                (q, k, w)
+            },
+        )
 }
 
 proptest! {
@@ -98,6 +101,27 @@ proptest! {
         // Relative to the integral of the brightest colour (≤ 1) over the quad.
         let err = (got.weighted - want).abs().max_element();
         prop_assert!(err <= 1e-6 * area, "{q:?} k {k} {wrap:?}: {got:?} vs {want} (area {area})");
+    }
+
+    /// The exact bilinear integral equals clipping against every square between texel
+    /// centres (the closed form's oracle), and its trace is its result.
+    #[test]
+    fn the_bilinear_integral_matches_clipping_every_texel_square((q, k, w) in quad_strategy()) {
+        let p = pyramid();
+        let wrap = WRAPS[w];
+        // Sizes in texels: rescale the quad about its centre from level k to level N.
+        let c = (q[0] + q[2]) * 0.5;
+        let f = (1u64 << (N - k)) as f64;
+        let q = q.map(|x| c + (x - c) / f);
+        let mut trace = Trace::default();
+        let got = integrate_quad_bilinear(p, &q, wrap, wrap, &mut trace).expect("a convex quad");
+        let want = bilinear_polygon_integral(p, &q, wrap, wrap, 1 << 24).expect("oracle");
+        prop_assert!((got.area - want.area).abs() <= 1e-9 * want.area);
+        let err = (got.weighted - want.weighted).abs().max_element();
+        prop_assert!(err <= 1e-6 * want.area, "{q:?} {wrap:?}: {got:?} vs {:?}", want.weighted);
+        let terr = (trace.weighted_sum() - got.weighted).abs().max_element();
+        prop_assert!(terr <= 1e-9 * got.area.max(1e-300));
+        prop_assert_eq!(trace.cells(), got.cells_read);
     }
 
     /// The trace lists every read: its weighted sum is the result and its cell count the
@@ -224,7 +248,11 @@ fn a_large_quad_at_fine_k_walks_its_inside() {
     assert!(got.walked_rects > 0);
     // Far fewer reads than the cells inside (≈ area × 4^N).
     let inside = area * (1u64 << (2 * N)) as f64;
-    assert!((got.cells_read as f64) < inside * 0.5, "{} of {inside}", got.cells_read);
+    assert!(
+        (got.cells_read as f64) < inside * 0.5,
+        "{} of {inside}",
+        got.cells_read
+    );
     // And a walked rectangle is the walk itself.
     let r = Rect::new(0.25, 0.25, 0.75, 0.5);
     let rq = [
