@@ -74,72 +74,110 @@ thread_local! {
     static SPANS: RefCell<Vec<(i64, i64)>> = const { RefCell::new(Vec::new()) };
 }
 
-/// A convex polygon clipped to one row, in grid units (level-k cells of side 1), v relative
-/// to the row's top line.
-struct Strip {
-    pts: [DVec2; MAX_POINTS + 4],
-    len: usize,
+/// One row's share of a convex polygon (grid units: level-k cells of side 1), found from
+/// the polygon's edges directly (no clipping of the polygon per row): the edges of the
+/// strip for [`Edges::column_area`] (v local to the row's top line), its u-range, and the
+/// sections by the row's top and bottom lines.
+struct RowGeometry {
+    edges: Edges,
+    u_min: f64,
+    u_max: f64,
+    top: Option<(f64, f64)>,
+    bottom: Option<(f64, f64)>,
 }
 
-impl Strip {
-    /// The polygon `p` (grid units) clipped to rows v ∈ [row, row + 1], v made local.
-    /// Crossings are put exactly on the lines (local v = 0 or 1), so the sections at the
-    /// lines can be read off the points.
-    fn clip_row(p: &[DVec2], row: f64) -> Self {
-        let mut a = Self {
-            pts: [DVec2::ZERO; MAX_POINTS + 4],
-            len: 0,
+/// Widens an optional interval by `x`.
+#[inline]
+fn include(range: &mut Option<(f64, f64)>, x: f64) {
+    *range = Some(match *range {
+        Some((lo, hi)) => (min_f(lo, x), max_f(hi, x)),
+        None => (x, x),
+    });
+}
+
+impl RowGeometry {
+    /// The strip of the polygon `p` (grid units, orientation `sign` = ±1) between the lines
+    /// v = row and v = row + 1. Its boundary is each polygon edge clipped to the row (with
+    /// the polygon's orientation) plus the polygon's sections along the two lines, traversed
+    /// as the polygon's orientation requires; the top one lies at local v = 0, where
+    /// −∮ v du has nothing to add, so only the bottom one is kept (unless it is itself an
+    /// edge of the polygon, which a convex polygon then has no part below).
+    fn new(p: &[DVec2], row: f64, sign: f64) -> Self {
+        let mut g = Self {
+            edges: Edges {
+                items: [[0.0; 5]; MAX_POINTS + 1],
+                len: 0,
+            },
+            u_min: f64::INFINITY,
+            u_max: f64::NEG_INFINITY,
+            top: None,
+            bottom: None,
         };
-        let mut tmp = [DVec2::ZERO; MAX_POINTS + 4];
-        for (t, q) in tmp.iter_mut().zip(p) {
-            *t = DVec2::new(q.x, q.y - row);
-        }
-        let n = clip_half(&tmp[..p.len()], 0.0, true, &mut a.pts);
-        let mut b = [DVec2::ZERO; MAX_POINTS + 4];
-        let m = clip_half(&a.pts[..n], 1.0, false, &mut b);
-        a.pts = b;
-        a.len = m;
-        a
-    }
-
-    fn points(&self) -> &[DVec2] {
-        &self.pts[..self.len]
-    }
-
-    /// The u-range of the strip's section by the local line v = `line` (0 or 1), when the
-    /// strip has an edge or a vertex there. Exact: clipped points lie on the line exactly.
-    fn section(&self, line: f64) -> Option<(f64, f64)> {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for p in self.points() {
-            if p.y == line {
-                lo = min_f(lo, p.x);
-                hi = max_f(hi, p.x);
-            }
-        }
-        (lo <= hi).then_some((lo, hi))
-    }
-
-    /// The strip's edges as [`Edges`] for [`Edges::column_area`].
-    fn edges(&self) -> Edges {
-        let pts = self.points();
-        let n = pts.len();
-        let mut e = Edges {
-            items: [[0.0; 5]; MAX_POINTS + 4],
-            len: 0,
-        };
+        let (y0, y1) = (row, row + 1.0);
+        let mut bottom_is_edge = false;
+        let n = p.len();
         for i in 0..n {
-            let (a, b) = (pts[i], pts[(i + 1) % n]);
-            // Vertical edges add nothing to ∮ v du, nor do edges along the row's top line
-            // (v = 0 there).
-            if a.x == b.x || (a.y == 0.0 && b.y == 0.0) {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            let (ylo, yhi) = (min_f(a.y, b.y), max_f(a.y, b.y));
+            if yhi < y0 || ylo > y1 {
                 continue;
             }
-            let (l, r, sign) = if a.x < b.x { (a, b, -1.0) } else { (b, a, 1.0) };
-            let slope = (r.y - l.y) / (r.x - l.x);
-            e.items[e.len] = [l.x, r.x, l.y, slope, sign];
-            e.len += 1;
+            if a.y == b.y {
+                let v = a.y - row;
+                g.u_min = min_f(g.u_min, min_f(a.x, b.x));
+                g.u_max = max_f(g.u_max, max_f(a.x, b.x));
+                if a.y == y0 {
+                    include(&mut g.top, a.x);
+                    include(&mut g.top, b.x);
+                } else if a.y == y1 {
+                    include(&mut g.bottom, a.x);
+                    include(&mut g.bottom, b.x);
+                    bottom_is_edge |= a.x != b.x;
+                }
+                if a.x != b.x && v != 0.0 {
+                    g.edges.push(a, DVec2::new(b.x, v), v);
+                }
+                continue;
+            }
+            // x on the edge at height y, exact at its ends.
+            let x_at = |y: f64| {
+                if y == a.y {
+                    a.x
+                } else if y == b.y {
+                    b.x
+                } else {
+                    a.x + (y - a.y) * ((b.x - a.x) / (b.y - a.y))
+                }
+            };
+            let (ya, yb) = (a.y.clamp(y0, y1), b.y.clamp(y0, y1));
+            let (xa, xb) = (x_at(ya), x_at(yb));
+            g.u_min = min_f(g.u_min, min_f(xa, xb));
+            g.u_max = max_f(g.u_max, max_f(xa, xb));
+            for (x, y) in [(xa, ya), (xb, yb)] {
+                if y == y0 {
+                    include(&mut g.top, x);
+                }
+                if y == y1 {
+                    include(&mut g.bottom, x);
+                }
+            }
+            if xa != xb {
+                g.edges.push(
+                    DVec2::new(xa, ya - row),
+                    DVec2::new(xb, yb - row),
+                    f64::NAN,
+                );
+            }
         }
-        e
+        if let (Some((lo, hi)), false) = (g.bottom, bottom_is_edge)
+            && hi > lo
+        {
+            // Positive orientation runs along the bottom line towards −u (as a unit square
+            // (0,0) → (1,0) → (1,1) → (0,1) does), negative towards +u.
+            let (from, to) = if sign > 0.0 { (hi, lo) } else { (lo, hi) };
+            g.edges.push(DVec2::new(from, 1.0), DVec2::new(to, 1.0), 1.0);
+        }
+        g
     }
 }
 
@@ -147,11 +185,27 @@ impl Strip {
 /// sign] (sign: −1 for an edge running towards +u, whose −∮ is −∫ du), so a column's area
 /// costs no division.
 struct Edges {
-    items: [[f64; 5]; MAX_POINTS + 4],
+    items: [[f64; 5]; MAX_POINTS + 1],
     len: usize,
 }
 
 impl Edges {
+    /// Adds the segment a → b (local v; `flat_v`: the v of a horizontal one, else NaN).
+    #[inline]
+    fn push(&mut self, a: DVec2, b: DVec2, flat_v: f64) {
+        if self.len == self.items.len() {
+            return;
+        }
+        let (l, r, sign) = if a.x < b.x { (a, b, -1.0) } else { (b, a, 1.0) };
+        let (v, slope) = if flat_v.is_nan() {
+            (l.y, (r.y - l.y) / (r.x - l.x))
+        } else {
+            (flat_v, 0.0)
+        };
+        self.items[self.len] = [l.x, r.x, v, slope, sign];
+        self.len += 1;
+    }
+
     /// −∮ v du over the strip's boundary within the column u ∈ [c0, c1]: the strip's signed
     /// area there (positive for the orientation of the caller's `sign`). The column's own
     /// vertical sides add nothing to ∮ v du, so the edges clipped to the column suffice.
@@ -195,28 +249,6 @@ impl Edges {
         }
         m
     }
-}
-
-/// Sutherland–Hodgman of a convex polygon against v ≥ c (`above`) or v ≤ c, into `out`;
-/// returns the number of points. Crossings get v = c exactly.
-fn clip_half(p: &[DVec2], c: f64, above: bool, out: &mut [DVec2; MAX_POINTS + 4]) -> usize {
-    let inside = |q: DVec2| if above { q.y >= c } else { q.y <= c };
-    let mut len = 0;
-    let n = p.len();
-    for i in 0..n {
-        let (a, b) = (p[i], p[(i + 1) % n]);
-        let (ia, ib) = (inside(a), inside(b));
-        if ia && len < out.len() {
-            out[len] = a;
-            len += 1;
-        }
-        if ia != ib && len < out.len() {
-            let t = (c - a.y) / (b.y - a.y);
-            out[len] = DVec2::new(a.x + (b.x - a.x) * t, c);
-            len += 1;
-        }
-    }
-    len
 }
 
 /// ∬ T_k over a convex polygon (3 to [`MAX_POINTS`] points, unit uv, anywhere: wrapped by
@@ -286,12 +318,18 @@ fn integrate_grid<V: Visitor>(
     {
         return None;
     }
+    // Rows run across the polygon's shorter extent: every row costs its set-up, and the
+    // boundary cells are the same either way. A tall polygon is cut into columns: the grid
+    // is transposed (grid rows are texture columns) and the reads map back.
+    let bb_uv = crate::fragments::bounding_box(polygon);
+    let transposed = bb_uv.height() > bb_uv.width();
     let s = pow2(k);
     // The dual grid's square (j, c) spans texel centres j … j+1 and c … c+1.
     let offset = if dual { 0.5 } else { 0.0 };
     let mut pts = [DVec2::ZERO; MAX_POINTS];
     for (q, p) in pts.iter_mut().zip(polygon) {
-        *q = *p * s - offset;
+        let p = if transposed { DVec2::new(p.y, p.x) } else { *p };
+        *q = p * s - offset;
     }
     let pts = &pts[..n];
     let bb = crate::fragments::bounding_box(pts);
@@ -313,10 +351,19 @@ fn integrate_grid<V: Visitor>(
     if !(signed != 0.0) {
         return Some(out);
     }
-    let side = 1i64 << k;
+    let grid = Grid {
+        pyramid,
+        k,
+        side: 1i64 << k,
+        transposed,
+        wrap_rows: if transposed { wrap_u } else { wrap_v },
+        wrap_cols: if transposed { wrap_v } else { wrap_u },
+        wrap_u,
+        wrap_v,
+    };
     let (row0, rows) = (r0 as i64, (r1 - r0) as usize);
     visitor.piece(
-        Rect::new(
+        grid.rect(
             (bb.u_min + offset) / s,
             (bb.v_min + offset) / s,
             (bb.u_max + offset) / s,
@@ -329,15 +376,14 @@ fn integrate_grid<V: Visitor>(
         let mut boundary = DVec4::ZERO;
         for j in 0..rows {
             let row = row0 + j as i64;
-            let strip = Strip::clip_row(pts, row as f64);
-            if strip.len < 3 {
+            let g = RowGeometry::new(pts, row as f64, sign);
+            if g.edges.len == 0 || !(g.u_max > g.u_min) {
                 spans.push((0, 0));
                 continue;
             }
-            let sb = crate::fragments::bounding_box(strip.points());
-            let (c_first, c_end) = (floor_f(sb.u_min) as i64, ceil_f(sb.u_max) as i64);
+            let (c_first, c_end) = (floor_f(g.u_min) as i64, ceil_f(g.u_max) as i64);
             // The inner span [lo, hi): covered for the whole row height.
-            let (lo, hi) = match (strip.section(0.0), strip.section(1.0)) {
+            let (lo, hi) = match (g.top, g.bottom) {
                 (Some(top), Some(bottom)) => {
                     let lo = ceil_f(max_f(top.0, bottom.0)) as i64;
                     let hi = floor_f(min_f(top.1, bottom.1)) as i64;
@@ -346,27 +392,18 @@ fn integrate_grid<V: Visitor>(
                 _ => (c_end, c_end),
             };
             spans.push((lo, hi));
-            let edges = strip.edges();
-            let wrow = wrap_cell(wrap_v, row, side);
-            let cells = pyramid.row(k, wrow);
-            let next = if dual {
-                pyramid.row(k, wrap_cell(wrap_v, row + 1, side))
-            } else {
-                cells
-            };
-            let wrow_next = wrap_cell(wrap_v, row + 1, side);
+            let edges = &g.edges;
             let left = c_first..lo.min(c_end);
             let right = hi.max(c_first).max(lo.min(c_end))..c_end;
             for col in left.chain(right) {
                 let c0 = col as f64;
-                let wcol = wrap_cell(wrap_u, col, side);
                 if !dual {
                     // Rounding can leave a sliver a hair outside [0, 1] cell.
                     let a = (edges.column_area(c0, c0 + 1.0) * sign).clamp(0.0, 1.0);
                     if a > 0.0 {
-                        let c = cells[wcol as usize];
-                        visitor.partial_cell(k, wrow, wcol, a * inv_s2, c);
-                        boundary += c.as_dvec4() * a;
+                        let (r, c, colour) = grid.read(row, col);
+                        visitor.partial_cell(k, r, c, a * inv_s2, colour);
+                        boundary += colour.as_dvec4() * a;
                         out.cells_read += 1;
                         out.boundary_cells += 1;
                     }
@@ -376,15 +413,15 @@ fn integrate_grid<V: Visitor>(
                 if !(m0 > 0.0) {
                     continue;
                 }
-                let wcol_next = wrap_cell(wrap_u, col + 1, side);
-                // ∬ of the bilinear patch: each corner texel by its tent moment.
-                let corners = [
-                    (wrow, wcol, cells[wcol as usize], m0 - ms - mt + mst),
-                    (wrow, wcol_next, cells[wcol_next as usize], ms - mst),
-                    (wrow_next, wcol, next[wcol as usize], mt - mst),
-                    (wrow_next, wcol_next, next[wcol_next as usize], mst),
-                ];
-                for (r, c, colour, w) in corners {
+                // ∬ of the bilinear patch: each corner texel by its tent moment (s along the
+                // grid's columns, t along its rows, whichever texture axes they are).
+                for (dr, dc, w) in [
+                    (0, 0, m0 - ms - mt + mst),
+                    (0, 1, ms - mst),
+                    (1, 0, mt - mst),
+                    (1, 1, mst),
+                ] {
+                    let (r, c, colour) = grid.read(row + dr, col + dc);
                     visitor.partial_cell(k, r, c, w * inv_s2, colour);
                     boundary += colour.as_dvec4() * w;
                 }
@@ -394,11 +431,7 @@ fn integrate_grid<V: Visitor>(
         }
         out.weighted += boundary * inv_s2;
         let ctx = Cover {
-            pyramid,
-            k,
-            side,
-            wrap_u,
-            wrap_v,
+            grid: &grid,
             inv_s2,
             spans: &spans[..],
             row0,
@@ -409,13 +442,47 @@ fn integrate_grid<V: Visitor>(
     Some(out)
 }
 
-/// The inner staircase: row spans and how to read them.
-struct Cover<'a> {
+/// The level-k grid as the rows see it: possibly transposed, wrapped cell by cell.
+struct Grid<'a> {
     pyramid: &'a Pyramid,
     k: u32,
     side: i64,
+    /// Grid rows are texture columns (and grid columns texture rows).
+    transposed: bool,
+    /// The wrap mode along the grid's rows index (v, or u when transposed).
+    wrap_rows: WrapMode,
+    /// The wrap mode along the grid's column index.
+    wrap_cols: WrapMode,
     wrap_u: WrapMode,
     wrap_v: WrapMode,
+}
+
+impl Grid<'_> {
+    /// The texture's (row, column) and colour of grid cell (`row`, `col`), wrapped.
+    #[inline]
+    fn read(&self, row: i64, col: i64) -> (u32, u32, glam::Vec4) {
+        let (a, b) = (
+            wrap_cell(self.wrap_rows, row, self.side),
+            wrap_cell(self.wrap_cols, col, self.side),
+        );
+        let (r, c) = if self.transposed { (b, a) } else { (a, b) };
+        (r, c, self.pyramid.cell(self.k, r, c))
+    }
+
+    /// A rectangle given in grid axes (u along grid columns), in texture axes.
+    #[inline]
+    fn rect(&self, u0: f64, v0: f64, u1: f64, v1: f64) -> Rect {
+        if self.transposed {
+            Rect::new(v0, u0, v1, u1)
+        } else {
+            Rect::new(u0, v0, u1, v1)
+        }
+    }
+}
+
+/// The inner staircase: row spans and how to read them.
+struct Cover<'a> {
+    grid: &'a Grid<'a>,
     inv_s2: f64,
     spans: &'a [(i64, i64)],
     row0: i64,
@@ -476,13 +543,15 @@ impl Cover<'_> {
                 hi_min = hi_min.min(hi);
             }
             if hi_min - lo_max >= WALK_MIN_CELLS {
-                let s = self.side as f64;
-                let rect = Rect::new(
+                let g = self.grid;
+                let s = g.side as f64;
+                let (u0, v0, u1, v1) = (
                     lo_max as f64 / s,
                     (self.row0 + a as i64) as f64 / s,
                     hi_min as f64 / s,
                     (self.row0 + b as i64) as f64 / s,
                 );
+                let rect = g.rect(u0, v0, u1, v1);
                 // Aligned, finite and ordered: the walk cannot refuse it. On the dual grid the
                 // squares' bilinear integral is the mean of the four texel rectangles shifted
                 // by (0 or 1, 0 or 1) texels: each texel weighs ¼ per square it is a corner of.
@@ -493,18 +562,14 @@ impl Cover<'_> {
                 };
                 let scale = 1.0 / shifts.len() as f64;
                 for &(du, dv) in shifts {
-                    let r = Rect::new(
-                        rect.u_min + du / s,
-                        rect.v_min + dv / s,
-                        rect.u_max + du / s,
-                        rect.v_max + dv / s,
-                    );
+                    let (du, dv) = (du / s, dv / s);
+                    let r = g.rect(u0 + du, v0 + dv, u1 + du, v1 + dv);
                     let mut v = Scaled {
                         inner: &mut *visitor,
                         scale,
                     };
                     if let Ok(i) =
-                        integrate(self.pyramid, r, self.k, self.wrap_u, self.wrap_v, &mut v)
+                        integrate(g.pyramid, r, g.k, g.wrap_u, g.wrap_v, &mut v)
                     {
                         out.weighted += i.weighted * scale;
                         out.cells_read += i.cells_read;
@@ -537,8 +602,12 @@ impl Cover<'_> {
             if hi > lo {
                 let row = self.row0 + j as i64;
                 if self.dual {
-                    for (dr, dc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                        self.run(row + dr, lo + dc, hi + dc, 0.25, visitor, out);
+                    // The squares lo … hi−1 weigh texels lo … hi of the rows above and below
+                    // them ¼, ½, …, ½, ¼.
+                    for r in [row, row + 1] {
+                        self.run(r, lo, lo + 1, 0.25, visitor, out);
+                        self.run(r, lo + 1, hi, 0.5, visitor, out);
+                        self.run(r, hi, hi + 1, 0.25, visitor, out);
                     }
                 } else {
                     self.run(row, lo, hi, 1.0, visitor, out);
@@ -558,9 +627,21 @@ impl Cover<'_> {
         visitor: &mut V,
         out: &mut QuadIntegral,
     ) {
-        let side = self.side;
-        let wrow = wrap_cell(self.wrap_v, row, side);
-        let cells = self.pyramid.row(self.k, wrow);
+        let g = self.grid;
+        if g.transposed {
+            // A texture column: one read per cell.
+            for col in lo..hi {
+                let (r, c, colour) = g.read(row, col);
+                visitor.partial_cell(g.k, r, c, weight * self.inv_s2, colour);
+                out.weighted += colour.as_dvec4() * (weight * self.inv_s2);
+            }
+            out.cells_read += (hi - lo).max(0) as u64;
+            out.inner_pieces += 1;
+            return;
+        }
+        let side = g.side;
+        let wrow = wrap_cell(g.wrap_v, row, side);
+        let cells = g.pyramid.row(g.k, wrow);
         let mut start = lo;
         while start < hi {
             let period = start.div_euclid(side);
@@ -568,7 +649,7 @@ impl Cover<'_> {
             let count = (end - start) as usize;
             // The period's cells, as a contiguous range of the level row (mirrored periods
             // run backwards, which the sum does not see; clamp-to-edge repeats one cell).
-            let (c0, c1, times) = match (self.wrap_u, period) {
+            let (c0, c1, times) = match (g.wrap_u, period) {
                 (_, 0) | (WrapMode::Repeat, _) => {
                     let c = start - period * side;
                     (c, c + count as i64, 1.0)
@@ -590,7 +671,7 @@ impl Cover<'_> {
                 .iter()
                 .fold(DVec4::ZERO, |acc, c| acc + c.as_dvec4())
                 * (times * weight);
-            visitor.whole_strip(self.k, wrow, c0 as u32..c1 as u32, sum);
+            visitor.whole_strip(g.k, wrow, c0 as u32..c1 as u32, sum);
             out.weighted += sum * self.inv_s2;
             out.cells_read += (c1 - c0) as u64;
             out.inner_pieces += 1;
