@@ -96,14 +96,9 @@ fn include(range: &mut Option<(f64, f64)>, x: f64) {
 }
 
 impl RowGeometry {
-    /// The strip of the polygon `p` (grid units, orientation `sign` = ±1) between the lines
-    /// v = row and v = row + 1. Its boundary is each polygon edge clipped to the row (with
-    /// the polygon's orientation) plus the polygon's sections along the two lines, traversed
-    /// as the polygon's orientation requires; the top one lies at local v = 0, where
-    /// −∮ v du has nothing to add, so only the bottom one is kept (unless it is itself an
-    /// edge of the polygon, which a convex polygon then has no part below).
-    fn new(p: &[DVec2], row: f64, sign: f64) -> Self {
-        let mut g = Self {
+    /// No row yet.
+    fn empty() -> Self {
+        Self {
             edges: Edges {
                 items: [[0.0; 5]; MAX_POINTS + 1],
                 len: 0,
@@ -112,7 +107,23 @@ impl RowGeometry {
             u_max: f64::NEG_INFINITY,
             top: None,
             bottom: None,
-        };
+        }
+    }
+
+    /// The strip of the polygon `p` (grid units, orientation `sign` = ±1) between the lines
+    /// v = row and v = row + 1, into `self` (one buffer for all rows: no copy, no zeroing
+    /// per row). Its boundary is each polygon edge clipped to the row (with the polygon's
+    /// orientation) plus the polygon's sections along the two lines, traversed as the
+    /// polygon's orientation requires; the top one lies at local v = 0, where −∮ v du has
+    /// nothing to add, so only the bottom one is kept (unless it is itself an edge of the
+    /// polygon, which a convex polygon then has no part below).
+    fn fill(&mut self, p: &[DVec2], row: f64, sign: f64) {
+        let g = self;
+        g.edges.len = 0;
+        g.u_min = f64::INFINITY;
+        g.u_max = f64::NEG_INFINITY;
+        g.top = None;
+        g.bottom = None;
         let (y0, y1) = (row, row + 1.0);
         let mut bottom_is_edge = false;
         let n = p.len();
@@ -177,7 +188,6 @@ impl RowGeometry {
             let (from, to) = if sign > 0.0 { (hi, lo) } else { (lo, hi) };
             g.edges.push(DVec2::new(from, 1.0), DVec2::new(to, 1.0), 1.0);
         }
-        g
     }
 }
 
@@ -374,9 +384,10 @@ fn integrate_grid<V: Visitor>(
     SPANS.with_borrow_mut(|spans| {
         spans.clear();
         let mut boundary = DVec4::ZERO;
+        let mut g = RowGeometry::empty();
         for j in 0..rows {
             let row = row0 + j as i64;
-            let g = RowGeometry::new(pts, row as f64, sign);
+            g.fill(pts, row as f64, sign);
             if g.edges.len == 0 || !(g.u_max > g.u_min) {
                 spans.push((0, 0));
                 continue;
