@@ -27,7 +27,6 @@ use footprint_core::scene::Scene;
 
 struct Variant {
     label: String,
-    gauss_k: Option<String>,
     kind: FilterKind,
     options: FilterOptions,
 }
@@ -37,7 +36,6 @@ fn parse_variant(spec: &str) -> Variant {
     let kind = FilterKind::from_name(parts.next().unwrap_or_default())
         .unwrap_or_else(|| panic!("unknown filter in {spec:?}"));
     let mut options = FilterOptions::default();
-    let mut gauss_k = None;
     for kv in parts {
         let (k, v) = kv
             .split_once('=')
@@ -47,13 +45,11 @@ fn parse_variant(spec: &str) -> Variant {
             "k" => options.lod = LodChoice::parse(v).expect("k"),
             "px" => options.pixel_filter = PixelFilter::from_name(v).expect("px"),
             "rec" => options.reconstruction = Reconstruction::from_name(v).expect("rec"),
-            "gk" => gauss_k = Some(v.to_owned()),
             _ => panic!("unknown key {k:?}"),
         }
     }
     Variant {
         label: spec.to_owned(),
-        gauss_k,
         kind,
         options,
     }
@@ -164,10 +160,6 @@ fn main() {
         let mut results = vec![None; variants.len()];
         for _ in 0..rounds.max(1) {
             for (i, v) in variants.iter().enumerate() {
-                footprint_core::filter::GAUSS_K_FROM_PIXEL.store(
-                    v.gauss_k.as_deref() != Some("own"),
-                    std::sync::atomic::Ordering::Relaxed,
-                );
                 let filter = v.kind.build_with(&v.options);
                 let start = Instant::now();
                 let (fb, _) =

@@ -173,11 +173,8 @@ impl RowGeometry {
                 }
             }
             if xa != xb {
-                g.edges.push(
-                    DVec2::new(xa, ya - row),
-                    DVec2::new(xb, yb - row),
-                    f64::NAN,
-                );
+                g.edges
+                    .push(DVec2::new(xa, ya - row), DVec2::new(xb, yb - row), f64::NAN);
             }
         }
         if let (Some((lo, hi)), false) = (g.bottom, bottom_is_edge)
@@ -186,7 +183,8 @@ impl RowGeometry {
             // Positive orientation runs along the bottom line towards −u (as a unit square
             // (0,0) → (1,0) → (1,1) → (0,1) does), negative towards +u.
             let (from, to) = if sign > 0.0 { (hi, lo) } else { (lo, hi) };
-            g.edges.push(DVec2::new(from, 1.0), DVec2::new(to, 1.0), 1.0);
+            g.edges
+                .push(DVec2::new(from, 1.0), DVec2::new(to, 1.0), 1.0);
         }
     }
 }
@@ -347,7 +345,16 @@ fn integrate_grid<V: Visitor>(
     if !(r1 - r0 <= MAX_ROWS as f64) {
         return None;
     }
-    let signed = crate::footprint::polygon_area(pts);
+    // About the first point: a tiny polygon far from the origin keeps its area's precision
+    // (the absolute shoelace cancels terms of the coordinates' size).
+    let signed = {
+        let o = pts[0];
+        let mut twice = 0.0;
+        for i in 1..n - 1 {
+            twice += (pts[i] - o).perp_dot(pts[i + 1] - o);
+        }
+        0.5 * twice
+    };
     let sign = if signed < 0.0 { -1.0 } else { 1.0 };
     let inv_s2 = inv_pow2(2 * k);
     let mut out = QuadIntegral {
@@ -579,9 +586,7 @@ impl Cover<'_> {
                         inner: &mut *visitor,
                         scale,
                     };
-                    if let Ok(i) =
-                        integrate(g.pyramid, r, g.k, g.wrap_u, g.wrap_v, &mut v)
-                    {
+                    if let Ok(i) = integrate(g.pyramid, r, g.k, g.wrap_u, g.wrap_v, &mut v) {
                         out.weighted += i.weighted * scale;
                         out.cells_read += i.cells_read;
                         out.inner_pieces += 1;

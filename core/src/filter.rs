@@ -137,8 +137,11 @@ pub enum PixelFilter {
     Box,
     /// A Gaussian, σ = [`GAUSS_SIGMA_PX`], truncated to the square of half-width
     /// [`GAUSS_RADIUS_PX`] (3 × 3 pixels): for `quadtree` and `sat` as the weighted sum of
-    /// the nested squares [`GAUSS_SQUARES`], each its own footprint, cut and integrated
-    /// exactly with its own k; for `reference` as Gaussian-weighted samples over the support.
+    /// the nested squares [`GAUSS_SQUARES`], each its own footprint integrated exactly on
+    /// the k of the pixel's own footprint (the squares' own widths would put the outer ones
+    /// on coarser levels, which blurred: −1.2 to −3 dB, docs/benchmarks.md), `auto` with
+    /// [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]; for `reference` as Gaussian-weighted samples
+    /// over the support.
     Gauss,
 }
 
@@ -159,11 +162,6 @@ impl PixelFilter {
         Self::ALL.iter().copied().find(|p| p.name() == name)
     }
 }
-
-/// Measurement switch (temporary): whether the Gaussian squares take the pixel's k.
-#[doc(hidden)]
-pub static GAUSS_K_FROM_PIXEL: std::sync::atomic::AtomicBool =
-    std::sync::atomic::AtomicBool::new(true);
 
 /// σ of the Gaussian pixel filter, in pixels.
 pub const GAUSS_SIGMA_PX: f64 = 0.5;
@@ -1115,14 +1113,15 @@ impl FootprintFilter {
         let mut stats = FilterStats::default();
         // Every square takes k from the pixel's own footprint: the outer squares, 2.2 px
         // wide, would otherwise read coarser levels and blur what the kernel weights most.
-        let k_pixel = match GAUSS_K_FROM_PIXEL.load(Ordering::Relaxed) {
-            false => None,
-            true => Some(
-                self.options
-                    .lod
-                    .choose(&request_footprint(r), prepared.pyramid().finest_level()),
-            ),
+        // "auto" means the automatic choice fitted for this kernel (see
+        // [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]); an explicit bias or level is kept.
+        let lod = match self.options.lod {
+            l if l == LodChoice::default() => LodChoice::Auto {
+                bias: crate::lod::DEFAULT_GAUSS_LOD_BIAS,
+            },
+            l => l,
         };
+        let k_pixel = Some(lod.choose(&request_footprint(r), prepared.pyramid().finest_level()));
         for (half_px, weight) in GAUSS_SQUARES {
             let h = half_px * block;
             let ray = |dx: f64, dy: f64| {

@@ -16,10 +16,19 @@
 
 use crate::footprint::Footprint;
 
-/// The default bias of the automatic choice: 2^bias … 2^(bias+1) level-k cells across the
-/// footprint's narrow side. See docs/benchmarks.md ("Filters (issue 4)") for the error/cost
-/// curve it was chosen from.
-pub const DEFAULT_LOD_BIAS: f64 = 1.0;
+/// The default bias of the automatic choice (box pixel filter): 2^bias … 2^(bias+1) level-k
+/// cells across the footprint's narrow side. With the exact integral over the quad
+/// (`--fragments exact`) the only error left is in the boundary cells (whole cells of T_k
+/// integrate T_N exactly), and bias 2 brings `quadtree` within 1 dB of `closed-form` on all
+/// three built-in scenes (bias 1.5 leaves 4 dB on builtin:room); see docs/benchmarks.md
+/// ("Exact over the quad (issue 12)") for the error/cost curve.
+pub const DEFAULT_LOD_BIAS: f64 = 2.0;
+
+/// The bias `auto` means under the Gaussian pixel filter, for the pixel's footprint, whose k
+/// all three nested squares take: 1.5 brings `quadtree --pixel-filter gauss` within 1 dB of
+/// `closed-form-gauss` on the three built-in scenes (bias 1 leaves 1.35 dB on
+/// builtin:room; 2 gains under 0.6 dB for 1.3–3× the reads). See docs/benchmarks.md.
+pub const DEFAULT_GAUSS_LOD_BIAS: f64 = 1.5;
 
 /// The automatic choice never lets the footprint's longer axis span more level-k cells.
 pub const AUTO_MAX_MAJOR_CELLS: f64 = 256.0;

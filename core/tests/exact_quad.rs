@@ -97,7 +97,9 @@ proptest! {
         let wrap = WRAPS[w];
         let got = integrate_quad(p, &q, k, wrap, wrap, &mut NoTrace).expect("a convex quad");
         let (want, area) = exact_polygon_integral(p, &q, k, wrap, wrap, 1 << 24).expect("oracle");
-        prop_assert!((got.area - area).abs() <= 1e-12 * area.max(1e-300));
+        // The oracle's shoelace is absolute (it rounds at the coordinates' size), ours is
+        // about the first point.
+        prop_assert!((got.area - area).abs() <= 1e-9 * area.max(1e-300));
         // Relative to the integral of the brightest colour (≤ 1) over the quad.
         let err = (got.weighted - want).abs().max_element();
         prop_assert!(err <= 1e-6 * area, "{q:?} k {k} {wrap:?}: {got:?} vs {want} (area {area})");
