@@ -86,6 +86,32 @@ struct RowGeometry {
     bottom: Option<(f64, f64)>,
 }
 
+/// A polygon edge a → b with what every row needs of it, computed once per polygon.
+#[derive(Clone, Copy, Default)]
+struct PolyEdge {
+    a: DVec2,
+    b: DVec2,
+    y_lo: f64,
+    y_hi: f64,
+    /// du/dv (unused for a horizontal edge).
+    dx_dy: f64,
+    /// dv/du (unused for a vertical edge).
+    dy_dx: f64,
+}
+
+impl PolyEdge {
+    fn new(a: DVec2, b: DVec2) -> Self {
+        Self {
+            a,
+            b,
+            y_lo: min_f(a.y, b.y),
+            y_hi: max_f(a.y, b.y),
+            dx_dy: (b.x - a.x) / (b.y - a.y),
+            dy_dx: (b.y - a.y) / (b.x - a.x),
+        }
+    }
+}
+
 /// Widens an optional interval by `x`.
 #[inline]
 fn include(range: &mut Option<(f64, f64)>, x: f64) {
@@ -117,7 +143,7 @@ impl RowGeometry {
     /// polygon's orientation requires; the top one lies at local v = 0, where −∮ v du has
     /// nothing to add, so only the bottom one is kept (unless it is itself an edge of the
     /// polygon, which a convex polygon then has no part below).
-    fn fill(&mut self, p: &[DVec2], row: f64, sign: f64) {
+    fn fill(&mut self, p: &[PolyEdge], row: f64, sign: f64) {
         let g = self;
         g.edges.len = 0;
         g.u_min = f64::INFINITY;
@@ -126,11 +152,9 @@ impl RowGeometry {
         g.bottom = None;
         let (y0, y1) = (row, row + 1.0);
         let mut bottom_is_edge = false;
-        let n = p.len();
-        for i in 0..n {
-            let (a, b) = (p[i], p[(i + 1) % n]);
-            let (ylo, yhi) = (min_f(a.y, b.y), max_f(a.y, b.y));
-            if yhi < y0 || ylo > y1 {
+        for e in p {
+            let (a, b) = (e.a, e.b);
+            if e.y_hi < y0 || e.y_lo > y1 {
                 continue;
             }
             if a.y == b.y {
@@ -146,7 +170,7 @@ impl RowGeometry {
                     bottom_is_edge |= a.x != b.x;
                 }
                 if a.x != b.x && v != 0.0 {
-                    g.edges.push(a, DVec2::new(b.x, v), v);
+                    g.edges.push_line(a.x, b.x, v, 0.0);
                 }
                 continue;
             }
@@ -157,7 +181,7 @@ impl RowGeometry {
                 } else if y == b.y {
                     b.x
                 } else {
-                    a.x + (y - a.y) * ((b.x - a.x) / (b.y - a.y))
+                    a.x + (y - a.y) * e.dx_dy
                 }
             };
             let (ya, yb) = (a.y.clamp(y0, y1), b.y.clamp(y0, y1));
@@ -173,8 +197,8 @@ impl RowGeometry {
                 }
             }
             if xa != xb {
-                g.edges
-                    .push(DVec2::new(xa, ya - row), DVec2::new(xb, yb - row), f64::NAN);
+                let v_left = if xa < xb { ya } else { yb } - row;
+                g.edges.push_line(xa, xb, v_left, e.dy_dx);
             }
         }
         if let (Some((lo, hi)), false) = (g.bottom, bottom_is_edge)
@@ -183,8 +207,7 @@ impl RowGeometry {
             // Positive orientation runs along the bottom line towards −u (as a unit square
             // (0,0) → (1,0) → (1,1) → (0,1) does), negative towards +u.
             let (from, to) = if sign > 0.0 { (hi, lo) } else { (lo, hi) };
-            g.edges
-                .push(DVec2::new(from, 1.0), DVec2::new(to, 1.0), 1.0);
+            g.edges.push_line(from, to, 1.0, 0.0);
         }
     }
 }
@@ -198,19 +221,19 @@ struct Edges {
 }
 
 impl Edges {
-    /// Adds the segment a → b (local v; `flat_v`: the v of a horizontal one, else NaN).
+    /// Adds the segment from u = `from` to u = `to` (≠ `from`) of a line of `slope`, at local
+    /// v = `v_left` at its left end.
     #[inline]
-    fn push(&mut self, a: DVec2, b: DVec2, flat_v: f64) {
+    fn push_line(&mut self, from: f64, to: f64, v_left: f64, slope: f64) {
         if self.len == self.items.len() {
             return;
         }
-        let (l, r, sign) = if a.x < b.x { (a, b, -1.0) } else { (b, a, 1.0) };
-        let (v, slope) = if flat_v.is_nan() {
-            (l.y, (r.y - l.y) / (r.x - l.x))
+        let (l, r, sign) = if from < to {
+            (from, to, -1.0)
         } else {
-            (flat_v, 0.0)
+            (to, from, 1.0)
         };
-        self.items[self.len] = [l.x, r.x, v, slope, sign];
+        self.items[self.len] = [l, r, v_left, slope, sign];
         self.len += 1;
     }
 
@@ -342,7 +365,8 @@ fn integrate_grid<V: Visitor>(
     let pts = &pts[..n];
     let bb = crate::fragments::bounding_box(pts);
     let (r0, r1) = (floor_f(bb.v_min), ceil_f(bb.v_max));
-    if !(r1 - r0 <= MAX_ROWS as f64) {
+    // The points are finite (checked above), so the comparison is too.
+    if r1 - r0 > MAX_ROWS as f64 {
         return None;
     }
     // About the first point: a tiny polygon far from the origin keeps its area's precision
@@ -365,7 +389,7 @@ fn integrate_grid<V: Visitor>(
         inner_pieces: 0,
         walked_rects: 0,
     };
-    if !(signed != 0.0) {
+    if signed == 0.0 {
         return Some(out);
     }
     let grid = Grid {
@@ -392,10 +416,18 @@ fn integrate_grid<V: Visitor>(
         spans.clear();
         let mut boundary = DVec4::ZERO;
         let mut g = RowGeometry::empty();
+        let mut poly = [PolyEdge::default(); MAX_POINTS];
+        for (i, e) in poly.iter_mut().enumerate().take(n) {
+            *e = PolyEdge::new(pts[i], pts[(i + 1) % n]);
+        }
+        let poly = &poly[..n];
+        // Bilinear boundary runs: per texel column of the run, the weights of the texels in
+        // the rows above and below (zeroed again as they are read).
+        let mut weights = [[0.0f64; 2]; 64];
         for j in 0..rows {
             let row = row0 + j as i64;
-            g.fill(pts, row as f64, sign);
-            if g.edges.len == 0 || !(g.u_max > g.u_min) {
+            g.fill(poly, row as f64, sign);
+            if g.edges.len == 0 || g.u_max <= g.u_min {
                 spans.push((0, 0));
                 continue;
             }
@@ -413,9 +445,9 @@ fn integrate_grid<V: Visitor>(
             let edges = &g.edges;
             let left = c_first..lo.min(c_end);
             let right = hi.max(c_first).max(lo.min(c_end))..c_end;
-            for col in left.chain(right) {
-                let c0 = col as f64;
-                if !dual {
+            if !dual {
+                for col in left.chain(right) {
+                    let c0 = col as f64;
                     // Rounding can leave a sliver a hair outside [0, 1] cell.
                     let a = (edges.column_area(c0, c0 + 1.0) * sign).clamp(0.0, 1.0);
                     if a > 0.0 {
@@ -425,26 +457,58 @@ fn integrate_grid<V: Visitor>(
                         out.cells_read += 1;
                         out.boundary_cells += 1;
                     }
+                }
+                continue;
+            }
+            for run in [left, right] {
+                if run.is_empty() {
                     continue;
                 }
-                let [m0, ms, mt, mst] = edges.column_moments(c0).map(|m| m * sign);
-                if !(m0 > 0.0) {
-                    continue;
+                // ∬ of each bilinear patch: its four corner texels by their tent moments (s
+                // along the grid's columns, t along its rows, whichever texture axes they
+                // are). Neighbouring squares share two texels, so the weights are gathered per
+                // texel first and each texel is read once.
+                let (first, len) = (run.start, (run.end - run.start) as usize);
+                let buffered = len < weights.len();
+                for col in run {
+                    let [m0, ms, mt, mst] = edges.column_moments(col as f64).map(|m| m * sign);
+                    if m0 <= 0.0 || m0.is_nan() {
+                        continue;
+                    }
+                    out.boundary_cells += 1;
+                    let tent = [
+                        (0, 0, m0 - ms - mt + mst),
+                        (0, 1, ms - mst),
+                        (1, 0, mt - mst),
+                        (1, 1, mst),
+                    ];
+                    if buffered {
+                        let i = (col - first) as usize;
+                        for (dr, dc, w) in tent {
+                            weights[i + dc as usize][dr as usize] += w;
+                        }
+                        continue;
+                    }
+                    for (dr, dc, w) in tent {
+                        let (r, c, colour) = grid.read(row + dr, col + dc);
+                        visitor.partial_cell(k, r, c, w * inv_s2, colour);
+                        boundary += colour.as_dvec4() * w;
+                        out.cells_read += 1;
+                    }
                 }
-                // ∬ of the bilinear patch: each corner texel by its tent moment (s along the
-                // grid's columns, t along its rows, whichever texture axes they are).
-                for (dr, dc, w) in [
-                    (0, 0, m0 - ms - mt + mst),
-                    (0, 1, ms - mst),
-                    (1, 0, mt - mst),
-                    (1, 1, mst),
-                ] {
-                    let (r, c, colour) = grid.read(row + dr, col + dc);
-                    visitor.partial_cell(k, r, c, w * inv_s2, colour);
-                    boundary += colour.as_dvec4() * w;
+                if buffered {
+                    for (i, w) in weights[..=len].iter_mut().enumerate() {
+                        for (dr, wt) in w.iter_mut().enumerate() {
+                            if *wt != 0.0 {
+                                let (r, c, colour) = grid.read(row + dr as i64, first + i as i64);
+                                visitor.partial_cell(k, r, c, *wt * inv_s2, colour);
+                                boundary += colour.as_dvec4() * *wt;
+                                out.cells_read += 1;
+                                *wt = 0.0;
+                            }
+                        }
+                    }
                 }
-                out.cells_read += 4;
-                out.boundary_cells += 1;
             }
         }
         out.weighted += boundary * inv_s2;

@@ -482,8 +482,12 @@ impl FootprintFilter {
             self.options.reconstruction,
             wrap_u,
             wrap_v,
-            &mut CountLevels(&mut by_level),
+            &mut CountStrips(&mut by_level),
         )?;
+        // Every partial read is on level k (boundary cells, and the walk's partial frame);
+        // only whole strips can be on other levels, and those were counted as they came.
+        let on_other_levels = by_level.total();
+        by_level.add(k, q.cells_read.saturating_sub(on_other_levels));
         if !positive(q.area) || !q.weighted.is_finite() {
             return None;
         }
@@ -701,6 +705,17 @@ impl crate::integrate::Visitor for CountLevels<'_> {
     #[inline]
     fn partial_cell(&mut self, level: u32, _row: u32, _col: u32, _area: f64, _colour: Vec4) {
         self.0.add(level, 1);
+    }
+}
+
+/// A visitor that counts only the whole strips per level (the exact quad's partial reads,
+/// one call per boundary cell, are all on level k and counted in bulk).
+struct CountStrips<'a>(&'a mut LevelCells);
+
+impl crate::integrate::Visitor for CountStrips<'_> {
+    #[inline]
+    fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
+        self.0.add(level, cols.len() as u64);
     }
 }
 

@@ -621,7 +621,7 @@ pub fn widen_quad_to_texel(quad: &[DVec2; 4], texel: f64) -> [DVec2; 4] {
     };
     let eps = texel * texel / 12.0;
     let det = sxx * syy - sxy * sxy;
-    if !(det > 0.0) {
+    if det <= 0.0 || det.is_nan() {
         return *quad;
     }
     // √ of a symmetric positive definite 2×2 M: (M + √det·I) / √(tr M + 2√det).
@@ -668,7 +668,7 @@ pub fn polygon_covariance(polygon: &[DVec2]) -> Option<(DVec2, [f64; 3])> {
         ixy += (p.x * q.y + 2.0 * p.x * p.y + 2.0 * q.x * q.y + q.x * p.y) * cross;
     }
     a *= 0.5;
-    if !(a != 0.0) || !a.is_finite() {
+    if a == 0.0 || !a.is_finite() {
         return None;
     }
     let (mx, my) = (cx / (6.0 * a), cy / (6.0 * a));
