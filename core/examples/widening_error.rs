@@ -36,7 +36,14 @@ fn report(name: &str, prepared: &PreparedTexture, footprints: &[Footprint]) {
         }
         let bin = (minor.log2().floor() + 1.0).clamp(0.0, 7.0) as usize;
         let exact = integrate_quad_bilinear(p, &f.uv, wrap, wrap, &mut NoTrace);
-        let widened = integrate_quad(p, &widen_quad_to_texel(&f.uv, texel), n, wrap, wrap, &mut NoTrace);
+        let widened = integrate_quad(
+            p,
+            &widen_quad_to_texel(&f.uv, texel),
+            n,
+            wrap,
+            wrap,
+            &mut NoTrace,
+        );
         let (Some(e), Some(w)) = (exact, widened) else {
             continue;
         };

@@ -49,8 +49,10 @@ pub const MAX_ROWS: u64 = 4096;
 
 /// A block of rows whose common inner rectangle is at least this many cells wide and this
 /// many rows tall is walked as one rectangle; smaller ones are summed row by row (the walk's
-/// set-up costs more than the few cells it would save).
-const WALK_MIN_CELLS: i64 = 4;
+/// set-up and the scan for the common rectangle cost more than the few cells a smaller
+/// block would save: at 4, the scans alone were a sixth of a builtin:checker frame, for the
+/// automatic k's footprints of 4 to 8 cells across, which never had a block to walk).
+const WALK_MIN_CELLS: i64 = 8;
 
 /// The result of [`integrate_quad`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,9 +84,14 @@ struct RowGeometry {
     edges: Edges,
     u_min: f64,
     u_max: f64,
-    top: Option<(f64, f64)>,
-    bottom: Option<(f64, f64)>,
+    /// The section by the top line, empty (lo > hi) when the line misses the polygon.
+    top: (f64, f64),
+    /// The section by the bottom line, likewise.
+    bottom: (f64, f64),
 }
+
+/// No section.
+const NO_SECTION: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
 
 /// A polygon edge a → b with what every row needs of it, computed once per polygon.
 #[derive(Clone, Copy, Default)]
@@ -112,13 +119,11 @@ impl PolyEdge {
     }
 }
 
-/// Widens an optional interval by `x`.
+/// Widens an interval (possibly empty) by `x`.
 #[inline]
-fn include(range: &mut Option<(f64, f64)>, x: f64) {
-    *range = Some(match *range {
-        Some((lo, hi)) => (min_f(lo, x), max_f(hi, x)),
-        None => (x, x),
-    });
+fn include(range: &mut (f64, f64), x: f64) {
+    range.0 = min_f(range.0, x);
+    range.1 = max_f(range.1, x);
 }
 
 impl RowGeometry {
@@ -131,8 +136,8 @@ impl RowGeometry {
             },
             u_min: f64::INFINITY,
             u_max: f64::NEG_INFINITY,
-            top: None,
-            bottom: None,
+            top: NO_SECTION,
+            bottom: NO_SECTION,
         }
     }
 
@@ -148,8 +153,8 @@ impl RowGeometry {
         g.edges.len = 0;
         g.u_min = f64::INFINITY;
         g.u_max = f64::NEG_INFINITY;
-        g.top = None;
-        g.bottom = None;
+        g.top = NO_SECTION;
+        g.bottom = NO_SECTION;
         let (y0, y1) = (row, row + 1.0);
         let mut bottom_is_edge = false;
         for e in p {
@@ -201,9 +206,8 @@ impl RowGeometry {
                 g.edges.push_line(xa, xb, v_left, e.dy_dx);
             }
         }
-        if let (Some((lo, hi)), false) = (g.bottom, bottom_is_edge)
-            && hi > lo
-        {
+        let (lo, hi) = g.bottom;
+        if !bottom_is_edge && hi > lo {
             // Positive orientation runs along the bottom line towards −u (as a unit square
             // (0,0) → (1,0) → (1,1) → (0,1) does), negative towards +u.
             let (from, to) = if sign > 0.0 { (hi, lo) } else { (lo, hi) };
@@ -433,13 +437,17 @@ fn integrate_grid<V: Visitor>(
             }
             let (c_first, c_end) = (floor_f(g.u_min) as i64, ceil_f(g.u_max) as i64);
             // The inner span [lo, hi): covered for the whole row height.
-            let (lo, hi) = match (g.top, g.bottom) {
-                (Some(top), Some(bottom)) => {
-                    let lo = ceil_f(max_f(top.0, bottom.0)) as i64;
-                    let hi = floor_f(min_f(top.1, bottom.1)) as i64;
+            // (An empty section makes the bounds cross, so no span either.)
+            let (lo, hi) = {
+                let (top, bottom) = (g.top, g.bottom);
+                let lo = max_f(top.0, bottom.0);
+                let hi = min_f(top.1, bottom.1);
+                if hi - lo >= 1.0 {
+                    let (lo, hi) = (ceil_f(lo) as i64, floor_f(hi) as i64);
                     if hi > lo { (lo, hi) } else { (c_end, c_end) }
+                } else {
+                    (c_end, c_end)
                 }
-                _ => (c_end, c_end),
             };
             spans.push((lo, hi));
             let edges = &g.edges;
@@ -684,10 +692,18 @@ impl Cover<'_> {
                 if self.dual {
                     // The squares lo … hi−1 weigh texels lo … hi of the rows above and below
                     // them ¼, ½, …, ½, ¼.
+                    let g = self.grid;
                     for r in [row, row + 1] {
-                        self.run(r, lo, lo + 1, 0.25, visitor, out);
-                        self.run(r, lo + 1, hi, 0.5, visitor, out);
-                        self.run(r, hi, hi + 1, 0.25, visitor, out);
+                        for col in [lo, hi] {
+                            let (tr, tc, colour) = g.read(r, col);
+                            let w = 0.25 * self.inv_s2;
+                            visitor.partial_cell(g.k, tr, tc, w, colour);
+                            out.weighted += colour.as_dvec4() * w;
+                        }
+                        out.cells_read += 2;
+                        if hi > lo + 1 {
+                            self.run(r, lo + 1, hi, 0.5, visitor, out);
+                        }
                     }
                 } else {
                     self.run(row, lo, hi, 1.0, visitor, out);
