@@ -23,6 +23,14 @@
 //! for a fixed fine k, and for the automatic k (a few level-k cells across the footprint) it
 //! is the boundary cells plus a handful of inner ones.
 //!
+//! Rows run across the quad's shorter extent: a tall quad is cut into level-k columns (the
+//! grid is transposed and the reads map back), since every row costs its set-up while the
+//! boundary cells are the same either way.
+//!
+//! [`integrate_quad_bilinear`] runs the same rows on the grid of squares between texel
+//! centres, on each of which the bilinear reconstruction is one polynomial: the exact box
+//! integral of what bilinear lookups (and the `reference` filter) see.
+//!
 //! Every read goes through the [`Visitor`]: boundary cells as
 //! [`Visitor::partial_cell`] with their overlap area, inner runs as
 //! [`Visitor::whole_strip`] (one per run and wrap period), walked rectangles as the walk
@@ -50,8 +58,9 @@ pub const MAX_ROWS: u64 = 4096;
 /// A block of rows whose common inner rectangle is at least this many cells wide and this
 /// many rows tall is walked as one rectangle; smaller ones are summed row by row (the walk's
 /// set-up and the scan for the common rectangle cost more than the few cells a smaller
-/// block would save: at 4, the scans alone were a sixth of a builtin:checker frame, for the
-/// automatic k's footprints of 4 to 8 cells across, which never had a block to walk).
+/// block would save: going from 4 to 8 took 4 % off the instructions of a builtin:checker
+/// frame, whose footprints, 4 to 8 level-k cells across under the automatic k, rarely have
+/// a block worth walking).
 const WALK_MIN_CELLS: i64 = 8;
 
 /// The result of [`integrate_quad`].
@@ -63,7 +72,9 @@ pub struct QuadIntegral {
     pub area: f64,
     /// Cells read from the tree.
     pub cells_read: u64,
-    /// Boundary cells weighted by their overlap (each also counted in `cells_read`).
+    /// Boundary cells (bilinear: squares between texel centres) weighted by their overlap;
+    /// their reads are in `cells_read` (one per cell; bilinear: each texel of a run's
+    /// squares once).
     pub boundary_cells: u64,
     /// Inner pieces: runs summed from level k plus rectangles walked.
     pub inner_pieces: u64,

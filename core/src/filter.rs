@@ -1,9 +1,12 @@
 //! The footprint filters: every one takes the same [`Footprint`] (the pixel's quad in uv).
 //!
-//! - `quadtree` (this project's method): the quad is cut into fragments
+//! - `quadtree` (this project's method): by default (`--fragments exact`) the exact integral
+//!   of the level-k texture over the quad itself ([`crate::exact`]: per level-k row whole
+//!   inner cells, walked by the paper's method where they form large blocks, and boundary
+//!   cells by their exact overlap); with the other modes the quad is cut into fragments
 //!   ([`crate::fragments`]), each fragment's weighted colour is the paper's exact walk over
-//!   the level-k texture ([`crate::integrate`](mod@crate::integrate)), k chosen per pixel ([`crate::lod`]); the
-//!   colour is Σ weighted / Σ area.
+//!   the level-k texture ([`crate::integrate`](mod@crate::integrate)); k chosen per pixel
+//!   ([`crate::lod`]); the colour is Σ weighted / Σ area.
 //! - `sat`: the same fragments and k, integrated with a summed-area table of level k: an
 //!   independent exactness cross-check (and the classic constant-time baseline).
 //! - `trilinear`: GPU-style: level of detail from the footprint's longer axis, bilinear on
@@ -100,10 +103,13 @@ pub enum Reconstruction {
     /// the box integral over the footprint is exact for it. Magnified texels show as crisp
     /// squares.
     Nearest,
-    /// As the `bilinear` and `reference` filters see the texture: each axis of the cut is
-    /// widened from L to √(L² + texel²) ([`crate::fragments::widen_to_texel`]), the box
-    /// with the moments of the exact kernel (the box convolved with a one-texel box), so a
-    /// vanishing footprint returns the bilinear value and a large one its plain box.
+    /// As the `bilinear` and `reference` filters see the texture. With `--fragments exact`
+    /// at k = N, exactly ([`crate::exact::integrate_quad_bilinear`]); on coarser levels,
+    /// and for the cover modes, the quad (or each axis of the cut, from L to
+    /// √(L² + texel²)) is widened to the moments of the exact kernel, the box convolved
+    /// with a one-texel box ([`crate::fragments::widen_quad_to_texel`],
+    /// [`crate::fragments::widen_to_texel`]), so a vanishing footprint returns the bilinear
+    /// value and a large one its plain box.
     #[default]
     Bilinear,
 }
