@@ -31,7 +31,7 @@ fn report(name: &str, prepared: &PreparedTexture, footprints: &[Footprint]) {
     let mut count = [0u64; 8];
     for f in footprints {
         let (_, minor) = f.major_minor_in_cells(n);
-        if !(minor > 0.0) {
+        if minor <= 0.0 || minor.is_nan() {
             continue;
         }
         let bin = (minor.log2().floor() + 1.0).clamp(0.0, 7.0) as usize;
@@ -47,7 +47,7 @@ fn report(name: &str, prepared: &PreparedTexture, footprints: &[Footprint]) {
         let (Some(e), Some(w)) = (exact, widened) else {
             continue;
         };
-        if !(e.area > 0.0 && w.area > 0.0) {
+        if e.area <= 0.0 || w.area <= 0.0 {
             continue;
         }
         let d = (e.weighted / e.area - w.weighted / w.area).abs();
