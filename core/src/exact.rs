@@ -427,6 +427,36 @@ fn integrate_grid<V: Visitor>(
         ),
         1.0,
     );
+    // One cell (or one square between texel centres) holds the whole polygon: a magnified
+    // footprint, the common case near the camera. Its integral is the polygon's area (or
+    // its four tent moments) at once, without the rows.
+    let c0 = floor_f(bb.u_min);
+    if rows == 1 && ceil_f(bb.u_max) - c0 <= 1.0 {
+        let (row, col) = (row0, c0 as i64);
+        if !dual {
+            let a = signed.abs();
+            let (r, c, colour) = grid.read(row, col);
+            visitor.partial_cell(k, r, c, a * inv_s2, colour);
+            out.weighted = colour.as_dvec4() * (a * inv_s2);
+            out.cells_read = 1;
+            out.boundary_cells = 1;
+            return Some(out);
+        }
+        let [m0, ms, mt, mst] = polygon_moments(pts, DVec2::new(c0, row0 as f64)).map(|m| m * sign);
+        for (dr, dc, w) in [
+            (0, 0, m0 - ms - mt + mst),
+            (0, 1, ms - mst),
+            (1, 0, mt - mst),
+            (1, 1, mst),
+        ] {
+            let (r, c, colour) = grid.read(row + dr, col + dc);
+            visitor.partial_cell(k, r, c, w * inv_s2, colour);
+            out.weighted += colour.as_dvec4() * (w * inv_s2);
+        }
+        out.cells_read = 4;
+        out.boundary_cells = 1;
+        return Some(out);
+    }
     SPANS.with_borrow_mut(|spans| {
         spans.clear();
         let mut boundary = DVec4::ZERO;
@@ -541,6 +571,30 @@ fn integrate_grid<V: Visitor>(
         ctx.cover(0, rows, i64::MIN, i64::MAX, visitor, &mut out);
     });
     Some(out)
+}
+
+/// The moments ∬ 1, ∬ s, ∬ t, ∬ s·t of a polygon in coordinates s, t relative to `origin`
+/// (signed by its orientation), by Green's theorem over its edges, summed about its first
+/// point and moved back so that a tiny polygon keeps its precision.
+fn polygon_moments(polygon: &[DVec2], origin: DVec2) -> [f64; 4] {
+    let o = polygon[0];
+    let mut m = [0.0; 4];
+    for i in 0..polygon.len() {
+        let (p, q) = (polygon[i] - o, polygon[(i + 1) % polygon.len()] - o);
+        let cross = p.x * q.y - q.x * p.y;
+        m[0] += cross;
+        m[1] += (p.x + q.x) * cross;
+        m[2] += (p.y + q.y) * cross;
+        m[3] += (p.x * q.y + 2.0 * p.x * p.y + 2.0 * q.x * q.y + q.x * p.y) * cross;
+    }
+    let (a, mx, my, mxy) = (m[0] / 2.0, m[1] / 6.0, m[2] / 6.0, m[3] / 24.0);
+    let d = o - origin;
+    [
+        a,
+        mx + d.x * a,
+        my + d.y * a,
+        mxy + d.x * my + d.y * mx + d.x * d.y * a,
+    ]
 }
 
 /// The level-k grid as the rows see it: possibly transposed, wrapped cell by cell.
