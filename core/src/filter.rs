@@ -1,9 +1,12 @@
 //! The footprint filters: every one takes the same [`Footprint`] (the pixel's quad in uv).
 //!
-//! - `quadtree` (this project's method): the quad is cut into fragments
+//! - `quadtree` (this project's method): by default (`--fragments exact`) the exact integral
+//!   of the level-k texture over the quad itself ([`crate::exact`]: per level-k row whole
+//!   inner cells, walked by the paper's method where they form large blocks, and boundary
+//!   cells by their exact overlap); with the other modes the quad is cut into fragments
 //!   ([`crate::fragments`]), each fragment's weighted colour is the paper's exact walk over
-//!   the level-k texture ([`crate::integrate`](mod@crate::integrate)), k chosen per pixel ([`crate::lod`]); the
-//!   colour is Σ weighted / Σ area.
+//!   the level-k texture ([`crate::integrate`](mod@crate::integrate)); k chosen per pixel
+//!   ([`crate::lod`]); the colour is Σ weighted / Σ area.
 //! - `sat`: the same fragments and k, integrated with a summed-area table of level k: an
 //!   independent exactness cross-check (and the classic constant-time baseline).
 //! - `trilinear`: GPU-style: level of detail from the footprint's longer axis, bilinear on
@@ -32,9 +35,10 @@ use std::sync::{Arc, OnceLock, RwLock};
 
 use glam::{DVec2, DVec4, Vec2, Vec4};
 
+use crate::exact::integrate_quad;
 use crate::fastmath::{ceil_f, floor_f};
 use crate::footprint::{Footprint, clamp_anisotropy};
-use crate::fragments::{FragmentMode, cut, widen_to_texel};
+use crate::fragments::{FragmentMode, cut, widen_quad_to_texel, widen_to_texel};
 use crate::integrate::{Integral, Rect, Trace, integrate, integrate_thin};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
@@ -99,10 +103,13 @@ pub enum Reconstruction {
     /// the box integral over the footprint is exact for it. Magnified texels show as crisp
     /// squares.
     Nearest,
-    /// As the `bilinear` and `reference` filters see the texture: each axis of the cut is
-    /// widened from L to √(L² + texel²) ([`crate::fragments::widen_to_texel`]), the box
-    /// with the moments of the exact kernel (the box convolved with a one-texel box), so a
-    /// vanishing footprint returns the bilinear value and a large one its plain box.
+    /// As the `bilinear` and `reference` filters see the texture. With `--fragments exact`
+    /// at k = N, exactly ([`crate::exact::integrate_quad_bilinear`]); on coarser levels,
+    /// and for the cover modes, the quad (or each axis of the cut, from L to
+    /// √(L² + texel²)) is widened to the moments of the exact kernel, the box convolved
+    /// with a one-texel box ([`crate::fragments::widen_quad_to_texel`],
+    /// [`crate::fragments::widen_to_texel`]), so a vanishing footprint returns the bilinear
+    /// value and a large one its plain box.
     #[default]
     Bilinear,
 }
@@ -136,8 +143,11 @@ pub enum PixelFilter {
     Box,
     /// A Gaussian, σ = [`GAUSS_SIGMA_PX`], truncated to the square of half-width
     /// [`GAUSS_RADIUS_PX`] (3 × 3 pixels): for `quadtree` and `sat` as the weighted sum of
-    /// the nested squares [`GAUSS_SQUARES`], each its own footprint, cut and integrated
-    /// exactly with its own k; for `reference` as Gaussian-weighted samples over the support.
+    /// the nested squares [`GAUSS_SQUARES`], each its own footprint integrated exactly on
+    /// the k of the pixel's own footprint (the squares' own widths would put the outer ones
+    /// on coarser levels, which blurred: −1.2 to −3 dB, docs/benchmarks.md), `auto` with
+    /// [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]; for `reference` as Gaussian-weighted samples
+    /// over the support.
     Gauss,
 }
 
@@ -424,6 +434,20 @@ impl FootprintFilter {
         wrap_u: WrapMode,
         wrap_v: WrapMode,
     ) -> FilterSample {
+        self.filter_footprint_on(prepared, footprint, wrap_u, wrap_v, None)
+    }
+
+    /// [`FootprintFilter::filter_footprint`] with the final level given (`quadtree`, `sat`;
+    /// `None`: chosen from this footprint by the options' [`LodChoice`]). The Gaussian
+    /// kernel's squares take the level of the pixel's own footprint this way.
+    pub fn filter_footprint_on(
+        &self,
+        prepared: &PreparedTexture,
+        footprint: &Footprint,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+        k: Option<u32>,
+    ) -> FilterSample {
         let footprint = if footprint.uv.iter().all(|p| p.is_finite()) {
             *footprint
         } else {
@@ -435,7 +459,7 @@ impl FootprintFilter {
         };
         match self.method {
             Method::Quadtree | Method::Sat => FRAGMENTS.with_borrow_mut(|buf| {
-                self.fragments_filter(prepared, &footprint, wrap_u, wrap_v, buf)
+                self.fragments_filter(prepared, &footprint, wrap_u, wrap_v, k, buf)
             }),
             Method::Trilinear => trilinear(prepared.pyramid(), &footprint, wrap_u, wrap_v),
             Method::Ewa => ewa(prepared.pyramid(), &footprint, wrap_u, wrap_v),
@@ -452,12 +476,54 @@ impl FootprintFilter {
         }
     }
 
+    /// [`FragmentMode::Exact`]: the quad (widened for the bilinear reconstruction) integrated
+    /// exactly on level k; `None` when [`integrate_quad`] refuses it (not convex, too many
+    /// rows), and the caller cuts it into cell slabs instead.
+    fn exact_quad(
+        &self,
+        pyramid: &Pyramid,
+        quad: &[DVec2; 4],
+        k: u32,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+    ) -> Option<FilterSample> {
+        let mut by_level = LevelCells::default();
+        let q = exact_quad_integral(
+            pyramid,
+            quad,
+            k,
+            self.options.reconstruction,
+            wrap_u,
+            wrap_v,
+            &mut CountStrips(&mut by_level),
+        )?;
+        // Every partial read is on level k (boundary cells, and the walk's partial frame);
+        // only whole strips can be on other levels, and those were counted as they came.
+        let on_other_levels = by_level.total();
+        by_level.add(k, q.cells_read.saturating_sub(on_other_levels));
+        if !positive(q.area) || !q.weighted.is_finite() {
+            return None;
+        }
+        Some(FilterSample {
+            color: (q.weighted / q.area).as_vec4(),
+            stats: FilterStats {
+                k: k as f32,
+                // The inspector's pieces: inner runs and rectangles, and boundary cells.
+                fragments: (q.inner_pieces + q.boundary_cells).min(u32::MAX as u64) as u32,
+                cells_read: q.cells_read.min(u32::MAX as u64) as u32,
+                cells_by_level: by_level,
+            },
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
     fn fragments_filter(
         &self,
         prepared: &PreparedTexture,
         footprint: &Footprint,
         wrap_u: WrapMode,
         wrap_v: WrapMode,
+        k: Option<u32>,
         buf: &mut Vec<Rect>,
     ) -> FilterSample {
         let pyramid = prepared.pyramid();
@@ -476,7 +542,7 @@ impl FootprintFilter {
                 },
             };
         }
-        let mut k = self.options.lod.choose(footprint, finest);
+        let mut k = k.unwrap_or_else(|| self.options.lod.choose(footprint, finest));
         if self.method == Method::Sat {
             k = k.min(SAT_MAX_LEVEL);
         }
@@ -487,6 +553,12 @@ impl FootprintFilter {
             period_shift(footprint.centre_uv.y, wrap_v),
         );
         let quad = footprint.uv.map(|p| p - shift);
+        if self.method == Method::Quadtree
+            && self.options.fragments == FragmentMode::Exact
+            && let Some(s) = self.exact_quad(pyramid, &quad, k, wrap_u, wrap_v)
+        {
+            return s;
+        }
         cut(&quad, self.options.fragments, k, buf);
         if self.options.reconstruction == Reconstruction::Bilinear {
             widen_to_texel(buf, crate::fastmath::inv_pow2(finest));
@@ -561,6 +633,28 @@ impl FootprintFilter {
     ) -> (u32, Vec<FragmentDetail>) {
         let pyramid = prepared.pyramid();
         let k = self.options.lod.choose(footprint, pyramid.finest_level());
+        if self.options.fragments == FragmentMode::Exact && footprint.area_uv() > 0.0 {
+            // One detail: the quad's bounding box, with the trace of the exact integral
+            // (inner runs and walked rectangles as whole strips, boundary cells as partial
+            // cells with their overlap areas), the same code path as the filter.
+            let mut trace = Trace::default();
+            let (rec, uv) = (self.options.reconstruction, &footprint.uv);
+            if let Some(q) = exact_quad_integral(pyramid, uv, k, rec, wrap_u, wrap_v, &mut trace) {
+                let detail = FragmentDetail {
+                    rect: crate::fragments::bounding_box(uv),
+                    integral: Integral {
+                        weighted: q.weighted,
+                        area: q.area,
+                        cells_read: q.cells_read,
+                        separation_level: 0,
+                        case: crate::integrate::Case::General,
+                        pieces: trace.pieces.len() as u32,
+                    },
+                    trace,
+                };
+                return (k, vec![detail]);
+            }
+        }
         let mut rects = Vec::new();
         if footprint.area_uv() > 0.0 {
             cut(&footprint.uv, self.options.fragments, k, &mut rects);
@@ -584,6 +678,34 @@ impl FootprintFilter {
     }
 }
 
+/// The exact integral over the quad for [`FragmentMode::Exact`]: with the bilinear
+/// reconstruction on the texels (k = N) the exact bilinear integral
+/// ([`crate::exact::integrate_quad_bilinear`]); on a coarser level the quad widened by the
+/// texel's variance ([`widen_quad_to_texel`], whose error against the exact bilinear box is
+/// small once the footprint spans several texels, see docs/benchmarks.md) integrated on
+/// level k; with the nearest reconstruction the quad itself.
+fn exact_quad_integral<V: crate::integrate::Visitor>(
+    pyramid: &Pyramid,
+    quad: &[DVec2; 4],
+    k: u32,
+    reconstruction: Reconstruction,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    visitor: &mut V,
+) -> Option<crate::exact::QuadIntegral> {
+    let finest = pyramid.finest_level();
+    match reconstruction {
+        Reconstruction::Nearest => integrate_quad(pyramid, quad, k, wrap_u, wrap_v, visitor),
+        Reconstruction::Bilinear if k == finest => {
+            crate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor)
+        }
+        Reconstruction::Bilinear => {
+            let widened = widen_quad_to_texel(quad, crate::fastmath::inv_pow2(finest));
+            integrate_quad(pyramid, &widened, k, wrap_u, wrap_v, visitor)
+        }
+    }
+}
+
 /// A walk visitor that only counts the cells read on each level (for the per-level heat
 /// maps): an add per strip or partial cell, nothing recorded.
 struct CountLevels<'a>(&'a mut LevelCells);
@@ -596,6 +718,17 @@ impl crate::integrate::Visitor for CountLevels<'_> {
     #[inline]
     fn partial_cell(&mut self, level: u32, _row: u32, _col: u32, _area: f64, _colour: Vec4) {
         self.0.add(level, 1);
+    }
+}
+
+/// A visitor that counts only the whole strips per level (the exact quad's partial reads,
+/// one call per boundary cell, are all on level k and counted in bulk).
+struct CountStrips<'a>(&'a mut LevelCells);
+
+impl crate::integrate::Visitor for CountStrips<'_> {
+    #[inline]
+    fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
+        self.0.add(level, cols.len() as u64);
     }
 }
 
@@ -1006,6 +1139,17 @@ impl FootprintFilter {
         let (positions, uvs) = (r.triangle_positions(), r.triangle_uvs());
         let mut color = DVec4::ZERO;
         let mut stats = FilterStats::default();
+        // Every square takes k from the pixel's own footprint: the outer squares, 2.2 px
+        // wide, would otherwise read coarser levels and blur what the kernel weights most.
+        // "auto" means the automatic choice fitted for this kernel (see
+        // [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]); an explicit bias or level is kept.
+        let lod = match self.options.lod {
+            l if l == LodChoice::default() => LodChoice::Auto {
+                bias: crate::lod::DEFAULT_GAUSS_LOD_BIAS,
+            },
+            l => l,
+        };
+        let k_pixel = Some(lod.choose(&request_footprint(r), prepared.pyramid().finest_level()));
         for (half_px, weight) in GAUSS_SQUARES {
             let h = half_px * block;
             let ray = |dx: f64, dy: f64| {
@@ -1014,7 +1158,13 @@ impl FootprintFilter {
             };
             let corners = [ray(-h, -h), ray(h, -h), ray(h, h), ray(-h, h)];
             let footprint = Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv);
-            let s = self.filter_footprint(prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
+            let s = self.filter_footprint_on(
+                prepared,
+                &footprint,
+                r.binding.wrap_u,
+                r.binding.wrap_v,
+                k_pixel,
+            );
             color += s.color.as_dvec4() * weight;
             stats.k += s.stats.k * weight as f32;
             stats.fragments += s.stats.fragments;
