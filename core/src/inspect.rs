@@ -252,7 +252,15 @@ pub fn inspect_pixel(
             })
             .collect(),
     );
-    out.fragments_area = Some(total_area(&rects));
+    // A cover's fragments are rectangles; the exact mode's one detail is the quad itself
+    // (its rect is the bounding box), so its integrated area is what counts.
+    out.fragments_area = Some(
+        if options.fragments == crate::fragments::FragmentMode::Exact {
+            details.iter().map(|d| d.integral.area).sum()
+        } else {
+            total_area(&rects)
+        },
+    );
     out.quad_area = Some(footprint.area_uv());
     let mut rgba = BTreeMap::new();
     rgba.insert(filter.name().to_owned(), chosen.color.to_array());
@@ -448,8 +456,23 @@ mod tests {
 
     #[test]
     fn the_inspection_is_what_the_renderer_integrated() {
+        use crate::filter::Reconstruction;
+        use crate::fragments::FragmentMode;
+        let nearest = FilterOptions {
+            reconstruction: Reconstruction::Nearest,
+            ..FilterOptions::default()
+        };
+        let cells = FilterOptions {
+            fragments: FragmentMode::CellSlabs,
+            ..FilterOptions::default()
+        };
+        for options in [FilterOptions::default(), nearest, cells] {
+            inspection_matches_the_render(options);
+        }
+    }
+
+    fn inspection_matches_the_render(options: FilterOptions) {
         let (scene, bvh, settings) = setup();
-        let options = FilterOptions::default();
         let cache = Arc::new(PyramidCache::default());
         let filter = FilterKind::Quadtree.build_shared(&options, &cache);
         let (fb, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter);
@@ -473,7 +496,19 @@ mod tests {
                 assert_eq!(*s, stats, "pixel ({x}, {y})");
                 assert_eq!(i.k, Some(stats.k as u32));
                 let frags = i.fragments.as_ref().unwrap();
-                assert_eq!(frags.len() as u32, stats.fragments);
+                // The exact mode integrates the quad as one detail (its pieces are counted in
+                // the statistics); a cover lists each fragment.
+                if options.fragments == crate::fragments::FragmentMode::Exact {
+                    assert_eq!(frags.len(), 1);
+                    // Without widening, the integrated area is the quad's.
+                    if options.reconstruction == crate::filter::Reconstruction::Nearest {
+                        let area = i.quad_area.unwrap();
+                        let got = i.fragments_area.unwrap();
+                        assert!((got - area).abs() <= 1e-9 + 1e-6 * area, "{got} vs {area}");
+                    }
+                } else {
+                    assert_eq!(frags.len() as u32, stats.fragments);
+                }
                 // The overlay's cells per level are the walk's, level by level.
                 let o = i.overlay().unwrap();
                 for level in 0..crate::render::LEVEL_SLOTS {

@@ -15,7 +15,7 @@ fn quadtree_render_writes_stats_and_heat_maps() {
         "--filter",
         "quadtree",
         "--k",
-        "bias:2",
+        "bias:3",
         "--fragments",
         "cells",
         "-o",
@@ -30,7 +30,7 @@ fn quadtree_render_writes_stats_and_heat_maps() {
     );
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
     assert_eq!(s["filter"], "quadtree");
-    assert_eq!(s["k"], "bias:2");
+    assert_eq!(s["k"], "bias:3");
     assert_eq!(s["fragments"], "cells");
     assert!(s["mean_cells_read"].as_f64().unwrap() > 4.0, "{s}");
     assert!(s["mean_fragments"].as_f64().unwrap() >= 1.0);

@@ -78,11 +78,14 @@ fn whole_texture_footprint_gives_the_mean_and_texel_centres_give_texels() {
         // EWA's Gaussian has a one-texel reconstruction radius (the neighbours get a weight
         // of ~1e-4 even for a vanishing footprint), and the reference's bilinear samples
         // 0.004 texel off the centre blend in 0.4 % of the neighbours.
-        // Quadtree and sat widen the 0.008-texel footprint to a box of √(1 + 0.008²) texels
-        // (bilinear reconstruction): 6e-5 of neighbour.
+        // Sat widens the 0.008-texel footprint to a box of √(1 + 0.008²) texels (bilinear
+        // reconstruction): 6e-5 of neighbour. Quadtree (fragments exact) integrates the
+        // bilinear texels exactly over the quad at k = N: the tents fall to 1 − 0.002 per
+        // axis over ±0.004 texel, so (0.998)² ≈ 0.996 of the centre texel, as the reference.
         let tol = match filter {
             "ewa" => 1e-3,
-            "quadtree" | "sat" => 1e-4,
+            "quadtree" => 5e-3,
+            "sat" => 1e-4,
             "reference" => 1e-2,
             _ => 1e-6,
         };

@@ -32,27 +32,41 @@ fn start_xvfb() -> Option<Xvfb> {
         eprintln!("skipped: no Xvfb (the real-window test needs it; CI installs it)");
         return None;
     }
-    // A display number unlikely to be taken by a developer's own server.
-    let display = format!(":{}", 90 + std::process::id() % 60);
-    let child = Command::new("Xvfb")
+    // Xvfb picks a free display itself and writes its number once it accepts connections
+    // (-displayfd), so neither a developer's own server nor a stale lock file of an earlier
+    // run can collide with it.
+    let mut child = Command::new("Xvfb")
         .args([
-            display.as_str(),
+            "-displayfd",
+            "1",
             "-screen",
             "0",
             "1280x800x24",
             "-nolisten",
             "tcp",
         ])
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .expect("start Xvfb");
-    // Wait for its socket.
-    let socket = format!("/tmp/.X11-unix/X{}", &display[1..]);
-    let start = Instant::now();
-    while !std::path::Path::new(&socket).exists() && start.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(50));
+    let mut line = String::new();
+    {
+        use std::io::BufRead;
+        let stdout = child.stdout.take().expect("piped");
+        let mut reader = std::io::BufReader::new(stdout);
+        let start = Instant::now();
+        while line.trim().is_empty() && start.elapsed() < Duration::from_secs(20) {
+            if reader.read_line(&mut line).unwrap_or(0) == 0 {
+                break;
+            }
+        }
     }
+    let number = line.trim().to_owned();
+    assert!(
+        !number.is_empty() && number.chars().all(|c| c.is_ascii_digit()),
+        "Xvfb did not report a display: {line:?}"
+    );
+    let display = format!(":{number}");
     Some(Xvfb { child, display })
 }
 

@@ -52,7 +52,7 @@ pub struct Args {
     #[arg(long, default_value = "auto", value_parser = parse_k)]
     k: LodChoice,
     /// Fragments (quadtree, sat): bbox, slabs:N or cells.
-    #[arg(long, default_value = "cells", value_parser = parse_fragments)]
+    #[arg(long, default_value = "exact", value_parser = parse_fragments)]
     fragments: FragmentMode,
     /// Texel reconstruction under the quadtree, sat and closed-form filters' box: bilinear
     /// (quadtree, sat: the footprint widened to the moments of the box over bilinear texels;

@@ -142,10 +142,12 @@ pub(crate) struct FilterArgs {
     /// width, default bias), a fixed level N, or bias:B (auto with bias B levels finer).
     #[arg(long, default_value = "auto", value_parser = parse_k)]
     k: LodChoice,
-    /// How the quadtree and sat filters cut the footprint into axis-aligned fragments:
-    /// bbox (its bounding box), slabs:N (N slabs along the axis that loses least area) or
-    /// cells (slabs on level-k cell rows or columns).
-    #[arg(long, default_value = "cells", value_parser = parse_fragments)]
+    /// How the quadtree and sat filters cover the footprint: exact (the default: no cover,
+    /// the level-k integral over the quad itself, inner runs of whole cells plus boundary
+    /// cells weighted by their exact overlap), or the older covers by axis-aligned
+    /// fragments: bbox (its bounding box), slabs:N (N slabs along the axis that loses least
+    /// area) or cells (slabs on level-k cell rows or columns).
+    #[arg(long, default_value = "exact", value_parser = parse_fragments)]
     fragments: FragmentMode,
     /// The pixel's kernel: box (the pixel's own footprint, the paper's) or gauss (σ = 0.5 px
     /// truncated at 1.5 px, as three nested squares integrated exactly, for quadtree and

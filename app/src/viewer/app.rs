@@ -418,6 +418,13 @@ impl ViewerApp {
         ui.label("Fragments");
         ui.horizontal(|ui| {
             let f = s.fragments;
+            if ui
+                .radio(f == FragmentMode::Exact, "exact")
+                .on_hover_text("the integral over the quad itself (no cover)")
+                .clicked()
+            {
+                out.push(Command::SetFragments(FragmentMode::Exact));
+            }
             if ui.radio(f == FragmentMode::BoundingBox, "bbox").clicked() {
                 out.push(Command::SetFragments(FragmentMode::BoundingBox));
             }
