@@ -296,3 +296,108 @@ fn scene_menu_loads_a_builtin_and_the_scene_changes() {
         scene.triangle_count()
     );
 }
+
+#[test]
+fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
+    let mut h = harness();
+    let viewport = h.state().viewport_rect.expect("laid out");
+    // The image is fitted and centred: the viewport's centre is the render's centre pixel;
+    // a little below it is the grazing checker plane.
+    let at = Pos2::new(viewport.center().x, viewport.center().y + viewport.height() * 0.2);
+    h.hover_at(at);
+    h.run_steps(1);
+    h.get_by_label("Filter A (left)"); // the UI is up
+    h.drag_at(at);
+    h.drop_at(at);
+    h.run_steps(3);
+    let app = h.state();
+    let [x, y] = app.viewer.inspected.expect("the click opened the inspector");
+    let inspection = app.viewer.inspection.clone().expect("inspected");
+    assert!(inspection.stats.is_some(), "pixel ({x}, {y}) is textured");
+    // The same pixel through the real binary, with the same (default) settings.
+    let out = footprint_tests::run(&[
+        "inspect",
+        "builtin:checker",
+        "--pixel",
+        &format!("{x},{y}"),
+        "--size",
+        &format!("{}x{}", RENDER[0], RENDER[1]),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let ours = serde_json::to_value(&inspection).unwrap();
+    assert_eq!(ours["k"], cli["k"]);
+    assert_eq!(ours["stats"], cli["stats"]);
+    // The fragments: the same count, cases and cells, and the same numbers to the last few
+    // ulps (the binary is built with the dev profile and this test with the test profile's
+    // optimisation level; last-ulp differences in the corner coordinates were seen).
+    let (a, b) = (
+        ours["fragments"].as_array().unwrap(),
+        cli["fragments"].as_array().unwrap(),
+    );
+    assert_eq!(a.len(), b.len());
+    for (fa, fb) in a.iter().zip(b) {
+        assert_eq!(fa["case"], fb["case"]);
+        assert_eq!(fa["cells_read"], fb["cells_read"]);
+        let close = |x: &serde_json::Value, y: &serde_json::Value| {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            (x - y).abs() <= 1e-12 * x.abs().max(y.abs()).max(1e-300)
+        };
+        assert!(close(&fa["area"], &fb["area"]));
+        for c in 0..4 {
+            assert!(close(&fa["rect"][c], &fb["rect"][c]), "{} vs {}", fa["rect"], fb["rect"]);
+            assert!(close(&fa["weighted_rgba"][c], &fb["weighted_rgba"][c]));
+        }
+    }
+    assert_eq!(ours["footprint"]["kind"], cli["footprint"]["kind"]);
+    // The overlay draws, level by level, the cells the walk read.
+    let overlay = app.viewer.overlay.clone().unwrap();
+    let by_level = &inspection.stats.as_ref().unwrap().cells_by_level.0;
+    for (level, &n) in by_level.iter().enumerate() {
+        assert_eq!(
+            overlay.whole_by_level[level] + overlay.partial_by_level[level],
+            n as u64,
+            "level {level}"
+        );
+    }
+    let drawn = overlay.cells.len() as u64;
+    assert_eq!(drawn, inspection.stats.as_ref().unwrap().cells_read as u64);
+    // The inspector window shows its title and the marked pixel follows the arrow keys.
+    h.get_by_label_contains("Pixel inspector");
+    h.key_press(Key::ArrowRight);
+    h.run_steps(2);
+    assert_eq!(h.state().viewer.inspected, Some([x + 1, y]));
+    // A what-if k for this pixel alone changes its cells, not the global setting.
+    let k = h.state().viewer.inspection.as_ref().unwrap().k.unwrap();
+    let cells_before = h.state().viewer.inspection.as_ref().unwrap().stats.unwrap().cells_read;
+    h.state_mut()
+        .viewer
+        .apply(Command::SetInspectK(Some(k.saturating_sub(2))));
+    h.run_steps(2);
+    let app = h.state();
+    let what_if = app.viewer.inspection.as_ref().unwrap();
+    assert_eq!(what_if.k, Some(k.saturating_sub(2)));
+    assert_ne!(what_if.stats.unwrap().cells_read, cells_before);
+    assert_eq!(app.viewer.settings.k, LodChoice::default());
+}
+
+#[test]
+fn the_reference_gives_psnr_and_flip_for_both_sides() {
+    let mut s = settings();
+    s.reference_samples = 4;
+    let mut h = harness_with(s, FixedDialogs::default());
+    h.key_press(Key::R);
+    h.run_steps(3);
+    let m = h.state().viewer.metrics.expect("metrics after the reference");
+    assert!(m.psnr_a_db.is_finite() && m.psnr_b_db.is_finite(), "{m:?}");
+    // The exact filter is closer to the supersampled box than bilinear is.
+    assert!(m.psnr_a_db > m.psnr_b_db, "{m:?}");
+    assert!(m.flip_a < m.flip_b, "{m:?}");
+    // A camera move makes the reference stale.
+    h.state_mut().viewer.apply(Command::Orbit {
+        yaw_rad: 0.1,
+        pitch_rad: 0.0,
+    });
+    h.run_steps(2);
+    assert!(h.state().viewer.metrics.is_none());
+}
