@@ -170,6 +170,47 @@ pub fn difference_ramp(t: f32) -> [u8; 3] {
     ramp(t)
 }
 
+/// A histogram of one statistic over the pixels that hit geometry: `bins` equal bins between
+/// the smallest and the largest value (of the mapped value: log₂(1 + count) for the cell
+/// counts, as the heat map), each as (bin centre in raw units, pixel count). Empty when no
+/// pixel hit.
+pub fn aov_histogram(fb: &Framebuffer, aov: Aov, bins: usize) -> Vec<(f64, u64)> {
+    let values: Vec<f64> = fb
+        .hits()
+        .iter()
+        .zip(fb.stats())
+        .filter(|(h, _)| h.is_hit())
+        .map(|(_, s)| aov.value(s))
+        .collect();
+    let bins = bins.max(1);
+    let (lo, hi) = values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    if !(lo <= hi) {
+        return Vec::new();
+    }
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let mut counts = vec![0u64; bins];
+    for v in values {
+        let i = (((v - lo) / span) * bins as f64) as usize;
+        counts[i.min(bins - 1)] += 1;
+    }
+    let raw = |v: f64| if aov.is_log() { v.exp2() - 1.0 } else { v };
+    counts
+        .into_iter()
+        .enumerate()
+        .map(|(i, c)| (raw(lo + (i as f64 + 0.5) / bins as f64 * span), c))
+        .collect()
+}
+
+/// The heat-map colour of a statistic's position `t` in [0, 1] between its smallest and
+/// largest value (for legends).
+pub fn heat_ramp(t: f32) -> [u8; 3] {
+    ramp(t)
+}
+
 /// A viridis-like ramp through five stops, t in [0, 1].
 fn ramp(t: f32) -> [u8; 3] {
     const STOPS: [[f32; 3]; 5] = [
@@ -323,6 +364,21 @@ mod tests {
         assert_eq!(&out[4..7], &ramp(1.0));
         assert_eq!(&out[8..11], &ramp(8.0 / 255.0));
         assert!(difference_false_colour(&a, &b[..8], 1.0, &mut out).is_none());
+    }
+
+    #[test]
+    fn the_histogram_counts_every_hit_pixel_once() {
+        let mut fb = Framebuffer::new(3, 1, glam::Vec4::ZERO);
+        let (hits, stats) = fb.pixels_mut_for_tests();
+        for (i, (h, s)) in hits.iter_mut().zip(stats.iter_mut()).enumerate() {
+            h.mesh = if i < 2 { 0 } else { crate::render::NO_HIT };
+            s.k = i as f32 * 4.0;
+        }
+        let h = aov_histogram(&fb, Aov::K, 4);
+        assert_eq!(h.len(), 4);
+        assert_eq!(h.iter().map(|b| b.1).sum::<u64>(), 2);
+        assert_eq!((h[0].1, h[3].1), (1, 1));
+        assert!((h[0].0 - 0.5).abs() < 1e-12 && (h[3].0 - 3.5).abs() < 1e-12);
     }
 
     #[test]

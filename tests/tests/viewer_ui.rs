@@ -303,7 +303,10 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
     let viewport = h.state().viewport_rect.expect("laid out");
     // The image is fitted and centred: the viewport's centre is the render's centre pixel;
     // a little below it is the grazing checker plane.
-    let at = Pos2::new(viewport.center().x, viewport.center().y + viewport.height() * 0.2);
+    let at = Pos2::new(
+        viewport.center().x,
+        viewport.center().y + viewport.height() * 0.2,
+    );
     h.hover_at(at);
     h.run_steps(1);
     h.get_by_label("Filter A (left)"); // the UI is up
@@ -311,7 +314,10 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
     h.drop_at(at);
     h.run_steps(3);
     let app = h.state();
-    let [x, y] = app.viewer.inspected.expect("the click opened the inspector");
+    let [x, y] = app
+        .viewer
+        .inspected
+        .expect("the click opened the inspector");
     let inspection = app.viewer.inspection.clone().expect("inspected");
     assert!(inspection.stats.is_some(), "pixel ({x}, {y}) is textured");
     // The same pixel through the real binary, with the same (default) settings.
@@ -323,7 +329,11 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
         "--size",
         &format!("{}x{}", RENDER[0], RENDER[1]),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let ours = serde_json::to_value(&inspection).unwrap();
     assert_eq!(ours["k"], cli["k"]);
@@ -345,7 +355,12 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
         };
         assert!(close(&fa["area"], &fb["area"]));
         for c in 0..4 {
-            assert!(close(&fa["rect"][c], &fb["rect"][c]), "{} vs {}", fa["rect"], fb["rect"]);
+            assert!(
+                close(&fa["rect"][c], &fb["rect"][c]),
+                "{} vs {}",
+                fa["rect"],
+                fb["rect"]
+            );
             assert!(close(&fa["weighted_rgba"][c], &fb["weighted_rgba"][c]));
         }
     }
@@ -369,7 +384,15 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
     assert_eq!(h.state().viewer.inspected, Some([x + 1, y]));
     // A what-if k for this pixel alone changes its cells, not the global setting.
     let k = h.state().viewer.inspection.as_ref().unwrap().k.unwrap();
-    let cells_before = h.state().viewer.inspection.as_ref().unwrap().stats.unwrap().cells_read;
+    let cells_before = h
+        .state()
+        .viewer
+        .inspection
+        .as_ref()
+        .unwrap()
+        .stats
+        .unwrap()
+        .cells_read;
     h.state_mut()
         .viewer
         .apply(Command::SetInspectK(Some(k.saturating_sub(2))));
@@ -388,7 +411,11 @@ fn the_reference_gives_psnr_and_flip_for_both_sides() {
     let mut h = harness_with(s, FixedDialogs::default());
     h.key_press(Key::R);
     h.run_steps(3);
-    let m = h.state().viewer.metrics.expect("metrics after the reference");
+    let m = h
+        .state()
+        .viewer
+        .metrics
+        .expect("metrics after the reference");
     assert!(m.psnr_a_db.is_finite() && m.psnr_b_db.is_finite(), "{m:?}");
     // The exact filter is closer to the supersampled box than bilinear is.
     assert!(m.psnr_a_db > m.psnr_b_db, "{m:?}");
@@ -400,4 +427,35 @@ fn the_reference_gives_psnr_and_flip_for_both_sides() {
     });
     h.run_steps(2);
     assert!(h.state().viewer.metrics.is_none());
+}
+
+#[test]
+fn a_heat_map_overlay_shows_its_legend_without_tracing_again() {
+    use footprint_core::metrics::Aov;
+    let mut h = harness();
+    let generation = h.state().viewer.job_generation;
+    h.get_by_label("overlay").click();
+    h.run_steps(2);
+    h.get_by_label("k").click();
+    h.run_steps(3);
+    let app = h.state();
+    assert_eq!(app.viewer.settings.overlay, Some(Aov::K));
+    let heat = app.viewer.heat.clone().expect("a heat map");
+    assert_eq!(heat.image.dimensions(), (RENDER[0], RENDER[1]));
+    // The histogram counts every textured-or-not hit pixel once.
+    let hits = side_a(app).hits().iter().filter(|p| p.is_hit()).count() as u64;
+    assert_eq!(heat.histogram.iter().map(|b| b.1).sum::<u64>(), hits);
+    // No new job: the overlay comes from the framebuffer's statistics.
+    assert_eq!(app.viewer.job_generation, generation);
+    h.get_by_label_contains("(misses black)");
+    let status = h.state().status_rect.expect("laid out");
+    h.mask(status);
+    h.snapshot("viewer_heat_k");
+    // Cells on one level, with the level in the status bar's statistic.
+    h.state_mut()
+        .viewer
+        .apply(Command::SetOverlay(Some(Aov::CellsOnLevel(6))));
+    h.run_steps(2);
+    assert_eq!(h.state().viewer.heat.as_ref().unwrap().aov, Aov::CellsOnLevel(6));
+    assert_eq!(h.state().viewer.job_generation, generation);
 }

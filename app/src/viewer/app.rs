@@ -95,6 +95,7 @@ pub struct ViewerApp {
     /// The current primary drag began on the split line (it moves the line, not the camera).
     dragging_split: bool,
     tex_level: Option<(TextureHandle, u64)>,
+    tex_heat: Option<(TextureHandle, u64, footprint_core::metrics::Aov)>,
     /// The texture view's pan and zoom (egui::Scene), kept between frames.
     level_scene_rect: Rect,
     /// The walk replay: levels up to this one are drawn (`None`: all).
@@ -134,6 +135,7 @@ impl ViewerApp {
             status_rect: None,
             dragging_split: false,
             tex_level: None,
+            tex_heat: None,
             level_scene_rect: Rect::ZERO,
             replay_level: None,
             replay_playing: None,
@@ -494,6 +496,8 @@ impl ViewerApp {
             difference_legend(ui, gain);
         }
         ui.separator();
+        self.overlay_controls(ui, out);
+        ui.separator();
         ui.heading("Render");
         let mut follow = matches!(s.size, RenderSize::FollowPanel { .. });
         if ui.checkbox(&mut follow, "Size follows the panel").changed() {
@@ -635,6 +639,109 @@ impl ViewerApp {
         }
     }
 
+    fn overlay_controls(&self, ui: &mut egui::Ui, out: &mut Vec<Command>) {
+        use footprint_core::metrics::Aov;
+        let s = &self.viewer.settings;
+        ui.heading("Heat map of A");
+        let name = |o: Option<Aov>| match o {
+            None => "off".to_owned(),
+            Some(Aov::K) => "k".to_owned(),
+            Some(Aov::Fragments) => "fragments".to_owned(),
+            Some(Aov::Cells) => "cells read".to_owned(),
+            Some(Aov::CellsOnLevel(l)) => format!("cells on level {l}"),
+        };
+        let mut chosen = s.overlay;
+        egui::ComboBox::from_label("overlay")
+            .selected_text(name(s.overlay))
+            .show_ui(ui, |ui| {
+                for o in [
+                    None,
+                    Some(Aov::K),
+                    Some(Aov::Fragments),
+                    Some(Aov::Cells),
+                    Some(Aov::CellsOnLevel(7)),
+                ] {
+                    let label = match o {
+                        Some(Aov::CellsOnLevel(_)) => "cells on level L".to_owned(),
+                        _ => name(o),
+                    };
+                    let same = match (o, s.overlay) {
+                        (Some(Aov::CellsOnLevel(_)), Some(Aov::CellsOnLevel(_))) => true,
+                        (a, b) => a == b,
+                    };
+                    if ui.selectable_label(same, label).clicked() && !same {
+                        chosen = o;
+                    }
+                }
+            });
+        if chosen != s.overlay {
+            out.push(Command::SetOverlay(chosen));
+        }
+        if let Some(Aov::CellsOnLevel(l)) = s.overlay {
+            let mut v = l as u32;
+            if ui
+                .add(
+                    egui::Slider::new(&mut v, 0..=footprint_core::quadtree::MAX_LEVEL)
+                        .text("level L"),
+                )
+                .changed()
+            {
+                out.push(Command::SetOverlay(Some(Aov::CellsOnLevel(v as u8))));
+            }
+        }
+        if s.overlay.is_some() {
+            let mut a = s.overlay_opacity;
+            if ui
+                .add(egui::Slider::new(&mut a, 0.0..=1.0).text("opacity"))
+                .changed()
+            {
+                out.push(Command::SetOverlayOpacity(a));
+            }
+        }
+        let Some(h) = &self.viewer.heat else { return };
+        // Legend: the ramp from the smallest to the largest value.
+        let (rect, _) = ui.allocate_exact_size(
+            Vec2::new(ui.available_width().min(220.0), 14.0),
+            Sense::hover(),
+        );
+        let steps = 32;
+        for i in 0..steps {
+            let c = footprint_core::metrics::heat_ramp(i as f32 / (steps - 1) as f32);
+            let x0 = rect.left() + rect.width() * i as f32 / steps as f32;
+            let x1 = rect.left() + rect.width() * (i + 1) as f32 / steps as f32;
+            ui.painter().rect_filled(
+                Rect::from_min_max(Pos2::new(x0, rect.top()), Pos2::new(x1, rect.bottom())),
+                0.0,
+                Color32::from_rgb(c[0], c[1], c[2]),
+            );
+        }
+        let log = matches!(h.aov, Aov::Cells | Aov::CellsOnLevel(_));
+        ui.label(format!(
+            "{:.2} … {:.2}{} (misses black)",
+            h.range.0,
+            h.range.1,
+            if log { ", log scale" } else { "" }
+        ));
+        let bars: Vec<egui_plot::Bar> = h
+            .histogram
+            .iter()
+            .map(|&(x, n)| egui_plot::Bar::new(x, n as f64))
+            .collect();
+        let width = if h.histogram.len() > 1 {
+            (h.histogram[1].0 - h.histogram[0].0).abs().max(1e-9)
+        } else {
+            1.0
+        };
+        egui_plot::Plot::new("heat-histogram")
+            .height(90.0)
+            .allow_zoom(false)
+            .allow_drag(false)
+            .allow_scroll(false)
+            .show(ui, |p| {
+                p.bar_chart(egui_plot::BarChart::new("pixels", bars).width(width * 0.9));
+            });
+    }
+
     fn finest_level(&self) -> u32 {
         self.viewer
             .scene
@@ -710,6 +817,11 @@ impl ViewerApp {
                         "  k {:.2}  fragments {}  cells {}  uv {:.4}, {:.4}",
                         st.k, st.fragments, st.cells_read, hit.uv.x, hit.uv.y
                     );
+                    if let Some(footprint_core::metrics::Aov::CellsOnLevel(l)) =
+                        self.viewer.settings.overlay
+                    {
+                        t += &format!("  cells on L{l} {}", st.cells_by_level.on(l as u32));
+                    }
                 } else {
                     t += "  (background)";
                 }
@@ -792,6 +904,43 @@ impl ViewerApp {
                 if let Some(t) = &self.tex_diff {
                     painter.image(t.id(), image_rect, uv(0.0, 1.0), Color32::WHITE);
                 }
+            }
+        }
+        // The heat map of A's statistics over the image.
+        if let (Some(h), Some(aov)) = (&self.viewer.heat, self.viewer.settings.overlay) {
+            let current = self
+                .tex_heat
+                .as_ref()
+                .is_some_and(|(_, v, a)| *v == h.version && *a == aov);
+            if !current {
+                let ci = ColorImage::from_rgba_unmultiplied(
+                    [h.image.width() as usize, h.image.height() as usize],
+                    h.image.as_raw(),
+                );
+                match &mut self.tex_heat {
+                    Some((t, v, a)) => {
+                        t.set(ci, TextureOptions::NEAREST);
+                        *v = h.version;
+                        *a = aov;
+                    }
+                    None => {
+                        self.tex_heat = Some((
+                            ui.ctx()
+                                .load_texture("footprint-heat", ci, TextureOptions::NEAREST),
+                            h.version,
+                            aov,
+                        ))
+                    }
+                }
+            }
+            if let Some((t, _, _)) = &self.tex_heat {
+                let alpha = (self.viewer.settings.overlay_opacity * 255.0) as u8;
+                painter.image(
+                    t.id(),
+                    image_rect,
+                    uv(0.0, 1.0),
+                    Color32::from_white_alpha(alpha),
+                );
             }
         }
         // Labels naming what each side shows.

@@ -118,6 +118,10 @@ pub enum Command {
         /// Look up.
         pitch_rad: f32,
     },
+    /// The heat map over the image (`None`: off).
+    SetOverlay(Option<footprint_core::metrics::Aov>),
+    /// The heat map's opacity.
+    SetOverlayOpacity(f32),
     /// Open the pixel inspector on this pixel (render pixels from the top-left).
     Inspect([u32; 2]),
     /// Move the inspected pixel by (dx, dy).

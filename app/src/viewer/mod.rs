@@ -443,6 +443,25 @@ pub struct Viewer {
     /// Milliseconds the last inspection took (click to data).
     pub inspection_ms: f64,
     inspection_key: Option<String>,
+    /// The heat map of filter A's statistic: image, value range (raw units), histogram, and
+    /// the (statistic, framebuffer version) it was made for.
+    pub heat: Option<HeatMap>,
+    heat_pass: (u64, usize),
+}
+
+/// A heat map of one per-pixel statistic, from the framebuffer's statistics (no re-trace).
+#[derive(Clone, Debug)]
+pub struct HeatMap {
+    /// The statistic.
+    pub aov: metrics::Aov,
+    /// The framebuffer version it shows.
+    pub version: u64,
+    /// The coloured image (misses black).
+    pub image: image::RgbaImage,
+    /// The smallest and largest value, raw units.
+    pub range: (f64, f64),
+    /// 32 bins: (centre, pixels).
+    pub histogram: Vec<(f64, u64)>,
 }
 
 impl Viewer {
@@ -490,6 +509,8 @@ impl Viewer {
             level_view: None,
             inspection_ms: 0.0,
             inspection_key: None,
+            heat: None,
+            heat_pass: (0, 0),
         };
         let spec = v.settings.scene.clone();
         v.begin_load(&spec);
@@ -709,6 +730,12 @@ impl Viewer {
                 }
             }
             Command::SetInspectK(k) => self.inspect_k = k,
+            Command::SetOverlay(o) => self.settings.overlay = o,
+            Command::SetOverlayOpacity(a) => {
+                if a.is_finite() {
+                    self.settings.overlay_opacity = a.clamp(0.0, 1.0);
+                }
+            }
             Command::SetInspectLevel(l) => self.inspect_level = l,
             Command::CloseInspector => {
                 self.inspected = None;
@@ -769,7 +796,51 @@ impl Viewer {
         }
         self.follow_reference();
         changed |= self.follow_inspection();
+        changed |= self.follow_heat_map();
         changed
+    }
+
+    /// Remakes the heat map when the statistic changes, or when the image does and a pass
+    /// has finished (a heat map per tile would cost a pass over the framebuffer each time).
+    fn follow_heat_map(&mut self) -> bool {
+        let Some(aov) = self.settings.overlay else {
+            let had = self.heat.is_some();
+            self.heat = None;
+            return had;
+        };
+        let (Some(scene), Some(frame)) = (&self.scene, &self.frame) else {
+            return false;
+        };
+        let stale = match &self.heat {
+            None => true,
+            Some(h) => {
+                h.aov != aov
+                    || (h.version != frame.version
+                        && frame.stats.is_some()
+                        && self.heat_pass != (frame.generation, frame.passes_done))
+            }
+        };
+        if !stale {
+            return false;
+        }
+        let (version, image, range, histogram) = scene.renderer.with_framebuffer(|fb| {
+            let (image, range) = metrics::heat_map(fb, aov);
+            (
+                fb.version(),
+                image,
+                range,
+                metrics::aov_histogram(fb, aov, 32),
+            )
+        });
+        self.heat_pass = (frame.generation, frame.passes_done);
+        self.heat = Some(HeatMap {
+            aov,
+            version,
+            image,
+            range,
+            histogram,
+        });
+        true
     }
 
     /// Recomputes the inspection when the pixel, the view or a setting changed: the same

@@ -157,6 +157,10 @@ pub struct ViewerSettings {
     pub difference_gain: f32,
     /// Open panels.
     pub panels: Panels,
+    /// A heat map of filter A's per-pixel statistic over the image (`None`: off).
+    pub overlay: Option<footprint_core::metrics::Aov>,
+    /// The heat map's opacity, 0 to 1.
+    pub overlay_opacity: f32,
     /// Recently opened files, newest first.
     pub recent_files: Vec<String>,
 }
@@ -180,6 +184,8 @@ impl Default for ViewerSettings {
             split: 0.5,
             difference_gain: 8.0,
             panels: Panels::default(),
+            overlay: None,
+            overlay_opacity: 0.7,
             recent_files: Vec::new(),
         }
     }
@@ -210,6 +216,10 @@ impl ViewerSettings {
             self.difference_gain = 8.0;
         }
         self.difference_gain = self.difference_gain.clamp(1.0, 256.0);
+        if !self.overlay_opacity.is_finite() {
+            self.overlay_opacity = 0.7;
+        }
+        self.overlay_opacity = self.overlay_opacity.clamp(0.0, 1.0);
         if LodChoice::parse(&self.k.name()).is_err() {
             self.k = LodChoice::default();
         }
