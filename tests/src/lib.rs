@@ -71,7 +71,11 @@ pub fn sample_models(test_name: &str) -> Option<PathBuf> {
             dir.display()
         );
     }
-    eprintln!(
+    // Written to stderr directly, not with `eprintln!`: the test harness captures the
+    // macros' output of passing tests, and this line must be seen.
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stderr(),
         "skipped: no sample models ({test_name}: {} is absent)",
         dir.display()
     );

@@ -456,6 +456,9 @@ fn a_heat_map_overlay_shows_its_legend_without_tracing_again() {
         .viewer
         .apply(Command::SetOverlay(Some(Aov::CellsOnLevel(6))));
     h.run_steps(2);
-    assert_eq!(h.state().viewer.heat.as_ref().unwrap().aov, Aov::CellsOnLevel(6));
+    assert_eq!(
+        h.state().viewer.heat.as_ref().unwrap().aov,
+        Aov::CellsOnLevel(6)
+    );
     assert_eq!(h.state().viewer.job_generation, generation);
 }

@@ -29,7 +29,11 @@ fn start_xvfb() -> Option<Xvfb> {
         if std::env::var_os(REQUIRE_SAMPLES_VAR).is_some() {
             panic!("Xvfb is not installed and {REQUIRE_SAMPLES_VAR} is set (CI installs it)");
         }
-        eprintln!("skipped: no Xvfb (the real-window test needs it; CI installs it)");
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "skipped: no Xvfb (the real-window test needs it; CI installs it)"
+        );
         return None;
     }
     // Xvfb picks a free display itself and writes its number once it accepts connections

@@ -90,20 +90,11 @@ struct Row {
     flicker_gauss: f64,
 }
 
+/// `WIDTHxHEIGHT` for one of bench's size flags: the render command's parser and limits
+/// (one rule for every subcommand), with the flag named in the message.
 fn parse_size(text: &str, flag: &str) -> anyhow::Result<(u32, u32)> {
-    let (w, h) = text
-        .split_once('x')
-        .with_context(|| format!("{flag} {text:?}: expected WIDTHxHEIGHT"))?;
-    let w: u32 = w
-        .parse()
-        .with_context(|| format!("{flag} {text:?}: bad width"))?;
-    let h: u32 = h
-        .parse()
-        .with_context(|| format!("{flag} {text:?}: bad height"))?;
-    if w == 0 || h == 0 || w > 8192 || h > 8192 {
-        bail!("{flag} {text:?}: each side must be 1 … 8192");
-    }
-    Ok((w, h))
+    let size = super::render::parse_size(text).map_err(|e| anyhow::anyhow!("{flag}: {e}"))?;
+    Ok((size.width_px, size.height_px))
 }
 
 struct Prepared {

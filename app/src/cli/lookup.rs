@@ -2,7 +2,7 @@
 //! call OpenImageIO's `TextureSystem::texture` or pbrt's `MIPMap::Filter`, so that the
 //! filters can be compared with other renderers' on identical footprints.
 
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufRead, Write};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -179,21 +179,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let results: Vec<FilterSample> = queries.iter().map(lookup).collect();
     let elapsed = start.elapsed();
 
-    let tmp = args.output.with_extension("csv.tmp");
-    let write = || -> anyhow::Result<()> {
-        let mut w = BufWriter::new(std::fs::File::create(&tmp)?);
+    // The one atomic writer of the command line (temporary file, then rename); lookup has
+    // always replaced its output, so `force` is on.
+    super::render::write_atomically(&args.output, true, |w| {
         writeln!(w, "r,g,b,a,cells_read")?;
         for s in &results {
             let c = s.color;
             writeln!(w, "{},{},{},{},{}", c.x, c.y, c.z, c.w, s.stats.cells_read)?;
         }
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, &args.output)?;
         Ok(())
-    };
-    let written = write();
-    let _ = std::fs::remove_file(&tmp);
-    written.with_context(|| format!("cannot write {}", args.output.display()))?;
+    })
+    .with_context(|| format!("cannot write {}", args.output.display()))?;
 
     let ns = elapsed.as_nanos() as f64 / results.len().max(1) as f64;
     println!(

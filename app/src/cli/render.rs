@@ -307,6 +307,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let options = args.filter_options.options();
     renderer.start(settings.clone(), args.filter.build_with(&options));
     let report = wait_with_progress(&renderer);
+    if let Some(error) = &report.error {
+        // A panic inside a render worker: caught per tile, reported once, no image written.
+        bail!("rendering {}: {error}", args.scene);
+    }
     if !report.finished {
         bail!("rendering {} was cancelled", args.scene);
     }
@@ -493,7 +497,7 @@ fn wait_with_progress(renderer: &Renderer) -> footprint_core::render::JobReport 
 
 /// Writes `path` through a temporary file in the same folder and a rename, so a reader never
 /// sees a half-written file. Without `force`, an existing file is never replaced.
-fn write_atomically(
+pub(crate) fn write_atomically(
     path: &Path,
     force: bool,
     write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> anyhow::Result<()>,
