@@ -338,21 +338,24 @@ impl PixelInspection {
             partial_by_level: vec![0; crate::render::LEVEL_SLOTS],
         };
         let slot = |level: u32| (level as usize).min(crate::render::LEVEL_SLOTS - 1);
+        let cell_rect = |level: u32, row: u32, col: u32| {
+            let size = 1.0 / (1u64 << level) as f64;
+            [
+                col as f64 * size,
+                row as f64 * size,
+                (col + 1) as f64 * size,
+                (row + 1) as f64 * size,
+            ]
+        };
         for (i, f) in fragments.iter().enumerate() {
             for piece in &f.trace.pieces {
                 for s in &piece.whole_strips {
-                    let size = 1.0 / (1u64 << s.level) as f64;
                     for col in s.col_start..s.col_end {
                         out.cells.push((
                             i,
                             OverlayCell {
                                 level: s.level,
-                                rect: [
-                                    col as f64 * size,
-                                    s.row as f64 * size,
-                                    (col + 1) as f64 * size,
-                                    (s.row + 1) as f64 * size,
-                                ],
+                                rect: cell_rect(s.level, s.row, col),
                                 whole: true,
                                 weight: 1.0,
                             },
@@ -366,12 +369,7 @@ impl PixelInspection {
                         i,
                         OverlayCell {
                             level: c.level,
-                            rect: [
-                                c.col as f64 * size,
-                                c.row as f64 * size,
-                                (c.col + 1) as f64 * size,
-                                (c.row + 1) as f64 * size,
-                            ],
+                            rect: cell_rect(c.level, c.row, c.col),
                             whole: false,
                             weight: c.overlap_area / (size * size),
                         },

@@ -15,52 +15,29 @@ pub fn write_png(
     image: &image::RgbaImage,
     text: &[(String, String)],
 ) -> anyhow::Result<()> {
-    let folder = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .with_context(|| format!("{} has no file name", path.display()))?;
-    let tmp = folder.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| -> anyhow::Result<()> {
-        let file = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
-        let mut w = std::io::BufWriter::new(file);
-        {
-            let mut encoder = png::Encoder::new(&mut w, image.width(), image.height());
-            encoder.set_color(png::ColorType::Rgba);
-            encoder.set_depth(png::BitDepth::Eight);
-            encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
-            for (k, v) in text {
-                // tEXt is Latin-1: keep what fits, so a path with other characters still
-                // saves.
-                let v: String = v
-                    .chars()
-                    .map(|c| if (c as u32) < 256 { c } else { '?' })
-                    .collect();
-                encoder
-                    .add_text_chunk(k.clone(), v)
-                    .with_context(|| format!("PNG text chunk {k:?}"))?;
-            }
-            let mut writer = encoder.write_header()?;
-            writer.write_image_data(image.as_raw())?;
-            writer.finish()?;
+    // The command line's atomic writer; the viewer has asked before replacing a file.
+    crate::cli::render::write_atomically(path, true, |w| {
+        let mut encoder = png::Encoder::new(&mut *w, image.width(), image.height());
+        encoder.set_color(png::ColorType::Rgba);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+        for (k, v) in text {
+            // tEXt is Latin-1: keep what fits, so a path with other characters still saves.
+            let v: String = v
+                .chars()
+                .map(|c| if (c as u32) < 256 { c } else { '?' })
+                .collect();
+            encoder
+                .add_text_chunk(k.clone(), v)
+                .with_context(|| format!("PNG text chunk {k:?}"))?;
         }
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(image.as_raw())?;
+        writer.finish()?;
         w.flush()?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)?;
         Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("cannot write {}", path.display()))
+    })
+    .with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// The tEXt chunks of a PNG file (for tests and for reading settings back).
