@@ -403,6 +403,130 @@ impl PixelInspection {
     }
 }
 
+impl InspectorOverlay {
+    /// `quad` (uv corners of another footprint on the same texture, e.g. a neighbouring
+    /// pixel's) moved by whole periods to lie next to this overlay's quad, for drawing both.
+    pub fn place_near(&self, quad: [[f64; 2]; 4]) -> [[f64; 2]; 4] {
+        let centre = |q: &[[f64; 2]; 4]| {
+            q.iter()
+                .fold([0.0, 0.0], |a, p| [a[0] + p[0] * 0.25, a[1] + p[1] * 0.25])
+        };
+        let (mine, theirs) = (centre(&self.quad), centre(&quad));
+        let du = (mine[0] - theirs[0]).round();
+        let dv = (mine[1] - theirs[1]).round();
+        if !(du.is_finite() && dv.is_finite()) {
+            return quad;
+        }
+        quad.map(|p| [p[0] + du, p[1] + dv])
+    }
+}
+
+/// A distinct colour per pyramid level for the cells the walk read (the viewer's legend and
+/// [`draw_overlay`] use the same).
+pub fn level_colour(level: u32) -> [u8; 3] {
+    const PALETTE: [[u8; 3]; 14] = [
+        [230, 25, 75],
+        [245, 130, 48],
+        [255, 225, 25],
+        [210, 245, 60],
+        [60, 180, 75],
+        [70, 240, 240],
+        [0, 130, 200],
+        [145, 30, 180],
+        [240, 50, 230],
+        [250, 190, 212],
+        [170, 110, 40],
+        [128, 0, 0],
+        [0, 0, 128],
+        [128, 128, 128],
+    ];
+    PALETTE[(level as usize).min(PALETTE.len() - 1)]
+}
+
+/// The inspector's texture view as an image: the level window `window` (covering
+/// `window_uv`) magnified `scale` times (nearest: cells stay squares), with the cells the
+/// walk read (whole cells tinted, partial cells outlined, in their level's colour), the
+/// fragments (white outlines), the neighbours' footprints (cyan) and the quad (yellow).
+pub fn draw_overlay(
+    window: &image::RgbaImage,
+    window_uv: [f64; 4],
+    overlay: &InspectorOverlay,
+    neighbours: &[[[f64; 2]; 4]],
+    scale: u32,
+) -> image::RgbaImage {
+    let scale = scale.clamp(1, 64);
+    let (w, h) = (window.width() * scale, window.height() * scale);
+    let mut img = image::RgbaImage::from_fn(w, h, |x, y| *window.get_pixel(x / scale, y / scale));
+    let du = (window_uv[2] - window_uv[0]).max(1e-300);
+    let dv = (window_uv[3] - window_uv[1]).max(1e-300);
+    let to = |u: f64, v: f64| {
+        (
+            (u - window_uv[0]) / du * w as f64,
+            (v - window_uv[1]) / dv * h as f64,
+        )
+    };
+    let blend = |img: &mut image::RgbaImage, x: i64, y: i64, c: [u8; 3], a: f32| {
+        if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+            return;
+        }
+        let p = img.get_pixel_mut(x as u32, y as u32);
+        for k in 0..3 {
+            p[k] = (p[k] as f32 * (1.0 - a) + c[k] as f32 * a).round() as u8;
+        }
+    };
+    let rect = |img: &mut image::RgbaImage, r: [f64; 4], c: [u8; 3], fill: bool| {
+        let (x0, y0) = to(r[0], r[1]);
+        let (x1, y1) = to(r[2], r[3]);
+        let (x0, y0, x1, y1) = (
+            x0.floor() as i64,
+            y0.floor() as i64,
+            x1.ceil() as i64 - 1,
+            y1.ceil() as i64 - 1,
+        );
+        // Off-window shapes are skipped whole: a shape far outside would only cost time.
+        if x1 < 0 || y1 < 0 || x0 >= w as i64 || y0 >= h as i64 {
+            return;
+        }
+        for y in y0.max(0)..=y1.min(h as i64 - 1) {
+            for x in x0.max(0)..=x1.min(w as i64 - 1) {
+                let edge = x == x0 || x == x1 || y == y0 || y == y1;
+                if edge {
+                    blend(img, x, y, c, 1.0);
+                } else if fill {
+                    blend(img, x, y, c, 0.35);
+                }
+            }
+        }
+    };
+    for (_, cell) in &overlay.cells {
+        rect(&mut img, cell.rect, level_colour(cell.level), cell.whole);
+    }
+    for f in &overlay.fragments {
+        rect(&mut img, *f, [255, 255, 255], false);
+    }
+    let line = |img: &mut image::RgbaImage, a: (f64, f64), b: (f64, f64), c: [u8; 3]| {
+        let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).clamp(1, 1 << 16);
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let (x, y) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+            if x.is_finite() && y.is_finite() {
+                blend(img, x.floor() as i64, y.floor() as i64, c, 1.0);
+            }
+        }
+    };
+    let polygon = |img: &mut image::RgbaImage, q: &[[f64; 2]; 4], c: [u8; 3]| {
+        for i in 0..4 {
+            let (p, r) = (q[i], q[(i + 1) % 4]);
+            line(img, to(p[0], p[1]), to(r[0], r[1]), c);
+        }
+    };
+    for n in neighbours {
+        polygon(&mut img, n, [0, 220, 255]);
+    }
+    polygon(&mut img, &overlay.quad, [255, 200, 0]);
+    img
+}
+
 /// A window of one pyramid level around `centre_uv` (wrapped into \[0,1\)), at most
 /// `max_side` cells on a side, as sRGB bytes: the inspector's texture view. Returns the image
 /// and the uv rectangle [u_min, v_min, u_max, v_max] it covers.
@@ -543,6 +667,75 @@ mod tests {
             )
             .is_none()
         );
+    }
+
+    #[test]
+    fn the_drawn_overlay_marks_the_cells_and_the_quad() {
+        let (scene, bvh, settings) = setup();
+        let options = FilterOptions::default();
+        let cache = Arc::new(PyramidCache::default());
+        let i = inspect_pixel(
+            &scene,
+            &bvh,
+            &settings,
+            FilterKind::Quadtree,
+            &options,
+            &cache,
+            80,
+            70,
+        )
+        .unwrap();
+        let o = i.overlay().unwrap();
+        let tex = &scene.textures[i.texture.as_ref().unwrap().as_ref().unwrap().index];
+        let k = i.k.unwrap();
+        let centre = o
+            .quad
+            .iter()
+            .fold([0.0, 0.0], |a, p| [a[0] + p[0] / 4.0, a[1] + p[1] / 4.0]);
+        let (window, rect) = level_window(cache.get(tex).pyramid(), k, centre, 64);
+        let img = draw_overlay(&window, rect, &o, &[], 4);
+        assert_eq!(img.dimensions(), (window.width() * 4, window.height() * 4));
+        let count = |c: [u8; 3]| img.pixels().filter(|p| p.0[..3] == c).count();
+        // The quad's outline is drawn (yellow), and the level-k cells' edges in their colour.
+        assert!(count([255, 200, 0]) > 4);
+        assert!(count(level_colour(k)) > 4);
+    }
+
+    #[test]
+    fn neighbouring_footprints_tile_the_pixel_grid() {
+        // Under the nearest reconstruction the footprints of a pixel and its right neighbour
+        // share an edge: the right edge of one is the left edge of the other, once both are
+        // placed in the same period.
+        let (scene, bvh, settings) = setup();
+        let options = FilterOptions {
+            reconstruction: crate::filter::Reconstruction::Nearest,
+            reference_samples_per_axis: 1,
+            ..FilterOptions::default()
+        };
+        let cache = Arc::new(PyramidCache::default());
+        let at = |x, y| {
+            inspect_pixel(
+                &scene,
+                &bvh,
+                &settings,
+                FilterKind::Nearest,
+                &options,
+                &cache,
+                x,
+                y,
+            )
+            .unwrap()
+        };
+        let (a, b) = (at(80, 70), at(81, 70));
+        let overlay = a.overlay().unwrap();
+        let other = overlay.place_near(b.footprint.unwrap().uv);
+        let q = overlay.quad;
+        for (p, r) in [(q[1], other[0]), (q[2], other[3])] {
+            assert!(
+                (p[0] - r[0]).abs() < 1e-9 && (p[1] - r[1]).abs() < 1e-9,
+                "{p:?} vs {r:?}"
+            );
+        }
     }
 
     #[test]

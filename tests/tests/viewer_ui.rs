@@ -462,3 +462,42 @@ fn a_heat_map_overlay_shows_its_legend_without_tracing_again() {
     );
     assert_eq!(h.state().viewer.job_generation, generation);
 }
+
+#[test]
+fn the_inspector_saves_its_view_and_data_and_shows_the_neighbours() {
+    let dir = scratch("viewer-inspector-export");
+    let path = dir.join("pixel.png");
+    let dialogs = FixedDialogs {
+        open: None,
+        save: Some(path.clone()),
+    };
+    let mut h = harness_with(settings(), dialogs);
+    // A ground pixel well inside the image: its eight neighbours are on the same texture.
+    h.state_mut().viewer.apply(Command::Inspect([160, 150]));
+    h.state_mut().viewer.apply(Command::ToggleNeighbours);
+    h.run_steps(2);
+    assert_eq!(h.state().viewer.neighbour_quads.len(), 8);
+    h.get_by_label("Save view and data…").click();
+    h.run_steps(2);
+    let app = h.state();
+    assert!(app.viewer.error.is_none(), "{:?}", app.viewer.error);
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(path.with_extension("json")).unwrap()).unwrap();
+    // Compared as the same text parsed back (the file is written through a JSON value, as
+    // `footprint inspect` prints it; serde_json's parser is not exact to the last ulp).
+    let value = serde_json::to_value(app.viewer.inspection.as_ref().unwrap()).unwrap();
+    let ours = serde_json::to_string_pretty(&value).unwrap();
+    assert_eq!(
+        json,
+        serde_json::from_str::<serde_json::Value>(&ours).unwrap()
+    );
+    let png = image::open(&path).unwrap().to_rgba8();
+    // About 512 pixels on a side, framing the footprint: its yellow outline is in it.
+    assert!(
+        png.width() >= 256 && png.width() <= 1024,
+        "{:?}",
+        png.dimensions()
+    );
+    let yellow = png.pixels().filter(|p| p.0[..3] == [255, 200, 0]).count();
+    assert!(yellow > 20, "{yellow} outline pixels");
+}

@@ -1325,6 +1325,19 @@ impl ViewerApp {
                 out.push(Command::SetInspectK(Some(wk)));
             }
         });
+        ui.horizontal(|ui| {
+            let mut n = self.viewer.show_neighbours;
+            if ui.checkbox(&mut n, "neighbours' footprints").changed() {
+                out.push(Command::ToggleNeighbours);
+            }
+            if ui
+                .button("Save view and data…")
+                .on_hover_text(Command::SaveInspection.help())
+                .clicked()
+            {
+                out.push(Command::SaveInspection);
+            }
+        });
         // Colours side by side.
         let reference = rgba.get("reference").copied().unwrap_or([0.0; 4]);
         egui::Grid::new("inspect-rgba")
@@ -1572,6 +1585,7 @@ impl ViewerApp {
             return;
         };
         let tex_id = tex.id();
+        let neighbours = self.viewer.neighbour_quads.clone();
         let side = 360.0f32;
         let (frame_rect, _) = ui.allocate_exact_size(Vec2::splat(side), Sense::hover());
         let mut child = ui.new_child(egui::UiBuilder::new().max_rect(frame_rect));
@@ -1659,6 +1673,13 @@ impl ViewerApp {
                     {
                         hovered = Some(n);
                     }
+                }
+                for n in &neighbours {
+                    let pts: Vec<Pos2> = n.iter().map(|q| to(q[0], q[1])).collect();
+                    p.add(egui::Shape::closed_line(
+                        pts,
+                        Stroke::new(1.0, Color32::from_rgb(0, 220, 255)),
+                    ));
                 }
                 let quad: Vec<Pos2> = o.quad.iter().map(|q| to(q[0], q[1])).collect();
                 p.add(egui::Shape::closed_line(
@@ -1869,25 +1890,9 @@ impl ViewerApp {
     }
 }
 
-/// A distinct colour per pyramid level, for the cells the walk read.
+/// The level's colour, as core's overlay drawing has it.
 fn level_colour(level: u32) -> Color32 {
-    const PALETTE: [[u8; 3]; 14] = [
-        [230, 25, 75],
-        [245, 130, 48],
-        [255, 225, 25],
-        [210, 245, 60],
-        [60, 180, 75],
-        [70, 240, 240],
-        [0, 130, 200],
-        [145, 30, 180],
-        [240, 50, 230],
-        [250, 190, 212],
-        [170, 110, 40],
-        [128, 0, 0],
-        [0, 0, 128],
-        [128, 128, 128],
-    ];
-    let c = PALETTE[(level as usize).min(13)];
+    let c = footprint_core::inspect::level_colour(level);
     Color32::from_rgb(c[0], c[1], c[2])
 }
 

@@ -132,6 +132,11 @@ pub enum Command {
     SetInspectLevel(Option<u32>),
     /// Close the pixel inspector.
     CloseInspector,
+    /// Show or hide the eight neighbouring pixels' footprints in the inspector.
+    ToggleNeighbours,
+    /// Save the inspector's texture view with its overlays (PNG, 4 px per cell) and its data
+    /// (JSON, as `footprint inspect` prints it).
+    SaveInspection,
     /// Answer to "overwrite the file?".
     ConfirmOverwrite(bool),
     /// Close the error window.
@@ -229,6 +234,9 @@ impl Command {
             Command::ToggleHelp => "This window",
             Command::Rerender => "Trace again from the coarse passes (drops the G-buffer)",
             Command::Quit => "Close the viewer (settings are saved)",
+            Command::SaveInspection => {
+                "The texture view with its overlays as PNG (4 px per cell) and the inspection as JSON beside it"
+            }
             _ => "A control or gesture of the viewer",
         }
     }

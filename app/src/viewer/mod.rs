@@ -442,6 +442,10 @@ pub struct Viewer {
     pub level_view: Option<(image::RgbaImage, [f64; 4], u32, u64)>,
     /// Milliseconds the last inspection took (click to data).
     pub inspection_ms: f64,
+    /// Show the eight neighbouring pixels' footprints in the texture view.
+    pub show_neighbours: bool,
+    /// Those footprints, placed next to the inspected one (uv corners).
+    pub neighbour_quads: Vec<[[f64; 2]; 4]>,
     inspection_key: Option<String>,
     /// The heat map of filter A's statistic: image, value range (raw units), histogram, and
     /// the (statistic, framebuffer version) it was made for.
@@ -508,6 +512,8 @@ impl Viewer {
             overlay: None,
             level_view: None,
             inspection_ms: 0.0,
+            show_neighbours: false,
+            neighbour_quads: Vec::new(),
             inspection_key: None,
             heat: None,
             heat_pass: (0, 0),
@@ -737,6 +743,8 @@ impl Viewer {
                 }
             }
             Command::SetInspectLevel(l) => self.inspect_level = l,
+            Command::ToggleNeighbours => self.show_neighbours = !self.show_neighbours,
+            Command::SaveInspection => self.save_inspection(),
             Command::CloseInspector => {
                 self.inspected = None;
                 self.inspection = None;
@@ -856,8 +864,13 @@ impl Viewer {
             options.lod = LodChoice::Fixed(k);
         }
         let key = format!(
-            "{x},{y} {:?} {:?} {:?} {:?} {:?}",
-            render, self.settings.filter_a, options, self.inspect_level, scene.spec
+            "{x},{y} {:?} {:?} {:?} {:?} {:?} {}",
+            render,
+            self.settings.filter_a,
+            options,
+            self.inspect_level,
+            scene.spec,
+            self.show_neighbours
         );
         if self.inspection_key.as_ref() == Some(&key) {
             return false;
@@ -890,6 +903,52 @@ impl Viewer {
         });
         self.inspection = inspection;
         self.inspection_ms = start.elapsed().as_secs_f64() * 1e3;
+        // The neighbours' footprints (cheap: no reference rays beyond one, nearest filter),
+        // on the same texture only.
+        self.neighbour_quads.clear();
+        if self.show_neighbours
+            && let (Some(o), Some(Some(tex))) = (
+                &self.overlay,
+                self.inspection.as_ref().and_then(|i| i.texture.clone()),
+            )
+        {
+            let light = footprint_core::filter::FilterOptions {
+                reference_samples_per_axis: 1,
+                ..options
+            };
+            for (dx, dy) in [
+                (-1, -1),
+                (0, -1),
+                (1, -1),
+                (-1, 0),
+                (1, 0),
+                (-1, 1),
+                (0, 1),
+                (1, 1),
+            ] {
+                let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                if nx < 0 || ny < 0 {
+                    continue;
+                }
+                let n = inspect_pixel(
+                    &scene.scene,
+                    scene.renderer.bvh(),
+                    &render,
+                    FilterKind::Nearest,
+                    &light,
+                    &scene.cache,
+                    nx as u32,
+                    ny as u32,
+                );
+                if let Some(n) = n
+                    && n.texture.as_ref().and_then(|t| t.as_ref()).map(|t| t.index)
+                        == Some(tex.index)
+                    && let Some(f) = &n.footprint
+                {
+                    self.neighbour_quads.push(o.place_near(f.uv));
+                }
+            }
+        }
         self.inspection_key = Some(key);
         true
     }
@@ -1164,6 +1223,84 @@ impl Viewer {
                 },
             ),
         ]
+    }
+
+    /// Writes the inspection as JSON (what `footprint inspect` prints for the pixel) next to
+    /// the texture view's PNG with its overlays.
+    fn save_inspection(&mut self) {
+        let (Some(i), Some(o), Some((img, rect, _, _))) =
+            (&self.inspection, &self.overlay, &self.level_view)
+        else {
+            self.error = Some("no textured pixel inspected".into());
+            return;
+        };
+        let [x, y] = i.pixel;
+        let Some(path) = self
+            .dialogs
+            .save_png(&format!("footprint-pixel-{x}-{y}.png"))
+        else {
+            return;
+        };
+        let json_path = path.with_extension("json");
+        // A window framing the footprint (three times its extent, 8 to 256 cells), magnified
+        // to about 512 pixels, rather than the view's whole window.
+        let (Some(scene), Some(Some(tex))) = (&self.scene, &i.texture) else {
+            return;
+        };
+        let level = self.level_view.as_ref().map_or(0, |v| v.2);
+        let cells = (1u64 << level) as f64;
+        let (lo, hi) = o.quad.iter().fold(
+            ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+            |(lo, hi), p| {
+                (
+                    [lo[0].min(p[0]), lo[1].min(p[1])],
+                    [hi[0].max(p[0]), hi[1].max(p[1])],
+                )
+            },
+        );
+        let extent = ((hi[0] - lo[0]).max(hi[1] - lo[1]) * cells * 3.0).ceil();
+        let side = if extent.is_finite() {
+            extent.clamp(8.0, 256.0) as u32
+        } else {
+            64
+        };
+        let centre = [(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5];
+        let prepared = scene.cache.get(&scene.scene.textures[tex.index]);
+        let (window, window_uv) =
+            footprint_core::inspect::level_window(prepared.pyramid(), level, centre, side);
+        let scale = (512 / window.width().max(1)).clamp(1, 64);
+        let _ = (img, rect);
+        let picture = footprint_core::inspect::draw_overlay(
+            &window,
+            window_uv,
+            o,
+            &self.neighbour_quads,
+            scale,
+        );
+        let json = match serde_json::to_value(i).and_then(|v| serde_json::to_string_pretty(&v)) {
+            Ok(j) => j,
+            Err(e) => {
+                self.error = Some(format!("inspection to JSON: {e}"));
+                return;
+            }
+        };
+        let result = export::write_png(&path, &picture, &self.metadata(false)).and_then(|()| {
+            crate::cli::render::write_atomically(&json_path, true, |w| {
+                use std::io::Write as _;
+                w.write_all(json.as_bytes())?;
+                Ok(())
+            })
+        });
+        match result {
+            Ok(()) => {
+                self.notice = Some(format!(
+                    "saved {} and {}",
+                    path.display(),
+                    json_path.display()
+                ))
+            }
+            Err(e) => self.error = Some(format!("{e:#}")),
+        }
     }
 
     fn save(&mut self, view: bool, confirmed: Option<PathBuf>) {
