@@ -145,6 +145,54 @@ pub fn difference_false_colour(a: &[u8], b: &[u8], gain: f32, out: &mut Vec<u8>)
     Some(())
 }
 
+/// The camera path of the flicker measurement: a slow dolly towards the target, 0.5 % of the
+/// distance per frame (`footprint bench` and the viewer's shimmer mode use the same).
+pub fn shimmer_path(camera: &crate::camera::Camera, frames: usize) -> Vec<crate::camera::Camera> {
+    (0..frames)
+        .map(|f| crate::camera::dolly(camera, 1.0 - 0.005 * f as f32))
+        .collect()
+}
+
+/// Flicker over a sequence: for each pixel, the standard deviation over time of
+/// (image − reference), averaged over the RGB channels in 8-bit sRGB units / 255; returns the
+/// mean over pixels and the per-pixel map. The reference takes out the image's own change
+/// along the path, so what remains is the filter's shimmer. `None` when the sequences are
+/// empty or their sizes differ.
+pub fn flicker_map(
+    images: &[image::RgbaImage],
+    references: &[image::RgbaImage],
+) -> Option<(f64, Vec<f32>)> {
+    let first = images.first()?;
+    if images.len() != references.len()
+        || images
+            .iter()
+            .chain(references)
+            .any(|i| i.dimensions() != first.dimensions())
+    {
+        return None;
+    }
+    let n = images.len() as f64;
+    let pixels = first.as_raw().len() / 4;
+    let mut map = Vec::with_capacity(pixels);
+    let mut total = 0.0;
+    for p in 0..pixels {
+        let mut sum = 0.0;
+        let mut sum_sq = 0.0;
+        for (img, reference) in images.iter().zip(references) {
+            let a = &img.as_raw()[p * 4..p * 4 + 3];
+            let b = &reference.as_raw()[p * 4..p * 4 + 3];
+            let d = (0..3).map(|c| a[c] as f64 - b[c] as f64).sum::<f64>() / (3.0 * 255.0);
+            sum += d;
+            sum_sq += d * d;
+        }
+        let mean = sum / n;
+        let sd = (sum_sq / n - mean * mean).max(0.0).sqrt();
+        total += sd;
+        map.push(sd as f32);
+    }
+    Some((total / pixels as f64, map))
+}
+
 /// The split view as shown: columns left of `split_col` from `a`, the rest from `b`. `None`
 /// when the sizes differ.
 pub fn compose_split(
@@ -188,7 +236,8 @@ pub fn aov_histogram(fb: &Framebuffer, aov: Aov, bins: usize) -> Vec<(f64, u64)>
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
             (lo.min(v), hi.max(v))
         });
-    if !(lo <= hi) {
+    // No hit pixels (or only NaN values): nothing to count.
+    if lo.is_nan() || hi.is_nan() || lo > hi {
         return Vec::new();
     }
     let span = if hi > lo { hi - lo } else { 1.0 };
@@ -379,6 +428,29 @@ mod tests {
         assert_eq!(h.iter().map(|b| b.1).sum::<u64>(), 2);
         assert_eq!((h[0].1, h[3].1), (1, 1));
         assert!((h[0].0 - 0.5).abs() < 1e-12 && (h[3].0 - 3.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn flicker_is_the_temporal_deviation_from_the_reference() {
+        let grey = |v: u8| image::RgbaImage::from_pixel(2, 1, image::Rgba([v, v, v, 255]));
+        // A steady offset from the reference does not flicker; an alternating one does.
+        let refs = vec![grey(100), grey(110)];
+        let steady = vec![grey(120), grey(130)];
+        assert_eq!(flicker_map(&steady, &refs).unwrap().0, 0.0);
+        let alternating = vec![grey(100), grey(130)];
+        let (mean, map) = flicker_map(&alternating, &refs).unwrap();
+        assert!((mean - 10.0 / 255.0).abs() < 1e-12, "{mean}");
+        assert_eq!(map.len(), 2);
+        assert!(flicker_map(&steady[..1], &refs).is_none());
+        // The path dollies towards the target by 0.5 % per frame.
+        let c = crate::camera::Camera::look_at(
+            glam::Vec3::new(0.0, 0.0, 10.0),
+            glam::Vec3::ZERO,
+            0.8,
+            1.0,
+        );
+        let path = shimmer_path(&c, 3);
+        assert!((path[2].position.z - 9.9).abs() < 1e-5);
     }
 
     #[test]

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
-use footprint_core::camera::{Camera, dolly};
+use footprint_core::camera::Camera;
 use footprint_core::filter::{FilterOptions, PixelFilter};
 use footprint_core::metrics::{flip_rgb8, psnr_rgb8};
 use footprint_core::render::{FilterKind, Framebuffer, RenderSettings, render_blocking};
@@ -144,23 +144,7 @@ fn mean_cells(fb: &Framebuffer) -> f64 {
 /// Mean over pixels of the standard deviation over frames of (image − reference), per pixel
 /// the mean over RGB, in [0, 1] units of 8-bit sRGB.
 fn flicker(images: &[image::RgbaImage], references: &[image::RgbaImage]) -> f64 {
-    let n = images.len() as f64;
-    let pixels = images[0].as_raw().len() / 4;
-    let mut total = 0.0;
-    for p in 0..pixels {
-        let mut sum = 0.0;
-        let mut sum_sq = 0.0;
-        for (img, reference) in images.iter().zip(references) {
-            let a = &img.as_raw()[p * 4..p * 4 + 3];
-            let b = &reference.as_raw()[p * 4..p * 4 + 3];
-            let d = (0..3).map(|c| a[c] as f64 - b[c] as f64).sum::<f64>() / (3.0 * 255.0);
-            sum += d;
-            sum_sq += d * d;
-        }
-        let mean = sum / n;
-        total += (sum_sq / n - mean * mean).max(0.0).sqrt();
-    }
-    total / pixels as f64
+    footprint_core::metrics::flicker_map(images, references).map_or(f64::NAN, |(mean, _)| mean)
 }
 
 /// A measured configuration: a filter and its pixel kernel.
@@ -267,9 +251,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .unwrap_or(0)];
 
         // Flicker over a slow dolly: 0.5 % of the distance to the target per frame.
-        let cameras: Vec<Camera> = (0..args.frames)
-            .map(|f| dolly(&p.camera, 1.0 - 0.005 * f as f32))
-            .collect();
+        let cameras: Vec<Camera> =
+            footprint_core::metrics::shimmer_path(&p.camera, args.frames as usize);
         let flicker_refs: Vec<[image::RgbaImage; 2]> = cameras
             .iter()
             .map(|c| {
