@@ -501,3 +501,26 @@ fn the_inspector_saves_its_view_and_data_and_shows_the_neighbours() {
     let yellow = png.pixels().filter(|p| p.0[..3] == [255, 200, 0]).count();
     assert!(yellow > 20, "{yellow} outline pixels");
 }
+
+#[test]
+fn shimmer_mode_measures_what_flickers_on_a_dolly() {
+    let mut s = settings();
+    s.reference_samples = 4;
+    let mut h = harness_with(s, FixedDialogs::default());
+    h.state_mut().viewer.apply(Command::RecordShimmer(4));
+    h.run_steps(3);
+    let shimmer = h.state().viewer.shimmer.clone().expect("recording");
+    let st = shimmer.lock().unwrap().clone();
+    assert!(st.error.is_none(), "{:?}", st.error);
+    assert_eq!((st.done, st.sides[0].len(), st.sides[1].len()), (4, 4, 4));
+    let [a, b] = st.flicker.expect("measured");
+    // The exact box filter shimmers less than bilinear on the grazing checkerboard.
+    assert!(a < b, "quadtree {a} against bilinear {b}");
+    let maps = st.maps.as_ref().unwrap();
+    assert_eq!(maps[0].dimensions(), (RENDER[0] / 2, RENDER[1] / 2));
+    // The window names both sides with their flicker.
+    assert!(h.query_all_by_label_contains("flicker").count() >= 2);
+    let status = h.state().status_rect.expect("laid out");
+    h.mask(status);
+    h.snapshot("viewer_shimmer");
+}

@@ -132,6 +132,10 @@ pub enum Command {
     SetInspectLevel(Option<u32>),
     /// Close the pixel inspector.
     CloseInspector,
+    /// Record the shimmer mode's slow dolly with this many frames.
+    RecordShimmer(usize),
+    /// Close the shimmer window (stops a recording).
+    CloseShimmer,
     /// Show or hide the eight neighbouring pixels' footprints in the inspector.
     ToggleNeighbours,
     /// Save the inspector's texture view with its overlays (PNG, 4 px per cell) and its data

@@ -313,6 +313,95 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
     }
 }
 
+/// The shimmer mode's recording: frames of a slow dolly with filters A and B, their
+/// references, and the flicker (as `footprint bench` defines it) with its per-pixel map.
+#[derive(Clone, Debug, Default)]
+pub struct Shimmer {
+    /// Frames rendered so far (of `frames`).
+    pub done: usize,
+    /// Frames in the recording.
+    pub frames: usize,
+    /// Width and height of the frames.
+    pub size: [u32; 2],
+    /// A's frames, then B's (sRGB).
+    pub sides: [Vec<image::RgbaImage>; 2],
+    /// Flicker of A and B (mean over pixels of the temporal standard deviation of image −
+    /// reference, in 8-bit units / 255), once all frames are in.
+    pub flicker: Option<[f64; 2]>,
+    /// The per-pixel deviation maps of A and B in false colour, once all frames are in.
+    pub maps: Option<[image::RgbaImage; 2]>,
+    /// The largest per-pixel deviation of either side (the maps' full scale).
+    pub map_max: f32,
+    /// Why the recording stopped early.
+    pub error: Option<String>,
+}
+
+/// Renders the shimmer recording in the background: each frame of the path with A and B
+/// (one trace) and the reference, then the flicker maps.
+fn record_shimmer(
+    scene: &LoadedScene,
+    render: RenderSettings,
+    filters: [Arc<dyn footprint_core::render::TextureFilter>; 2],
+    reference: Arc<dyn footprint_core::render::TextureFilter>,
+    frames: usize,
+    state: &Mutex<Shimmer>,
+    stop: &AtomicBool,
+    wake: &(dyn Fn() + Send + Sync),
+) {
+    let renderer = Renderer::new(Arc::clone(&scene.scene), Arc::clone(scene.renderer.bvh()));
+    let mut references = Vec::new();
+    for camera in metrics::shimmer_path(&render.camera, frames) {
+        if stop.load(Ordering::Relaxed) {
+            return;
+        }
+        let mut s = render.clone();
+        s.camera = camera;
+        s.coarse_blocks_px = Vec::new();
+        s.samples_per_pixel = 1;
+        renderer.start_filters(s.clone(), filters.to_vec());
+        let report = renderer.wait();
+        if let Some(e) = report.error {
+            state.lock().unwrap_or_else(|e| e.into_inner()).error = Some(e);
+            return;
+        }
+        let (a, b) = renderer.with_framebuffers(|f| (f[0].to_srgb8(), f[1].to_srgb8()));
+        renderer.start(s, Arc::clone(&reference));
+        renderer.wait();
+        references.push(renderer.with_framebuffer(|f| f.to_srgb8()));
+        let mut st = state.lock().unwrap_or_else(|e| e.into_inner());
+        st.sides[0].push(a);
+        st.sides[1].push(b);
+        st.done += 1;
+        drop(st);
+        wake();
+    }
+    let mut st = state.lock().unwrap_or_else(|e| e.into_inner());
+    let (Some((fa, ma)), Some((fb, mb))) = (
+        metrics::flicker_map(&st.sides[0], &references),
+        metrics::flicker_map(&st.sides[1], &references),
+    ) else {
+        st.error = Some("no frames to measure".into());
+        return;
+    };
+    let max = ma
+        .iter()
+        .chain(&mb)
+        .fold(0.0f32, |m, &v| m.max(v))
+        .max(1e-6);
+    let [w, h] = st.size;
+    let colour = |m: &[f32]| {
+        image::RgbaImage::from_fn(w, h, |x, y| {
+            let c = metrics::heat_ramp(m[(y * w + x) as usize] / max);
+            image::Rgba([c[0], c[1], c[2], 255])
+        })
+    };
+    st.maps = Some([colour(&ma), colour(&mb)]);
+    st.flicker = Some([fa, fb]);
+    st.map_max = max;
+    drop(st);
+    wake();
+}
+
 /// PSNR and FLIP of A and B against the reference.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReferenceMetrics {
@@ -451,6 +540,11 @@ pub struct Viewer {
     /// the (statistic, framebuffer version) it was made for.
     pub heat: Option<HeatMap>,
     heat_pass: (u64, usize),
+    /// The shimmer recording (shared with its thread).
+    pub shimmer: Option<Arc<Mutex<Shimmer>>>,
+    shimmer_stop: Arc<AtomicBool>,
+    /// Frames the next shimmer recording takes.
+    pub shimmer_frames: usize,
 }
 
 /// A heat map of one per-pixel statistic, from the framebuffer's statistics (no re-trace).
@@ -517,6 +611,9 @@ impl Viewer {
             inspection_key: None,
             heat: None,
             heat_pass: (0, 0),
+            shimmer: None,
+            shimmer_stop: Arc::new(AtomicBool::new(false)),
+            shimmer_frames: 8,
         };
         let spec = v.settings.scene.clone();
         v.begin_load(&spec);
@@ -744,6 +841,11 @@ impl Viewer {
             }
             Command::SetInspectLevel(l) => self.inspect_level = l,
             Command::ToggleNeighbours => self.show_neighbours = !self.show_neighbours,
+            Command::RecordShimmer(frames) => self.record_shimmer(frames),
+            Command::CloseShimmer => {
+                self.shimmer_stop.store(true, Ordering::Relaxed);
+                self.shimmer = None;
+            }
             Command::SaveInspection => self.save_inspection(),
             Command::CloseInspector => {
                 self.inspected = None;
@@ -1223,6 +1325,52 @@ impl Viewer {
                 },
             ),
         ]
+    }
+
+    /// Starts the shimmer recording: `frames` frames of the dolly at half the render size
+    /// (each needs its own reference), filters A and B, the reference for the current kernel.
+    fn record_shimmer(&mut self, frames: usize) {
+        let (Some(scene), Some(mut render)) = (&self.scene, self.render_settings()) else {
+            return;
+        };
+        self.shimmer_stop.store(true, Ordering::Relaxed);
+        let frames = frames.clamp(2, 64);
+        self.shimmer_frames = frames;
+        render.width_px = (render.width_px / 2).max(16);
+        render.height_px = (render.height_px / 2).max(16);
+        let options = self.settings.filter_options();
+        let filters = [
+            self.settings.filter_a.build_shared(&options, &scene.cache),
+            self.settings.filter_b.build_shared(&options, &scene.cache),
+        ];
+        let reference = FilterKind::Reference.build_shared(&options, &scene.cache);
+        let state = Arc::new(Mutex::new(Shimmer {
+            frames,
+            size: [render.width_px, render.height_px],
+            ..Default::default()
+        }));
+        let stop = Arc::new(AtomicBool::new(false));
+        self.shimmer_stop = Arc::clone(&stop);
+        self.shimmer = Some(Arc::clone(&state));
+        let loaded = LoadedScene {
+            spec: scene.spec.clone(),
+            scene: Arc::clone(&scene.scene),
+            renderer: Arc::clone(&scene.renderer),
+            reference: Arc::clone(&scene.reference),
+            cache: Arc::clone(&scene.cache),
+            load_secs: scene.load_secs,
+        };
+        let wake = Arc::clone(&self.wake);
+        let job = move || {
+            record_shimmer(
+                &loaded, render, filters, reference, frames, &state, &stop, &*wake,
+            )
+        };
+        if self.blocking {
+            job();
+        } else {
+            std::thread::spawn(job);
+        }
     }
 
     /// Writes the inspection as JSON (what `footprint inspect` prints for the pixel) next to
