@@ -1996,8 +1996,21 @@ impl ViewerApp {
             }
             return;
         }
+        // The inspector after a click and an overlay switch, timed on the finished image.
         let [w, h] = self.viewer.render_size();
+        let t = Instant::now();
+        self.viewer.apply(Command::Inspect([w / 2, h * 3 / 4]));
+        self.viewer.update();
+        let inspect_secs = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        self.viewer.apply(Command::SetOverlay(Some(
+            footprint_core::metrics::Aov::Cells,
+        )));
+        self.viewer.update();
+        let overlay_secs = t.elapsed().as_secs_f64();
         let report = serde_json::json!({
+            "inspector_after_click_secs": inspect_secs,
+            "overlay_switch_secs": overlay_secs,
             "render_size": [w, h],
             "filters": [self.viewer.settings.filter_a.name(), self.viewer.settings.filter_b.name()],
             "launch_to_first_full_image_secs": m.launch_to_full_secs,

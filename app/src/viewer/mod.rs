@@ -338,6 +338,7 @@ pub struct Shimmer {
 
 /// Renders the shimmer recording in the background: each frame of the path with A and B
 /// (one trace) and the reference, then the flicker maps.
+#[allow(clippy::too_many_arguments)]
 fn record_shimmer(
     scene: &LoadedScene,
     render: RenderSettings,
