@@ -421,6 +421,77 @@ impl InspectorOverlay {
     }
 }
 
+/// The map from uv on a hit triangle's plane back to continuous pixel coordinates of the
+/// image: the inverse of the footprint's projection, through the triangle's uv → world
+/// (affine) and the camera's world → image plane (perspective). The inspector draws a
+/// pixel's fragments and cells inside the pixel with it.
+#[derive(Clone, Debug)]
+pub struct UvToPixel {
+    uv0: glam::DVec2,
+    inv: glam::DMat2,
+    p0: glam::DVec3,
+    e1: glam::DVec3,
+    e2: glam::DVec3,
+    origin: glam::DVec3,
+    basis: [glam::DVec3; 3],
+    half: glam::DVec2,
+    size: glam::DVec2,
+}
+
+impl UvToPixel {
+    /// The map for triangle `triangle` of mesh `mesh` (its base-colour uvs, transformed by
+    /// the binding) in the image `settings` describes; `None` for an untextured mesh or a
+    /// triangle whose uvs are degenerate.
+    pub fn new(scene: &Scene, settings: &RenderSettings, mesh: u32, triangle: u32) -> Option<Self> {
+        let m = scene.meshes.get(mesh as usize)?;
+        let binding = scene
+            .materials
+            .get(m.material)?
+            .base_color_texture
+            .as_ref()?;
+        let uv = m
+            .triangle_uvs(triangle, binding.tex_coord)
+            .map(|t| binding.transform.apply(t.as_dvec2()));
+        let p = m.triangle_positions(triangle).map(|v| v.as_dvec3());
+        let forward = glam::DMat2::from_cols(uv[1] - uv[0], uv[2] - uv[0]);
+        if forward.determinant().abs() < 1e-300 {
+            return None;
+        }
+        let (right, up, back) = settings.camera.basis();
+        let half_h = (settings.camera.vertical_fov_rad as f64 * 0.5).tan();
+        let (w, h) = (settings.width_px as f64, settings.height_px.max(1) as f64);
+        Some(Self {
+            uv0: uv[0],
+            inv: forward.inverse(),
+            p0: p[0],
+            e1: p[1] - p[0],
+            e2: p[2] - p[0],
+            origin: settings.camera.position.as_dvec3(),
+            basis: [right.as_dvec3(), up.as_dvec3(), back.as_dvec3()],
+            half: glam::DVec2::new(half_h * w / h, half_h),
+            size: glam::DVec2::new(w, h),
+        })
+    }
+
+    /// The pixel coordinates (x right, y down, continuous) where `uv` on the plane appears,
+    /// or `None` behind the camera.
+    pub fn map(&self, uv: [f64; 2]) -> Option<[f64; 2]> {
+        let l = self.inv * (glam::DVec2::from_array(uv) - self.uv0);
+        let world = self.p0 + self.e1 * l.x + self.e2 * l.y;
+        let d = world - self.origin;
+        let depth = -d.dot(self.basis[2]);
+        if !(depth > 0.0) {
+            return None;
+        }
+        let a = d.dot(self.basis[0]) / depth;
+        let b = d.dot(self.basis[1]) / depth;
+        Some([
+            (a + self.half.x) * self.size.x / (2.0 * self.half.x),
+            (self.half.y - b) * self.size.y / (2.0 * self.half.y),
+        ])
+    }
+}
+
 /// A distinct colour per pyramid level for the cells the walk read (the viewer's legend and
 /// [`draw_overlay`] use the same).
 pub fn level_colour(level: u32) -> [u8; 3] {
@@ -699,6 +770,64 @@ mod tests {
         // The quad's outline is drawn (yellow), and the level-k cells' edges in their colour.
         assert!(count([255, 200, 0]) > 4);
         assert!(count(level_colour(k)) > 4);
+    }
+
+    #[test]
+    fn an_exact_footprint_maps_back_onto_its_pixel_square() {
+        let (scene, bvh, settings) = setup();
+        let options = FilterOptions {
+            reconstruction: crate::filter::Reconstruction::Nearest,
+            ..FilterOptions::default()
+        };
+        let cache = Arc::new(PyramidCache::default());
+        let mut checked = 0;
+        for (x, y) in [(80, 70), (20, 60), (150, 45), (100, 42)] {
+            let i = inspect_pixel(
+                &scene,
+                &bvh,
+                &settings,
+                FilterKind::Quadtree,
+                &options,
+                &cache,
+                x,
+                y,
+            )
+            .unwrap();
+            let (Some(hit), Some(fp)) = (&i.hit, &i.footprint) else {
+                continue;
+            };
+            if fp.kind != FootprintKind::Exact {
+                continue;
+            }
+            let map = UvToPixel::new(&scene, &settings, hit.mesh, hit.triangle).unwrap();
+            let corners: Vec<[f64; 2]> = fp.uv.iter().map(|&p| map.map(p).unwrap()).collect();
+            let square = [
+                [x as f64, y as f64],
+                [x as f64 + 1.0, y as f64],
+                [x as f64 + 1.0, y as f64 + 1.0],
+                [x as f64, y as f64 + 1.0],
+            ];
+            for (c, s) in corners.iter().zip(square) {
+                assert!(
+                    (c[0] - s[0]).abs() < 1e-3 && (c[1] - s[1]).abs() < 1e-3,
+                    "{c:?} vs {s:?}"
+                );
+            }
+            // The quad (the exact mode's one fragment) covers the pixel: area 1 px². To 1e-5,
+            // not 1e-6: the footprint comes from f32 corner rays (measured 4.1e-6 px² off at
+            // pixel (80, 70)).
+            let area: f64 = (0..4)
+                .map(|k| {
+                    let (p, q) = (corners[k], corners[(k + 1) % 4]);
+                    p[0] * q[1] - q[0] * p[1]
+                })
+                .sum::<f64>()
+                .abs()
+                * 0.5;
+            assert!((area - 1.0).abs() < 1e-5, "pixel ({x}, {y}): {area} px²");
+            checked += 1;
+        }
+        assert!(checked >= 2);
     }
 
     #[test]

@@ -524,3 +524,30 @@ fn shimmer_mode_measures_what_flickers_on_a_dolly() {
     h.mask(status);
     h.snapshot("viewer_shimmer");
 }
+
+#[test]
+fn zoomed_in_the_inspected_pixel_shows_its_cells_inside_it() {
+    let mut h = harness();
+    let (x, y) = (160u32, 150u32);
+    h.state_mut().viewer.apply(Command::Inspect([x, y]));
+    // 128 screen pixels per rendered pixel, the inspected one left of the inspector window.
+    let zoom = 128.0f32;
+    h.state_mut().viewer.view = footprint_app::viewer::ImageView {
+        zoom: Some(zoom),
+        offset: footprint_core::glam::Vec2::new(
+            -((x as f32 + 0.5) - RENDER[0] as f32 / 2.0) * zoom - 260.0,
+            -((y as f32 + 0.5) - RENDER[1] as f32 / 2.0) * zoom,
+        ),
+    };
+    h.state_mut().viewer.apply(Command::CloseShimmer);
+    h.run_steps(3);
+    let app = h.state();
+    let map = app.viewer.pixel_map.as_ref().expect("the hit's uv → pixel map");
+    // The quad maps onto the inspected pixel's square.
+    let quad = app.viewer.inspection.as_ref().unwrap().footprint.as_ref().unwrap().uv;
+    let tl = map.map(quad[0]).unwrap();
+    assert!((tl[0] - x as f64).abs() < 1e-3 && (tl[1] - y as f64).abs() < 1e-3, "{tl:?}");
+    let status = h.state().status_rect.expect("laid out");
+    h.mask(status);
+    h.snapshot("viewer_pixel_inside");
+}

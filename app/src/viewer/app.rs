@@ -1036,6 +1036,56 @@ impl ViewerApp {
                 egui::StrokeKind::Outside,
             );
         }
+        // Zoomed far in, the inspected pixel shows its footprint's cells inside it, mapped
+        // from uv back to the screen through the hit triangle's plane.
+        if let (Some([x, y]), Some(map), Some(o)) = (
+            self.viewer.inspected,
+            &self.viewer.pixel_map,
+            &self.viewer.overlay,
+        ) && points_per_px >= 24.0
+        {
+            let px_rect = Rect::from_min_size(
+                image_rect.min + Vec2::new(x as f32, y as f32) * points_per_px,
+                Vec2::splat(points_per_px),
+            );
+            let inside = ui.painter_at(px_rect.intersect(rect));
+            let to_screen = |uv: [f64; 2]| {
+                map.map([uv[0] + o.period_shift[0], uv[1] + o.period_shift[1]])
+                    .map(|p| image_rect.min + Vec2::new(p[0] as f32, p[1] as f32) * points_per_px)
+            };
+            for (_, c) in &o.cells {
+                let r = c.rect;
+                let pts: Option<Vec<Pos2>> =
+                    [[r[0], r[1]], [r[2], r[1]], [r[2], r[3]], [r[0], r[3]]]
+                        .into_iter()
+                        .map(to_screen)
+                        .collect();
+                if let Some(pts) = pts {
+                    let col = level_colour(c.level);
+                    let fill = if c.whole {
+                        col.gamma_multiply(0.35)
+                    } else {
+                        Color32::TRANSPARENT
+                    };
+                    inside.add(egui::Shape::convex_polygon(
+                        pts,
+                        fill,
+                        Stroke::new(1.0, col),
+                    ));
+                }
+            }
+            if let Some(q) = o
+                .quad
+                .iter()
+                .map(|&p| to_screen(p))
+                .collect::<Option<Vec<Pos2>>>()
+            {
+                inside.add(egui::Shape::closed_line(
+                    q,
+                    Stroke::new(2.0, Color32::from_rgb(255, 200, 0)),
+                ));
+            }
+        }
         // Gestures → commands.
         let (modifiers, zoom_delta, scroll, dt) = ui.input(|i| {
             (

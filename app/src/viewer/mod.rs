@@ -536,6 +536,8 @@ pub struct Viewer {
     pub show_neighbours: bool,
     /// Those footprints, placed next to the inspected one (uv corners).
     pub neighbour_quads: Vec<[[f64; 2]; 4]>,
+    /// The inspected hit's uv → pixel map (draws the cells inside the pixel when zoomed).
+    pub pixel_map: Option<footprint_core::inspect::UvToPixel>,
     inspection_key: Option<String>,
     /// The heat map of filter A's statistic: image, value range (raw units), histogram, and
     /// the (statistic, framebuffer version) it was made for.
@@ -609,6 +611,7 @@ impl Viewer {
             inspection_ms: 0.0,
             show_neighbours: false,
             neighbour_quads: Vec::new(),
+            pixel_map: None,
             inspection_key: None,
             heat: None,
             heat_pass: (0, 0),
@@ -1003,6 +1006,10 @@ impl Viewer {
             let (img, rect) = level_window(prepared.pyramid(), level, centre, 256);
             let counter = self.level_view.as_ref().map_or(0, |v| v.3 + 1);
             Some((img, rect, level, counter))
+        });
+        self.pixel_map = inspection.as_ref().and_then(|i| {
+            let h = i.hit.as_ref()?;
+            footprint_core::inspect::UvToPixel::new(&scene.scene, &render, h.mesh, h.triangle)
         });
         self.inspection = inspection;
         self.inspection_ms = start.elapsed().as_secs_f64() * 1e3;
