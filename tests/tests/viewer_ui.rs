@@ -542,11 +542,26 @@ fn zoomed_in_the_inspected_pixel_shows_its_cells_inside_it() {
     h.state_mut().viewer.apply(Command::CloseShimmer);
     h.run_steps(3);
     let app = h.state();
-    let map = app.viewer.pixel_map.as_ref().expect("the hit's uv → pixel map");
+    let map = app
+        .viewer
+        .pixel_map
+        .as_ref()
+        .expect("the hit's uv → pixel map");
     // The quad maps onto the inspected pixel's square.
-    let quad = app.viewer.inspection.as_ref().unwrap().footprint.as_ref().unwrap().uv;
+    let quad = app
+        .viewer
+        .inspection
+        .as_ref()
+        .unwrap()
+        .footprint
+        .as_ref()
+        .unwrap()
+        .uv;
     let tl = map.map(quad[0]).unwrap();
-    assert!((tl[0] - x as f64).abs() < 1e-3 && (tl[1] - y as f64).abs() < 1e-3, "{tl:?}");
+    assert!(
+        (tl[0] - x as f64).abs() < 1e-3 && (tl[1] - y as f64).abs() < 1e-3,
+        "{tl:?}"
+    );
     let status = h.state().status_rect.expect("laid out");
     h.mask(status);
     h.snapshot("viewer_pixel_inside");
