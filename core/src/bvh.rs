@@ -16,29 +16,9 @@ use obvhs::ray::RayHit;
 use crate::camera::Ray;
 use crate::scene::Scene;
 
-/// Which triangle of which mesh.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-pub struct TriangleRef {
-    /// Index into [`Scene::meshes`].
-    pub mesh: u32,
-    /// Index into that mesh's [`crate::scene::Mesh::triangles`].
-    pub triangle: u32,
-}
-
-/// The closest intersection of a ray with the scene.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hit {
-    /// The triangle hit.
-    pub triangle: TriangleRef,
-    /// Ray parameter of the hit, in multiples of the ray's direction.
-    pub t: f32,
-    /// Barycentric weights of the triangle's second and third corner; the first has
-    /// 1 − x − y.
-    pub barycentric: Vec2,
-    /// Whether the ray sees the triangle's front (its corners counter-clockwise, glTF's
-    /// convention).
-    pub front_facing: bool,
-}
+// `Hit` and `TriangleRef` live with the scene they index (so `scene` does not depend on
+// `bvh`); they are re-exported here, where the tracer produces them.
+pub use crate::scene::{Hit, TriangleRef};
 
 /// A triangle prepared for intersection: one corner and two edges.
 #[derive(Clone, Copy, Debug)]

@@ -480,7 +480,8 @@ impl UvToPixel {
         let world = self.p0 + self.e1 * l.x + self.e2 * l.y;
         let d = world - self.origin;
         let depth = -d.dot(self.basis[2]);
-        if !(depth > 0.0) {
+        // Behind the camera (or NaN): no pixel shows it.
+        if depth.is_nan() || depth <= 0.0 {
             return None;
         }
         let a = d.dot(self.basis[0]) / depth;

@@ -359,6 +359,30 @@ pub struct NamedCamera {
     pub camera: Camera,
 }
 
+/// Which triangle of which mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub struct TriangleRef {
+    /// Index into [`Scene::meshes`].
+    pub mesh: u32,
+    /// Index into that mesh's [`Mesh::triangles`].
+    pub triangle: u32,
+}
+
+/// The closest intersection of a ray with the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// The triangle hit.
+    pub triangle: TriangleRef,
+    /// Ray parameter of the hit, in multiples of the ray's direction.
+    pub t: f32,
+    /// Barycentric weights of the triangle's second and third corner; the first has
+    /// 1 − x − y.
+    pub barycentric: Vec2,
+    /// Whether the ray sees the triangle's front (its corners counter-clockwise, glTF's
+    /// convention).
+    pub front_facing: bool,
+}
+
 /// A complete scene, ready to trace.
 #[derive(Clone, Debug, Default)]
 pub struct Scene {
@@ -484,7 +508,7 @@ impl Scene {
     /// Whether a candidate hit is seen: not the back of a single-sided material and not a
     /// hole of an alpha-masked one.
     #[inline]
-    pub fn is_visible(&self, hit: &crate::bvh::Hit) -> bool {
+    pub fn is_visible(&self, hit: &Hit) -> bool {
         let material = self.material_of(hit.triangle.mesh);
         if !hit.front_facing && !material.double_sided {
             return false;
