@@ -7,6 +7,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 python3 scripts/make_icon.py
 mkdir -p assets/scenes
-for name in checker sweep room; do
+for name in checker sweep room grazing; do
     cargo run --release --quiet -- export-scene "builtin:$name" -o "assets/scenes/$name.gltf" --force
 done

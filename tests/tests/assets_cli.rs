@@ -42,7 +42,7 @@ fn assert_close(a: &image::RgbaImage, b: &image::RgbaImage, what: &str) {
 #[test]
 fn exported_builtins_render_as_the_builtins() {
     let dir = scratch_dir("export-scene");
-    for name in ["checker", "sweep", "room"] {
+    for name in ["checker", "sweep", "room", "grazing"] {
         let gltf = dir.join(format!("{name}.gltf"));
         let o = run(&[
             "export-scene",
@@ -83,7 +83,7 @@ fn exported_builtins_render_as_the_builtins() {
 #[test]
 fn shipped_scene_assets_render_as_their_builtins() {
     let dir = scratch_dir("shipped-assets");
-    for name in ["checker", "sweep", "room"] {
+    for name in ["checker", "sweep", "room", "grazing"] {
         let shipped = workspace_root().join(format!("assets/scenes/{name}.gltf"));
         assert!(
             shipped.exists(),

@@ -37,7 +37,7 @@ pub struct Args {
     /// Scenes, comma-separated (built-in names or glTF files).
     #[arg(
         long,
-        default_value = "builtin:checker,builtin:sweep,builtin:room",
+        default_value = "builtin:checker,builtin:sweep,builtin:room,builtin:grazing",
         value_delimiter = ','
     )]
     scenes: Vec<String>,

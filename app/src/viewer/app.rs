@@ -20,8 +20,13 @@ use super::command::{Command, GESTURES};
 use super::settings::{CompareMode, RenderSize, ViewerSettings};
 use super::{FileDialogs, FixedDialogs, NativeDialogs, ViewOptions, Viewer};
 
-/// The built-in scenes offered in the Scene menu.
-pub const BUILTIN_SCENES: [&str; 3] = ["builtin:checker", "builtin:sweep", "builtin:room"];
+/// The built-in scenes offered in the Scene menu (core's list, with the prefix).
+fn builtin_scenes() -> Vec<String> {
+    footprint_core::scene::BUILTIN_NAMES
+        .iter()
+        .map(|n| format!("{}{n}", footprint_core::scene::BUILTIN_PREFIX))
+        .collect()
+}
 
 /// The window icon, made by `scripts/make_icon.py`.
 const ICON_PNG: &[u8] = include_bytes!("../../../assets/icon.png");
@@ -311,9 +316,9 @@ impl ViewerApp {
                 item(ui, out, Command::Quit);
             });
             ui.menu_button("Scene", |ui| {
-                for s in BUILTIN_SCENES {
-                    if ui.button(s).clicked() {
-                        out.push(Command::OpenScene(s.to_owned()));
+                for s in builtin_scenes() {
+                    if ui.button(&s).clicked() {
+                        out.push(Command::OpenScene(s));
                     }
                 }
                 ui.separator();

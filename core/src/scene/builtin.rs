@@ -6,6 +6,9 @@
 //!   anisotropic minification towards the horizon, all in one view (the default scene).
 //! - `sweep`: a grid of planes, tilt growing by row and in-plane texture rotation by column,
 //!   to sweep anisotropy against angle.
+//! - `grazing`: one high-contrast checkerboard at five in-plane rotations (0° to 60°), side
+//!   by side on a ground plane seen at a grazing angle: the footprint is rotated against the
+//!   texture axes while it is stretched, the case where a cover of rectangles loses most.
 //! - `room`: a small furnished interior (tiled floor, wallpaper, a poster with text, a
 //!   Siemens star, a patterned cube on a wooden plinth, an alpha-masked grille).
 
@@ -26,7 +29,7 @@ use crate::wrap::WrapMode;
 pub const BUILTIN_PREFIX: &str = "builtin:";
 
 /// The names of the built-in scenes, the default first.
-pub const BUILTIN_NAMES: &[&str] = &["checker", "sweep", "room"];
+pub const BUILTIN_NAMES: &[&str] = &["checker", "sweep", "room", "grazing"];
 
 /// Builds the built-in scene `name` (without the `builtin:` prefix).
 pub fn builtin(name: &str) -> Result<Scene, SceneError> {
@@ -34,6 +37,7 @@ pub fn builtin(name: &str) -> Result<Scene, SceneError> {
         "checker" => checker(),
         "sweep" => sweep(),
         "room" => room(),
+        "grazing" => grazing(),
         _ => {
             return Err(SceneError::UnknownBuiltin {
                 name: name.to_owned(),
@@ -207,6 +211,51 @@ fn checker() -> Scene {
         Vec3::new(0.5, 0.3, 3.0),
         Vec3::new(-0.5, 0.4, -6.0),
         50.0,
+    );
+    b.scene
+}
+
+/// In-plane rotations (degrees) of the strips of `builtin:grazing`, left to right.
+pub(crate) const GRAZING_ROTATIONS_DEG: [f32; 5] = [0.0, 15.0, 30.0, 45.0, 60.0];
+
+fn grazing() -> Scene {
+    let mut b = Builder::new("grazing", [0.55, 0.6, 0.7]);
+    // Black and white: the highest contrast an 8-bit texture has.
+    let checks = b.texture(procedural::checkerboard(
+        128,
+        8,
+        [1.0, 1.0, 1.0, 1.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ));
+    let width = 6.0;
+    let n = GRAZING_ROTATIONS_DEG.len() as f32;
+    for (i, rot_deg) in GRAZING_ROTATIONS_DEG.iter().enumerate() {
+        let material = b.material(
+            &format!("checkerboard rotated {rot_deg}°"),
+            checks,
+            WrapMode::Repeat,
+            UvTransform {
+                offset: Vec2::ZERO,
+                rotation_rad: rot_deg.to_radians(),
+                scale: Vec2::ONE,
+            },
+            AlphaMode::Opaque,
+        );
+        // Strips 6 m wide and 300 m deep; one texture repeat covers 4 m (a check is 0.5 m).
+        let m = b.mesh(&format!("strip {rot_deg}°"), material);
+        quad(
+            m,
+            Vec3::new((i as f32 - n * 0.5) * width, 0.0, -300.0),
+            Vec3::new(width, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 304.0),
+            Vec2::new(width / 4.0, 76.0),
+        );
+    }
+    b.camera(
+        "grazing",
+        Vec3::new(0.0, 0.9, 4.0),
+        Vec3::new(0.0, 0.2, -8.0),
+        60.0,
     );
     b.scene
 }
