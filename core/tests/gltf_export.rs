@@ -192,9 +192,16 @@ fn every_builtin_scene_round_trips_through_gltf() {
         assert_eq!(written.len(), original.textures.len() + 1);
         for (i, png) in written[1..].iter().enumerate() {
             assert_eq!(png, &dir.join(format!("{name}_texture{i}.png")));
-            // Drawn in float sRGB, the built-ins need the 16-bit PNG.
+            // Drawn in float sRGB, most built-ins need the 16-bit PNG; a texture whose texels
+            // are exact in 8 bits (builtin:grazing's black and white) gets the 8-bit one. The
+            // texel checks below hold either way.
             let color = image::open(png).unwrap().color();
-            assert_eq!(color, image::ColorType::Rgba16, "{}", png.display());
+            let expected = if *name == "grazing" {
+                image::ColorType::Rgba8
+            } else {
+                image::ColorType::Rgba16
+            };
+            assert_eq!(color, expected, "{}", png.display());
         }
 
         let document = validate_with_gltf_crate(&path);
