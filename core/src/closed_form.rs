@@ -812,28 +812,6 @@ pub fn cell_polygon_integral(
     })
 }
 
-/// The moments ∬ 1, ∬ s, ∬ t, ∬ s·t of a polygon (signed by its orientation). They are
-/// summed about the first point and moved back, so a tiny piece keeps its precision.
-fn moments(piece: &[DVec2]) -> [f64; 4] {
-    let o = piece[0];
-    let mut m = [0.0; 4];
-    for i in 0..piece.len() {
-        let (p, q) = (piece[i] - o, piece[(i + 1) % piece.len()] - o);
-        let cross = p.x * q.y - q.x * p.y;
-        m[0] += cross;
-        m[1] += (p.x + q.x) * cross;
-        m[2] += (p.y + q.y) * cross;
-        m[3] += (p.x * q.y + 2.0 * p.x * p.y + 2.0 * q.x * q.y + q.x * p.y) * cross;
-    }
-    let (a, mx, my, mxy) = (m[0] / 2.0, m[1] / 6.0, m[2] / 6.0, m[3] / 24.0);
-    [
-        a,
-        mx + o.x * a,
-        my + o.y * a,
-        mxy + o.x * my + o.y * mx + o.x * o.y * a,
-    ]
-}
-
 /// The exact box integral over a polygon of the bilinear reconstruction of the texels
 /// (level N, interpolated between texel centres with the wrap modes, as
 /// [`crate::texture::Texture::bilinear`] does): the polygon is clipped against the squares
@@ -858,7 +836,7 @@ pub fn bilinear_polygon_integral(
     let mut weighted = DVec4::ZERO;
     let cells = for_each_cell_piece(pts, max_cells, |row, col, piece| {
         let [m0, ms, mt, mst] = match piece {
-            Some(p) => moments(p).map(|m| m * orientation),
+            Some(p) => crate::exact::polygon_moments(p, DVec2::ZERO).map(|m| m * orientation),
             // The unit square: ∬ 1, s, t, st = 1, ½, ½, ¼.
             None => [1.0, 0.5, 0.5, 0.25],
         };

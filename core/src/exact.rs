@@ -576,7 +576,7 @@ fn integrate_grid<V: Visitor>(
 /// The moments ∬ 1, ∬ s, ∬ t, ∬ s·t of a polygon in coordinates s, t relative to `origin`
 /// (signed by its orientation), by Green's theorem over its edges, summed about its first
 /// point and moved back so that a tiny polygon keeps its precision.
-fn polygon_moments(polygon: &[DVec2], origin: DVec2) -> [f64; 4] {
+pub(crate) fn polygon_moments(polygon: &[DVec2], origin: DVec2) -> [f64; 4] {
     let o = polygon[0];
     let mut m = [0.0; 4];
     for i in 0..polygon.len() {

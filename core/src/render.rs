@@ -303,6 +303,23 @@ pub struct FilterSample {
     pub stats: FilterStats,
 }
 
+impl FilterSample {
+    /// A lookup of the texture itself (nearest or bilinear) that read `cells` texels: no
+    /// level, no fragments, no pyramid cells.
+    pub fn point(color: Vec4, cells: u32) -> Self {
+        Self {
+            color,
+            stats: FilterStats {
+                k: 0.0,
+                fragments: 0,
+                cells_read: cells,
+                // Point lookups read the texture itself, not its pyramid.
+                cells_by_level: LevelCells::default(),
+            },
+        }
+    }
+}
+
 /// How a texture is filtered at a hit. Implementations must be deterministic (the renderer
 /// promises the same image for the same seed) and cheap to share across threads.
 pub trait TextureFilter: Send + Sync {
@@ -434,16 +451,7 @@ impl TextureFilter for PointFilter {
                 4,
             ),
         };
-        FilterSample {
-            color,
-            stats: FilterStats {
-                k: 0.0,
-                fragments: 0,
-                cells_read: cells,
-                // The point filters read the texture itself, not its pyramid.
-                cells_by_level: LevelCells::default(),
-            },
-        }
+        FilterSample::point(color, cells)
     }
 }
 

@@ -14,7 +14,7 @@ use footprint_core::filter::{
 use footprint_core::footprint::Footprint;
 use footprint_core::fragments::FragmentMode;
 use footprint_core::lod::LodChoice;
-use footprint_core::render::{FilterKind, FilterSample, FilterStats};
+use footprint_core::render::{FilterKind, FilterSample};
 use footprint_core::texture::{ColorSpace, Texture};
 use footprint_core::wrap::WrapMode;
 use glam::DVec2;
@@ -171,8 +171,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 let fp = Footprint::parallelogram(q.st, q.d_dx, q.d_dy);
                 f.filter_footprint(&prepared, &fp, wrap, wrap)
             }
-            (None, FilterKind::Nearest) => point(texture.nearest(q.st, wrap, wrap), 1),
-            (None, _) => point(texture.bilinear(q.st, wrap, wrap), 4),
+            (None, FilterKind::Nearest) => {
+                FilterSample::point(texture.nearest(q.st, wrap, wrap), 1)
+            }
+            (None, _) => FilterSample::point(texture.bilinear(q.st, wrap, wrap), 4),
         }
     };
     let start = Instant::now();
@@ -198,17 +200,4 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         args.filter.name()
     );
     Ok(())
-}
-
-fn point(color: glam::Vec4, cells: u32) -> FilterSample {
-    FilterSample {
-        color,
-        stats: FilterStats {
-            k: 0.0,
-            fragments: 0,
-            cells_read: cells,
-            // Point lookups read the texture itself, not its pyramid.
-            cells_by_level: Default::default(),
-        },
-    }
 }

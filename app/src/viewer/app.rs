@@ -14,7 +14,6 @@ use footprint_core::fragments::FragmentMode;
 use footprint_core::glam;
 use footprint_core::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::render::{FilterKind, Shading};
-use footprint_core::texture::linear_to_srgb;
 
 use super::command::{Command, GESTURES};
 use super::settings::{CompareMode, RenderSize, ViewerSettings};
@@ -92,7 +91,6 @@ pub struct ViewerApp {
     pub hovered: Option<(u32, u32, bool)>,
     /// Seconds each of the last UI frames took on the CPU (for the frame-time figures).
     pub frame_secs: Vec<f64>,
-    last_frame: Option<Instant>,
     /// Where the viewport was drawn last frame (tests aim their drags with it).
     pub viewport_rect: Option<Rect>,
     /// Where the status bar was drawn last frame (tests mask it in snapshots).
@@ -141,7 +139,6 @@ impl ViewerApp {
             persist: true,
             hovered: None,
             frame_secs: Vec::new(),
-            last_frame: None,
             viewport_rect: None,
             status_rect: None,
             dragging_split: false,
@@ -967,14 +964,13 @@ impl ViewerApp {
         // Labels naming what each side shows.
         let s = &self.viewer.settings;
         let label = |pos: Pos2, align: Align2, text: String| {
-            let galley_rect = painter.text(
+            painter.text(
                 pos,
                 align,
                 &text,
                 egui::FontId::proportional(14.0),
                 Color32::WHITE,
             );
-            let _ = galley_rect;
         };
         let top = rect.top() + 6.0;
         match compare {
@@ -2133,12 +2129,6 @@ fn to_egui(v: glam::Vec2) -> Vec2 {
     Vec2::new(v.x, v.y)
 }
 
-/// Shows the linear value as the display would: for tooltips.
-#[allow(dead_code)]
-fn display_value(linear: f32) -> f32 {
-    linear_to_srgb(linear)
-}
-
 impl eframe::App for ViewerApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
         let start = Instant::now();
@@ -2178,7 +2168,6 @@ impl eframe::App for ViewerApp {
         if self.viewer.loading().is_some() {
             ctx.request_repaint_after(Duration::from_millis(50));
         }
-        self.last_frame = Some(start);
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {

@@ -86,7 +86,8 @@ impl FileDialogs for FixedDialogs {
 }
 
 /// A scene ready to render: the scene, its BVH, the renderer and the pyramid cache every
-/// filter built for it shares.
+/// filter built for it shares. Cloning shares all of them.
+#[derive(Clone)]
 pub struct LoadedScene {
     /// `builtin:NAME` or the path.
     pub spec: String,
@@ -538,7 +539,7 @@ pub struct Viewer {
     pub neighbour_quads: Vec<[[f64; 2]; 4]>,
     /// The inspected hit's uv → pixel map (draws the cells inside the pixel when zoomed).
     pub pixel_map: Option<footprint_core::inspect::UvToPixel>,
-    inspection_key: Option<String>,
+    inspection_key: Option<InspectionKey>,
     /// The heat map of filter A's statistic: image, value range (raw units), histogram, and
     /// the (statistic, framebuffer version) it was made for.
     pub heat: Option<HeatMap>,
@@ -548,6 +549,18 @@ pub struct Viewer {
     shimmer_stop: Arc<AtomicBool>,
     /// Frames the next shimmer recording takes.
     pub shimmer_frames: usize,
+}
+
+/// What an inspection was made for; a different key makes a new one.
+#[derive(Clone, Debug, PartialEq)]
+struct InspectionKey {
+    pixel: [u32; 2],
+    render: RenderSettings,
+    filter: FilterKind,
+    options: footprint_core::filter::FilterOptions,
+    level: Option<u32>,
+    scene: String,
+    neighbours: bool,
 }
 
 /// A heat map of one per-pixel statistic, from the framebuffer's statistics (no re-trace).
@@ -726,7 +739,11 @@ impl Viewer {
             Command::SaveView => self.save(true, None),
             Command::FrameScene => {
                 if let Some(s) = &self.scene {
-                    let (lo, hi) = s.scene.bounds().unwrap_or((Vec3Like::MIN, Vec3Like::MAX));
+                    // A loaded scene has triangles, so it has bounds; the unit box is a stand-in.
+                    let (lo, hi) = s.scene.bounds().unwrap_or((
+                        footprint_core::glam::Vec3::splat(-1.0),
+                        footprint_core::glam::Vec3::ONE,
+                    ));
                     let fov = self
                         .camera
                         .as_ref()
@@ -930,7 +947,6 @@ impl Viewer {
             Some(h) => {
                 h.aov != aov
                     || (h.version != frame.version
-                        && frame.stats.is_some()
                         && self.heat_pass != (frame.generation, frame.passes_done))
             }
         };
@@ -969,15 +985,15 @@ impl Viewer {
         if let Some(k) = self.inspect_k {
             options.lod = LodChoice::Fixed(k);
         }
-        let key = format!(
-            "{x},{y} {:?} {:?} {:?} {:?} {:?} {}",
-            render,
-            self.settings.filter_a,
+        let key = InspectionKey {
+            pixel: [x, y],
+            render: render.clone(),
+            filter: self.settings.filter_a,
             options,
-            self.inspect_level,
-            scene.spec,
-            self.show_neighbours
-        );
+            level: self.inspect_level,
+            scene: scene.spec.clone(),
+            neighbours: self.show_neighbours,
+        };
         if self.inspection_key.as_ref() == Some(&key) {
             return false;
         }
@@ -1195,9 +1211,7 @@ impl Viewer {
         if self.metrics_for == Some((*ref_gen, version)) {
             return;
         }
-        let (a, b) = scene
-            .renderer
-            .with_framebuffers(|f| (f[0].to_srgb8(), f.get(1).unwrap_or(&f[0]).to_srgb8()));
+        let (a, b) = Self::srgb_sides(scene);
         let psnr = |x| metrics::psnr_rgb8(x, reference).unwrap_or(f64::NAN);
         let flip = |x| metrics::flip_rgb8(x, reference).map_or(f64::NAN, |f| f.mean);
         self.metrics = Some(ReferenceMetrics {
@@ -1253,12 +1267,16 @@ impl Viewer {
         d + ")"
     }
 
+    /// Both sides' framebuffers as exact sRGB images (A, B; B is A for a one-filter job).
+    fn srgb_sides(scene: &LoadedScene) -> (image::RgbaImage, image::RgbaImage) {
+        scene
+            .renderer
+            .with_framebuffers(|f| (f[0].to_srgb8(), f.get(1).unwrap_or(&f[0]).to_srgb8()))
+    }
+
     /// The image a save writes: filter A's (`view` false) or the view as shown.
     pub fn image_to_save(&self, view: bool) -> Option<image::RgbaImage> {
-        let s = self.scene.as_ref()?;
-        let (a, b) = s
-            .renderer
-            .with_framebuffers(|f| (f[0].to_srgb8(), f.get(1).unwrap_or(&f[0]).to_srgb8()));
+        let (a, b) = Self::srgb_sides(self.scene.as_ref()?);
         if !view {
             return Some(a);
         }
@@ -1360,14 +1378,7 @@ impl Viewer {
         let stop = Arc::new(AtomicBool::new(false));
         self.shimmer_stop = Arc::clone(&stop);
         self.shimmer = Some(Arc::clone(&state));
-        let loaded = LoadedScene {
-            spec: scene.spec.clone(),
-            scene: Arc::clone(&scene.scene),
-            renderer: Arc::clone(&scene.renderer),
-            reference: Arc::clone(&scene.reference),
-            cache: Arc::clone(&scene.cache),
-            load_secs: scene.load_secs,
-        };
+        let loaded = scene.clone();
         let wake = Arc::clone(&self.wake);
         let job = move || {
             record_shimmer(
@@ -1384,8 +1395,7 @@ impl Viewer {
     /// Writes the inspection as JSON (what `footprint inspect` prints for the pixel) next to
     /// the texture view's PNG with its overlays.
     fn save_inspection(&mut self) {
-        let (Some(i), Some(o), Some((img, rect, _, _))) =
-            (&self.inspection, &self.overlay, &self.level_view)
+        let (Some(i), Some(o), Some(_)) = (&self.inspection, &self.overlay, &self.level_view)
         else {
             self.error = Some("no textured pixel inspected".into());
             return;
@@ -1425,7 +1435,6 @@ impl Viewer {
         let (window, window_uv) =
             footprint_core::inspect::level_window(prepared.pyramid(), level, centre, side);
         let scale = (512 / window.width().max(1)).clamp(1, 64);
-        let _ = (img, rect);
         let picture = footprint_core::inspect::draw_overlay(
             &window,
             window_uv,
@@ -1495,14 +1504,6 @@ impl Viewer {
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
     }
-}
-
-/// Bounds used when a scene reports none (it always has triangles once loaded).
-struct Vec3Like;
-
-impl Vec3Like {
-    const MIN: footprint_core::glam::Vec3 = footprint_core::glam::Vec3::splat(-1.0);
-    const MAX: footprint_core::glam::Vec3 = footprint_core::glam::Vec3::splat(1.0);
 }
 
 /// Runs the viewer window until it is closed.
