@@ -403,8 +403,8 @@ impl Wave {
     fn for_each_break(&self, lo: f64, hi: f64, mut f: impl FnMut(f64)) {
         let h = self.half_texel;
         let (first, last) = self.line_range(lo - h, hi + h);
-        let mut i = first;
-        while i <= last {
+        for step in 0..crate::filter::float_count(first, last) {
+            let i = first + step as f64;
             if h == 0.0 {
                 if i > lo && i < hi {
                     f(i);
@@ -416,7 +416,6 @@ impl Wave {
                     }
                 }
             }
-            i += 1.0;
         }
     }
 
@@ -736,8 +735,8 @@ fn for_each_cell_piece(
     let convex = is_convex(polygon);
     let poly = Poly::new(polygon);
     let mut cells = 0u64;
-    let mut row = r0;
-    while row < r1 {
+    for step in 0..crate::filter::float_count(r0, r1 - 1.0) {
+        let row = r0 + step as f64;
         let strip = poly.clip(1, row, true).clip(1, row + 1.0, false);
         if strip.broken {
             return None;
@@ -752,12 +751,12 @@ fn for_each_cell_piece(
                     _ => (f64::INFINITY, f64::NEG_INFINITY),
                 };
             let sb = bounding_box(strip.points());
-            let mut col = sb.u_min.floor();
-            while col < sb.u_max.ceil() {
+            let col_first = sb.u_min.floor();
+            for col_step in 0..crate::filter::float_count(col_first, sb.u_max.ceil() - 1.0) {
+                let col = col_first + col_step as f64;
                 if col >= full_lo && col + 1.0 <= full_hi {
                     f(row, col, None);
                     cells += 1;
-                    col += 1.0;
                     continue;
                 }
                 let cell = strip.clip(0, col, true).clip(0, col + 1.0, false);
@@ -773,10 +772,8 @@ fn for_each_cell_piece(
                     f(row, col, Some(local.points()));
                     cells += 1;
                 }
-                col += 1.0;
             }
         }
-        row += 1.0;
     }
     Some(cells)
 }

@@ -928,12 +928,14 @@ fn ewa_on_level(
     let cutoff = (-2.0f64).exp();
     let mut sum = DVec4::ZERO;
     let mut sum_w = 0.0;
-    let mut it = t0;
-    while it <= t1 {
+    // Integer counters: beyond 2^53 `x += 1.0` stops advancing, and a float loop over a
+    // footprint that far out never ended (found by fuzzing the filters).
+    for j in 0..float_count(t0, t1) {
+        let it = t0 + j as f64;
         let tt = it - st.y;
         let row = wrap_v.wrap_index(it, side);
-        let mut is = s0;
-        while is <= s1 {
+        for i in 0..float_count(s0, s1) {
+            let is = s0 + i as f64;
             let ss = is - st.x;
             let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
             if r2 < 1.0 {
@@ -945,15 +947,21 @@ fn ewa_on_level(
                 sum_w += w;
                 *cells += 1;
             }
-            is += 1.0;
         }
-        it += 1.0;
     }
     if sum_w > 0.0 {
         (sum / sum_w).as_vec4()
     } else {
         bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v)
     }
+}
+
+/// How many integers lie in `[first, last]` for integer-valued `first`, `last` (0 when
+/// `last < first` or either is not finite): the trip count of a loop over cells that must
+/// end even where f64 has no unit steps left.
+pub(crate) fn float_count(first: f64, last: f64) -> u64 {
+    let n = last - first + 1.0;
+    if n.is_nan() || n <= 0.0 { 0 } else { n as u64 }
 }
 
 /// A deterministic value in [0, 1) from a few integers (splitmix64).

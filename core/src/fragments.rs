@@ -534,16 +534,17 @@ pub fn exact_polygon_integral(
     }
     let poly = Poly::from_slice(polygon);
     let mut weighted = DVec4::ZERO;
-    let mut row = r0;
-    while row < r1 {
+    for row_step in 0..crate::filter::float_count(r0, r1 - 1.0) {
+        let row = r0 + row_step as f64;
         let strip = poly
             .clip(Axis::V, row / s, true)
             .clip(Axis::V, (row + 1.0) / s, false);
         if strip.len >= 3 {
             let rb = bounding_box(&strip.pts[..strip.len]);
-            let mut col = (rb.u_min * s).floor();
+            let col_first = (rb.u_min * s).floor();
             let col_end = (rb.u_max * s).ceil();
-            while col < col_end {
+            for col_step in 0..crate::filter::float_count(col_first, col_end - 1.0) {
+                let col = col_first + col_step as f64;
                 let cell = strip
                     .clip(Axis::U, col / s, true)
                     .clip(Axis::U, (col + 1.0) / s, false);
@@ -554,10 +555,8 @@ pub fn exact_polygon_integral(
                         weighted += pyramid.cell(level, ri, ci).as_dvec4() * a;
                     }
                 }
-                col += 1.0;
             }
         }
-        row += 1.0;
     }
     let area = crate::footprint::polygon_area(polygon).abs();
     Some((weighted, area))

@@ -9,6 +9,7 @@ pub mod camera;
 pub mod closed_form;
 pub mod exact;
 pub mod fastmath;
+pub mod fuzzing;
 pub mod filter;
 pub mod footprint;
 pub mod fragments;

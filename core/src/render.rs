@@ -9,7 +9,7 @@
 //! generation number; workers check it before every tile, so the old job stops within one
 //! tile's time and can no longer write into the framebuffer.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::Instant;
 
@@ -1065,7 +1065,9 @@ impl Renderer {
             gbuffer
         };
         let shared = Arc::clone(&self.shared);
+        let running = RunningJob::start();
         std::thread::spawn(move || {
+            let _running = running;
             let job = || {
                 run_job(
                     &shared,
@@ -1380,6 +1382,42 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
             }
         }
         fb.version += 1;
+    }
+}
+
+/// Job threads of every [`Renderer`] in the process that have started and not yet returned.
+static RUNNING_JOBS: AtomicUsize = AtomicUsize::new(0);
+/// Job threads started in the process, ever.
+static STARTED_JOBS: AtomicU64 = AtomicU64::new(0);
+
+/// Job threads of all renderers in this process still running: a cancelled job's thread
+/// ends within one tile, so after a cancel and a short wait this falls back to the jobs
+/// that were not cancelled. The soak test (`scripts/soak.sh`) watches it for jobs that
+/// never end.
+pub fn running_jobs() -> usize {
+    RUNNING_JOBS.load(Ordering::SeqCst)
+}
+
+/// Job threads started by all renderers in this process since it began.
+pub fn started_jobs() -> u64 {
+    STARTED_JOBS.load(Ordering::SeqCst)
+}
+
+/// Counts a job thread as running from its creation until it is dropped, however the
+/// thread ends (a panic included).
+struct RunningJob;
+
+impl RunningJob {
+    fn start() -> Self {
+        RUNNING_JOBS.fetch_add(1, Ordering::SeqCst);
+        STARTED_JOBS.fetch_add(1, Ordering::SeqCst);
+        RunningJob
+    }
+}
+
+impl Drop for RunningJob {
+    fn drop(&mut self) {
+        RUNNING_JOBS.fetch_sub(1, Ordering::SeqCst);
     }
 }
 

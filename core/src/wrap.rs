@@ -133,7 +133,11 @@ pub fn split_interval(a: f64, b: f64, mode: WrapMode, edge_width: f64) -> Pieces
             let last = (ceil_f(b) - 1.0).max(first);
             let mirror = mode == WrapMode::MirroredRepeat;
             let local = |tile: f64, lo: f64, hi: f64| -> Piece1d {
-                let (l, h) = (lo - tile, hi - tile);
+                // Beyond 2^52 a coordinate has no fraction and `ceil(b) − 1` rounds, so
+                // `hi − tile` can reach 2 (found by fuzzing: a walk over v up to 1e16
+                // overflowed its fixed-point span). Clamping keeps every piece in [0, 1];
+                // at such coordinates the texture position is meaningless anyway.
+                let (l, h) = ((lo - tile).clamp(0.0, 1.0), (hi - tile).clamp(0.0, 1.0));
                 let odd = mirror && tile.rem_euclid(2.0) == 1.0;
                 if odd {
                     Piece1d {
@@ -223,6 +227,19 @@ mod tests {
             WrapMode::Repeat.wrap_index(1e300, 4),
             WrapMode::Repeat.wrap_index(1e300, 4)
         );
+    }
+
+    #[test]
+    fn pieces_stay_in_the_unit_interval_beyond_2_pow_53() {
+        // The fuzzer's input: v from 0.55 to 1.0276e16 under repeat.
+        for mode in [WrapMode::Repeat, WrapMode::MirroredRepeat] {
+            for b in [1.0276049799610366e16, 2f64.powi(53) + 2.0, 1e300] {
+                let pieces = split_interval(0.5546870827707071, b, mode, 0.125);
+                for p in pieces.as_slice() {
+                    assert!(0.0 <= p.lo && p.lo < p.hi && p.hi <= 1.0, "{mode:?} {b}: {p:?}");
+                }
+            }
+        }
     }
 
     #[test]

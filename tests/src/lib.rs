@@ -1,6 +1,8 @@
 //! Shared helpers for Footprint's integration tests: finding the real `footprint` binary,
 //! running it, and making scratch files.
 
+pub mod hostile;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

@@ -249,6 +249,39 @@ fn a_broken_file_shows_an_error_naming_it_and_keeps_the_scene() {
 }
 
 #[test]
+fn every_hostile_file_shows_its_error_and_the_scene_stays() {
+    let dir = scratch("viewer-hostile");
+    let mut h = harness();
+    for case in footprint_tests::hostile::cases() {
+        let folder = dir.join(case.name);
+        std::fs::create_dir_all(&folder).unwrap();
+        for (name, bytes) in &case.files {
+            std::fs::write(folder.join(name), bytes).unwrap();
+        }
+        let main = folder.join(&case.files[0].0);
+        h.state_mut()
+            .viewer
+            .apply(Command::OpenScene(main.display().to_string()));
+        h.run_steps(2);
+        let app = h.state();
+        let error = app
+            .viewer
+            .error
+            .clone()
+            .unwrap_or_else(|| panic!("{}: no error shown", case.name));
+        assert!(error.contains(&case.files[0].0), "{}: {error}", case.name);
+        assert!(!error.to_lowercase().contains("panic"), "{}: {error}", case.name);
+        assert_eq!(app.viewer.settings.scene, "builtin:checker", "{}", case.name);
+        assert!(app.viewer.scene.is_some(), "{}: the scene was dropped", case.name);
+        h.state_mut().viewer.error = None;
+    }
+    // The kept scene still renders after all of them.
+    h.state_mut().viewer.apply(Command::Rerender);
+    h.run_steps(3);
+    assert!(h.state().viewer.frame.is_some());
+}
+
+#[test]
 fn the_help_window_lists_every_shortcut_from_the_commands() {
     let mut h = harness();
     let count = |h: &Harness<'static, ViewerApp>, name: &str| h.query_all_by_label(name).count();

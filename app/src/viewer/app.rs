@@ -16,7 +16,7 @@ use footprint_core::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::render::{FilterKind, Shading};
 
 use super::command::{Command, GESTURES};
-use super::settings::{CompareMode, RenderSize, ViewerSettings};
+use super::settings::{CompareMode, RenderSize, ViewerSettings, settings_path};
 use super::{FileDialogs, FixedDialogs, NativeDialogs, ViewOptions, Viewer};
 
 /// The built-in scenes offered in the Scene menu (core's list, with the prefix).
@@ -86,7 +86,13 @@ pub struct ViewerApp {
     screenshot: Option<ScreenshotJob>,
     measure: Option<Measure>,
     frame_start: Option<Instant>,
-    persist: bool,
+    /// Where the settings are saved (`None`: not saved, as in tests and `--screenshot`).
+    settings_file: Option<PathBuf>,
+    /// The settings as last saved, so an unchanged frame writes nothing.
+    saved_settings: Option<ViewerSettings>,
+    /// When the settings were last saved: changes are saved at most once a second (and on
+    /// exit), each save a temporary file renamed into place.
+    settings_saved_at: Instant,
     /// The pixel under the cursor (render pixels) and whether it is on B's side.
     pub hovered: Option<(u32, u32, bool)>,
     /// Seconds each of the last UI frames took on the CPU (for the frame-time figures).
@@ -136,7 +142,9 @@ impl ViewerApp {
             screenshot: None,
             measure: None,
             frame_start: None,
-            persist: true,
+            settings_file: None,
+            saved_settings: None,
+            settings_saved_at: Instant::now(),
             hovered: None,
             frame_secs: Vec::new(),
             viewport_rect: None,
@@ -160,13 +168,19 @@ impl ViewerApp {
         options: &ViewOptions,
         outcome: Arc<Mutex<Option<Result<(), String>>>>,
     ) -> Self {
-        let stored: Option<ViewerSettings> = if options.ignore_stored_settings {
+        let settings_file = if options.ignore_stored_settings {
             None
         } else {
-            cc.storage
-                .and_then(|s| eframe::get_value(s, eframe::APP_KEY))
+            settings_path()
         };
-        let mut settings = stored.unwrap_or_default();
+        let mut load_error = None;
+        let stored = settings_file.as_deref().and_then(|path| {
+            ViewerSettings::load(path).unwrap_or_else(|e| {
+                load_error = Some(format!("{e:#}; starting from the defaults"));
+                None
+            })
+        });
+        let mut settings = stored.clone().unwrap_or_default();
         if let Some(scene) = &options.scene {
             settings.scene = scene.clone();
             settings.camera = 0;
@@ -190,9 +204,13 @@ impl ViewerApp {
         if let Some(p) = options.inspect {
             app.viewer.apply(Command::Inspect(p));
         }
-        app.persist = !options.ignore_stored_settings;
+        if let Some(e) = load_error {
+            app.viewer.error = Some(e);
+        }
+        app.saved_settings = stored;
+        app.settings_file = settings_file;
         if let Some(path) = &options.measure {
-            app.persist = false;
+            app.settings_file = None;
             app.measure = Some(Measure {
                 path: path.clone(),
                 launched: options.launched.unwrap_or_else(Instant::now),
@@ -2129,6 +2147,26 @@ fn to_egui(v: glam::Vec2) -> Vec2 {
     Vec2::new(v.x, v.y)
 }
 
+impl ViewerApp {
+    /// Saves changed settings to the settings file: at most once a second unless `now`
+    /// (on exit). A failed save is shown in the status bar and tried again on the next change.
+    fn save_settings(&mut self, now: bool) {
+        let Some(path) = &self.settings_file else {
+            return;
+        };
+        if self.saved_settings.as_ref() == Some(&self.viewer.settings)
+            || (!now && self.settings_saved_at.elapsed().as_secs_f64() < 1.0)
+        {
+            return;
+        }
+        self.settings_saved_at = Instant::now();
+        match self.viewer.settings.store(path) {
+            Ok(()) => self.saved_settings = Some(self.viewer.settings.clone()),
+            Err(e) => self.viewer.error = Some(format!("settings not saved: {e:#}")),
+        }
+    }
+}
+
 impl eframe::App for ViewerApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
         let start = Instant::now();
@@ -2199,6 +2237,7 @@ impl eframe::App for ViewerApp {
         // the next frame already shows its first image.
         self.viewer.update();
         self.upload(&ctx);
+        self.save_settings(false);
         self.shown_frames += 1;
         self.frame_secs.push(start.elapsed().as_secs_f64());
         if self.frame_secs.len() > 4096 {
@@ -2206,10 +2245,8 @@ impl eframe::App for ViewerApp {
         }
     }
 
-    fn save(&mut self, storage: &mut dyn eframe::Storage) {
-        if self.persist {
-            eframe::set_value(storage, eframe::APP_KEY, &self.viewer.settings);
-        }
+    fn on_exit(&mut self) {
+        self.save_settings(true);
     }
 }
 
@@ -2235,7 +2272,9 @@ pub fn run_native(options: ViewOptions) -> anyhow::Result<()> {
     let native = eframe::NativeOptions {
         viewport,
         renderer: eframe::Renderer::Wgpu,
-        persist_window: !options.ignore_stored_settings,
+        // eframe's persistence would write its own file non-atomically; the settings file
+        // (`settings_path`) is the one the viewer keeps.
+        persist_window: false,
         ..Default::default()
     };
     let outcome: Arc<Mutex<Option<Result<(), String>>>> = Arc::new(Mutex::new(None));

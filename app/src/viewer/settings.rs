@@ -1,4 +1,7 @@
-//! What the viewer remembers between runs: one serde struct, stored by eframe's persistence.
+//! What the viewer remembers between runs: one serde struct, stored as JSON in
+//! [`settings_path`] and written atomically (a temporary file, then a rename), so a crash or
+//! a full disk in the middle of a save leaves the previous settings, never half a file.
+//! eframe's own persistence is not used: it truncates its file before writing it.
 //!
 //! Every field has a default, so a settings file from an older version (or a hand-edited one)
 //! loads; values that no longer apply (a deleted recent file, a camera the scene lacks) are
@@ -9,6 +12,21 @@ use footprint_core::fragments::FragmentMode;
 use footprint_core::lod::LodChoice;
 use footprint_core::render::{FilterKind, Shading};
 use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Where the viewer keeps its settings: `$FOOTPRINT_SETTINGS` if set, else
+/// `$XDG_CONFIG_HOME/footprint/settings.json`, else `$HOME/.config/footprint/settings.json`.
+/// `None` when none of these variables is set.
+pub fn settings_path() -> Option<PathBuf> {
+    let var = |name: &str| std::env::var_os(name).filter(|v| !v.is_empty());
+    if let Some(p) = var("FOOTPRINT_SETTINGS") {
+        return Some(PathBuf::from(p));
+    }
+    let config = var("XDG_CONFIG_HOME")
+        .map(PathBuf::from)
+        .or_else(|| var("HOME").map(|h| PathBuf::from(h).join(".config")))?;
+    Some(config.join("footprint").join("settings.json"))
+}
 
 /// How the two filters are shown.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -201,6 +219,35 @@ impl ViewerSettings {
             reconstruction: self.reconstruction,
             pixel_filter: self.pixel_filter,
         }
+    }
+
+    /// Reads settings stored by [`ViewerSettings::store`]. `Ok(None)` when there is no file
+    /// yet; an unreadable or malformed file is an error naming it (the viewer then starts from
+    /// the defaults and says so, and the next save replaces the file).
+    pub fn load(path: &Path) -> anyhow::Result<Option<Self>> {
+        use anyhow::Context as _;
+        let bytes = match std::fs::read(path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+        };
+        let mut settings: Self = serde_json::from_slice(&bytes)
+            .with_context(|| format!("{} is not a settings file", path.display()))?;
+        settings.sanitize();
+        Ok(Some(settings))
+    }
+
+    /// Writes the settings to `path` atomically (creating its folder), replacing the file.
+    pub fn store(&self, path: &Path) -> anyhow::Result<()> {
+        use anyhow::Context as _;
+        if let Some(folder) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(folder)
+                .with_context(|| format!("cannot create {}", folder.display()))?;
+        }
+        crate::cli::render::write_atomically(path, true, |w| {
+            serde_json::to_writer_pretty(&mut *w, self)?;
+            Ok(())
+        })
     }
 
     /// Brings every value into its range (a hand-edited or older settings file may hold
