@@ -11,10 +11,49 @@ use glam::Vec4;
 
 use crate::wrap::WrapMode;
 
-/// The largest width or height accepted for a decoded image, in pixels.
+/// The largest width or height of a stored texture, in pixels.
 ///
-/// A larger file is refused with [`TextureError::TooLarge`] instead of exhausting memory.
+/// [`Texture::decode`] and the constructors refuse a larger image with
+/// [`TextureError::TooLarge`]; [`Texture::decode_fitted`] (which the glTF loader uses)
+/// instead reduces it area-exactly to fit, up to [`MAX_DECODE_SIDE_PX`].
 pub const MAX_TEXTURE_SIDE_PX: u32 = 16384;
+
+/// The largest width or height of an image the decoder is asked to read, in pixels.
+///
+/// Checked on the header, before any pixel is allocated; the decoder is also given it as
+/// `image::Limits::max_image_width` and `max_image_height`.
+pub const MAX_DECODE_SIDE_PX: u32 = 65536;
+
+/// The most memory the image decoder may allocate for one image, in bytes
+/// (`image::Limits::max_alloc`): 4 GiB, half of [`MAX_TEXTURE_MEMORY_BYTES`], so that a
+/// decoded image and the texture made from it fit in the budget together. The image crate's
+/// default of 512 MiB would refuse a 16384² RGBA8 texture.
+pub const MAX_DECODE_ALLOC_BYTES: u64 = 4 << 30;
+
+/// The texture-memory budget of one scene, in bytes: the texels of every texture plus its
+/// pyramid ([`texture_memory_bytes`]), 8 GiB. The glTF loader checks it as textures are
+/// loaded, before each one is decoded, and refuses a scene that exceeds it.
+pub const MAX_TEXTURE_MEMORY_BYTES: u64 = 8 << 30;
+
+/// The bytes a `width_px × height_px` texture holds once loaded and prepared for filtering:
+/// its f32 RGBA texels plus its full pyramid ([`crate::quadtree::Pyramid::build`]). The
+/// summed-area tables, built lazily per level, are not counted.
+pub fn texture_memory_bytes(width_px: u32, height_px: u32) -> u64 {
+    let texel = std::mem::size_of::<Vec4>() as u64;
+    let n = crate::quadtree::finest_level_for(width_px, height_px);
+    let pyramid_cells = crate::quadtree::level_offset(n + 1) as u64;
+    (width_px as u64 * height_px as u64 + pyramid_cells) * texel
+}
+
+/// The size [`Texture::decode_fitted`] gives an image of `width_px × height_px`: each side
+/// above [`MAX_TEXTURE_SIDE_PX`] becomes the cap, a side within it is kept. The aspect of
+/// the texels may change, which is harmless: everything samples in uv, not in texels.
+pub fn fitted_size(width_px: u32, height_px: u32) -> (u32, u32) {
+    (
+        width_px.min(MAX_TEXTURE_SIDE_PX),
+        height_px.min(MAX_TEXTURE_SIDE_PX),
+    )
+}
 
 /// How the stored numbers of an image relate to light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -54,9 +93,11 @@ pub enum TextureError {
         /// Height in pixels.
         height_px: u32,
     },
-    /// The image is larger than [`MAX_TEXTURE_SIDE_PX`] on a side.
+    /// The image is larger than the limit on a side ([`MAX_TEXTURE_SIDE_PX`] for
+    /// [`Texture::decode`] and the constructors, [`MAX_DECODE_SIDE_PX`] for
+    /// [`Texture::decode_fitted`]).
     #[error(
-        "texture {name} is too large ({width_px}x{height_px}; the limit is {MAX_TEXTURE_SIDE_PX} per side)"
+        "texture {name} is too large ({width_px}x{height_px}; the limit is {limit_px} per side)"
     )]
     TooLarge {
         /// The file name or description of the image.
@@ -65,6 +106,17 @@ pub enum TextureError {
         width_px: u32,
         /// Height in pixels.
         height_px: u32,
+        /// The limit that was exceeded, in pixels per side.
+        limit_px: u32,
+    },
+    /// The image decoder panicked on these bytes (a bug in the decoder, caught so that the
+    /// program stays up).
+    #[error("cannot decode texture {name}: the decoder panicked: {message}")]
+    Panic {
+        /// The file name or description of the image.
+        name: String,
+        /// The panic's message.
+        message: String,
     },
     /// The pixel buffer does not match the stated size.
     #[error("texture {name}: expected {expected} values, got {actual}")]
@@ -304,27 +356,60 @@ impl Texture {
         Self::decode(&path.display().to_string(), &bytes, space)
     }
 
-    /// Decodes an image from bytes in memory; `name` is used in errors.
+    /// Decodes an image from bytes in memory; `name` is used in errors. An image larger than
+    /// [`MAX_TEXTURE_SIDE_PX`] on a side is refused with [`TextureError::TooLarge`] before
+    /// its pixels are allocated (use [`Texture::decode_fitted`] to reduce it instead).
     pub fn decode(name: &str, bytes: &[u8], space: ColorSpace) -> Result<Self, TextureError> {
-        let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-            .with_guessed_format()
-            .map_err(|e| TextureError::Decode {
-                name: name.to_owned(),
-                cause: image::ImageError::IoError(e),
-            })?;
-        // Read the header first so a huge image is refused before its pixels are allocated.
-        let (w, h) = reader
-            .into_dimensions()
-            .map_err(|cause| TextureError::Decode {
-                name: name.to_owned(),
-                cause,
-            })?;
+        let (w, h) = Self::peek_dimensions(name, bytes)?;
         check_size(name, w, h)?;
-        let img = image::load_from_memory(bytes).map_err(|cause| TextureError::Decode {
-            name: name.to_owned(),
-            cause,
+        Ok(Self::decode_fitted(name, bytes, space)?.texture)
+    }
+
+    /// Reads the width and height from an image's header without decoding its pixels.
+    pub fn peek_dimensions(name: &str, bytes: &[u8]) -> Result<(u32, u32), TextureError> {
+        guarded(name, || {
+            limited_reader(name, bytes)?
+                .into_dimensions()
+                .map_err(|cause| TextureError::Decode {
+                    name: name.to_owned(),
+                    cause,
+                })
+        })
+    }
+
+    /// Decodes an image like [`Texture::decode`], but an image above [`MAX_TEXTURE_SIDE_PX`]
+    /// on a side (up to [`MAX_DECODE_SIDE_PX`]) is reduced to [`fitted_size`] instead of
+    /// refused: each new texel is the area-weighted mean of the source texels it covers, in
+    /// linear light with premultiplied alpha, so the image's mean is kept.
+    ///
+    /// The decoder runs with explicit `image::Limits` ([`MAX_DECODE_SIDE_PX`],
+    /// [`MAX_DECODE_ALLOC_BYTES`]), and a panic inside it becomes [`TextureError::Panic`].
+    pub fn decode_fitted(
+        name: &str,
+        bytes: &[u8],
+        space: ColorSpace,
+    ) -> Result<FittedTexture, TextureError> {
+        // The header is read first so that a huge image is refused before its pixels are
+        // allocated; the limits given to the decoder are the second line.
+        let (w, h) = Self::peek_dimensions(name, bytes)?;
+        check_decode_size(name, w, h)?;
+        let img = guarded(name, || {
+            limited_reader(name, bytes)?
+                .decode()
+                .map_err(|cause| TextureError::Decode {
+                    name: name.to_owned(),
+                    cause,
+                })
         })?;
-        Self::from_dynamic_image(name, &img, space)
+        let (w, h) = (img.width(), img.height());
+        check_decode_size(name, w, h)?;
+        let (tw, th) = fitted_size(w, h);
+        let texture = convert_and_fit(name, &img, space, tw, th)?;
+        Ok(FittedTexture {
+            texture,
+            source_width_px: w,
+            source_height_px: h,
+        })
     }
 
     /// Converts an already decoded image. Float images (EXR, HDR, 32-bit float) hold linear
@@ -334,13 +419,8 @@ impl Texture {
         img: &image::DynamicImage,
         space: ColorSpace,
     ) -> Result<Self, TextureError> {
-        let is_float = matches!(
-            img.color(),
-            image::ColorType::Rgb32F | image::ColorType::Rgba32F
-        );
-        let space = if is_float { ColorSpace::Linear } else { space };
-        let rgba = img.to_rgba32f();
-        Self::from_straight_rgba(name, rgba.width(), rgba.height(), rgba.as_raw(), space)
+        check_size(name, img.width(), img.height())?;
+        convert_and_fit(name, img, space, img.width(), img.height())
     }
 
     /// A one-texel texture of the given straight-alpha linear colour (glTF materials without a
@@ -414,7 +494,39 @@ impl Texture {
     }
 }
 
+/// A texture from [`Texture::decode_fitted`] and the size of the image it was made from.
+#[derive(Clone, Debug)]
+pub struct FittedTexture {
+    /// The texture, at most [`MAX_TEXTURE_SIDE_PX`] on a side.
+    pub texture: Texture,
+    /// The decoded image's width in pixels.
+    pub source_width_px: u32,
+    /// The decoded image's height in pixels.
+    pub source_height_px: u32,
+}
+
+impl FittedTexture {
+    /// Whether the image was reduced to fit [`MAX_TEXTURE_SIDE_PX`].
+    pub fn was_reduced(&self) -> bool {
+        (self.texture.width_px(), self.texture.height_px())
+            != (self.source_width_px, self.source_height_px)
+    }
+}
+
 fn check_size(name: &str, width_px: u32, height_px: u32) -> Result<(), TextureError> {
+    check_side_limit(name, width_px, height_px, MAX_TEXTURE_SIDE_PX)
+}
+
+fn check_decode_size(name: &str, width_px: u32, height_px: u32) -> Result<(), TextureError> {
+    check_side_limit(name, width_px, height_px, MAX_DECODE_SIDE_PX)
+}
+
+fn check_side_limit(
+    name: &str,
+    width_px: u32,
+    height_px: u32,
+    limit_px: u32,
+) -> Result<(), TextureError> {
     if width_px == 0 || height_px == 0 {
         return Err(TextureError::Empty {
             name: name.to_owned(),
@@ -422,14 +534,193 @@ fn check_size(name: &str, width_px: u32, height_px: u32) -> Result<(), TextureEr
             height_px,
         });
     }
-    if width_px > MAX_TEXTURE_SIDE_PX || height_px > MAX_TEXTURE_SIDE_PX {
+    if width_px > limit_px || height_px > limit_px {
         return Err(TextureError::TooLarge {
             name: name.to_owned(),
             width_px,
             height_px,
+            limit_px,
         });
     }
     Ok(())
+}
+
+/// An `ImageReader` over `bytes` with its format guessed and Footprint's explicit limits:
+/// the image crate's defaults allow any width and height.
+fn limited_reader<'a>(
+    name: &str,
+    bytes: &'a [u8],
+) -> Result<image::ImageReader<std::io::Cursor<&'a [u8]>>, TextureError> {
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| TextureError::Decode {
+            name: name.to_owned(),
+            cause: image::ImageError::IoError(e),
+        })?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_DECODE_SIDE_PX);
+    limits.max_image_height = Some(MAX_DECODE_SIDE_PX);
+    limits.max_alloc = Some(MAX_DECODE_ALLOC_BYTES);
+    reader.limits(limits);
+    Ok(reader)
+}
+
+/// Runs a decoder call, turning a panic inside it into [`TextureError::Panic`]: image
+/// decoders have open fuzzing panics, and a hostile file must not take the program down.
+fn guarded<T>(name: &str, f: impl FnOnce() -> Result<T, TextureError>) -> Result<T, TextureError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|payload| {
+        Err(TextureError::Panic {
+            name: name.to_owned(),
+            message: panic_message(payload.as_ref()),
+        })
+    })
+}
+
+/// The message of a caught panic (its `&str` or `String` payload).
+pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(no message)".to_owned()
+    }
+}
+
+/// Writes row `y` of `img` as straight-alpha RGBA into `out` (one entry per pixel), without
+/// converting the whole image to f32 first: that copy is 16 bytes per texel, 4 GiB for a
+/// 16384² image.
+fn straight_row(img: &image::DynamicImage, y: u32, out: &mut [[f32; 4]]) {
+    use image::DynamicImage as D;
+    fn row_of<T: Copy>(
+        raw: &[T],
+        width: usize,
+        channels: usize,
+        y: usize,
+        to_f32: impl Fn(T) -> f32,
+        out: &mut [[f32; 4]],
+    ) {
+        let start = y * width * channels;
+        let row = raw.get(start..start + width * channels).unwrap_or(&[]);
+        for (o, p) in out.iter_mut().zip(row.chunks_exact(channels)) {
+            let c = |i: usize| to_f32(p[i]);
+            *o = match channels {
+                1 => [c(0), c(0), c(0), 1.0],
+                2 => [c(0), c(0), c(0), c(1)],
+                3 => [c(0), c(1), c(2), 1.0],
+                _ => [c(0), c(1), c(2), c(3)],
+            };
+        }
+    }
+    let w = img.width() as usize;
+    let yy = y as usize;
+    let u8f = |s: u8| s as f32 / 255.0;
+    let u16f = |s: u16| s as f32 / 65535.0;
+    let f32f = |s: f32| s;
+    match img {
+        D::ImageLuma8(b) => row_of(b.as_raw(), w, 1, yy, u8f, out),
+        D::ImageLumaA8(b) => row_of(b.as_raw(), w, 2, yy, u8f, out),
+        D::ImageRgb8(b) => row_of(b.as_raw(), w, 3, yy, u8f, out),
+        D::ImageRgba8(b) => row_of(b.as_raw(), w, 4, yy, u8f, out),
+        D::ImageLuma16(b) => row_of(b.as_raw(), w, 1, yy, u16f, out),
+        D::ImageLumaA16(b) => row_of(b.as_raw(), w, 2, yy, u16f, out),
+        D::ImageRgb16(b) => row_of(b.as_raw(), w, 3, yy, u16f, out),
+        D::ImageRgba16(b) => row_of(b.as_raw(), w, 4, yy, u16f, out),
+        D::ImageRgb32F(b) => row_of(b.as_raw(), w, 3, yy, f32f, out),
+        D::ImageRgba32F(b) => row_of(b.as_raw(), w, 4, yy, f32f, out),
+        // Layouts added to the image crate later: convert one row at a time.
+        other => {
+            let row = other.crop_imm(0, y, img.width(), 1).to_rgba32f();
+            for (o, p) in out.iter_mut().zip(row.as_raw().chunks_exact(4)) {
+                *o = [p[0], p[1], p[2], p[3]];
+            }
+        }
+    }
+}
+
+/// For each of `dst` output cells along an axis of `src` input cells (`dst ≤ src`), the first
+/// input cell it overlaps and the weights of the input cells it overlaps, which sum to one.
+///
+/// In units where the axis is `src · dst` long, input cell i spans [i·dst, (i+1)·dst) and
+/// output cell j spans [j·src, (j+1)·src); the overlaps are integers, so the weights are the
+/// exact area fractions (up to the one rounding to f64) and every input cell's weights over
+/// the outputs add up to dst / src: the mean is kept.
+fn box_weights(src: u32, dst: u32) -> Vec<(usize, Vec<f64>)> {
+    let (src, dst) = (src as u64, dst as u64);
+    (0..dst)
+        .map(|j| {
+            let (lo, hi) = (j * src, (j + 1) * src);
+            let first = lo / dst;
+            let last = (hi - 1) / dst;
+            let weights = (first..=last)
+                .map(|i| {
+                    let overlap = hi.min((i + 1) * dst) - lo.max(i * dst);
+                    overlap as f64 / src as f64
+                })
+                .collect();
+            (first as usize, weights)
+        })
+        .collect()
+}
+
+/// Converts `img` to linear premultiplied texels of size `tw × th` (at most its own size):
+/// row by row, each row decoded from sRGB and premultiplied, then box-reduced horizontally
+/// and accumulated into the output rows it overlaps. Reducing in linear light after the
+/// premultiply is what keeps the mean colour of the image.
+fn convert_and_fit(
+    name: &str,
+    img: &image::DynamicImage,
+    space: ColorSpace,
+    tw: u32,
+    th: u32,
+) -> Result<Texture, TextureError> {
+    let is_float = matches!(
+        img.color(),
+        image::ColorType::Rgb32F | image::ColorType::Rgba32F
+    );
+    let space = if is_float { ColorSpace::Linear } else { space };
+    let (w, h) = (img.width(), img.height());
+    let mut straight = vec![[0.0f32; 4]; w as usize];
+    let mut linear = vec![Vec4::ZERO; w as usize];
+    let mut decode_row = |y: u32, linear: &mut [Vec4]| {
+        straight_row(img, y, &mut straight);
+        for (l, s) in linear.iter_mut().zip(&straight) {
+            *l = premultiply(decode_rgb(s, space));
+        }
+    };
+    if (tw, th) == (w, h) {
+        let mut texels = Vec::with_capacity(w as usize * h as usize);
+        for y in 0..h {
+            decode_row(y, &mut linear);
+            texels.extend_from_slice(&linear);
+        }
+        return Texture::from_linear_premultiplied(name, w, h, texels);
+    }
+    let columns = box_weights(w, tw);
+    let mut reduced_row = vec![glam::DVec4::ZERO; tw as usize];
+    let mut texels = vec![Vec4::ZERO; tw as usize * th as usize];
+    let (h64, th64) = (h as u64, th as u64);
+    for y in 0..h {
+        decode_row(y, &mut linear);
+        for (out, (first, weights)) in reduced_row.iter_mut().zip(&columns) {
+            *out = weights
+                .iter()
+                .zip(&linear[*first..])
+                .map(|(&wt, t)| t.as_dvec4() * wt)
+                .sum();
+        }
+        // Output row k spans [k·h, (k+1)·h) and this input row [y·th, (y+1)·th).
+        let (lo, hi) = (y as u64 * th64, (y as u64 + 1) * th64);
+        for k in lo / h64..=(hi - 1) / h64 {
+            let overlap = hi.min((k + 1) * h64) - lo.max(k * h64);
+            let wt = overlap as f64 / h64 as f64;
+            let row = &mut texels[k as usize * tw as usize..(k as usize + 1) * tw as usize];
+            for (t, r) in row.iter_mut().zip(&reduced_row) {
+                *t += (*r * wt).as_vec4();
+            }
+        }
+    }
+    Texture::from_linear_premultiplied(name, tw, th, texels)
 }
 
 fn decode_rgb(p: &[f32], space: ColorSpace) -> Vec4 {
@@ -521,6 +812,39 @@ mod tests {
             Texture::from_straight_rgba("h", MAX_TEXTURE_SIDE_PX + 1, 1, &[], ColorSpace::Linear),
             Err(TextureError::TooLarge { .. })
         ));
+    }
+
+    #[test]
+    fn box_weights_are_exact_area_fractions() {
+        // 5 cells onto 2: each output covers 2.5 inputs.
+        let w = box_weights(5, 2);
+        assert_eq!(w[0], (0, vec![0.4, 0.4, 0.2]));
+        assert_eq!(w[1], (2, vec![0.2, 0.4, 0.4]));
+        for (src, dst) in [(20000, 16384), (7, 7), (65536, 16384), (3, 1)] {
+            let w = box_weights(src, dst);
+            let mut per_input = vec![0.0f64; src as usize];
+            for (first, ws) in &w {
+                assert!((ws.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+                for (k, x) in ws.iter().enumerate() {
+                    per_input[first + k] += x;
+                }
+            }
+            let expected = dst as f64 / src as f64;
+            assert!(per_input.iter().all(|x| (x - expected).abs() < 1e-12));
+        }
+    }
+
+    #[test]
+    fn texture_memory_counts_texels_and_pyramid() {
+        // 1×1: one texel and a one-cell pyramid.
+        assert_eq!(texture_memory_bytes(1, 1), 32);
+        // 16384²: 2^28 texels plus a pyramid capped at level 13.
+        let pyramid = crate::quadtree::level_offset(14) as u64;
+        assert_eq!(
+            texture_memory_bytes(16384, 16384),
+            ((1u64 << 28) + pyramid) * 16
+        );
+        assert!(texture_memory_bytes(16384, 16384) < MAX_TEXTURE_MEMORY_BYTES);
     }
 
     #[test]

@@ -1,10 +1,17 @@
-//! glTF 2.0 loading with our own URI resolution.
+//! glTF 2.0 loading with our own URI resolution, treating every file as hostile.
 //!
 //! `gltf::import` would resolve URIs itself, including absolute paths and `..`, so the file is
-//! parsed with `Gltf::from_slice` and every buffer and image is resolved here: `data:` URIs
-//! are decoded from base64, relative paths are percent-decoded and must stay inside the
-//! file's folder, and anything else (absolute paths, other schemes) is refused with an error
-//! that names the URI.
+//! parsed here and every buffer and image is resolved here: `data:` URIs are decoded from
+//! base64, relative paths are percent-decoded and must stay inside the file's folder, and
+//! anything else (absolute paths, other schemes) is refused with an error that names the URI.
+//!
+//! A file is checked before anything reads it ([`super::gltf_validate`]) and vertex data is
+//! read with bounds-checked slices, so a malformed file gets an error naming the file and
+//! the problem. As a second line, the whole load runs under `catch_unwind`: a panic that the
+//! checks missed becomes [`SceneError::Panic`]. (This needs `panic = "unwind"`, which the
+//! workspace's release profile keeps.) Triangles with non-finite or degenerate corners are
+//! dropped and counted in [`Scene::warnings`], because a BVH over NaN or infinite bounds
+//! misbehaves.
 
 use std::collections::HashMap;
 use std::path::{Component, Path, PathBuf};
@@ -13,11 +20,15 @@ use std::sync::Arc;
 use base64::Engine as _;
 use glam::{Mat4, Vec2, Vec3, Vec4};
 
+use super::gltf_validate::{self, MAX_SCENE_TRIANGLES, MAX_SCENE_VERTICES};
 use super::{
     AlphaMode, Material, Mesh, NamedCamera, Scene, SceneError, TextureBinding, UvTransform,
 };
 use crate::camera::Camera;
-use crate::texture::{ColorSpace, Texture};
+use crate::texture::{
+    ColorSpace, MAX_TEXTURE_MEMORY_BYTES, MAX_TEXTURE_SIDE_PX, Texture, fitted_size,
+    texture_memory_bytes,
+};
 use crate::wrap::WrapMode;
 
 /// Reads and loads a `.gltf` or `.glb` file.
@@ -34,24 +45,48 @@ pub(super) fn load_path(path: &Path) -> Result<Scene, SceneError> {
 pub(super) const BACKGROUND_EXTRA: &str = "footprint_background_linear_premultiplied";
 
 /// Loads a glTF document from memory; `path` is used for messages and to resolve URIs.
+///
+/// A panic inside (a crate's or ours) is caught and returned as [`SceneError::Panic`].
 pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|cause| SceneError::Gltf {
-        path: path.to_owned(),
-        cause,
-    })?;
+    // Nothing the closure touches outlives a panic except `path` and `bytes`, which are
+    // only read, so asserting unwind safety is sound.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_checked(path, bytes)))
+        .unwrap_or_else(|payload| {
+            Err(SceneError::Panic {
+                path: path.to_owned(),
+                message: crate::texture::panic_message(payload.as_ref()),
+            })
+        })
+}
+
+/// [`load_bytes`] without the `catch_unwind`, so tests can show that the checks, not the
+/// second line, stop a hostile file.
+pub(super) fn load_checked(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError> {
+    let gltf = gltf_validate::parse(path, bytes)?;
     let folder = path.parent().unwrap_or(Path::new("")).to_owned();
     let ctx = Ctx { path, folder };
     let buffers = ctx.load_buffers(&gltf)?;
     let document = &gltf.document;
+    let root = document.as_json();
 
     let mut scene = Scene {
         name: path.display().to_string(),
         background: Vec4::new(0.05, 0.05, 0.06, 1.0),
         ..Default::default()
     };
-
     // Only images used as base colour are decoded (as sRGB); normal and metallic-roughness
     // maps are never shown by an unlit tracer, and decoding them would double load time.
+    let mut used_images: Vec<usize> = Vec::new();
+    let mut seen_images = std::collections::HashSet::new();
+    for mat in document.materials() {
+        if let Some(info) = mat.pbr_metallic_roughness().base_color_texture() {
+            let image = info.texture().source().index();
+            if seen_images.insert(image) {
+                used_images.push(image);
+            }
+        }
+    }
+    let mut encoded = ctx.read_images_within_budget(document, &buffers, &used_images)?;
     let mut texture_of_image: HashMap<usize, usize> = HashMap::new();
     for (i, mat) in document.materials().enumerate() {
         let pbr = mat.pbr_metallic_roughness();
@@ -61,7 +96,11 @@ pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError>
                 let texture = match texture_of_image.get(&image_index) {
                     Some(&t) => t,
                     None => {
-                        let tex = ctx.load_image(&buffers, info.texture().source())?;
+                        let (bytes, name) = encoded.remove(&image_index).ok_or_else(|| {
+                            ctx.invalid(format!("image {image_index} was not read"))
+                        })?;
+                        let tex =
+                            ctx.decode_image(image_index, &bytes, &name, &mut scene.warnings)?;
                         scene.textures.push(Arc::new(tex));
                         let t = scene.textures.len() - 1;
                         texture_of_image.insert(image_index, t);
@@ -127,38 +166,51 @@ pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError>
     {
         scene.background = Vec4::from_array(bg);
     }
-    let roots: Vec<gltf::Node> = match shown_scene {
-        Some(s) => s.nodes().collect(),
+    let nodes: Vec<gltf::Node> = document.nodes().collect();
+    let roots: Vec<usize> = match &shown_scene {
+        Some(s) => s.nodes().map(|n| n.index()).collect(),
         // A file without scenes still has nodes; treat the parentless ones as roots.
         None => {
-            let mut is_child = vec![false; document.nodes().len()];
-            for n in document.nodes() {
+            let mut is_child = vec![false; nodes.len()];
+            for n in &nodes {
                 for c in n.children() {
-                    is_child[c.index()] = true;
+                    if let Some(slot) = is_child.get_mut(c.index()) {
+                        *slot = true;
+                    }
                 }
             }
-            document.nodes().filter(|n| !is_child[n.index()]).collect()
+            (0..nodes.len()).filter(|&i| !is_child[i]).collect()
         }
     };
-    let mut stack: Vec<(gltf::Node, Mat4, usize)> =
-        roots.into_iter().map(|n| (n, Mat4::IDENTITY, 0)).collect();
-    while let Some((node, parent, depth)) = stack.pop() {
-        // Validation rejects cycles, but a depth limit keeps a hostile file from looping.
-        if depth > 256 {
-            return Err(SceneError::BadMesh {
-                path: path.to_owned(),
-                mesh: node.name().unwrap_or("?").to_owned(),
-                reason: "node hierarchy deeper than 256".to_owned(),
-            });
+    // The checks proved the nodes form trees, so a node reached twice can only be a scene
+    // root listed twice or also reached through another root; either would duplicate
+    // geometry. The walk keeps its own stack: a deep hierarchy cannot overflow the thread's.
+    let mut reached = vec![false; nodes.len()];
+    // Roots and children are pushed in order and popped last first: the order meshes have
+    // always come out in, which exports rely on to round-trip.
+    let mut stack: Vec<(usize, Mat4)> = roots.iter().map(|&n| (n, Mat4::IDENTITY)).collect();
+    let mut totals = Totals::default();
+    let mut skipped_cameras = 0usize;
+    while let Some((index, parent)) = stack.pop() {
+        let Some(node) = nodes.get(index) else {
+            return Err(ctx.invalid(format!("node {index} does not exist")));
+        };
+        if std::mem::replace(&mut reached[index], true) {
+            return Err(ctx.invalid(format!(
+                "node {index}{} is reached twice from the scene's roots",
+                node.name().map(|n| format!(" ('{n}')")).unwrap_or_default()
+            )));
         }
         let world_from_node = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
         if let Some(mesh) = node.mesh() {
             ctx.add_mesh(
                 &mut scene,
+                root,
                 &buffers,
                 &mesh,
                 world_from_node,
                 default_material,
+                &mut totals,
             )?;
         }
         if let Some(cam) = node.camera()
@@ -171,23 +223,59 @@ pub(super) fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene, SceneError>
             let up = world_from_node
                 .transform_vector3(Vec3::Y)
                 .normalize_or(Vec3::Y);
-            scene.cameras.push(NamedCamera {
-                name: cam
-                    .name()
-                    .or(node.name())
-                    .map_or_else(|| format!("camera {}", cam.index()), str::to_owned),
-                camera: Camera {
-                    position,
-                    target: position + forward,
-                    up,
-                    vertical_fov_rad: p.yfov(),
-                    aspect: p.aspect_ratio().unwrap_or(16.0 / 9.0),
-                },
-            });
+            let aspect = p.aspect_ratio().unwrap_or(16.0 / 9.0);
+            let fov = p.yfov();
+            // A camera at a non-finite place or with an impossible field of view would
+            // make every ray NaN; it is left out rather than refusing the scene.
+            let usable = position.is_finite()
+                && fov.is_finite()
+                && fov > 0.0
+                && fov < std::f32::consts::PI
+                && aspect.is_finite()
+                && aspect > 0.0;
+            if usable {
+                scene.cameras.push(NamedCamera {
+                    name: cam
+                        .name()
+                        .or(node.name())
+                        .map_or_else(|| format!("camera {}", cam.index()), str::to_owned),
+                    camera: Camera {
+                        position,
+                        target: position + forward,
+                        up,
+                        vertical_fov_rad: fov,
+                        aspect,
+                    },
+                });
+            } else {
+                skipped_cameras += 1;
+            }
         }
         for child in node.children() {
-            stack.push((child, world_from_node, depth + 1));
+            stack.push((child.index(), world_from_node));
         }
+    }
+    if totals.non_finite > 0 {
+        scene.warnings.push(format!(
+            "{}: dropped {} triangles with non-finite (NaN or infinite) positions or texture \
+             coordinates",
+            path.display(),
+            totals.non_finite
+        ));
+    }
+    if totals.degenerate > 0 {
+        scene.warnings.push(format!(
+            "{}: dropped {} degenerate triangles (a repeated corner, or an area of zero or too large for f32)",
+            path.display(),
+            totals.degenerate
+        ));
+    }
+    if skipped_cameras > 0 {
+        scene.warnings.push(format!(
+            "{}: skipped {skipped_cameras} cameras with a non-finite position or an \
+             impossible field of view or aspect ratio",
+            path.display()
+        ));
     }
     // Cameras from a file look one unit ahead; move their targets to the scene's centre depth
     // so orbiting turns around something visible.
@@ -210,12 +298,28 @@ fn wrap_mode(mode: gltf::texture::WrappingMode) -> WrapMode {
     }
 }
 
+/// Running totals over every mesh instance of a load.
+#[derive(Default)]
+struct Totals {
+    vertices: u64,
+    triangles: u64,
+    non_finite: u64,
+    degenerate: u64,
+}
+
 struct Ctx<'a> {
     path: &'a Path,
     folder: PathBuf,
 }
 
 impl Ctx<'_> {
+    fn invalid(&self, what: String) -> SceneError {
+        SceneError::Invalid {
+            path: self.path.to_owned(),
+            what,
+        }
+    }
+
     fn load_buffers(&self, gltf: &gltf::Gltf) -> Result<Vec<Vec<u8>>, SceneError> {
         let mut out = Vec::new();
         for buffer in gltf.document.buffers() {
@@ -245,23 +349,30 @@ impl Ctx<'_> {
         Ok(out)
     }
 
-    fn load_image(&self, buffers: &[Vec<u8>], image: gltf::Image) -> Result<Texture, SceneError> {
+    /// The encoded bytes of an image and the name its texture gets (the file and the URI,
+    /// or the file and the image's index).
+    fn image_bytes(
+        &self,
+        buffers: &[Vec<u8>],
+        image: gltf::Image,
+    ) -> Result<(Vec<u8>, String), SceneError> {
         let index = image.index();
-        let (bytes, name) = match image.source() {
+        match image.source() {
             gltf::image::Source::View { view, .. } => {
-                let buf = &buffers[view.buffer().index()];
-                let end = view.offset() + view.length();
-                let bytes = buf
-                    .get(view.offset()..end)
+                let end = view.offset().checked_add(view.length());
+                let bytes = buffers
+                    .get(view.buffer().index())
+                    .zip(end)
+                    .and_then(|(buf, end)| buf.get(view.offset()..end))
                     .ok_or_else(|| SceneError::BadBuffer {
                         path: self.path.to_owned(),
                         index: view.buffer().index(),
-                        reason: format!("image {index}'s view ends at {end}, past the buffer"),
+                        reason: format!("image {index}'s view runs past the buffer"),
                     })?;
-                (
+                Ok((
                     bytes.to_vec(),
                     format!("{} image {index}", self.path.display()),
-                )
+                ))
             }
             gltf::image::Source::Uri { uri, .. } => {
                 let name = if uri.starts_with("data:") {
@@ -269,14 +380,77 @@ impl Ctx<'_> {
                 } else {
                     format!("{} ({uri})", self.path.display())
                 };
-                (self.read_uri(uri)?, name)
+                Ok((self.read_uri(uri)?, name))
             }
-        };
-        Texture::decode(&name, &bytes, ColorSpace::Srgb).map_err(|cause| SceneError::Texture {
-            path: self.path.to_owned(),
-            image: index,
-            cause,
-        })
+        }
+    }
+
+    /// Reads every image in `used` and checks from their headers alone that their
+    /// textures, at the size they will have after fitting, stay within
+    /// [`MAX_TEXTURE_MEMORY_BYTES`] together: a scene over the budget is refused before any
+    /// pixel is decoded.
+    fn read_images_within_budget(
+        &self,
+        document: &gltf::Document,
+        buffers: &[Vec<u8>],
+        used: &[usize],
+    ) -> Result<HashMap<usize, (Vec<u8>, String)>, SceneError> {
+        let images: Vec<gltf::Image> = document.images().collect();
+        let mut out = HashMap::new();
+        let mut total_bytes = 0u64;
+        for &index in used {
+            let Some(image) = images.get(index) else {
+                return Err(self.invalid(format!("image {index} does not exist")));
+            };
+            let (bytes, name) = self.image_bytes(buffers, image.clone())?;
+            let (w, h) =
+                Texture::peek_dimensions(&name, &bytes).map_err(|cause| SceneError::Texture {
+                    path: self.path.to_owned(),
+                    image: index,
+                    cause,
+                })?;
+            let (fw, fh) = fitted_size(w, h);
+            total_bytes = total_bytes.saturating_add(texture_memory_bytes(fw, fh));
+            if total_bytes > MAX_TEXTURE_MEMORY_BYTES {
+                return Err(SceneError::TextureBudget {
+                    path: self.path.to_owned(),
+                    image: index,
+                    total_bytes,
+                    budget_bytes: MAX_TEXTURE_MEMORY_BYTES,
+                });
+            }
+            out.insert(index, (bytes, name));
+        }
+        Ok(out)
+    }
+
+    /// Decodes an image read by [`Ctx::read_images_within_budget`], reduced to fit
+    /// [`MAX_TEXTURE_SIDE_PX`] if larger, with a warning.
+    fn decode_image(
+        &self,
+        index: usize,
+        bytes: &[u8],
+        name: &str,
+        warnings: &mut Vec<String>,
+    ) -> Result<Texture, SceneError> {
+        let fitted = Texture::decode_fitted(name, bytes, ColorSpace::Srgb).map_err(|cause| {
+            SceneError::Texture {
+                path: self.path.to_owned(),
+                image: index,
+                cause,
+            }
+        })?;
+        if fitted.was_reduced() {
+            warnings.push(format!(
+                "{name}: image {index} is {}x{}, above the {MAX_TEXTURE_SIDE_PX}-per-side cap; \
+                 reduced area-exactly to {}x{}",
+                fitted.source_width_px,
+                fitted.source_height_px,
+                fitted.texture.width_px(),
+                fitted.texture.height_px()
+            ));
+        }
+        Ok(fitted.texture)
     }
 
     fn refuse(&self, uri: &str, reason: &'static str) -> SceneError {
@@ -316,13 +490,16 @@ impl Ctx<'_> {
         })
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn add_mesh(
         &self,
         scene: &mut Scene,
+        root: &gltf::json::Root,
         buffers: &[Vec<u8>],
         mesh: &gltf::Mesh,
         world_from_node: Mat4,
         default_material: usize,
+        totals: &mut Totals,
     ) -> Result<(), SceneError> {
         let mesh_name = mesh
             .name()
@@ -338,32 +515,85 @@ impl Ctx<'_> {
         let normal_from_node = world_from_node.inverse().transpose();
         let mirrored = world_from_node.determinant() < 0.0;
         for (p, prim) in mesh.primitives().enumerate() {
-            let reader = prim.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
-            let positions: Vec<Vec3> = match reader.read_positions() {
-                Some(it) => it
-                    .map(|q| world_from_node.transform_point3(Vec3::from(q)))
-                    .collect(),
-                None => return Err(bad(format!("primitive {p} has no POSITION"))),
+            let mode = prim.mode();
+            if !matches!(
+                mode,
+                gltf::mesh::Mode::Triangles
+                    | gltf::mesh::Mode::TriangleStrip
+                    | gltf::mesh::Mode::TriangleFan
+            ) {
+                // Points and lines have no area to texture.
+                continue;
+            }
+            let label = |what: &str| format!("{what} of mesh '{mesh_name}' primitive {p}");
+            let accessor_of = |semantic: gltf::Semantic| {
+                prim.attributes()
+                    .find(|(s, _)| *s == semantic)
+                    .map(|(_, a)| a.index())
             };
+            let position_accessor = accessor_of(gltf::Semantic::Positions)
+                .ok_or_else(|| bad(format!("primitive {p} has no POSITION")))?;
+            // The totals are checked from the declared counts before anything is read, so
+            // a small file instancing a large mesh many times is refused without the memory.
+            let n_declared = gltf_validate::accessor_count(root, position_accessor);
+            let index_declared = match prim.indices() {
+                Some(a) => gltf_validate::accessor_count(root, a.index()),
+                None => n_declared,
+            };
+            let triangles_declared = match mode {
+                gltf::mesh::Mode::Triangles => index_declared / 3,
+                _ => index_declared.saturating_sub(2),
+            };
+            totals.vertices = totals.vertices.saturating_add(n_declared);
+            totals.triangles = totals.triangles.saturating_add(triangles_declared);
+            if totals.vertices > MAX_SCENE_VERTICES || totals.triangles > MAX_SCENE_TRIANGLES {
+                return Err(self.invalid(format!(
+                    "the scene would hold {} vertices and {} triangles at mesh '{mesh_name}' \
+                     primitive {p}, over the limits of {MAX_SCENE_VERTICES} and \
+                     {MAX_SCENE_TRIANGLES}",
+                    totals.vertices, totals.triangles
+                )));
+            }
+            let positions: Vec<Vec3> = gltf_validate::read_floats::<3>(
+                self.path,
+                root,
+                buffers,
+                position_accessor,
+                &label("POSITION"),
+            )?
+            .into_iter()
+            .map(|q| world_from_node.transform_point3(Vec3::from(q)))
+            .collect();
             let n = positions.len();
-            let normals: Vec<Vec3> = reader
-                .read_normals()
-                .map(|it| {
-                    it.map(|q| {
-                        normal_from_node
-                            .transform_vector3(Vec3::from(q))
-                            .normalize_or_zero()
-                    })
-                    .collect()
-                })
-                .unwrap_or_default();
-            let read_uv = |set: u32| -> Vec<Vec2> {
-                reader
-                    .read_tex_coords(set)
-                    .map(|it| it.into_f32().map(Vec2::from).collect())
-                    .unwrap_or_default()
+            let normals: Vec<Vec3> = match accessor_of(gltf::Semantic::Normals) {
+                Some(a) => {
+                    gltf_validate::read_floats::<3>(self.path, root, buffers, a, &label("NORMAL"))?
+                        .into_iter()
+                        .map(|q| {
+                            normal_from_node
+                                .transform_vector3(Vec3::from(q))
+                                .normalize_or_zero()
+                        })
+                        .collect()
+                }
+                None => Vec::new(),
             };
-            let tex_coords = [read_uv(0), read_uv(1)];
+            let read_uv = |set: u32| -> Result<Vec<Vec2>, SceneError> {
+                match accessor_of(gltf::Semantic::TexCoords(set)) {
+                    Some(a) => Ok(gltf_validate::read_floats::<2>(
+                        self.path,
+                        root,
+                        buffers,
+                        a,
+                        &label(&format!("TEXCOORD_{set}")),
+                    )?
+                    .into_iter()
+                    .map(Vec2::from)
+                    .collect()),
+                    None => Ok(Vec::new()),
+                }
+            };
+            let tex_coords = [read_uv(0)?, read_uv(1)?];
             for (what, len) in [
                 ("NORMAL", normals.len()),
                 ("TEXCOORD_0", tex_coords[0].len()),
@@ -375,8 +605,14 @@ impl Ctx<'_> {
                     )));
                 }
             }
-            let indices: Vec<u32> = match reader.read_indices() {
-                Some(it) => it.into_u32().collect(),
+            let indices: Vec<u32> = match prim.indices() {
+                Some(a) => gltf_validate::read_indices(
+                    self.path,
+                    root,
+                    buffers,
+                    a.index(),
+                    &label("indices"),
+                )?,
                 None => (0..n as u32).collect(),
             };
             if let Some(&i) = indices.iter().find(|&&i| i as usize >= n) {
@@ -384,7 +620,7 @@ impl Ctx<'_> {
                     "primitive {p}: index {i} out of range ({n} vertices)"
                 )));
             }
-            let mut triangles: Vec<[u32; 3]> = match prim.mode() {
+            let mut triangles: Vec<[u32; 3]> = match mode {
                 gltf::mesh::Mode::Triangles => indices
                     .chunks_exact(3)
                     .map(|c| [c[0], c[1], c[2]])
@@ -399,12 +635,34 @@ impl Ctx<'_> {
                         }
                     })
                     .collect(),
-                gltf::mesh::Mode::TriangleFan => (2..indices.len())
+                _ => (2..indices.len())
                     .map(|i| [indices[0], indices[i - 1], indices[i]])
                     .collect(),
-                // Points and lines have no area to texture.
-                _ => continue,
             };
+            // Non-finite corners (in the file, or from a transform that overflows) would
+            // give the BVH NaN or infinite bounds; degenerate triangles have no surface to
+            // hit. Both are dropped and counted for the scene's warnings.
+            let finite_vertex: Vec<bool> = (0..n)
+                .map(|v| {
+                    positions[v].is_finite()
+                        && tex_coords
+                            .iter()
+                            .all(|uvs| uvs.get(v).is_none_or(|uv| uv.is_finite()))
+                })
+                .collect();
+            triangles.retain(|&[a, b, c]| {
+                let (a, b, c) = (a as usize, b as usize, c as usize);
+                if !(finite_vertex[a] && finite_vertex[b] && finite_vertex[c]) {
+                    totals.non_finite += 1;
+                    return false;
+                }
+                let area = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+                if a == b || b == c || a == c || area == Vec3::ZERO || !area.is_finite() {
+                    totals.degenerate += 1;
+                    return false;
+                }
+                true
+            });
             if mirrored {
                 for t in &mut triangles {
                     t.swap(1, 2);

@@ -9,6 +9,7 @@
 mod builtin;
 pub mod font;
 mod gltf_load;
+mod gltf_validate;
 mod gltf_write;
 mod procedural;
 
@@ -22,6 +23,7 @@ use crate::texture::{Texture, TextureError};
 use crate::wrap::WrapMode;
 
 pub use builtin::{BUILTIN_NAMES, BUILTIN_PREFIX, builtin};
+pub use gltf_validate::{MAX_ACCESSOR_COUNT, MAX_SCENE_TRIANGLES, MAX_SCENE_VERTICES};
 pub use gltf_write::write_gltf;
 
 /// Errors from loading or exporting a scene. Every variant names the file (or built-in scene) and what is
@@ -105,6 +107,42 @@ pub enum SceneError {
         image: usize,
         /// The decoder's error (in the message, so not also a `source`).
         cause: TextureError,
+    },
+    /// The file breaks a rule of glTF 2.0 that the loader checks before reading (a byte
+    /// range past its buffer, a count out of range, a component type a semantic does not
+    /// allow, a node cycle, ...), or exceeds one of the loader's limits.
+    #[error("invalid glTF file {path}: {what}")]
+    Invalid {
+        /// The glTF file.
+        path: PathBuf,
+        /// What is wrong, naming the object ("accessor 3 (POSITION of mesh 0 ('x')
+        /// primitive 0): count 0").
+        what: String,
+    },
+    /// The scene's textures with their pyramids need more memory than
+    /// [`crate::texture::MAX_TEXTURE_MEMORY_BYTES`].
+    #[error(
+        "glTF file {path}: image {image} brings the textures to {total_bytes} bytes with their \
+         pyramids, over the texture-memory budget of {budget_bytes} bytes"
+    )]
+    TextureBudget {
+        /// The glTF file.
+        path: PathBuf,
+        /// The image whose texture went over the budget.
+        image: usize,
+        /// The bytes of all textures so far, this one included.
+        total_bytes: u64,
+        /// The budget, [`crate::texture::MAX_TEXTURE_MEMORY_BYTES`].
+        budget_bytes: u64,
+    },
+    /// A library call panicked while loading the file (a bug, here or in a crate, that the
+    /// checks did not stop); the panic was caught so that the program stays up.
+    #[error("loading glTF file {path} panicked: {message}")]
+    Panic {
+        /// The glTF file.
+        path: PathBuf,
+        /// The panic's message.
+        message: String,
     },
     /// An exported file could not be written (or moved into place).
     #[error("cannot write {path}: {cause}")]
@@ -401,6 +439,10 @@ pub struct Scene {
     pub background: Vec4,
     /// The light used when Lambert shading is asked for.
     pub light: DirectionalLight,
+    /// What the loader repaired or left out, one sentence each, naming the file: triangles
+    /// dropped for non-finite or degenerate corners, images reduced to fit the size cap,
+    /// cameras skipped. Empty for a clean file and for built-in scenes.
+    pub warnings: Vec<String>,
 }
 
 impl Scene {
