@@ -368,7 +368,15 @@ impl Texture {
     /// Reads the width and height from an image's header without decoding its pixels.
     pub fn peek_dimensions(name: &str, bytes: &[u8]) -> Result<(u32, u32), TextureError> {
         guarded(name, || {
-            limited_reader(name, bytes)?
+            let mut reader = limited_reader(name, bytes)?;
+            // Reading a header allocates nothing in proportion to the size it states, so
+            // the side limits are lifted here: the caller checks the sides itself and
+            // can then say which limit a huge image exceeds (the decoder would only say
+            // "Image size exceeds limit"). The allocation limit stays.
+            let mut limits = image::Limits::default();
+            limits.max_alloc = Some(MAX_DECODE_ALLOC_BYTES);
+            reader.limits(limits);
+            reader
                 .into_dimensions()
                 .map_err(|cause| TextureError::Decode {
                     name: name.to_owned(),
