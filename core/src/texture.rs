@@ -823,6 +823,17 @@ mod tests {
     }
 
     #[test]
+    fn a_panic_inside_the_decoder_becomes_an_error_naming_the_image() {
+        let err = guarded::<()>("boom.png", || panic!("decoder bug")).unwrap_err();
+        assert!(matches!(err, TextureError::Panic { .. }), "{err}");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("boom.png") && msg.contains("decoder bug"),
+            "{msg}"
+        );
+    }
+
+    #[test]
     fn box_weights_are_exact_area_fractions() {
         // 5 cells onto 2: each output covers 2.5 inputs.
         let w = box_weights(5, 2);

@@ -763,6 +763,180 @@ fn percent_decode(s: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+    use serde_json::{Value, json};
+
+    /// A small valid GLB that exercises every part of the loader: an indexed triangle with
+    /// normals and uvs, a base-colour texture in a buffer view, a camera, a parent node
+    /// with a child, and a sparse accessor.
+    fn small_glb_json() -> (Value, Vec<u8>) {
+        let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let mut bin = f(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]); // 0..36
+        bin.extend(f(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0])); // 36..60
+        bin.extend(f(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0])); // 60..96
+        bin.extend([0u8, 0, 1, 0, 2, 0, 0, 0]); // 96..104
+        let mut png = Vec::new();
+        image::DynamicImage::ImageRgba8(image::RgbaImage::from_fn(2, 2, |x, y| {
+            image::Rgba([x as u8 * 255, y as u8 * 255, 128, 255])
+        }))
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+        let png_offset = bin.len();
+        bin.extend(&png);
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        let json = json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [0]}],
+            "nodes": [
+                {"children": [1], "translation": [0.0, 0.0, -1.0]},
+                {"mesh": 0, "scale": [2.0, 2.0, 2.0]},
+                {"camera": 0}
+            ],
+            "cameras": [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.1}}],
+            "meshes": [{"primitives": [{
+                "attributes": {"POSITION": 0, "TEXCOORD_0": 1, "NORMAL": 2},
+                "indices": 3, "material": 0
+            }]}],
+            "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+            "textures": [{"source": 0, "sampler": 0}],
+            "samplers": [{"wrapS": 33071}],
+            "images": [{"bufferView": 4, "mimeType": "image/png"}],
+            "buffers": [{"byteLength": bin.len()}],
+            "bufferViews": [
+                {"buffer": 0, "byteOffset": 0, "byteLength": 36, "byteStride": 12},
+                {"buffer": 0, "byteOffset": 36, "byteLength": 24},
+                {"buffer": 0, "byteOffset": 60, "byteLength": 36},
+                {"buffer": 0, "byteOffset": 96, "byteLength": 6},
+                {"buffer": 0, "byteOffset": png_offset, "byteLength": png.len()}
+            ],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                 "min": [0, 0, 0], "max": [1, 1, 0]},
+                {"componentType": 5126, "count": 3, "type": "VEC2",
+                 "sparse": {"count": 3, "indices": {"bufferView": 3, "componentType": 5123},
+                            "values": {"bufferView": 1}}},
+                {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC3"},
+                {"bufferView": 3, "componentType": 5123, "count": 3, "type": "SCALAR"}
+            ]
+        });
+        (json, bin)
+    }
+
+    fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
+        let mut j = serde_json::to_vec(json).unwrap();
+        while !j.len().is_multiple_of(4) {
+            j.push(b' ');
+        }
+        let total = 12 + 8 + j.len() + 8 + bin.len();
+        let mut out = b"glTF".to_vec();
+        out.extend(2u32.to_le_bytes());
+        out.extend((total as u32).to_le_bytes());
+        out.extend((j.len() as u32).to_le_bytes());
+        out.extend(b"JSON");
+        out.extend(j);
+        out.extend((bin.len() as u32).to_le_bytes());
+        out.extend(b"BIN\0");
+        out.extend(bin);
+        out
+    }
+
+    /// Loads without the `catch_unwind`: a panic fails the test, so it is the checks that
+    /// must stop every mutation. An error must name the file.
+    fn load_must_not_panic(bytes: &[u8]) {
+        let path = Path::new("mutated.glb");
+        if let Err(e) = load_checked(path, bytes) {
+            assert!(e.to_string().contains("mutated.glb"), "{e}");
+        }
+    }
+
+    /// Pointers to every number in a JSON value, for the structured mutations.
+    fn number_pointers(v: &Value, at: String, out: &mut Vec<String>) {
+        match v {
+            Value::Number(_) => out.push(at),
+            Value::Array(items) => {
+                for (i, x) in items.iter().enumerate() {
+                    number_pointers(x, format!("{at}/{i}"), out);
+                }
+            }
+            Value::Object(map) => {
+                for (k, x) in map {
+                    number_pointers(x, format!("{at}/{k}"), out);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    #[test]
+    fn the_small_glb_loads() {
+        let (json, bin) = small_glb_json();
+        let scene = load_checked(Path::new("small.glb"), &glb(&json, &bin)).unwrap();
+        assert_eq!(scene.triangle_count(), 1);
+        assert_eq!(scene.textures.len(), 1);
+        assert_eq!(
+            scene.cameras.len(),
+            0,
+            "the camera node is not in the scene"
+        );
+        assert_eq!(scene.meshes[0].tex_coords[0][1], Vec2::X);
+        assert_eq!(scene.meshes[0].positions[1], Vec3::new(2.0, 0.0, -1.0));
+    }
+
+    proptest! {
+        // 3000 cases each by default (under a second); FOOTPRINT_MUTATION_CASES asks for more.
+        #![proptest_config(ProptestConfig {
+            cases: std::env::var("FOOTPRINT_MUTATION_CASES")
+                .ok()
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(3000),
+            ..ProptestConfig::default()
+        })]
+
+        #[test]
+        fn random_byte_mutations_of_a_small_glb_never_panic(
+            edits in proptest::collection::vec((any::<proptest::sample::Index>(), any::<u8>()), 1..8),
+            cut in proptest::option::of(any::<proptest::sample::Index>()),
+        ) {
+            let (json, bin) = small_glb_json();
+            let mut bytes = glb(&json, &bin);
+            for (at, value) in edits {
+                let i = at.index(bytes.len());
+                bytes[i] = value;
+            }
+            if let Some(cut) = cut {
+                bytes.truncate(cut.index(bytes.len()));
+            }
+            load_must_not_panic(&bytes);
+        }
+
+        #[test]
+        fn random_number_mutations_of_a_small_glb_never_panic(
+            edits in proptest::collection::vec(
+                (any::<proptest::sample::Index>(), proptest::sample::select(vec![
+                    json!(0), json!(1), json!(2), json!(3), json!(4), json!(5), json!(7),
+                    json!(8), json!(12), json!(13), json!(255), json!(256), json!(65535),
+                    json!(1u64 << 31), json!(u32::MAX), json!(1u64 << 40), json!(u64::MAX),
+                    json!(-1), json!(0.5), json!(1e30), json!(5120), json!(5121), json!(5122),
+                    json!(5123), json!(5125), json!(5126),
+                ])),
+                1..4,
+            ),
+        ) {
+            let (mut json, bin) = small_glb_json();
+            let mut pointers = Vec::new();
+            number_pointers(&json, String::new(), &mut pointers);
+            for (at, value) in edits {
+                let p = &pointers[at.index(pointers.len())];
+                if let Some(slot) = json.pointer_mut(p) {
+                    *slot = value;
+                }
+            }
+            load_must_not_panic(&glb(&json, &bin));
+        }
+    }
 
     #[test]
     fn relative_uris_resolve_and_escapes_are_refused() {
