@@ -28,7 +28,13 @@ fn rss_mib() -> (f64, f64) {
         status
             .lines()
             .find_map(|l| l.strip_prefix(name))
-            .and_then(|rest| rest.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+            .and_then(|rest| {
+                rest.trim()
+                    .trim_end_matches("kB")
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+            })
             .map_or(f64::NAN, |kib| kib / 1024.0)
     };
     (field("VmRSS:"), field("VmHWM:"))
@@ -38,7 +44,9 @@ fn scene_files(dir: &std::path::Path) -> Vec<String> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_owned()];
     while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
         for entry in entries.flatten() {
             let p = entry.path();
             if p.is_dir() {
@@ -58,7 +66,10 @@ fn main() -> anyhow::Result<()> {
     let dir = args
         .next()
         .map_or_else(|| PathBuf::from("../shared/assets"), PathBuf::from);
-    let mut scenes: Vec<String> = BUILTIN_NAMES.iter().map(|n| format!("builtin:{n}")).collect();
+    let mut scenes: Vec<String> = BUILTIN_NAMES
+        .iter()
+        .map(|n| format!("builtin:{n}"))
+        .collect();
     scenes.extend(scene_files(&dir));
     // A broken file among the reloads: its error must show and the scene before it stay.
     let broken = std::env::temp_dir().join("footprint-soak-broken.glb");
@@ -167,7 +178,9 @@ fn main() -> anyhow::Result<()> {
     let drain = Instant::now();
     while drain.elapsed() < Duration::from_secs(120) {
         viewer.update();
-        let finished = viewer.progress().is_none_or(|(p, _)| p.finished || p.cancelled);
+        let finished = viewer
+            .progress()
+            .is_none_or(|(p, _)| p.finished || p.cancelled);
         if finished && viewer.loading().is_none() && running_jobs() == 0 {
             break;
         }
@@ -186,7 +199,10 @@ fn main() -> anyhow::Result<()> {
     // Memory is flat when the second half's highest resident size is within a margin of the
     // first half's: loading different scenes moves it, growth without bound does not stop.
     let half = samples.len() / 2;
-    let first = samples[..half.max(1)].iter().map(|s| s.1).fold(0.0, f64::max);
+    let first = samples[..half.max(1)]
+        .iter()
+        .map(|s| s.1)
+        .fold(0.0, f64::max);
     let second = samples[half..].iter().map(|s| s.1).fold(0.0, f64::max);
     println!("rss max first half {first:.1} MiB, second half {second:.1} MiB");
     anyhow::ensure!(left == 0, "{left} render jobs never ended");

@@ -11,11 +11,11 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use footprint_core::camera::Camera;
 use footprint_core::glam::{Vec2, Vec3, Vec4};
 use footprint_core::scene::{
     AlphaMode, Material, Mesh, NamedCamera, Scene, TextureBinding, UvTransform, write_gltf,
 };
-use footprint_core::camera::Camera;
 use footprint_core::texture::Texture;
 use footprint_core::wrap::WrapMode;
 
@@ -80,7 +80,10 @@ fn write_big_texture(dir: &Path, side: u32) -> Result<(), Box<dyn std::error::Er
         ],
         "buffers": [{"uri": "big-texture.bin", "byteLength": bin.len()}]
     });
-    std::fs::write(dir.join("big-texture.gltf"), serde_json::to_vec_pretty(&doc)?)?;
+    std::fs::write(
+        dir.join("big-texture.gltf"),
+        serde_json::to_vec_pretty(&doc)?,
+    )?;
     println!("wrote {}", dir.join("big-texture.gltf").display());
     Ok(())
 }

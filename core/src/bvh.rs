@@ -97,8 +97,22 @@ impl std::fmt::Debug for Bvh {
 /// camera placed exactly on a surface does not see it.
 const T_MIN: f32 = 1e-6;
 
+/// The largest world coordinate (in absolute value) a triangle corner may have. obvhs builds
+/// in f32 and multiplies extents into surface areas and costs; corners near f32's limit
+/// (1e37, found by fuzzing the glTF loader) made those infinite and broke its CWBVH
+/// conversion's invariants. 1e12 leaves areas of 1e24 summed over millions of nodes well
+/// inside f32, and is far beyond any real scene (a million kilometres in metres).
+pub const MAX_WORLD_COORDINATE: f32 = 1e12;
+
+/// Whether a corner is finite and within [`MAX_WORLD_COORDINATE`] on every axis: the
+/// triangles the BVH accepts (others are dropped; the glTF loader counts them in a warning).
+pub fn is_within_range(p: Vec3) -> bool {
+    p.is_finite() && p.abs().max_element() <= MAX_WORLD_COORDINATE
+}
+
 impl Bvh {
-    /// Builds the BVH over every triangle of `scene`.
+    /// Builds the BVH over every triangle of `scene`; triangles with a corner that fails
+    /// [`is_within_range`] are left out (they can never be hit).
     pub fn build(scene: &Scene) -> Self {
         let start = Instant::now();
         let mut refs = Vec::with_capacity(scene.triangle_count());
@@ -106,8 +120,9 @@ impl Bvh {
         for (m, mesh) in scene.meshes.iter().enumerate() {
             for t in 0..mesh.triangles.len() as u32 {
                 let corners = mesh.triangle_positions(t);
-                // Non-finite vertices would poison the BVH bounds; such triangles are dropped.
-                if corners.iter().all(|p| p.is_finite()) {
+                // Non-finite or huge vertices would poison the BVH bounds and costs; such
+                // triangles are dropped.
+                if corners.iter().all(|&p| is_within_range(p)) {
                     refs.push(TriangleRef {
                         mesh: m as u32,
                         triangle: t,
@@ -303,6 +318,38 @@ mod tests {
                 ..Default::default()
             }],
             ..Default::default()
+        }
+    }
+
+    #[test]
+    fn corners_near_f32_max_are_dropped_not_a_broken_bvh() {
+        // The glTF fuzzer's scene: ordinary triangles beside ones reaching 1e37, which made
+        // obvhs' costs infinite and tripped its CWBVH conversion.
+        let mut scene = soup(7, 64, true);
+        let mesh = &mut scene.meshes[0];
+        for (i, far) in [1e37f32, 1.3e18, -7e36].into_iter().enumerate() {
+            let base = mesh.positions.len() as u32;
+            mesh.positions.extend([
+                Vec3::new(far, 0.0, 0.1 * i as f32),
+                Vec3::new(0.0, far, 0.0),
+                Vec3::new(0.0, 0.0, far),
+            ]);
+            mesh.triangles.push([base, base + 1, base + 2]);
+        }
+        let bvh = Bvh::build(&scene);
+        assert_eq!(
+            bvh.triangle_count(),
+            64,
+            "the three far triangles are left out"
+        );
+        let cam = crate::camera::Camera::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, 0.9, 1.0);
+        for y in 0..16 {
+            for x in 0..16 {
+                let ray = cam.ray_through(x as f32 + 0.5, y as f32 + 0.5, 16, 16);
+                let fast = bvh.closest_hit(&scene, &ray);
+                let slow = bvh.closest_hit_brute_force(&ray, |_| true);
+                assert!(same_hit(fast, slow), "pixel {x},{y}: {fast:?} vs {slow:?}");
+            }
         }
     }
 

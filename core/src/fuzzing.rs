@@ -16,13 +16,11 @@ use crate::bvh::Bvh;
 use crate::camera::Camera;
 use crate::filter::{FilterOptions, PixelFilter, Reconstruction};
 use crate::fragments::FragmentMode;
-use crate::integrate::{
-    NoTrace, Rect, Trace, integrate, integrate_brute_force, integrate_thin,
-};
+use crate::integrate::{NoTrace, Rect, Trace, integrate, integrate_brute_force, integrate_thin};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
 use crate::render::{FilterKind, RenderSettings, render_blocking};
-use crate::scene::{AlphaMode, Material, Mesh, Scene, TextureBinding, UvTransform};
+use crate::scene::{AlphaMode, Material, Mesh, Scene, SceneError, TextureBinding, UvTransform};
 use crate::texture::{ColorSpace, Texture};
 use crate::wrap::WrapMode;
 
@@ -82,7 +80,11 @@ impl<'a> Input<'a> {
     }
 
     fn vec3(&mut self, lo: f32, hi: f32) -> Vec3 {
-        Vec3::new(self.f32_in(lo, hi), self.f32_in(lo, hi), self.f32_in(lo, hi))
+        Vec3::new(
+            self.f32_in(lo, hi),
+            self.f32_in(lo, hi),
+            self.f32_in(lo, hi),
+        )
     }
 }
 
@@ -107,14 +109,19 @@ pub fn gltf(data: &[u8]) {
         Ok(scene) => {
             let bvh = Bvh::build(&scene);
             let aspect = 1.0;
-            let camera = scene.camera(0, aspect).unwrap_or_else(|| match scene.bounds() {
-                Some((lo, hi)) => Camera::frame_bounds(lo, hi, 0.8, aspect),
-                None => Camera::look_at(Vec3::Z, Vec3::ZERO, 0.8, aspect),
-            });
+            let camera = scene
+                .camera(0, aspect)
+                .unwrap_or_else(|| match scene.bounds() {
+                    Some((lo, hi)) => Camera::frame_bounds(lo, hi, 0.8, aspect),
+                    None => Camera::look_at(Vec3::Z, Vec3::ZERO, 0.8, aspect),
+                });
             for (x, y) in [(0.5, 0.5), (1.5, 2.5), (3.5, 3.5)] {
                 let ray = camera.ray_through(x, y, 4, 4);
                 let _ = bvh.closest_hit(&scene, &ray);
             }
+        }
+        Err(SceneError::Panic { message, .. }) => {
+            panic!("the loader's validation let through an input a crate panicked on: {message}")
         }
         Err(_) => {}
     }
@@ -171,12 +178,23 @@ pub fn integrate_rect(data: &[u8]) {
     let side = f64::from(1u32 << k);
     let spans = |lo: f64, hi: f64| (hi * side).ceil() - (lo * side).floor();
     let cells = spans(rect.u_min, rect.u_max) * spans(rect.v_min, rect.v_max);
-    if cells.is_finite() && cells <= 4096.0 {
+    // Beyond 2^50 cells from the origin the oracle's f64 cell edges are no longer exact
+    // (at 6e14 × 32 it summed zero where the walk's clamp overhang is right), so the oracle
+    // is only asked where it can be.
+    let far = [rect.u_min, rect.u_max, rect.v_min, rect.v_max]
+        .iter()
+        .any(|x| (x * side).abs() >= 2f64.powi(50));
+    if cells.is_finite() && cells <= 4096.0 && !far {
         let oracle = integrate_brute_force(&pyramid, rect, k, wrap_u, wrap_v)
             .expect("the walk accepted the rectangle, so the oracle must");
         assert_close(value.weighted, oracle, rect.area(), "walk vs brute force");
         if let Some(thin) = integrate_thin(&pyramid, rect, k, wrap_u, wrap_v) {
-            assert_close(thin.weighted, oracle, rect.area(), "thin path vs brute force");
+            assert_close(
+                thin.weighted,
+                oracle,
+                rect.area(),
+                "thin path vs brute force",
+            );
         }
     }
 }
@@ -212,7 +230,8 @@ pub fn filters(data: &[u8]) {
     ];
     let uv = |input: &mut Input<'_>| Vec2::new(input.f32_in(-4.0, 4.0), input.f32_in(-4.0, 4.0));
     let uvs = vec![uv(&mut input), uv(&mut input), uv(&mut input)];
-    let finite_geometry = positions.iter().all(|p| p.is_finite()) && uvs.iter().all(|t| t.is_finite());
+    let finite_geometry =
+        positions.iter().all(|p| p.is_finite()) && uvs.iter().all(|t| t.is_finite());
     let binding = TextureBinding {
         texture: 0,
         tex_coord: 0,

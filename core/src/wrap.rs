@@ -236,7 +236,10 @@ mod tests {
             for b in [1.0276049799610366e16, 2f64.powi(53) + 2.0, 1e300] {
                 let pieces = split_interval(0.5546870827707071, b, mode, 0.125);
                 for p in pieces.as_slice() {
-                    assert!(0.0 <= p.lo && p.lo < p.hi && p.hi <= 1.0, "{mode:?} {b}: {p:?}");
+                    assert!(
+                        0.0 <= p.lo && p.lo < p.hi && p.hi <= 1.0,
+                        "{mode:?} {b}: {p:?}"
+                    );
                 }
             }
         }

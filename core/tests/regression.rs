@@ -28,7 +28,10 @@ fn replay(target: &str, body: fn(&[u8])) {
         }
     }
     eprintln!("{target}: replayed {} files", files.len());
-    assert!(failed.is_empty(), "{target}: these inputs fail again: {failed:#?}");
+    assert!(
+        failed.is_empty(),
+        "{target}: these inputs fail again: {failed:#?}"
+    );
 }
 
 #[test]

@@ -43,9 +43,12 @@ pub fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
 
 /// A 2 × 2 RGBA PNG.
 pub fn tiny_png() -> Vec<u8> {
-    let img = image::RgbaImage::from_fn(2, 2, |x, y| image::Rgba([255 * (x as u8), 255 * (y as u8), 128, 255]));
+    let img = image::RgbaImage::from_fn(2, 2, |x, y| {
+        image::Rgba([255 * (x as u8), 255 * (y as u8), 128, 255])
+    });
     let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png).expect("png");
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .expect("png");
     out.into_inner()
 }
 
@@ -93,7 +96,11 @@ pub fn triangle() -> Value {
 
 const UNIT: [[f32; 3]; 3] = [[0., 0., 0.], [1., 0., 0.], [0., 1., 0.]];
 
-fn edited(name: &'static str, expect: &'static [&'static str], edit: impl FnOnce(&mut Value)) -> HostileCase {
+fn edited(
+    name: &'static str,
+    expect: &'static [&'static str],
+    edit: impl FnOnce(&mut Value),
+) -> HostileCase {
     let mut doc = triangle();
     edit(&mut doc);
     HostileCase {
@@ -104,7 +111,12 @@ fn edited(name: &'static str, expect: &'static [&'static str], edit: impl FnOnce
 }
 
 /// A document whose one texture is the image `image` (by URI, with side files).
-fn textured_gltf(name: &'static str, image: Value, side: Vec<(String, Vec<u8>)>, expect: &'static [&'static str]) -> HostileCase {
+fn textured_gltf(
+    name: &'static str,
+    image: Value,
+    side: Vec<(String, Vec<u8>)>,
+    expect: &'static [&'static str],
+) -> HostileCase {
     use base64::Engine as _;
     let mut doc = triangle();
     let bin = triangle_bin(UNIT);
@@ -116,9 +128,16 @@ fn textured_gltf(name: &'static str, image: Value, side: Vec<(String, Vec<u8>)>,
     doc["meshes"][0]["primitives"][0]["material"] = json!(0);
     doc["textures"] = json!([{"source": 0}]);
     doc["images"] = json!([image]);
-    let mut files = vec![(format!("{name}.gltf"), serde_json::to_vec(&doc).expect("json"))];
+    let mut files = vec![(
+        format!("{name}.gltf"),
+        serde_json::to_vec(&doc).expect("json"),
+    )];
     files.extend(side);
-    HostileCase { name, files, expect }
+    HostileCase {
+        name,
+        files,
+        expect,
+    }
 }
 
 /// A PNG whose header claims `w × h` (and whose data is missing).
@@ -142,7 +161,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         crc ^= u32::from(b);
         for _ in 0..8 {
-            crc = if crc & 1 == 1 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+            crc = if crc & 1 == 1 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
         }
     }
     !crc
@@ -169,7 +192,10 @@ pub fn cases() -> Vec<HostileCase> {
         },
         HostileCase {
             name: "not-gltf-at-all",
-            files: vec![("not-gltf-at-all.gltf".to_owned(), b"{\"asset\": [1, 2".to_vec())],
+            files: vec![(
+                "not-gltf-at-all.gltf".to_owned(),
+                b"{\"asset\": [1, 2".to_vec(),
+            )],
             expect: &[],
         },
         edited("position-accessor-out-of-range", &["accessor"], |d| {
@@ -216,11 +242,19 @@ pub fn cases() -> Vec<HostileCase> {
             vec![],
             &["base64"],
         ),
-        textured_gltf("missing-image", json!({"uri": "nowhere.png"}), vec![], &["nowhere.png"]),
+        textured_gltf(
+            "missing-image",
+            json!({"uri": "nowhere.png"}),
+            vec![],
+            &["nowhere.png"],
+        ),
         textured_gltf(
             "undecodable-image",
             json!({"uri": "garbage.png"}),
-            vec![("garbage.png".to_owned(), b"\x89PNG\r\n\x1a\nthis is not a png".to_vec())],
+            vec![(
+                "garbage.png".to_owned(),
+                b"\x89PNG\r\n\x1a\nthis is not a png".to_vec(),
+            )],
             &["garbage.png"],
         ),
         textured_gltf(
@@ -229,8 +263,23 @@ pub fn cases() -> Vec<HostileCase> {
             vec![("huge.png".to_owned(), png_header_claiming(100_000, 100_000))],
             &["huge.png"],
         ),
-        textured_gltf("absolute-uri", json!({"uri": "/etc/passwd"}), vec![], &["/etc/passwd"]),
-        textured_gltf("parent-uri", json!({"uri": "../outside.png"}), vec![], &["../outside.png"]),
-        textured_gltf("url-uri", json!({"uri": "https://example.com/a.png"}), vec![], &["https://example.com/a.png"]),
+        textured_gltf(
+            "absolute-uri",
+            json!({"uri": "/etc/passwd"}),
+            vec![],
+            &["/etc/passwd"],
+        ),
+        textured_gltf(
+            "parent-uri",
+            json!({"uri": "../outside.png"}),
+            vec![],
+            &["../outside.png"],
+        ),
+        textured_gltf(
+            "url-uri",
+            json!({"uri": "https://example.com/a.png"}),
+            vec![],
+            &["https://example.com/a.png"],
+        ),
     ]
 }

@@ -53,7 +53,12 @@ fn every_hostile_file_exits_2_naming_the_file_and_the_problem() {
             problems.push("an image was written".to_owned());
         }
         if !problems.is_empty() {
-            failures.push(format!("{}: {} — stderr: {}", case.name, problems.join(", "), stderr.trim()));
+            failures.push(format!(
+                "{}: {} — stderr: {}",
+                case.name,
+                problems.join(", "),
+                stderr.trim()
+            ));
         }
     }
     let _ = std::fs::remove_dir_all(&root);
@@ -75,7 +80,11 @@ fn truncated_sample_models_exit_2_or_render_never_panic() {
         .filter(|p| p.extension().is_some_and(|e| e == "glb"))
         .collect();
     glbs.sort();
-    assert!(!glbs.is_empty(), "no .glb sample models in {}", assets.display());
+    assert!(
+        !glbs.is_empty(),
+        "no .glb sample models in {}",
+        assets.display()
+    );
     let mut runs = 0;
     let mut failures = Vec::new();
     for glb in &glbs {
@@ -99,7 +108,11 @@ fn truncated_sample_models_exit_2_or_render_never_panic() {
                 _ => false,
             };
             if !ok || stderr.to_lowercase().contains("panic") {
-                failures.push(format!("{name}: exit {:?}: {}", out.status.code(), stderr.trim()));
+                failures.push(format!(
+                    "{name}: exit {:?}: {}",
+                    out.status.code(),
+                    stderr.trim()
+                ));
             }
         }
     }

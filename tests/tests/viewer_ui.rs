@@ -270,9 +270,21 @@ fn every_hostile_file_shows_its_error_and_the_scene_stays() {
             .clone()
             .unwrap_or_else(|| panic!("{}: no error shown", case.name));
         assert!(error.contains(&case.files[0].0), "{}: {error}", case.name);
-        assert!(!error.to_lowercase().contains("panic"), "{}: {error}", case.name);
-        assert_eq!(app.viewer.settings.scene, "builtin:checker", "{}", case.name);
-        assert!(app.viewer.scene.is_some(), "{}: the scene was dropped", case.name);
+        assert!(
+            !error.to_lowercase().contains("panic"),
+            "{}: {error}",
+            case.name
+        );
+        assert_eq!(
+            app.viewer.settings.scene, "builtin:checker",
+            "{}",
+            case.name
+        );
+        assert!(
+            app.viewer.scene.is_some(),
+            "{}: the scene was dropped",
+            case.name
+        );
         h.state_mut().viewer.error = None;
     }
     // The kept scene still renders after all of them.

@@ -257,10 +257,11 @@ pub(super) fn load_checked(path: &Path, bytes: &[u8]) -> Result<Scene, SceneErro
     }
     if totals.non_finite > 0 {
         scene.warnings.push(format!(
-            "{}: dropped {} triangles with non-finite (NaN or infinite) positions or texture \
-             coordinates",
+            "{}: dropped {} triangles with non-finite (NaN or infinite) texture coordinates or \
+             positions, or positions beyond ±{:e} (the BVH's range)",
             path.display(),
-            totals.non_finite
+            totals.non_finite,
+            crate::bvh::MAX_WORLD_COORDINATE
         ));
     }
     if totals.degenerate > 0 {
@@ -644,7 +645,7 @@ impl Ctx<'_> {
             // hit. Both are dropped and counted for the scene's warnings.
             let finite_vertex: Vec<bool> = (0..n)
                 .map(|v| {
-                    positions[v].is_finite()
+                    crate::bvh::is_within_range(positions[v])
                         && tex_coords
                             .iter()
                             .all(|uvs| uvs.get(v).is_none_or(|uv| uv.is_finite()))
