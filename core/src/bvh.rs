@@ -275,18 +275,11 @@ mod tests {
     use crate::scene::{Mesh, Scene};
     use proptest::prelude::*;
 
-    /// A scene of `n` random triangles in the cube [−1, 1]³, from a simple deterministic
-    /// generator so the property test shrinks over the seed.
+    /// A scene of `n` random triangles in the cube [−1, 1]³, from the workspace's
+    /// deterministic generator so the property test shrinks over the seed.
     fn soup(seed: u64, n: usize, double_sided: bool) -> Scene {
-        let mut state = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-        };
+        let mut rng = crate::testing::Lcg::new(seed);
+        let mut next = || rng.next_f32() * 2.0 - 1.0;
         let mut mesh = Mesh::default();
         for i in 0..n as u32 {
             let c = Vec3::new(next(), next(), next());

@@ -51,13 +51,14 @@
 
 use glam::{DVec2, DVec4, Vec4};
 
-use crate::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction};
+use crate::filter::{FilterOptions, PreparedTexture, Reconstruction};
 use crate::footprint::Footprint;
-use crate::fragments::{FragmentMode, MAX_SLABS, bounding_box};
+use crate::fragments::{FragmentMode, MAX_SLABS};
+use crate::geometry::{ClipPolygon, bounding_box};
 use crate::lod::LodChoice;
 use crate::quadtree::Pyramid;
-use crate::render::{FilterSample, FilterStats, LevelCells};
-use crate::wrap::WrapMode;
+use crate::render::{FilterSample, FilterStats};
+use crate::wrap::{PeriodRounding, WrapMode};
 
 /// The most cells (in the polygon's bounding box, on the level integrated) that the exact
 /// clipping of a non-checkerboard texture visits; larger footprints fall back to the quadtree
@@ -223,20 +224,6 @@ fn signed_area(points: &[DVec2]) -> f64 {
     0.5 * twice
 }
 
-/// The whole number of periods to subtract from coordinates near `x` without changing the
-/// texture under `wrap`: the nearest integer for repeat, the nearest even one for mirrored
-/// repeat (odd periods are mirrored), none for clamp-to-edge. Small coordinates keep the
-/// antiderivatives small. Rounding to the nearest (not down) brings the polygon's first point
-/// within half a period of the origin and never farther from it than it was, and
-/// x − round(x) is exact, so a tiny polygon keeps every bit of its shape.
-fn period_shift(x: f64, wrap: WrapMode) -> f64 {
-    match wrap {
-        WrapMode::Repeat => x.round(),
-        WrapMode::MirroredRepeat => 2.0 * (x * 0.5).round(),
-        WrapMode::ClampToEdge => 0.0,
-    }
-}
-
 /// The polygon moved by whole periods next to the origin and scaled by `scale` (cells per
 /// unit uv), or `None` when it has fewer than 3 or more than [`MAX_POLYGON_POINTS`] points or
 /// a point is not finite.
@@ -253,7 +240,10 @@ fn prepare_polygon(
         return None;
     }
     let first = polygon[0];
-    let shift = DVec2::new(period_shift(first.x, wrap_u), period_shift(first.y, wrap_v));
+    let shift = DVec2::new(
+        wrap_u.period_shift(first.x, PeriodRounding::Nearest),
+        wrap_v.period_shift(first.y, PeriodRounding::Nearest),
+    );
     let mut pts = [DVec2::ZERO; MAX_POLYGON_POINTS];
     for (out, p) in pts.iter_mut().zip(polygon) {
         *out = (*p - shift) * scale;
@@ -620,66 +610,6 @@ pub fn checker_polygon_integral(
     })
 }
 
-/// A small polygon for clipping. A convex polygon of up to [`MAX_POLYGON_POINTS`] points
-/// clipped by a cell's four sides has at most 12; a non-convex one that would overflow the
-/// capacity is marked broken, and the caller gives up (the filter then falls back).
-#[derive(Clone, Copy)]
-struct Poly {
-    pts: [DVec2; 20],
-    len: usize,
-    broken: bool,
-}
-
-impl Poly {
-    fn new(points: &[DVec2]) -> Self {
-        let mut p = Self {
-            pts: [DVec2::ZERO; 20],
-            len: points.len(),
-            broken: false,
-        };
-        p.pts[..points.len()].copy_from_slice(points);
-        p
-    }
-
-    fn points(&self) -> &[DVec2] {
-        &self.pts[..self.len]
-    }
-
-    /// Sutherland–Hodgman against x ≥ c (`axis` 0, `above`), x ≤ c, y ≥ c or y ≤ c. Exact
-    /// for any simple polygon against a half-plane (the zero-width bridges it may leave add
-    /// nothing to areas or moments); crossings are put exactly on the line.
-    fn clip(&self, axis: usize, c: f64, above: bool) -> Self {
-        let inside = |p: DVec2| if above { p[axis] >= c } else { p[axis] <= c };
-        let mut out = Self {
-            pts: [DVec2::ZERO; 20],
-            len: 0,
-            broken: self.broken,
-        };
-        let push = |p: DVec2, out: &mut Self| {
-            if out.len < out.pts.len() {
-                out.pts[out.len] = p;
-                out.len += 1;
-            } else {
-                out.broken = true;
-            }
-        };
-        for i in 0..self.len {
-            let (a, b) = (self.pts[i], self.pts[(i + 1) % self.len]);
-            let (ia, ib) = (inside(a), inside(b));
-            if ia {
-                push(a, &mut out);
-            }
-            if ia != ib {
-                let t = (c - a[axis]) / (b[axis] - a[axis]);
-                let mut q = a + (b - a) * t;
-                q[axis] = c;
-                push(q, &mut out);
-            }
-        }
-        out
-    }
-}
-
 /// Whether a polygon is convex (every turn the same way; collinear points allowed).
 pub(crate) fn is_convex(polygon: &[DVec2]) -> bool {
     let n = polygon.len();
@@ -734,15 +664,15 @@ fn for_each_cell_piece(
         return None;
     }
     let convex = is_convex(polygon);
-    let poly = Poly::new(polygon);
+    let poly = ClipPolygon::new(polygon);
     let mut cells = 0u64;
     let mut row = r0;
     while row < r1 {
         let strip = poly.clip(1, row, true).clip(1, row + 1.0, false);
-        if strip.broken {
+        if strip.is_broken() {
             return None;
         }
-        if strip.len >= 3 {
+        if strip.len() >= 3 {
             // Columns [full_lo, full_hi) are covered whole (convex polygons only).
             let (full_lo, full_hi) =
                 match (convex, section(polygon, row), section(polygon, row + 1.0)) {
@@ -761,13 +691,13 @@ fn for_each_cell_piece(
                     continue;
                 }
                 let cell = strip.clip(0, col, true).clip(0, col + 1.0, false);
-                if cell.broken {
+                if cell.is_broken() {
                     return None;
                 }
-                if cell.len >= 3 {
+                if cell.len() >= 3 {
                     let mut local = cell;
                     let origin = DVec2::new(col, row);
-                    for p in &mut local.pts[..local.len] {
+                    for p in local.points_mut() {
                         *p -= origin;
                     }
                     f(row, col, Some(local.points()));
@@ -779,6 +709,17 @@ fn for_each_cell_piece(
         row += 1.0;
     }
     Some(cells)
+}
+
+/// The integral of a polygon given in cells of a side-`n` grid (`weighted` summed over
+/// cell areas), in unit uv: the weighted sum and the area divided by n².
+fn in_unit_uv(weighted: DVec4, pts: &[DVec2], n: u32, pieces: u64) -> ClosedFormIntegral {
+    let s2 = (n as f64) * (n as f64);
+    ClosedFormIntegral {
+        weighted: weighted / s2,
+        area: signed_area(pts).abs() / s2,
+        pieces,
+    }
 }
 
 /// The exact box integral over a polygon of the piecewise-constant level-`level` texture:
@@ -804,12 +745,7 @@ pub fn cell_polygon_integral(
         let (r, c) = (wrap_v.wrap_index(row, n), wrap_u.wrap_index(col, n));
         weighted += pyramid.cell(level, r, c).as_dvec4() * a;
     })?;
-    let s2 = (n as f64) * (n as f64);
-    Some(ClosedFormIntegral {
-        weighted: weighted / s2,
-        area: signed_area(pts).abs() / s2,
-        pieces: cells,
-    })
+    Some(in_unit_uv(weighted, pts, n, cells))
 }
 
 /// The exact box integral over a polygon of the bilinear reconstruction of the texels
@@ -848,12 +784,7 @@ pub fn bilinear_polygon_integral(
             + t(r1, c0) * (mt - mst)
             + t(r1, c1) * mst;
     })?;
-    let s2 = (n as f64) * (n as f64);
-    Some(ClosedFormIntegral {
-        weighted: weighted / s2,
-        area: signed_area(pts).abs() / s2,
-        pieces: cells,
-    })
+    Some(in_unit_uv(weighted, pts, n, cells))
 }
 
 /// The closed-form integral of `prepared` over `polygon` with `reconstruction`, and the level
@@ -911,27 +842,7 @@ pub fn filter(
         } else {
             DVec2::ZERO
         };
-        let (color, cells) = match reconstruction {
-            Reconstruction::Nearest => {
-                let side = 1u32 << n;
-                let col = wrap_u.wrap_index((uv.x * side as f64).floor(), side);
-                let row = wrap_v.wrap_index((uv.y * side as f64).floor(), side);
-                (pyramid.cell(n, row, col), 1)
-            }
-            Reconstruction::Bilinear => (
-                crate::filter::bilinear_on_level(pyramid, n, uv, wrap_u, wrap_v),
-                4,
-            ),
-        };
-        return FilterSample {
-            color,
-            stats: FilterStats {
-                k: n as f32,
-                fragments: 0,
-                cells_read: cells,
-                cells_by_level: LevelCells::single(n, cells as u64),
-            },
-        };
+        return crate::filter::zero_area_lookup(pyramid, uv, reconstruction, wrap_u, wrap_v);
     }
     if let Some((i, level)) =
         polygon_integral(prepared, &footprint.uv, wrap_u, wrap_v, reconstruction)
@@ -940,17 +851,12 @@ pub fn filter(
     {
         return FilterSample {
             color: (i.weighted / i.area).as_vec4(),
-            stats: FilterStats {
-                k: level as f32,
-                fragments: 0,
-                cells_read: i.pieces.min(u32::MAX as u64) as u32,
-                // Pieces (grid crossings or clipped cells) on the level integrated.
-                cells_by_level: LevelCells::single(level, i.pieces),
-            },
+            // Pieces (grid crossings or clipped cells) on the level integrated.
+            stats: FilterStats::on_level(level, i.pieces),
         };
     }
-    let fallback = FootprintFilter::new(Method::Quadtree, fallback_options(options, n));
-    let mut s = fallback.filter_footprint(prepared, footprint, wrap_u, wrap_v);
+    let fallback = fallback_options(options, n);
+    let mut s = crate::filter::quadtree_filter(prepared, footprint, &fallback, wrap_u, wrap_v);
     s.stats.fragments = s.stats.fragments.max(1);
     s
 }

@@ -367,7 +367,7 @@ fn integrate_grid<V: Visitor>(
     // Rows run across the polygon's shorter extent: every row costs its set-up, and the
     // boundary cells are the same either way. A tall polygon is cut into columns: the grid
     // is transposed (grid rows are texture columns) and the reads map back.
-    let bb_uv = crate::fragments::bounding_box(polygon);
+    let bb_uv = crate::geometry::bounding_box(polygon);
     let transposed = bb_uv.height() > bb_uv.width();
     let s = pow2(k);
     // The dual grid's square (j, c) spans texel centres j … j+1 and c … c+1.
@@ -378,7 +378,7 @@ fn integrate_grid<V: Visitor>(
         *q = p * s - offset;
     }
     let pts = &pts[..n];
-    let bb = crate::fragments::bounding_box(pts);
+    let bb = crate::geometry::bounding_box(pts);
     let (r0, r1) = (floor_f(bb.v_min), ceil_f(bb.v_max));
     // The points are finite (checked above), so the comparison is too.
     if r1 - r0 > MAX_ROWS as f64 {
@@ -435,9 +435,9 @@ fn integrate_grid<V: Visitor>(
         let (row, col) = (row0, c0 as i64);
         if !dual {
             let a = signed.abs();
-            let (r, c, colour) = grid.read(row, col);
-            visitor.partial_cell(k, r, c, a * inv_s2, colour);
-            out.weighted = colour.as_dvec4() * (a * inv_s2);
+            let (r, c, color) = grid.read(row, col);
+            visitor.partial_cell(k, r, c, a * inv_s2, color);
+            out.weighted = color.as_dvec4() * (a * inv_s2);
             out.cells_read = 1;
             out.boundary_cells = 1;
             return Some(out);
@@ -449,9 +449,9 @@ fn integrate_grid<V: Visitor>(
             (1, 0, mt - mst),
             (1, 1, mst),
         ] {
-            let (r, c, colour) = grid.read(row + dr, col + dc);
-            visitor.partial_cell(k, r, c, w * inv_s2, colour);
-            out.weighted += colour.as_dvec4() * (w * inv_s2);
+            let (r, c, color) = grid.read(row + dr, col + dc);
+            visitor.partial_cell(k, r, c, w * inv_s2, color);
+            out.weighted += color.as_dvec4() * (w * inv_s2);
         }
         out.cells_read = 4;
         out.boundary_cells = 1;
@@ -500,9 +500,9 @@ fn integrate_grid<V: Visitor>(
                     // Rounding can leave a sliver a hair outside [0, 1] cell.
                     let a = (edges.column_area(c0, c0 + 1.0) * sign).clamp(0.0, 1.0);
                     if a > 0.0 {
-                        let (r, c, colour) = grid.read(row, col);
-                        visitor.partial_cell(k, r, c, a * inv_s2, colour);
-                        boundary += colour.as_dvec4() * a;
+                        let (r, c, color) = grid.read(row, col);
+                        visitor.partial_cell(k, r, c, a * inv_s2, color);
+                        boundary += color.as_dvec4() * a;
                         out.cells_read += 1;
                         out.boundary_cells += 1;
                     }
@@ -539,9 +539,9 @@ fn integrate_grid<V: Visitor>(
                         continue;
                     }
                     for (dr, dc, w) in tent {
-                        let (r, c, colour) = grid.read(row + dr, col + dc);
-                        visitor.partial_cell(k, r, c, w * inv_s2, colour);
-                        boundary += colour.as_dvec4() * w;
+                        let (r, c, color) = grid.read(row + dr, col + dc);
+                        visitor.partial_cell(k, r, c, w * inv_s2, color);
+                        boundary += color.as_dvec4() * w;
                         out.cells_read += 1;
                     }
                 }
@@ -549,9 +549,9 @@ fn integrate_grid<V: Visitor>(
                     for (i, w) in weights[..=len].iter_mut().enumerate() {
                         for (dr, wt) in w.iter_mut().enumerate() {
                             if *wt != 0.0 {
-                                let (r, c, colour) = grid.read(row + dr as i64, first + i as i64);
-                                visitor.partial_cell(k, r, c, *wt * inv_s2, colour);
-                                boundary += colour.as_dvec4() * *wt;
+                                let (r, c, color) = grid.read(row + dr as i64, first + i as i64);
+                                visitor.partial_cell(k, r, c, *wt * inv_s2, color);
+                                boundary += color.as_dvec4() * *wt;
                                 out.cells_read += 1;
                                 *wt = 0.0;
                             }
@@ -663,8 +663,8 @@ impl<V: Visitor> Visitor for Scaled<'_, V> {
         self.inner.whole_strip(level, row, cols, sum);
     }
     #[inline]
-    fn partial_cell(&mut self, level: u32, row: u32, col: u32, area: f64, colour: glam::Vec4) {
-        self.inner.partial_cell(level, row, col, area, colour);
+    fn partial_cell(&mut self, level: u32, row: u32, col: u32, area: f64, color: glam::Vec4) {
+        self.inner.partial_cell(level, row, col, area, color);
     }
 }
 
@@ -760,10 +760,10 @@ impl Cover<'_> {
                     let g = self.grid;
                     for r in [row, row + 1] {
                         for col in [lo, hi] {
-                            let (tr, tc, colour) = g.read(r, col);
+                            let (tr, tc, color) = g.read(r, col);
                             let w = 0.25 * self.inv_s2;
-                            visitor.partial_cell(g.k, tr, tc, w, colour);
-                            out.weighted += colour.as_dvec4() * w;
+                            visitor.partial_cell(g.k, tr, tc, w, color);
+                            out.weighted += color.as_dvec4() * w;
                         }
                         out.cells_read += 2;
                         if hi > lo + 1 {
@@ -792,9 +792,9 @@ impl Cover<'_> {
         if g.transposed {
             // A texture column: one read per cell.
             for col in lo..hi {
-                let (r, c, colour) = g.read(row, col);
-                visitor.partial_cell(g.k, r, c, weight * self.inv_s2, colour);
-                out.weighted += colour.as_dvec4() * (weight * self.inv_s2);
+                let (r, c, color) = g.read(row, col);
+                visitor.partial_cell(g.k, r, c, weight * self.inv_s2, color);
+                out.weighted += color.as_dvec4() * (weight * self.inv_s2);
             }
             out.cells_read += (hi - lo).max(0) as u64;
             out.inner_pieces += 1;

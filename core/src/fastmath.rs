@@ -98,9 +98,38 @@ pub fn inv_pow2(level: u32) -> f64 {
     f64::from_bits((1023 - level as u64) << 52)
 }
 
+/// The golden-ratio increment of splitmix64 (2^64 / φ, odd): successive states of a
+/// splitmix sequence differ by it.
+pub const SPLITMIX_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// The splitmix64 finaliser (Steele, Lea and Flood's mix, Stafford's variant 13): a bijection
+/// of `u64` whose every output bit depends on every input bit, so consecutive or structured
+/// inputs give unrelated outputs. The renderer's jitter and the filters' per-sample hashes
+/// both draw from it, so their randomness has one definition.
+#[inline]
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn splitmix64_matches_the_reference_sequence() {
+        // splitmix64 seeded with 0: the first outputs of the reference generator
+        // (state += gamma, then the finaliser), as published with the algorithm.
+        let mut state = 0u64;
+        let mut next = || {
+            state = state.wrapping_add(SPLITMIX_GAMMA);
+            splitmix64(state)
+        };
+        assert_eq!(next(), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(next(), 0x6e78_9e6a_a1b9_65f4);
+        assert_eq!(next(), 0x06c4_5d18_8009_454f);
+    }
 
     fn values() -> Vec<f64> {
         let mut v = vec![

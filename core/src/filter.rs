@@ -45,7 +45,7 @@ use crate::quadtree::Pyramid;
 use crate::render::{FilterSample, FilterStats, LevelCells, SampleRequest, TextureFilter};
 use crate::sat::Sat;
 use crate::texture::Texture;
-use crate::wrap::WrapMode;
+use crate::wrap::{PeriodRounding, WrapMode};
 
 /// pbrt-v4's default maximum anisotropy for EWA.
 pub const EWA_MAX_ANISOTROPY: f64 = 8.0;
@@ -448,19 +448,17 @@ impl FootprintFilter {
         wrap_v: WrapMode,
         k: Option<u32>,
     ) -> FilterSample {
-        let footprint = if footprint.uv.iter().all(|p| p.is_finite()) {
-            *footprint
-        } else {
-            Footprint::point(if footprint.centre_uv.is_finite() {
-                footprint.centre_uv
-            } else {
-                DVec2::ZERO
-            })
-        };
+        let footprint = finite_footprint(footprint);
         match self.method {
-            Method::Quadtree | Method::Sat => FRAGMENTS.with_borrow_mut(|buf| {
-                self.fragments_filter(prepared, &footprint, wrap_u, wrap_v, k, buf)
-            }),
+            Method::Quadtree | Method::Sat => {
+                let filter = FragmentFilter {
+                    method: self.method,
+                    options: &self.options,
+                };
+                FRAGMENTS.with_borrow_mut(|buf| {
+                    filter.fragments_filter(prepared, &footprint, wrap_u, wrap_v, k, buf)
+                })
+            }
             Method::Trilinear => trilinear(prepared.pyramid(), &footprint, wrap_u, wrap_v),
             Method::Ewa => ewa(prepared.pyramid(), &footprint, wrap_u, wrap_v),
             Method::Reference => reference_over_quad(
@@ -476,6 +474,74 @@ impl FootprintFilter {
         }
     }
 
+    /// The quadtree filter with the walk's trace per fragment, for the inspector; the colour
+    /// Σ weighted / Σ area equals [`FootprintFilter::filter_footprint`]'s for
+    /// [`Method::Quadtree`] up to rounding (the filter first moves the quad by whole
+    /// periods; the fragments here keep the footprint's own coordinates).
+    pub fn quadtree_details(
+        &self,
+        prepared: &PreparedTexture,
+        footprint: &Footprint,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+    ) -> (u32, Vec<FragmentDetail>) {
+        let pyramid = prepared.pyramid();
+        let k = self.options.lod.choose(footprint, pyramid.finest_level());
+        if self.options.fragments == FragmentMode::Exact && footprint.area_uv() > 0.0 {
+            // One detail: the quad's bounding box, with the trace of the exact integral
+            // (inner runs and walked rectangles as whole strips, boundary cells as partial
+            // cells with their overlap areas), the same code path as the filter.
+            let mut trace = Trace::default();
+            let (rec, uv) = (self.options.reconstruction, &footprint.uv);
+            if let Some(q) = exact_quad_integral(pyramid, uv, k, rec, wrap_u, wrap_v, &mut trace) {
+                let detail = FragmentDetail {
+                    rect: crate::geometry::bounding_box(uv),
+                    integral: Integral {
+                        weighted: q.weighted,
+                        area: q.area,
+                        cells_read: q.cells_read,
+                        separation_level: 0,
+                        case: crate::integrate::Case::General,
+                        pieces: trace.pieces.len() as u32,
+                    },
+                    trace,
+                };
+                return (k, vec![detail]);
+            }
+        }
+        let mut rects = Vec::new();
+        if footprint.area_uv() > 0.0 {
+            cut(&footprint.uv, self.options.fragments, k, &mut rects);
+            if self.options.reconstruction == Reconstruction::Bilinear {
+                widen_to_texel(&mut rects, 1.0 / (1u64 << pyramid.finest_level()) as f64);
+            }
+        }
+        let details = rects
+            .into_iter()
+            .filter_map(|rect| {
+                let mut trace = Trace::default();
+                let integral = integrate(pyramid, rect, k, wrap_u, wrap_v, &mut trace).ok()?;
+                Some(FragmentDetail {
+                    rect,
+                    integral,
+                    trace,
+                })
+            })
+            .collect();
+        (k, details)
+    }
+}
+
+/// The fragment filters (`quadtree`, `sat`) of one method and its options, borrowed: what a
+/// [`FootprintFilter`] of those runs, and what the closed form falls back to without building
+/// a filter (whose pyramid cache, dropped after one pixel, would make every thread forget
+/// its cached shortcuts).
+struct FragmentFilter<'a> {
+    method: Method,
+    options: &'a FilterOptions,
+}
+
+impl FragmentFilter<'_> {
     /// [`FragmentMode::Exact`]: the quad (widened for the bilinear reconstruction) integrated
     /// exactly on level k; `None` when [`integrate_quad`] refuses it (not convex, too many
     /// rows), and the caller cuts it into cell slabs instead.
@@ -506,13 +572,13 @@ impl FootprintFilter {
         }
         Some(FilterSample {
             color: (q.weighted / q.area).as_vec4(),
-            stats: FilterStats {
-                k: k as f32,
-                // The inspector's pieces: inner runs and rectangles, and boundary cells.
-                fragments: (q.inner_pieces + q.boundary_cells).min(u32::MAX as u64) as u32,
-                cells_read: q.cells_read.min(u32::MAX as u64) as u32,
-                cells_by_level: by_level,
-            },
+            // The inspector's pieces: inner runs and rectangles, and boundary cells.
+            stats: FilterStats::integrated(
+                k as f32,
+                q.inner_pieces + q.boundary_cells,
+                q.cells_read,
+                by_level,
+            ),
         })
     }
 
@@ -529,18 +595,13 @@ impl FootprintFilter {
         let pyramid = prepared.pyramid();
         let finest = pyramid.finest_level();
         if footprint.area_uv() <= 0.0 {
-            return match self.options.reconstruction {
-                Reconstruction::Nearest => point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v),
-                Reconstruction::Bilinear => FilterSample {
-                    color: bilinear_on_level(pyramid, finest, footprint.centre_uv, wrap_u, wrap_v),
-                    stats: FilterStats {
-                        k: finest as f32,
-                        fragments: 0,
-                        cells_read: 4,
-                        cells_by_level: LevelCells::single(finest, 4),
-                    },
-                },
-            };
+            return zero_area_lookup(
+                pyramid,
+                footprint.centre_uv,
+                self.options.reconstruction,
+                wrap_u,
+                wrap_v,
+            );
         }
         let mut k = k.unwrap_or_else(|| self.options.lod.choose(footprint, finest));
         if self.method == Method::Sat {
@@ -549,8 +610,8 @@ impl FootprintFilter {
         // Whole periods do not change a repeating texture: moving the quad next to [0,1)²
         // lets most fragments skip the wrap split, and keeps the coordinates small.
         let shift = DVec2::new(
-            period_shift(footprint.centre_uv.x, wrap_u),
-            period_shift(footprint.centre_uv.y, wrap_v),
+            wrap_u.period_shift(footprint.centre_uv.x, PeriodRounding::Down),
+            wrap_v.period_shift(footprint.centre_uv.y, PeriodRounding::Down),
         );
         let quad = footprint.uv.map(|p| p - shift);
         if self.method == Method::Quadtree
@@ -611,70 +672,42 @@ impl FootprintFilter {
         }
         FilterSample {
             color: (weighted / area).as_vec4(),
-            stats: FilterStats {
-                k: k as f32,
-                fragments: buf.len() as u32,
-                cells_read: cells.min(u32::MAX as u64) as u32,
-                cells_by_level: by_level,
-            },
+            stats: FilterStats::integrated(k as f32, buf.len() as u64, cells, by_level),
         }
     }
+}
 
-    /// The quadtree filter with the walk's trace per fragment, for the inspector; the colour
-    /// Σ weighted / Σ area equals [`FootprintFilter::filter_footprint`]'s for
-    /// [`Method::Quadtree`] up to rounding (the filter first moves the quad by whole
-    /// periods; the fragments here keep the footprint's own coordinates).
-    pub fn quadtree_details(
-        &self,
-        prepared: &PreparedTexture,
-        footprint: &Footprint,
-        wrap_u: WrapMode,
-        wrap_v: WrapMode,
-    ) -> (u32, Vec<FragmentDetail>) {
-        let pyramid = prepared.pyramid();
-        let k = self.options.lod.choose(footprint, pyramid.finest_level());
-        if self.options.fragments == FragmentMode::Exact && footprint.area_uv() > 0.0 {
-            // One detail: the quad's bounding box, with the trace of the exact integral
-            // (inner runs and walked rectangles as whole strips, boundary cells as partial
-            // cells with their overlap areas), the same code path as the filter.
-            let mut trace = Trace::default();
-            let (rec, uv) = (self.options.reconstruction, &footprint.uv);
-            if let Some(q) = exact_quad_integral(pyramid, uv, k, rec, wrap_u, wrap_v, &mut trace) {
-                let detail = FragmentDetail {
-                    rect: crate::fragments::bounding_box(uv),
-                    integral: Integral {
-                        weighted: q.weighted,
-                        area: q.area,
-                        cells_read: q.cells_read,
-                        separation_level: 0,
-                        case: crate::integrate::Case::General,
-                        pieces: trace.pieces.len() as u32,
-                    },
-                    trace,
-                };
-                return (k, vec![detail]);
-            }
-        }
-        let mut rects = Vec::new();
-        if footprint.area_uv() > 0.0 {
-            cut(&footprint.uv, self.options.fragments, k, &mut rects);
-            if self.options.reconstruction == Reconstruction::Bilinear {
-                widen_to_texel(&mut rects, 1.0 / (1u64 << pyramid.finest_level()) as f64);
-            }
-        }
-        let details = rects
-            .into_iter()
-            .filter_map(|rect| {
-                let mut trace = Trace::default();
-                let integral = integrate(pyramid, rect, k, wrap_u, wrap_v, &mut trace).ok()?;
-                Some(FragmentDetail {
-                    rect,
-                    integral,
-                    trace,
-                })
-            })
-            .collect();
-        (k, details)
+/// The `quadtree` filter with `options` over `footprint` (made finite as
+/// [`FootprintFilter::filter_footprint`] makes it), with no filter object and so no pyramid
+/// cache of its own: the closed form's fallback.
+pub(crate) fn quadtree_filter(
+    prepared: &PreparedTexture,
+    footprint: &Footprint,
+    options: &FilterOptions,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> FilterSample {
+    let footprint = finite_footprint(footprint);
+    let filter = FragmentFilter {
+        method: Method::Quadtree,
+        options,
+    };
+    FRAGMENTS.with_borrow_mut(|buf| {
+        filter.fragments_filter(prepared, &footprint, wrap_u, wrap_v, None, buf)
+    })
+}
+
+/// `footprint`, or the point footprint at its centre (at the origin if that is not finite
+/// either) when a corner is not finite: no filter can integrate over such a quad.
+fn finite_footprint(footprint: &Footprint) -> Footprint {
+    if footprint.uv.iter().all(|p| p.is_finite()) {
+        *footprint
+    } else {
+        Footprint::point(if footprint.centre_uv.is_finite() {
+            footprint.centre_uv
+        } else {
+            DVec2::ZERO
+        })
     }
 }
 
@@ -716,7 +749,7 @@ impl crate::integrate::Visitor for CountLevels<'_> {
         self.0.add(level, cols.len() as u64);
     }
     #[inline]
-    fn partial_cell(&mut self, level: u32, _row: u32, _col: u32, _area: f64, _colour: Vec4) {
+    fn partial_cell(&mut self, level: u32, _row: u32, _col: u32, _area: f64, _color: Vec4) {
         self.0.add(level, 1);
     }
 }
@@ -732,23 +765,31 @@ impl crate::integrate::Visitor for CountStrips<'_> {
     }
 }
 
-/// The whole number of periods to subtract from coordinates near `x` without changing the
-/// texture under `wrap`: ⌊x⌋ for repeat, an even number for mirrored repeat (odd periods
-/// are mirrored), none for clamp-to-edge.
-fn period_shift(x: f64, wrap: WrapMode) -> f64 {
-    if !x.is_finite() {
-        return 0.0;
-    }
-    match wrap {
-        WrapMode::Repeat => floor_f(x),
-        WrapMode::MirroredRepeat => 2.0 * floor_f(x * 0.5),
-        WrapMode::ClampToEdge => 0.0,
-    }
-}
-
 /// `x > 0`, false for NaN.
 fn positive(x: f64) -> bool {
     x > 0.0
+}
+
+/// The box integral's limit as the footprint shrinks to `uv`: the texture there on the
+/// finest level, as `reconstruction` makes it (the cell holding `uv`, or the bilinear value).
+/// Every footprint filter answers a footprint without area with it.
+pub(crate) fn zero_area_lookup(
+    pyramid: &Pyramid,
+    uv: DVec2,
+    reconstruction: Reconstruction,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> FilterSample {
+    match reconstruction {
+        Reconstruction::Nearest => point_cell(pyramid, uv, wrap_u, wrap_v),
+        Reconstruction::Bilinear => {
+            let n = pyramid.finest_level();
+            FilterSample {
+                color: bilinear_on_level(pyramid, n, uv, wrap_u, wrap_v),
+                stats: FilterStats::on_level(n, 4),
+            }
+        }
+    }
 }
 
 /// The level-N cell holding `uv`: the box integral's limit for a vanishing footprint.
@@ -759,12 +800,7 @@ fn point_cell(pyramid: &Pyramid, uv: DVec2, wrap_u: WrapMode, wrap_v: WrapMode) 
     let row = wrap_v.wrap_index((uv.y * side as f64).floor(), side);
     FilterSample {
         color: pyramid.cell(n, row, col),
-        stats: FilterStats {
-            k: n as f32,
-            fragments: 0,
-            cells_read: 1,
-            cells_by_level: LevelCells::single(n, 1),
-        },
+        stats: FilterStats::on_level(n, 1),
     }
 }
 
@@ -819,12 +855,7 @@ fn trilinear(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMod
     };
     FilterSample {
         color,
-        stats: FilterStats {
-            k,
-            fragments: 0,
-            cells_read: by_level.total() as u32,
-            cells_by_level: by_level,
-        },
+        stats: FilterStats::integrated(k, 0, by_level.total(), by_level),
     }
 }
 
@@ -839,15 +870,13 @@ fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> 
     }
     let shorter = d1.length();
     if !positive(shorter) {
-        return FilterSample {
-            color: bilinear_on_level(pyramid, n, f.centre_uv, wrap_u, wrap_v),
-            stats: FilterStats {
-                k: n as f32,
-                fragments: 0,
-                cells_read: 4,
-                cells_by_level: LevelCells::single(n, 4),
-            },
-        };
+        return zero_area_lookup(
+            pyramid,
+            f.centre_uv,
+            Reconstruction::Bilinear,
+            wrap_u,
+            wrap_v,
+        );
     }
     // pbrt counts levels from the finest (0) up; ours count from the coarsest.
     let lod = (n as f64 + shorter.log2()).max(0.0);
@@ -880,12 +909,7 @@ fn ewa(pyramid: &Pyramid, f: &Footprint, wrap_u: WrapMode, wrap_v: WrapMode) -> 
     let c1 = at(ilod + 1.0);
     FilterSample {
         color: c0.lerp(c1, t),
-        stats: FilterStats {
-            k: (n as f64 - lod).max(0.0) as f32,
-            fragments: 0,
-            cells_read: cells,
-            cells_by_level: by_level,
-        },
+        stats: FilterStats::integrated((n as f64 - lod).max(0.0) as f32, 0, cells as u64, by_level),
     }
 }
 
@@ -958,14 +982,13 @@ fn ewa_on_level(
 
 /// A deterministic value in [0, 1) from a few integers (splitmix64).
 fn hash01(a: u64, b: u64, c: u64) -> f64 {
-    let mut z = a
-        .wrapping_mul(0x9e37_79b9_7f4a_7c15)
+    // The three inputs are spread by odd multipliers before the mix, so that permuting them
+    // gives another value.
+    let z = a
+        .wrapping_mul(crate::fastmath::SPLITMIX_GAMMA)
         .wrapping_add(b.wrapping_mul(0xbf58_476d_1ce4_e5b9))
         .wrapping_add(c.wrapping_mul(0x94d0_49bb_1331_11eb));
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z >> 11) as f64 / (1u64 << 53) as f64
+    (crate::fastmath::splitmix64(z) >> 11) as f64 / (1u64 << 53) as f64
 }
 
 /// Stratified samples over the quad (bilinear in its corners), each bilinear on the texture
@@ -1002,13 +1025,8 @@ fn reference_over_quad(
     };
     FilterSample {
         color,
-        stats: FilterStats {
-            k: 0.0,
-            fragments: 0,
-            cells_read: 4 * n * n,
-            // Bilinear samples of the texture itself, not of its pyramid.
-            cells_by_level: LevelCells::default(),
-        },
+        // Bilinear samples of the texture itself, not of its pyramid.
+        stats: FilterStats::texels(4 * n as u64 * n as u64),
     }
 }
 
@@ -1081,12 +1099,7 @@ impl FootprintFilter {
         };
         FilterSample {
             color,
-            stats: FilterStats {
-                k: 0.0,
-                fragments: 0,
-                cells_read: 4 * count.max(1),
-                cells_by_level: LevelCells::default(),
-            },
+            stats: FilterStats::texels(4 * count.max(1) as u64),
         }
     }
 }

@@ -111,19 +111,7 @@ impl Footprint {
 
     /// The axis-aligned bounding box in unit uv.
     pub fn bounding_box(&self) -> Rect {
-        let mut r = Rect::new(
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        );
-        for p in self.uv {
-            r.u_min = r.u_min.min(p.x);
-            r.v_min = r.v_min.min(p.y);
-            r.u_max = r.u_max.max(p.x);
-            r.v_max = r.v_max.max(p.y);
-        }
-        r
+        crate::geometry::bounding_box(&self.uv)
     }
 
     /// The footprint's two pixel axes in unit uv: the vectors between the midpoints of
@@ -163,14 +151,16 @@ impl Footprint {
 
     /// Projects a pixel onto the hit triangle's plane (see the module docs).
     ///
-    /// `corners` are the rays through the pixel's (or block's) corners, top-left, top-right,
-    /// bottom-right, bottom-left; `centre` is the ray that hit, `block_px` the side of the
-    /// region the corners span in pixels; `positions` and `uvs` are the triangle's corners.
+    /// `corners` are the rays through the corners of the square region the sample stands for
+    /// (a pixel, a coarse pass's block, or a sub-pixel square), top-left, top-right,
+    /// bottom-right, bottom-left; `centre` is the ray that hit, `region_side_px` the side of
+    /// that region in pixels (not necessarily whole); `positions` and `uvs` are the
+    /// triangle's corners.
     /// Never returns a non-finite point.
     pub fn project(
         corners: &[Ray; 4],
         centre: &Ray,
-        block_px: f64,
+        region_side_px: f64,
         positions: [Vec3; 3],
         uvs: [DVec2; 3],
         hit_uv: DVec2,
@@ -210,13 +200,17 @@ impl Footprint {
         // Ray differentials at the centre hit. The corner rays' directions are affine in the
         // pixel position, so their differences give the direction's derivatives per pixel.
         let dir = |r: &Ray| r.direction.as_dvec3();
-        let block = if block_px > 0.0 { block_px } else { 1.0 };
-        let ddx = (dir(&corners[1]) - dir(&corners[0])) / block;
-        let ddy = (dir(&corners[3]) - dir(&corners[0])) / block;
+        let side = if region_side_px > 0.0 {
+            region_side_px
+        } else {
+            1.0
+        };
+        let ddx = (dir(&corners[1]) - dir(&corners[0])) / side;
+        let ddy = (dir(&corners[3]) - dir(&corners[0])) / side;
         let Some((dx, dy)) = map.uv_derivatives(centre, ddx, ddy) else {
             return Self::point(centre_uv);
         };
-        let (mut ax, mut ay) = (dx * block, dy * block);
+        let (mut ax, mut ay) = (dx * side, dy * side);
         clamp_anisotropy(&mut ax, &mut ay, FALLBACK_MAX_ANISOTROPY);
         let mut f = Self::parallelogram(centre_uv, ax, ay);
         f.kind = FootprintKind::Differentials;

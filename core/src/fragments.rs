@@ -24,6 +24,7 @@
 use glam::{DVec2, DVec4};
 
 use crate::fastmath::{ceil_f, floor_f, inv_pow2, max_f, min_f, pow2};
+use crate::geometry::{ClipPolygon, bounding_box};
 use crate::integrate::Rect;
 use crate::quadtree::Pyramid;
 use crate::wrap::WrapMode;
@@ -227,26 +228,6 @@ fn cell_slab_level(lo: f64, hi: f64, k: u32) -> u32 {
     }
 }
 
-/// The bounding box of a polygon.
-#[inline]
-pub fn bounding_box(polygon: &[DVec2]) -> Rect {
-    let mut r = Rect::new(
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
-    // The accumulators start infinite and never become NaN, so a NaN coordinate is skipped,
-    // as `f64::min` would skip it.
-    for p in polygon {
-        r.u_min = min_f(r.u_min, p.x);
-        r.v_min = min_f(r.v_min, p.y);
-        r.u_max = max_f(r.u_max, p.x);
-        r.v_max = max_f(r.v_max, p.y);
-    }
-    r
-}
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Axis {
     U,
@@ -438,75 +419,13 @@ fn extent_in_strip(polygon: &[DVec2], axis: Axis, lo: f64, hi: f64) -> Option<(f
     (min <= max).then_some((min, max))
 }
 
-/// A polygon with a small fixed capacity (a quad clipped by a few lines stays small).
-#[derive(Clone, Copy)]
-struct Poly {
-    pts: [DVec2; 16],
-    len: usize,
-}
-
-impl Poly {
-    fn from_slice(p: &[DVec2]) -> Self {
-        let mut out = Self {
-            pts: [DVec2::ZERO; 16],
-            len: p.len().min(16),
-        };
-        out.pts[..out.len].copy_from_slice(&p[..out.len]);
-        out
-    }
-
-    /// Sutherland–Hodgman against the half-plane where `coord(p) ≥ c` (`keep_above`) or
-    /// `≤ c`. Correct for any simple subject polygon against a convex clip region.
-    fn clip(&self, axis: Axis, c: f64, keep_above: bool) -> Self {
-        let coord = |p: DVec2| if axis == Axis::U { p.x } else { p.y };
-        let inside = |p: DVec2| {
-            if keep_above {
-                coord(p) >= c
-            } else {
-                coord(p) <= c
-            }
-        };
-        let mut out = Self {
-            pts: [DVec2::ZERO; 16],
-            len: 0,
-        };
-        let mut push = |p: DVec2| {
-            if out.len < 16 {
-                out.pts[out.len] = p;
-                out.len += 1;
-            }
-        };
-        for i in 0..self.len {
-            let (a, b) = (self.pts[i], self.pts[(i + 1) % self.len]);
-            let (ia, ib) = (inside(a), inside(b));
-            if ia {
-                push(a);
-            }
-            if ia != ib {
-                let t = (c - coord(a)) / (coord(b) - coord(a));
-                let mut p = a + (b - a) * t;
-                // Put the crossing exactly on the line, so adjacent cells share it.
-                if axis == Axis::U {
-                    p.x = c;
-                } else {
-                    p.y = c;
-                }
-                push(p);
-            }
-        }
-        out
-    }
-
-    fn area(&self) -> f64 {
-        crate::footprint::polygon_area(&self.pts[..self.len]).abs()
-    }
-}
-
 /// The exact box integral over a polygon of the level-`level` texture: Σ over level cells of
 /// colour × area(cell ∩ polygon), with the wrap modes applied per cell (clamp-to-edge
 /// continues the edge cells, as in [`crate::integrate::integrate`]). Returns the weighted
 /// colour (not divided by area) and the polygon's area, or `None` when the polygon's
-/// bounding box spans more than `max_cells` cells or a point is not finite.
+/// bounding box spans more than `max_cells` cells, a point is not finite, or a clipped piece
+/// outgrew [`crate::geometry::CLIP_CAPACITY`] points (a non-convex polygon whose pieces
+/// would otherwise be cut short).
 ///
 /// This is the oracle the fragment cuts are measured against: its cost grows with the
 /// footprint's area in cells, which is what the quadtree avoids. For the `builtin:checker`
@@ -532,23 +451,25 @@ pub fn exact_polygon_integral(
     if (r1 - r0) * (c1 - c0) > max_cells as f64 {
         return None;
     }
-    let poly = Poly::from_slice(polygon);
+    let poly = ClipPolygon::new(polygon);
     let mut weighted = DVec4::ZERO;
     let mut row = r0;
     while row < r1 {
-        let strip = poly
-            .clip(Axis::V, row / s, true)
-            .clip(Axis::V, (row + 1.0) / s, false);
-        if strip.len >= 3 {
-            let rb = bounding_box(&strip.pts[..strip.len]);
+        let strip = poly.clip(1, row / s, true).clip(1, (row + 1.0) / s, false);
+        if strip.is_broken() {
+            return None;
+        }
+        if strip.len() >= 3 {
+            let rb = bounding_box(strip.points());
             let mut col = (rb.u_min * s).floor();
             let col_end = (rb.u_max * s).ceil();
             while col < col_end {
-                let cell = strip
-                    .clip(Axis::U, col / s, true)
-                    .clip(Axis::U, (col + 1.0) / s, false);
-                if cell.len >= 3 {
-                    let a = cell.area();
+                let cell = strip.clip(0, col / s, true).clip(0, (col + 1.0) / s, false);
+                if cell.is_broken() {
+                    return None;
+                }
+                if cell.len() >= 3 {
+                    let a = crate::footprint::polygon_area(cell.points()).abs();
                     if a > 0.0 {
                         let (ri, ci) = (wrap_v.wrap_index(row, n), wrap_u.wrap_index(col, n));
                         weighted += pyramid.cell(level, ri, ci).as_dvec4() * a;
@@ -775,13 +696,8 @@ mod tests {
 
     #[test]
     fn shared_sections_give_the_same_slabs_as_per_strip_tests() {
-        let mut h = 12345u64;
-        let mut next = || {
-            h ^= h << 13;
-            h ^= h >> 7;
-            h ^= h << 17;
-            (h >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = crate::testing::Lcg::new(12345);
+        let mut next = || rng.next_f64();
         for _ in 0..500 {
             let q: Vec<DVec2> = (0..4)
                 .map(|_| DVec2::new(next() * 3.0 - 1.0, next() * 3.0 - 1.0))

@@ -495,7 +495,7 @@ impl UvToPixel {
 
 /// A distinct colour per pyramid level for the cells the walk read (the viewer's legend and
 /// [`draw_overlay`] use the same).
-pub fn level_colour(level: u32) -> [u8; 3] {
+pub fn level_color(level: u32) -> [u8; 3] {
     const PALETTE: [[u8; 3]; 14] = [
         [230, 25, 75],
         [245, 130, 48],
@@ -571,7 +571,7 @@ pub fn draw_overlay(
         }
     };
     for (_, cell) in &overlay.cells {
-        rect(&mut img, cell.rect, level_colour(cell.level), cell.whole);
+        rect(&mut img, cell.rect, level_color(cell.level), cell.whole);
     }
     for f in &overlay.fragments {
         rect(&mut img, *f, [255, 255, 255], false);
@@ -716,10 +716,10 @@ mod tests {
                 let (w, a) = frags.iter().fold(([0.0f64; 4], 0.0), |(w, a), f| {
                     ([0, 1, 2, 3].map(|c| w[c] + f.weighted_rgba[c]), a + f.area)
                 });
-                let colour = i.rgba.as_ref().unwrap()["quadtree"];
+                let color = i.rgba.as_ref().unwrap()["quadtree"];
                 for c in 0..4 {
                     assert!(
-                        (w[c] / a - colour[c] as f64).abs() < 1e-5,
+                        (w[c] / a - color[c] as f64).abs() < 1e-5,
                         "pixel ({x}, {y}) channel {c}"
                     );
                 }
@@ -770,7 +770,7 @@ mod tests {
         let count = |c: [u8; 3]| img.pixels().filter(|p| p.0[..3] == c).count();
         // The quad's outline is drawn (yellow), and the level-k cells' edges in their colour.
         assert!(count([255, 200, 0]) > 4);
-        assert!(count(level_colour(k)) > 4);
+        assert!(count(level_color(k)) > 4);
     }
 
     #[test]

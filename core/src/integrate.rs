@@ -179,7 +179,7 @@ pub trait Visitor {
     /// A strip of whole cells on `level`, one row, columns `cols`; `colour_sum` is the sum of
     /// their colours (each contributes colour × 4^-level).
     #[inline]
-    fn whole_strip(&mut self, _level: u32, _row: u32, _cols: Range<u32>, _colour_sum: DVec4) {}
+    fn whole_strip(&mut self, _level: u32, _row: u32, _cols: Range<u32>, _color_sum: DVec4) {}
     /// A level-k cell weighted by its overlap with the fragment (`overlap_area` in unit uv).
     #[inline]
     fn partial_cell(
@@ -188,7 +188,7 @@ pub trait Visitor {
         _row: u32,
         _col: u32,
         _overlap_area: f64,
-        _colour: Vec4,
+        _color: Vec4,
     ) {
     }
 }
@@ -210,7 +210,8 @@ pub struct WholeStrip {
     /// One past the last column.
     pub col_end: u32,
     /// Sum of the strip's cell colours.
-    pub colour_sum: [f64; 4],
+    #[serde(rename = "colour_sum")]
+    pub color_sum: [f64; 4],
 }
 
 /// A level-k cell read with a partial weight.
@@ -225,7 +226,8 @@ pub struct PartialCell {
     /// Area of the cell's overlap with the fragment, in unit uv.
     pub overlap_area: f64,
     /// The cell's colour.
-    pub colour: [f32; 4],
+    #[serde(rename = "colour")]
+    pub color: [f32; 4],
 }
 
 /// What was read for one in-range piece.
@@ -259,12 +261,12 @@ impl Trace {
                 let whole: DVec4 = p
                     .whole_strips
                     .iter()
-                    .map(|s| DVec4::from_array(s.colour_sum) * cell_area(s.level))
+                    .map(|s| DVec4::from_array(s.color_sum) * cell_area(s.level))
                     .sum();
                 let partial: DVec4 = p
                     .partial_cells
                     .iter()
-                    .map(|c| Vec4::from_array(c.colour).as_dvec4() * c.overlap_area)
+                    .map(|c| Vec4::from_array(c.color).as_dvec4() * c.overlap_area)
                     .sum();
                 (whole + partial) * p.scale
             })
@@ -307,22 +309,22 @@ impl Visitor for Trace {
             partial_cells: Vec::new(),
         });
     }
-    fn whole_strip(&mut self, level: u32, row: u32, cols: Range<u32>, colour_sum: DVec4) {
+    fn whole_strip(&mut self, level: u32, row: u32, cols: Range<u32>, color_sum: DVec4) {
         self.current().whole_strips.push(WholeStrip {
             level,
             row,
             col_start: cols.start,
             col_end: cols.end,
-            colour_sum: colour_sum.to_array(),
+            color_sum: color_sum.to_array(),
         });
     }
-    fn partial_cell(&mut self, level: u32, row: u32, col: u32, overlap_area: f64, colour: Vec4) {
+    fn partial_cell(&mut self, level: u32, row: u32, col: u32, overlap_area: f64, color: Vec4) {
         self.current().partial_cells.push(PartialCell {
             level,
             row,
             col,
             overlap_area,
-            colour: colour.to_array(),
+            color: color.to_array(),
         });
     }
 }

@@ -12,6 +12,7 @@ pub mod fastmath;
 pub mod filter;
 pub mod footprint;
 pub mod fragments;
+pub mod geometry;
 pub mod inspect;
 pub mod integrate;
 pub mod lod;

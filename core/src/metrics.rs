@@ -127,7 +127,7 @@ pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
 /// pixel's largest channel difference |a − b| (in 8-bit units) times `gain`, mapped through
 /// the heat-map ramp from 0 (dark) to 255 (yellow), opaque. Returns `None` when the sizes
 /// differ. [`difference_ramp`] gives the legend's colours.
-pub fn difference_false_colour(a: &[u8], b: &[u8], gain: f32, out: &mut Vec<u8>) -> Option<()> {
+pub fn difference_false_color(a: &[u8], b: &[u8], gain: f32, out: &mut Vec<u8>) -> Option<()> {
     if a.len() != b.len() || !a.len().is_multiple_of(4) {
         return None;
     }
@@ -404,15 +404,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn difference_false_colour_maps_the_largest_channel_difference() {
+    fn difference_false_color_maps_the_largest_channel_difference() {
         let a = [10u8, 20, 30, 255, 0, 0, 0, 255, 7, 7, 7, 255];
         let b = [10u8, 20, 30, 255, 0, 255, 0, 255, 9, 7, 6, 255];
         let mut out = Vec::new();
-        difference_false_colour(&a, &b, 4.0, &mut out).unwrap();
+        difference_false_color(&a, &b, 4.0, &mut out).unwrap();
         assert_eq!(&out[0..3], &ramp(0.0));
         assert_eq!(&out[4..7], &ramp(1.0));
         assert_eq!(&out[8..11], &ramp(8.0 / 255.0));
-        assert!(difference_false_colour(&a, &b[..8], 1.0, &mut out).is_none());
+        assert!(difference_false_color(&a, &b[..8], 1.0, &mut out).is_none());
     }
 
     #[test]

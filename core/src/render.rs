@@ -56,8 +56,9 @@ impl PixelHit {
     }
 }
 
-/// Per-pixel statistics reported by a texture filter (zero for the point filters; the
-/// footprint filters of issue 4 fill them).
+/// Per-pixel statistics reported by a texture filter: the level, fragments and cells of a
+/// footprint filter, the texels read by a point filter (no level, no fragments), and zero
+/// for misses and untextured hits. The constructors below are the shapes filters report.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FilterStats {
     /// The pyramid level (k) the filter integrated on; 0 for filters without levels.
@@ -70,6 +71,48 @@ pub struct FilterStats {
     /// rather than its pyramid (`nearest`, `bilinear`, the `reference` samples) leave it
     /// empty; for the others it sums to `cells_read` (unless a count saturated).
     pub cells_by_level: LevelCells,
+}
+
+impl FilterStats {
+    /// The statistics of a lookup of the texture itself rather than of its pyramid (the
+    /// point filters, the reference's bilinear samples): no level, no fragments, `cells_read`
+    /// texels and no pyramid cells.
+    pub fn texels(cells_read: u64) -> Self {
+        Self {
+            k: 0.0,
+            fragments: 0,
+            cells_read: saturate_u32(cells_read),
+            cells_by_level: LevelCells::default(),
+        }
+    }
+
+    /// The statistics of `cells` pyramid cells read on `level` alone, without fragments: a
+    /// point lookup on a level, or a closed form counted in pieces on the level it used.
+    pub fn on_level(level: u32, cells: u64) -> Self {
+        Self {
+            k: level as f32,
+            fragments: 0,
+            cells_read: saturate_u32(cells),
+            cells_by_level: LevelCells::single(level, cells),
+        }
+    }
+
+    /// The statistics of an integration on level `k` (fractional for the mip filters) over
+    /// `fragments` pieces that read `cells_read` cells, `cells_by_level` of them per level;
+    /// the counts saturate at `u32::MAX`.
+    pub fn integrated(k: f32, fragments: u64, cells_read: u64, cells_by_level: LevelCells) -> Self {
+        Self {
+            k,
+            fragments: saturate_u32(fragments),
+            cells_read: saturate_u32(cells_read),
+            cells_by_level,
+        }
+    }
+}
+
+/// `x` as a `u32`, `u32::MAX` if it does not fit.
+fn saturate_u32(x: u64) -> u32 {
+    x.min(u32::MAX as u64) as u32
 }
 
 /// How many levels a [`LevelCells`] holds: 0 (the 1 × 1 root) to
@@ -309,13 +352,7 @@ impl FilterSample {
     pub fn point(color: Vec4, cells: u32) -> Self {
         Self {
             color,
-            stats: FilterStats {
-                k: 0.0,
-                fragments: 0,
-                cells_read: cells,
-                // Point lookups read the texture itself, not its pyramid.
-                cells_by_level: LevelCells::default(),
-            },
+            stats: FilterStats::texels(cells as u64),
         }
     }
 }
@@ -487,11 +524,12 @@ pub struct RenderSettings {
     /// Side of the square tiles handed to worker threads, in blocks of the pass (pixels at
     /// full resolution), so every tile of every pass traces about the same number of rays
     /// and cancellation latency stays one such tile.
-    pub tile_px: u32,
+    pub tile_blocks: u32,
 }
 
 impl RenderSettings {
-    /// The defaults: coarse passes at 1/8, 1/4 and 1/2, one sample per pixel, 32-pixel tiles.
+    /// The defaults: coarse passes at 1/8, 1/4 and 1/2, one sample per pixel, tiles 32 blocks
+    /// on a side (32 pixels at full resolution).
     pub fn new(width_px: u32, height_px: u32, camera: Camera) -> Self {
         Self {
             width_px: width_px.max(1),
@@ -501,7 +539,7 @@ impl RenderSettings {
             coarse_blocks_px: vec![8, 4, 2],
             samples_per_pixel: 1,
             seed: 0,
-            tile_px: 32,
+            tile_blocks: 32,
         }
     }
 
@@ -657,7 +695,9 @@ impl GBuffer {
 
 /// Traces and shades one sample: the ray through `sample_px` (continuous pixel coordinates),
 /// standing for the square region of `block_px` pixels whose top-left is `region_origin_px`.
-/// This is the whole path of one pixel; the tile loop and the inspector both call it.
+/// The inspector calls it; the tile loop traces its rays itself (or reads them from the
+/// G-buffer) and calls the same `shade_hit`, with a region of 1/√n pixels for n samples
+/// per pixel, so the two agree when the region is the same (one sample per pixel).
 #[allow(clippy::too_many_arguments)]
 pub fn shade_sample(
     scene: &Scene,
@@ -786,22 +826,22 @@ fn jitter(seed: u64, x: u32, y: u32, s: u32) -> Vec2 {
         return Vec2::splat(0.5);
     }
     let mut h = seed ^ ((x as u64) << 40) ^ ((y as u64) << 20) ^ s as u64;
-    // splitmix64 finaliser.
+    // A splitmix64 sequence started at the packed pixel and sample.
     let mut next = || {
-        h = h.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = h;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        h = h.wrapping_add(crate::fastmath::SPLITMIX_GAMMA);
+        crate::fastmath::splitmix64(h)
     };
     let a = (next() >> 40) as f32 / (1u64 << 24) as f32;
     let b = (next() >> 40) as f32 / (1u64 << 24) as f32;
     Vec2::new(a, b)
 }
 
-/// The side of a pass's tiles in pixels: `tile_px` blocks.
+/// The side of a pass's tiles in pixels: `tile_blocks` blocks.
 fn tile_side_px(settings: &RenderSettings, pass: Pass) -> u32 {
-    settings.tile_px.max(1).saturating_mul(pass.block_px.max(1))
+    settings
+        .tile_blocks
+        .max(1)
+        .saturating_mul(pass.block_px.max(1))
 }
 
 /// One rendered tile of one pass, before it is copied into the framebuffers.
@@ -1488,7 +1528,7 @@ mod tests {
         let mut settings = RenderSettings::new(64, 32, cam);
         settings.samples_per_pixel = 2;
         settings.seed = 7;
-        settings.tile_px = 16;
+        settings.tile_blocks = 16;
         let filter = FilterKind::Bilinear.build();
         let (a, report) =
             render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
@@ -1497,23 +1537,60 @@ mod tests {
         assert_eq!(report.rays(), 8 * 4 + 16 * 8 + 32 * 16 + 2 * 64 * 32);
         let (b, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
         assert_eq!(a.colors(), b.colors());
-        // The stored hit is the pixel-centre sample's.
-        let s = shade_sample(
-            &scene,
-            &bvh,
-            &settings,
-            filter.as_ref(),
-            Vec2::new(20.5, 10.5),
-            Vec2::new(20.0, 10.0),
-            1,
-        );
+        // The stored hit and statistics are the pixel-centre sample's, and the colour is the
+        // mean of the centre sample and the jittered one (the bilinear filter ignores the
+        // region, so `shade_sample`'s whole-pixel region gives the same values).
+        let shade = |sample_px: Vec2| {
+            shade_sample(
+                &scene,
+                &bvh,
+                &settings,
+                filter.as_ref(),
+                sample_px,
+                sample_px - Vec2::splat(0.5),
+                1,
+            )
+        };
+        let pixel = Vec2::new(20.0, 10.0);
+        let s = shade(pixel + Vec2::splat(0.5));
+        let jittered = shade(pixel + jitter(settings.seed, 20, 10, 1));
+        assert!(s.hit.is_hit());
         assert_eq!(a.hit(20, 10), s.hit);
+        assert_eq!(a.stat(20, 10), s.stats);
+        assert_eq!(s.stats, FilterStats::texels(4));
+        assert_eq!(a.color(20, 10), (s.color + jittered.color) * 0.5);
         assert!(a.hits().iter().filter(|h| h.is_hit()).count() > 64 * 32 / 2);
         // A different seed changes the jittered average but not the hits.
         settings.seed = 8;
-        let (c, _) = render_blocking(scene, bvh, settings, filter);
+        let (c, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter);
         assert_ne!(a.colors(), c.colors());
         assert_eq!(a.hits(), c.hits());
+        // With one sample per pixel the region is the whole pixel, as `shade_sample`'s, so a
+        // footprint filter's colour, hit and statistics all match it.
+        settings.samples_per_pixel = 1;
+        let quadtree = FilterKind::Quadtree.build();
+        let (q, _) = render_blocking(
+            scene.clone(),
+            bvh.clone(),
+            settings.clone(),
+            quadtree.clone(),
+        );
+        for (x, y) in [(20, 10), (40, 20), (5, 28)] {
+            let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+            let s = shade_sample(
+                &scene,
+                &bvh,
+                &settings,
+                quadtree.as_ref(),
+                centre,
+                centre - Vec2::splat(0.5),
+                1,
+            );
+            assert_eq!(q.hit(x, y), s.hit, "({x}, {y})");
+            assert_eq!(q.stat(x, y), s.stats, "({x}, {y})");
+            assert_eq!(q.color(x, y), s.color, "({x}, {y})");
+        }
+        assert!(q.stat(20, 10).cells_read > 0);
     }
 
     #[test]
@@ -1537,7 +1614,7 @@ mod tests {
         };
         // Tiles are 4 blocks of 8 pixels wide: two cover the 40-pixel width, the second
         // clipped to one block.
-        settings.tile_px = 4;
+        settings.tile_blocks = 4;
         for tx in 0..2 {
             let t = render_tile(
                 &scene,
@@ -1595,7 +1672,7 @@ mod tests {
             let (scene, bvh) = setup(name);
             let cam = scene.camera(0, 2.0).unwrap();
             let mut settings = RenderSettings::new(96, 48, cam);
-            settings.tile_px = 16;
+            settings.tile_blocks = 16;
             let renderer = Renderer::new(scene.clone(), bvh.clone());
             renderer.start(settings.clone(), FilterKind::Bilinear.build());
             let first = renderer.wait();
@@ -1710,7 +1787,7 @@ mod tests {
         let (scene, bvh) = setup("builtin:checker");
         let cam = scene.camera(0, 1.0).unwrap();
         let mut settings = RenderSettings::new(64, 64, cam);
-        settings.tile_px = 16;
+        settings.tile_blocks = 16;
         let renderer = Renderer::new(scene, bvh);
         renderer.start(settings.clone(), Arc::new(PanicsOnTheRight));
         let report = renderer.wait();
@@ -1796,27 +1873,72 @@ mod tests {
         let cam = scene.camera(0, 1.0).unwrap();
         let mut settings = RenderSettings::new(32, 32, cam);
         let filter = PointFilter::Nearest;
-        let unlit = shade_sample(
-            &scene,
-            &bvh,
-            &settings,
-            &filter,
-            Vec2::splat(16.0),
-            Vec2::splat(15.5),
-            1,
-        );
-        settings.shading = Shading::Lambert;
-        let lit = shade_sample(
-            &scene,
-            &bvh,
-            &settings,
-            &filter,
-            Vec2::splat(16.0),
-            Vec2::splat(15.5),
-            1,
-        );
-        assert_eq!(unlit.hit, lit.hit);
+        let centre = |scene: &Scene, bvh: &Bvh, settings: &RenderSettings| {
+            shade_sample(
+                scene,
+                bvh,
+                settings,
+                &filter,
+                Vec2::splat(16.0),
+                Vec2::splat(15.5),
+                1,
+            )
+        };
+        let unlit = centre(&scene, &bvh, &settings);
+        assert!(unlit.hit.is_hit());
+        let mesh = unlit.hit.mesh;
+        let m = scene.meshes[mesh as usize].material;
+        assert_eq!(scene.materials[m].alpha_mode, AlphaMode::Opaque);
+        // OPAQUE shows the straight colour, opaque.
         assert_eq!(unlit.color.w, 1.0);
+        let with_material = |alpha_mode: AlphaMode| {
+            let mut s = (*scene).clone();
+            s.materials[m].alpha_mode = alpha_mode;
+            s.materials[m].base_color_factor.w = 0.5;
+            s.background = Vec4::new(0.0, 0.0, 0.25, 1.0);
+            let b = Bvh::build(&s);
+            (s, b)
+        };
+
+        // BLEND composites the premultiplied surface over the background.
+        let (blend, blend_bvh) = with_material(AlphaMode::Blend);
+        let blended = centre(&blend, &blend_bvh, &settings);
+        assert_eq!(blended.hit, unlit.hit);
+        let material = &blend.materials[m];
+        let binding = material
+            .base_color_texture
+            .as_ref()
+            .expect("a textured wall");
+        let uv = blend
+            .base_color_uv(mesh, unlit.hit.triangle, unlit.hit.barycentric)
+            .unwrap();
+        let texel = blend.textures[binding.texture].nearest(uv, binding.wrap_u, binding.wrap_v);
+        let surface = texel * crate::texture::premultiply(material.base_color_factor);
+        assert!(surface.w > 0.0 && surface.w < 1.0, "{surface}");
+        let want = surface + blend.background * (1.0 - surface.w);
+        assert!(
+            (blended.color - want).abs().max_element() < 1e-6,
+            "{} vs {want}",
+            blended.color
+        );
+        // Over the opaque background the composite is opaque again.
+        assert!((blended.color.w - 1.0).abs() < 1e-6);
+        assert_ne!(blended.color, unlit.color);
+
+        // MASK above the cutoff is opaque and shows the straight colour, the OPAQUE one.
+        let (kept, kept_bvh) = with_material(AlphaMode::Mask { cutoff: 0.25 });
+        let solid = centre(&kept, &kept_bvh, &settings);
+        assert_eq!(solid.hit, unlit.hit);
+        assert_eq!(solid.color.w, 1.0);
+        assert!((solid.color - unlit.color).abs().max_element() < 1e-6);
+        // MASK below the cutoff is a hole: the ray goes on past the hit.
+        let (holed, holed_bvh) = with_material(AlphaMode::Mask { cutoff: 0.75 });
+        let through = centre(&holed, &holed_bvh, &settings);
+        assert!(through.hit.t > unlit.hit.t, "{:?}", through.hit);
+
+        settings.shading = Shading::Lambert;
+        let lit = centre(&scene, &bvh, &settings);
+        assert_eq!(unlit.hit, lit.hit);
         assert_ne!(unlit.color, lit.color);
     }
 }

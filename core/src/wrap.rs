@@ -66,6 +66,26 @@ impl WrapMode {
         (i as u32).min(n - 1)
     }
 
+    /// The whole number of periods to subtract from coordinates near `x` without changing
+    /// the texture: a multiple of one period for repeat, of two for mirrored repeat (odd
+    /// periods are mirrored), none for clamp-to-edge, and none for a non-finite `x`.
+    /// `rounding` says which multiple; see [`PeriodRounding`] for which caller wants which.
+    #[inline]
+    pub fn period_shift(self, x: f64, rounding: PeriodRounding) -> f64 {
+        if !x.is_finite() {
+            return 0.0;
+        }
+        let whole = |t: f64| match rounding {
+            PeriodRounding::Down => floor_f(t),
+            PeriodRounding::Nearest => t.round(),
+        };
+        match self {
+            WrapMode::Repeat => whole(x),
+            WrapMode::MirroredRepeat => 2.0 * whole(x * 0.5),
+            WrapMode::ClampToEdge => 0.0,
+        }
+    }
+
     /// Maps a coordinate into `[0, 1]` for point lookups.
     #[inline]
     pub fn wrap_coord(self, x: f64) -> f64 {
@@ -78,6 +98,21 @@ impl WrapMode {
             WrapMode::ClampToEdge => x.clamp(0.0, 1.0),
         }
     }
+}
+
+/// Which whole number of periods [`WrapMode::period_shift`] takes: the two callers want
+/// different ones, for the reasons given here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PeriodRounding {
+    /// The multiple at or below `x` (⌊x⌋ for repeat): the fragment filters move the quad so
+    /// that its centre lies in the first period, `[0, 1)` (or `[0, 2)` mirrored), where most
+    /// fragments then need no wrap split.
+    Down,
+    /// The nearest multiple (ties away from zero): the closed form moves the polygon's first
+    /// point within half a period of the origin and never farther from it than it was, which
+    /// keeps its antiderivatives small, and x − round(x) is exact, so a tiny polygon keeps
+    /// every bit of its shape.
+    Nearest,
 }
 
 /// One in-range piece of a 1-D interval: the interval `[lo, hi) ⊆ [0, 1]` of the texture,
@@ -204,6 +239,61 @@ impl Pieces1d {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn period_shift_down_puts_the_coordinate_in_the_first_period() {
+        use PeriodRounding::Down;
+        assert_eq!(WrapMode::Repeat.period_shift(3.75, Down), 3.0);
+        assert_eq!(WrapMode::Repeat.period_shift(-0.25, Down), -1.0);
+        assert_eq!(WrapMode::MirroredRepeat.period_shift(3.75, Down), 2.0);
+        assert_eq!(WrapMode::MirroredRepeat.period_shift(-0.25, Down), -2.0);
+        assert_eq!(WrapMode::ClampToEdge.period_shift(3.75, Down), 0.0);
+        for x in [-7.3, -0.5, 0.0, 0.999, 1.0, 12.6] {
+            let r = x - WrapMode::Repeat.period_shift(x, Down);
+            assert!((0.0..1.0).contains(&r), "{x} -> {r}");
+            let m = x - WrapMode::MirroredRepeat.period_shift(x, Down);
+            assert!((0.0..2.0).contains(&m), "{x} -> {m}");
+        }
+    }
+
+    #[test]
+    fn period_shift_nearest_brings_the_coordinate_within_half_a_period() {
+        use PeriodRounding::Nearest;
+        assert_eq!(WrapMode::Repeat.period_shift(3.75, Nearest), 4.0);
+        assert_eq!(WrapMode::Repeat.period_shift(-0.25, Nearest), 0.0);
+        assert_eq!(WrapMode::MirroredRepeat.period_shift(3.75, Nearest), 4.0);
+        assert_eq!(WrapMode::MirroredRepeat.period_shift(2.9, Nearest), 2.0);
+        assert_eq!(WrapMode::ClampToEdge.period_shift(3.75, Nearest), 0.0);
+        for x in [-7.3, -0.5, 0.0, 0.999, 1.0, 12.6] {
+            let r = x - WrapMode::Repeat.period_shift(x, Nearest);
+            assert!(r.abs() <= 0.5 && r.abs() <= x.abs(), "{x} -> {r}");
+            let m = x - WrapMode::MirroredRepeat.period_shift(x, Nearest);
+            assert!(m.abs() <= 1.0 && m.abs() <= x.abs(), "{x} -> {m}");
+        }
+        // The shift is exact: a tiny offset from a far point survives to the last bit.
+        let tiny = (2.0f64).powi(-30);
+        let far = 1.0e6 + tiny;
+        assert_eq!(far - WrapMode::Repeat.period_shift(far, Nearest), tiny);
+    }
+
+    #[test]
+    fn period_shift_leaves_non_finite_coordinates_alone_and_keeps_the_texture() {
+        for rounding in [PeriodRounding::Down, PeriodRounding::Nearest] {
+            for wrap in [
+                WrapMode::Repeat,
+                WrapMode::MirroredRepeat,
+                WrapMode::ClampToEdge,
+            ] {
+                for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    assert_eq!(wrap.period_shift(x, rounding), 0.0);
+                }
+                for x in [-5.3, -0.7, 0.2, 2.6, 9.1] {
+                    let shifted = x - wrap.period_shift(x, rounding);
+                    assert!((wrap.wrap_coord(shifted) - wrap.wrap_coord(x)).abs() < 1e-12);
+                }
+            }
+        }
+    }
 
     fn total(pieces: &[Piece1d]) -> f64 {
         pieces.iter().map(|p| (p.hi - p.lo) * p.scale).sum()

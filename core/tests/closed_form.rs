@@ -46,7 +46,7 @@ fn checker_texture(n: u32, l: u32, even: Vec4, odd: Vec4) -> Texture {
     Texture::from_linear_premultiplied("checker", side, side, texels).unwrap()
 }
 
-fn colour(seed: f32) -> Vec4 {
+fn color(seed: f32) -> Vec4 {
     let a = 0.3 + 0.7 * seed.fract();
     Vec4::new(
         (seed * 3.1).fract() * a,
@@ -92,7 +92,7 @@ fn star(
 /// shoelace areas carry rounding of the order ε·|coordinate|².
 fn assert_close(a: DVec4, b: DVec4, area: f64, poly: &[DVec2], rel: f64, what: &str) {
     let d = (a - b).abs().max_element();
-    let bb = footprint_core::fragments::bounding_box(poly);
+    let bb = footprint_core::geometry::bounding_box(poly);
     let extent = (bb.u_max - bb.u_min).max(bb.v_max - bb.v_min);
     let reach = 1.0
         + [bb.u_min, bb.u_max, bb.v_min, bb.v_max]
@@ -148,7 +148,7 @@ proptest! {
     fn checker_closed_form_equals_per_cell_clipping(
         n in 1u32..6,
         l_frac in 0.0f64..1.0,
-        colours in (0.0f32..1.0, 0.0f32..1.0),
+        colors in (0.0f32..1.0, 0.0f32..1.0),
         centre in (-40.0f64..40.0, -40.0f64..40.0),
         log_scale in -9.0f64..1.2,
         stretch in prop_oneof![Just(1.0), 1.0f64..40.0],
@@ -157,7 +157,7 @@ proptest! {
         wraps in (0usize..3, 0usize..3),
     ) {
         let l = 1 + ((n - 1) as f64 * l_frac).round() as u32;
-        let tex = checker_texture(n, l, colour(colours.0), colour(colours.1 + 0.5));
+        let tex = checker_texture(n, l, color(colors.0), color(colors.1 + 0.5));
         let pyramid = Pyramid::build(&tex);
         let checker = analyze(&pyramid).checker.expect("a checkerboard");
         prop_assert_eq!(checker.level, l);
@@ -189,7 +189,7 @@ proptest! {
         wraps in (0usize..3, 0usize..3),
     ) {
         let l = 1 + ((n - 1) as f64 * l_frac).round() as u32;
-        let tex = checker_texture(n, l, colour(0.21), colour(0.77));
+        let tex = checker_texture(n, l, color(0.21), color(0.77));
         let pyramid = Pyramid::build(&tex);
         let checker = analyze(&pyramid).checker.expect("a checkerboard");
         let scale = 10f64.powf(log_scale) / stretch.sqrt();
@@ -317,7 +317,7 @@ fn detection_finds_the_builtin_ground_and_a_checker_png_and_nothing_else() {
     let flat = checker_texture(4, 2, Vec4::ONE, Vec4::ONE);
     assert_eq!(analyze(&Pyramid::build(&flat)).uniform_level, 0);
     for (x, y) in [(0, 0), (5, 9), (15, 15)] {
-        let mut texels = checker_texture(4, 2, colour(0.1), colour(0.6))
+        let mut texels = checker_texture(4, 2, color(0.1), color(0.6))
             .texels()
             .to_vec();
         texels[y * 16 + x] *= 0.999;
@@ -361,7 +361,7 @@ fn the_whole_texture_gives_its_mean() {
     for texture in [
         ground_texture(&scene),
         Arc::new(random_texture(16, 16, 3)),
-        Arc::new(checker_texture(5, 1, colour(0.3), colour(0.9))),
+        Arc::new(checker_texture(5, 1, color(0.3), color(0.9))),
     ] {
         let prepared = PreparedTexture::new(Arc::clone(&texture));
         let mean = texture.mean();

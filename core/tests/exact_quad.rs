@@ -169,7 +169,7 @@ proptest! {
 }
 
 #[test]
-fn exact_is_the_default_and_the_inspector_pieces_sum_to_the_filter_colour() {
+fn exact_is_the_default_and_the_inspector_pieces_sum_to_the_filter_color() {
     assert_eq!(FilterOptions::default().fragments, FragmentMode::Exact);
     let prepared = PreparedTexture::new(Arc::new(random_texture(1 << N, 1 << N, 3)));
     let mut rng = footprint_core::testing::Lcg::new(7);
@@ -192,14 +192,14 @@ fn exact_is_the_default_and_the_inspector_pieces_sum_to_the_filter_colour() {
                 },
             );
             let wrap = WrapMode::Repeat;
-            let colour = f.filter_footprint(&prepared, &fp, wrap, wrap).color;
+            let color = f.filter_footprint(&prepared, &fp, wrap, wrap).color;
             let (_k, details) = f.quadtree_details(&prepared, &fp, wrap, wrap);
             assert_eq!(details.len(), 1);
             let d = &details[0];
             let mean = d.trace.weighted_sum() / d.integral.area;
             assert!(
-                (mean.as_vec4() - colour).abs().max_element() < 1e-5,
-                "{q:?}: {mean} vs {colour}"
+                (mean.as_vec4() - color).abs().max_element() < 1e-5,
+                "{q:?}: {mean} vs {color}"
             );
         }
     }
@@ -218,7 +218,7 @@ fn an_axis_aligned_rectangle_widens_as_the_fragments_do() {
     let w = widen_quad_to_texel(&q, texel);
     let mut rects = [r];
     footprint_core::fragments::widen_to_texel(&mut rects, texel);
-    let got = footprint_core::fragments::bounding_box(&w);
+    let got = footprint_core::geometry::bounding_box(&w);
     for (a, b) in [
         (got.u_min, rects[0].u_min),
         (got.v_min, rects[0].v_min),

@@ -28,20 +28,7 @@ const ALL_METHODS: [Method; 5] = [
 ];
 
 fn random_texture(seed: u64, w: u32, h: u32) -> Arc<Texture> {
-    let mut s = seed | 1;
-    let mut next = || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 40) as f32 / (1u64 << 24) as f32
-    };
-    let texels = (0..w * h)
-        .map(|_| {
-            let a = next();
-            Vec4::new(next() * a, next() * a, next() * a, a)
-        })
-        .collect();
-    Arc::new(Texture::from_linear_premultiplied("random", w, h, texels).unwrap())
+    Arc::new(footprint_core::testing::random_texture(w, h, seed))
 }
 
 fn checker_scene() -> (Arc<Scene>, Arc<Bvh>) {
@@ -222,7 +209,7 @@ fn quadtree_pixels_match_the_checkerboard_closed_form_within_the_cut_error() {
 }
 
 #[test]
-fn rendering_with_every_filter_gives_finite_colours_and_fills_stats() {
+fn rendering_with_every_filter_gives_finite_colors_and_fills_stats() {
     let (scene, bvh) = checker_scene();
     for cam in 0..scene.cameras.len() {
         let camera = scene.camera(cam, 16.0 / 9.0).unwrap();

@@ -7,7 +7,7 @@ use footprint_core::integrate::{NoTrace, Rect, integrate};
 use footprint_core::quadtree::Pyramid;
 use footprint_core::texture::Texture;
 use footprint_core::wrap::WrapMode;
-use glam::{DVec2, Vec4};
+use glam::DVec2;
 use proptest::prelude::*;
 
 fn modes() -> impl Strategy<Value = FragmentMode> {
@@ -19,17 +19,7 @@ fn modes() -> impl Strategy<Value = FragmentMode> {
 }
 
 fn random_texture(seed: u64, side: u32) -> Texture {
-    let mut h = seed | 1;
-    let mut next = || {
-        h ^= h << 13;
-        h ^= h >> 7;
-        h ^= h << 17;
-        (h >> 40) as f32 / (1u64 << 24) as f32
-    };
-    let texels: Vec<Vec4> = (0..side * side)
-        .map(|_| Vec4::new(next(), next(), next(), 1.0))
-        .collect();
-    Texture::from_linear_premultiplied("random", side, side, texels).unwrap()
+    footprint_core::testing::random_opaque_texture(side, side, seed)
 }
 
 proptest! {

@@ -230,9 +230,9 @@ fn every_builtin_scene_round_trips_through_gltf() {
         // Both filters are convex combinations of texels with weights that depend only on
         // the (identical) geometry and rays, so a pixel moves by at most the largest texel
         // error, plus f32 rounding of the sums (far below 1e-6 for values in [0, 1]).
-        let colour_error = assert_renders_match(&original, &loaded, texel_error + 1e-6);
+        let color_error = assert_renders_match(&original, &loaded, texel_error + 1e-6);
         eprintln!(
-            "builtin:{name}: max texel error {texel_error:e}, max pixel error {colour_error:e}"
+            "builtin:{name}: max texel error {texel_error:e}, max pixel error {color_error:e}"
         );
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -77,10 +77,10 @@ fn quadtree_render_writes_stats_and_heat_maps() {
         // than one colour shows.
         assert_eq!(img.get_pixel(32, 0).0, [0, 0, 0, 255], "{aov}");
         assert_ne!(img.get_pixel(32, 35).0, [0, 0, 0, 255], "{aov}");
-        let mut colours: Vec<[u8; 4]> = img.pixels().map(|p| p.0).collect();
-        colours.sort();
-        colours.dedup();
-        assert!(colours.len() > 2, "{aov}: {colours:?}");
+        let mut colors: Vec<[u8; 4]> = img.pixels().map(|p| p.0).collect();
+        colors.sort();
+        colors.dedup();
+        assert!(colors.len() > 2, "{aov}: {colors:?}");
     }
 }
 

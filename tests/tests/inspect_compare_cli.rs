@@ -13,7 +13,7 @@ fn json(out: &std::process::Output) -> Value {
 }
 
 #[test]
-fn inspect_explains_a_ground_pixel_and_its_colour_adds_up() {
+fn inspect_explains_a_ground_pixel_and_its_color_adds_up() {
     let v = json(&run(&[
         "inspect",
         "builtin:checker",
@@ -49,10 +49,10 @@ fn inspect_explains_a_ground_pixel_and_its_colour_adds_up() {
         }
         assert!(!f["trace"]["pieces"].as_array().unwrap().is_empty());
     }
-    let colour = v["rgba"]["quadtree"].as_array().unwrap();
+    let color = v["rgba"]["quadtree"].as_array().unwrap();
     for c in 0..4 {
         let want = weighted[c] / area;
-        assert!((colour[c].as_f64().unwrap() - want).abs() < 1e-5, "{v}");
+        assert!((color[c].as_f64().unwrap() - want).abs() < 1e-5, "{v}");
     }
     assert!(v["fragments_area"].as_f64().unwrap() >= v["quad_area"].as_f64().unwrap());
     assert_eq!(v["stats"]["fragments"], 3);

@@ -21,6 +21,8 @@ use footprint_core::metrics::{flip_rgb8, psnr_rgb8};
 use footprint_core::render::{FilterKind, Framebuffer, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
+use crate::cli::args::{Size, parse_size_flag};
+
 /// Arguments of `footprint bench`.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "\
@@ -88,13 +90,6 @@ struct Row {
     flip_gauss: f64,
     flicker_box: f64,
     flicker_gauss: f64,
-}
-
-/// `WIDTHxHEIGHT` for one of bench's size flags: the render command's parser and limits
-/// (one rule for every subcommand), with the flag named in the message.
-fn parse_size(text: &str, flag: &str) -> anyhow::Result<(u32, u32)> {
-    let size = super::render::parse_size(text).map_err(|e| anyhow::anyhow!("{flag}: {e}"))?;
-    Ok((size.width_px, size.height_px))
 }
 
 struct Prepared {
@@ -197,8 +192,9 @@ fn scores(img: &image::RgbaImage, reference: &image::RgbaImage) -> (f64, f64) {
 
 /// Runs the subcommand.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let size = parse_size(&args.size, "--size")?;
-    let flicker_size = parse_size(&args.flicker_size, "--flicker-size")?;
+    let pair = |s: Size| (s.width_px, s.height_px);
+    let size = pair(parse_size_flag(&args.size, "--size")?);
+    let flicker_size = pair(parse_size_flag(&args.flicker_size, "--flicker-size")?);
     let mut variants = args
         .filters
         .iter()

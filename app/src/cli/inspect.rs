@@ -9,7 +9,7 @@ use footprint_core::inspect::inspect_pixel;
 use footprint_core::render::{FilterKind, RenderSettings};
 use footprint_core::scene::Scene;
 
-use crate::cli::render::{Size, filter_parser, parse_size};
+use crate::cli::args::{Size, filter_parser, parse_size};
 
 /// Arguments of `footprint inspect`.
 #[derive(clap::Args, Debug)]
@@ -50,7 +50,7 @@ pub struct Args {
     camera: usize,
     /// The footprint filters' options, as for `footprint render`.
     #[command(flatten)]
-    filter_options: crate::cli::render::FilterArgs,
+    filter_options: crate::cli::args::FilterArgs,
 }
 
 fn parse_pixel(text: &str, size: Size) -> anyhow::Result<(u32, u32)> {

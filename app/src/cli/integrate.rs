@@ -9,26 +9,7 @@ use footprint_core::texture::{ColorSpace, Texture};
 use footprint_core::wrap::WrapMode;
 use serde_json::json;
 
-/// Wrap mode names on the command line.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum WrapArg {
-    /// Tile the texture (glTF REPEAT).
-    Repeat,
-    /// Tile with every other copy mirrored (glTF MIRRORED_REPEAT).
-    Mirror,
-    /// Extend the edge texels (glTF CLAMP_TO_EDGE).
-    Clamp,
-}
-
-impl From<WrapArg> for WrapMode {
-    fn from(w: WrapArg) -> Self {
-        match w {
-            WrapArg::Repeat => WrapMode::Repeat,
-            WrapArg::Mirror => WrapMode::MirroredRepeat,
-            WrapArg::Clamp => WrapMode::ClampToEdge,
-        }
-    }
-}
+use crate::cli::args::WrapArg;
 
 /// Arguments of `footprint integrate`.
 #[derive(clap::Args, Debug)]
@@ -156,13 +137,13 @@ fn trace_json(trace: &Trace, k: u32) -> serde_json::Value {
             for s in p.whole_strips.iter().filter(|s| s.level == level) {
                 strips.push(json!({
                     "piece": i, "row": s.row, "col_start": s.col_start, "col_end": s.col_end,
-                    "cells": s.col_end - s.col_start, "colour_sum": s.colour_sum,
+                    "cells": s.col_end - s.col_start, "colour_sum": s.color_sum,
                 }));
             }
             for c in p.partial_cells.iter().filter(|c| c.level == level) {
                 partials.push(json!({
                     "piece": i, "row": c.row, "col": c.col,
-                    "overlap_area": c.overlap_area, "colour": c.colour,
+                    "overlap_area": c.overlap_area, "colour": c.color,
                 }));
             }
         }

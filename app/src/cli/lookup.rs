@@ -8,19 +8,14 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
-};
+use footprint_core::filter::{FootprintFilter, Method, PreparedTexture};
 use footprint_core::footprint::Footprint;
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
 use footprint_core::render::{FilterKind, FilterSample};
 use footprint_core::texture::{ColorSpace, Texture};
 use footprint_core::wrap::WrapMode;
 use glam::DVec2;
 
-use crate::cli::integrate::WrapArg;
-use crate::cli::render::{filter_parser, parse_fragments, parse_k, reconstruction_parser};
+use crate::cli::args::{IntegrationArgs, WrapArg, filter_parser};
 
 /// Arguments of `footprint lookup`.
 #[derive(clap::Args, Debug)]
@@ -48,18 +43,9 @@ pub struct Args {
     /// Texture filter.
     #[arg(long, value_parser = filter_parser())]
     filter: FilterKind,
-    /// Final level k (quadtree, sat): auto, a level N, or bias:B.
-    #[arg(long, default_value = "auto", value_parser = parse_k)]
-    k: LodChoice,
-    /// Fragments (quadtree, sat): bbox, slabs:N or cells.
-    #[arg(long, default_value = "exact", value_parser = parse_fragments)]
-    fragments: FragmentMode,
-    /// Texel reconstruction under the quadtree, sat and closed-form filters' box: bilinear
-    /// (quadtree, sat: the footprint widened to the moments of the box over bilinear texels;
-    /// closed-form: the exact box over the bilinear texels) or nearest (the paper's exact box
-    /// over piecewise-constant cells).
-    #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
-    reconstruction: Reconstruction,
+    /// --k, --fragments and --reconstruction, as `render` and `inspect` take them.
+    #[command(flatten)]
+    integration: IntegrationArgs,
     /// How the texture continues outside [0,1).
     #[arg(long, value_enum, default_value = "repeat")]
     wrap: WrapArg,
@@ -139,12 +125,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let texture = Arc::new(Texture::load(&args.texture, space)?);
     let queries = read_queries(&args.queries)?;
     let wrap: WrapMode = args.wrap.into();
-    let options = FilterOptions {
-        lod: args.k,
-        fragments: args.fragments,
-        reconstruction: args.reconstruction,
-        ..FilterOptions::default()
-    };
+    let options = args.integration.options();
     let method = match args.filter {
         FilterKind::Bilinear | FilterKind::Nearest => None,
         FilterKind::Quadtree => Some(Method::Quadtree),

@@ -43,7 +43,7 @@ const PALETTE: [[u8; 3]; 8] = [
     [23, 190, 207],
 ];
 
-fn text(img: &mut RgbImage, x: i32, y: i32, s: &str, scale: u32, colour: [u8; 3]) {
+fn text(img: &mut RgbImage, x: i32, y: i32, s: &str, scale: u32, color: [u8; 3]) {
     let mut cx = x;
     for ch in s.chars() {
         let rows = glyph(ch);
@@ -56,7 +56,7 @@ fn text(img: &mut RgbImage, x: i32, y: i32, s: &str, scale: u32, colour: [u8; 3]
                                 img,
                                 cx + (rx * scale + dx) as i32,
                                 y + (ry as u32 * scale + dy) as i32,
-                                colour,
+                                color,
                             );
                         }
                     }
@@ -71,9 +71,9 @@ fn text_width(s: &str, scale: u32) -> i32 {
     (s.chars().count() as u32 * (GLYPH_WIDTH + 1) * scale) as i32
 }
 
-fn put(img: &mut RgbImage, x: i32, y: i32, colour: [u8; 3]) {
+fn put(img: &mut RgbImage, x: i32, y: i32, color: [u8; 3]) {
     if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
-        img.put_pixel(x as u32, y as u32, Rgb(colour));
+        img.put_pixel(x as u32, y as u32, Rgb(color));
     }
 }
 
@@ -237,7 +237,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn points_land_inside_their_panel_in_their_colour() {
+    fn points_land_inside_their_panel_in_their_color() {
         let panel = Panel {
             title: "T".into(),
             x_name: "X".into(),

@@ -7,54 +7,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
-use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
 use footprint_core::metrics::{Aov, heat_map};
 use footprint_core::render::{FilterKind, RenderSettings, Renderer, Shading};
 use footprint_core::scene::Scene;
 
-/// Image size `WIDTHxHEIGHT` in pixels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Size {
-    pub(crate) width_px: u32,
-    pub(crate) height_px: u32,
-}
-
-/// The largest accepted side, so a typo cannot ask for a terabyte framebuffer.
-const MAX_SIDE_PX: u32 = 16384;
-
-pub(crate) fn parse_size(s: &str) -> Result<Size, String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("size {s:?} is not WIDTHxHEIGHT (e.g. 1280x720)"))?;
-    let side = |v: &str| -> Result<u32, String> {
-        let n: u32 = v
-            .trim()
-            .parse()
-            .map_err(|_| format!("size {s:?}: {v:?} is not a whole number"))?;
-        if n == 0 || n > MAX_SIDE_PX {
-            return Err(format!(
-                "size {s:?}: each side must be 1 to {MAX_SIDE_PX} pixels"
-            ));
-        }
-        Ok(n)
-    };
-    Ok(Size {
-        width_px: side(w)?,
-        height_px: side(h)?,
-    })
-}
-
-/// The `--filter` parser: the names come from [`FilterKind::ALL`], so a filter added there
-/// appears in `--help` and is accepted without touching this file.
-pub fn filter_parser() -> impl clap::builder::TypedValueParser<Value = FilterKind> {
-    use clap::builder::TypedValueParser as _;
-    clap::builder::PossibleValuesParser::new(FilterKind::ALL.iter().map(|k| k.name())).map(|name| {
-        // PossibleValuesParser has already rejected every name FilterKind does not know.
-        FilterKind::from_name(&name).unwrap_or(FilterKind::Bilinear)
-    })
-}
+use crate::cli::args::{FilterArgs, Size, filter_parser, parse_size};
 
 fn parse_passes(s: &str) -> Result<u32, String> {
     match s.parse::<u32>() {
@@ -132,71 +89,6 @@ pub struct Args {
     /// image's PSNR (dB, 8-bit sRGB) and FLIP against it, on stderr and in the stats.
     #[arg(long, value_name = "FILTER", value_parser = filter_parser())]
     compare_to: Option<FilterKind>,
-}
-
-/// The options of the footprint filters, as flags: one definition for `render` and
-/// `inspect`, so both accept the same values with the same defaults.
-#[derive(clap::Args, Debug, Clone)]
-pub(crate) struct FilterArgs {
-    /// Final level k of the quadtree and sat filters: auto (from the footprint's minor
-    /// width, default bias), a fixed level N, or bias:B (auto with bias B levels finer).
-    #[arg(long, default_value = "auto", value_parser = parse_k)]
-    k: LodChoice,
-    /// How the quadtree and sat filters cover the footprint: exact (the default: no cover,
-    /// the level-k integral over the quad itself, inner runs of whole cells plus boundary
-    /// cells weighted by their exact overlap), or the older covers by axis-aligned
-    /// fragments: bbox (its bounding box), slabs:N (N slabs along the axis that loses least
-    /// area) or cells (slabs on level-k cell rows or columns).
-    #[arg(long, default_value = "exact", value_parser = parse_fragments)]
-    fragments: FragmentMode,
-    /// The pixel's kernel: box (the pixel's own footprint, the paper's) or gauss (σ = 0.5 px
-    /// truncated at 1.5 px, as three nested squares integrated exactly, for quadtree and
-    /// sat; Gaussian-weighted samples over 3 x 3 pixels for reference).
-    #[arg(long, default_value = "box", value_parser = pixel_filter_parser())]
-    pixel_filter: PixelFilter,
-    /// Texel reconstruction under the quadtree, sat and closed-form filters' box: bilinear
-    /// (quadtree, sat: the footprint widened to the moments of the box over bilinear texels;
-    /// closed-form: the exact box over the bilinear texels, as bilinear and reference see the
-    /// texture) or nearest (the paper's exact box over piecewise-constant cells).
-    #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
-    reconstruction: Reconstruction,
-    /// Sub-pixel samples per axis of the reference filter (N × N rays per pixel).
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=64))]
-    reference_samples: u32,
-}
-
-impl FilterArgs {
-    /// The options as the filters take them.
-    pub(crate) fn options(&self) -> FilterOptions {
-        FilterOptions {
-            lod: self.k,
-            fragments: self.fragments,
-            reference_samples_per_axis: self.reference_samples,
-            reconstruction: self.reconstruction,
-            pixel_filter: self.pixel_filter,
-        }
-    }
-}
-
-pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
-    LodChoice::parse(s).map_err(|e| e.to_string())
-}
-
-pub(crate) fn pixel_filter_parser() -> impl clap::builder::TypedValueParser<Value = PixelFilter> {
-    use clap::builder::TypedValueParser as _;
-    clap::builder::PossibleValuesParser::new(PixelFilter::ALL.iter().map(|p| p.name()))
-        .map(|name| PixelFilter::from_name(&name).unwrap_or_default())
-}
-
-pub(crate) fn reconstruction_parser() -> impl clap::builder::TypedValueParser<Value = Reconstruction>
-{
-    use clap::builder::TypedValueParser as _;
-    clap::builder::PossibleValuesParser::new(Reconstruction::ALL.iter().map(|r| r.name()))
-        .map(|name| Reconstruction::from_name(&name).unwrap_or_default())
-}
-
-pub(crate) fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
-    FragmentMode::parse(s).map_err(|e| e.to_string())
 }
 
 fn parse_aov(s: &str) -> Result<Aov, String> {
@@ -395,9 +287,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         render_secs: report.elapsed_secs,
         rays,
         rays_per_sec: rays as f64 / report.elapsed_secs.max(1e-9),
-        k: args.filter_options.k.name(),
-        fragments: args.filter_options.fragments.name(),
-        reconstruction: args.filter_options.reconstruction.name(),
+        k: args.filter_options.integration.k.name(),
+        fragments: args.filter_options.integration.fragments.name(),
+        reconstruction: args.filter_options.integration.reconstruction.name(),
         pixel_filter: args.filter_options.pixel_filter.name(),
         mean_cells_read: means.cells_read,
         mean_k: means.k,
@@ -555,17 +447,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn sizes_parse_and_bad_ones_name_the_problem() {
-        assert_eq!(
-            parse_size("160x90"),
-            Ok(Size {
-                width_px: 160,
-                height_px: 90
-            })
-        );
-        assert!(parse_size("160").unwrap_err().contains("WIDTHxHEIGHT"));
-        assert!(parse_size("0x90").unwrap_err().contains("1 to"));
-        assert!(parse_size("ax90").unwrap_err().contains("\"a\""));
+    fn passes_outside_1_to_4096_are_refused() {
+        assert_eq!(parse_passes("1"), Ok(1));
+        assert_eq!(parse_passes("4096"), Ok(4096));
         assert!(parse_passes("0").is_err());
+        assert!(parse_passes("4097").is_err());
+        assert!(parse_passes("two").is_err());
     }
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use footprint_core::render::FilterKind;
 
-use super::render::{Size, filter_parser, parse_size};
+use super::args::{Size, filter_parser, parse_size};
 
 /// Arguments of `footprint view`.
 #[derive(clap::Args, Debug, Default)]

@@ -258,7 +258,7 @@ impl ViewerApp {
             return;
         }
         let mut out = Vec::new();
-        if footprint_core::metrics::difference_false_colour(
+        if footprint_core::metrics::difference_false_color(
             frame.a.as_raw(),
             frame.b.as_raw(),
             gain,
@@ -1062,7 +1062,7 @@ impl ViewerApp {
                         .map(to_screen)
                         .collect();
                 if let Some(pts) = pts {
-                    let col = level_colour(c.level);
+                    let col = level_color(c.level);
                     let fill = if c.whole {
                         col.gamma_multiply(0.35)
                     } else {
@@ -1512,13 +1512,13 @@ impl ViewerApp {
                                             .whole_strips
                                             .iter()
                                             .filter(|s| s.level as usize == level)
-                                            .map(|s| s.colour_sum[3] / 4f64.powi(s.level as i32))
+                                            .map(|s| s.color_sum[3] / 4f64.powi(s.level as i32))
                                             .sum();
                                         let part: f64 = pc
                                             .partial_cells
                                             .iter()
                                             .filter(|c| c.level as usize == level)
-                                            .map(|c| c.colour[3] as f64 * c.overlap_area)
+                                            .map(|c| c.color[3] as f64 * c.overlap_area)
                                             .sum();
                                         (whole + part) * pc.scale
                                     })
@@ -1526,7 +1526,7 @@ impl ViewerApp {
                                 let (rect, _) =
                                     ui.allocate_exact_size(Vec2::splat(10.0), Sense::hover());
                                 ui.painter()
-                                    .rect_filled(rect, 1.0, level_colour(level as u32));
+                                    .rect_filled(rect, 1.0, level_color(level as u32));
                                 ui.label(format!("{level}"));
                                 ui.label(w.to_string());
                                 ui.label(p.to_string());
@@ -1705,7 +1705,7 @@ impl ViewerApp {
                 };
                 for (_, c) in o.cells.iter().filter(|(_, c)| c.level <= upto) {
                     let r = Rect::from_min_max(to(c.rect[0], c.rect[1]), to(c.rect[2], c.rect[3]));
-                    let col = level_colour(c.level);
+                    let col = level_color(c.level);
                     if c.whole {
                         p.rect_filled(r, 0.0, col.gamma_multiply(0.35));
                         p.rect_stroke(r, 0.0, Stroke::new(0.5, col), egui::StrokeKind::Inside);
@@ -1762,7 +1762,7 @@ impl ViewerApp {
             ui.label("levels:");
             for l in 0..=k {
                 let (r, _) = ui.allocate_exact_size(Vec2::splat(10.0), Sense::hover());
-                ui.painter().rect_filled(r, 1.0, level_colour(l));
+                ui.painter().rect_filled(r, 1.0, level_color(l));
                 ui.label(l.to_string());
             }
             ui.label("filled: whole cells, outlined: partial level-k cells; yellow: the quad; white: fragments");
@@ -2090,8 +2090,8 @@ impl ViewerApp {
 }
 
 /// The level's colour, as core's overlay drawing has it.
-fn level_colour(level: u32) -> Color32 {
-    let c = footprint_core::inspect::level_colour(level);
+fn level_color(level: u32) -> Color32 {
+    let c = footprint_core::inspect::level_color(level);
     Color32::from_rgb(c[0], c[1], c[2])
 }
 

@@ -391,13 +391,13 @@ fn record_shimmer(
         .fold(0.0f32, |m, &v| m.max(v))
         .max(1e-6);
     let [w, h] = st.size;
-    let colour = |m: &[f32]| {
+    let color = |m: &[f32]| {
         image::RgbaImage::from_fn(w, h, |x, y| {
             let c = metrics::heat_ramp(m[(y * w + x) as usize] / max);
             image::Rgba([c[0], c[1], c[2], 255])
         })
     };
-    st.maps = Some([colour(&ma), colour(&mb)]);
+    st.maps = Some([color(&ma), color(&mb)]);
     st.flicker = Some([fa, fb]);
     st.map_max = max;
     drop(st);
@@ -1294,7 +1294,7 @@ impl Viewer {
             }
             CompareMode::Difference => {
                 let mut out = Vec::new();
-                metrics::difference_false_colour(
+                metrics::difference_false_color(
                     a.as_raw(),
                     b.as_raw(),
                     self.settings.difference_gain,

@@ -1,0 +1,175 @@
+//! Plane geometry shared by the fragment cuts, the exact oracle and the closed form: the
+//! bounding box of a polygon and one polygon clipper against axis-aligned lines.
+
+use glam::DVec2;
+
+use crate::fastmath::{max_f, min_f};
+use crate::integrate::Rect;
+
+/// The bounding box of a polygon (empty, with infinite bounds the wrong way round, for no
+/// points).
+#[inline]
+pub fn bounding_box(polygon: &[DVec2]) -> Rect {
+    let mut r = Rect::new(
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    // The accumulators start infinite and never become NaN, so a NaN coordinate is skipped,
+    // as `f64::min` would skip it.
+    for p in polygon {
+        r.u_min = min_f(r.u_min, p.x);
+        r.v_min = min_f(r.v_min, p.y);
+        r.u_max = max_f(r.u_max, p.x);
+        r.v_max = max_f(r.v_max, p.y);
+    }
+    r
+}
+
+/// How many points a [`ClipPolygon`] holds. A convex polygon of up to 8 points (every
+/// footprint quad, widened or not) clipped by a cell's four sides has at most 12; the margin
+/// lets most non-convex ones through, and the rest are marked broken rather than cut short.
+pub const CLIP_CAPACITY: usize = 20;
+
+/// A small polygon for clipping by axis-aligned lines, without a heap allocation (a quad
+/// clipped by a few lines stays small).
+#[derive(Clone, Copy, Debug)]
+pub struct ClipPolygon {
+    pts: [DVec2; CLIP_CAPACITY],
+    len: usize,
+    broken: bool,
+}
+
+impl ClipPolygon {
+    /// The polygon with `points`; one of more than [`CLIP_CAPACITY`] points keeps the first
+    /// ones and is marked broken.
+    pub fn new(points: &[DVec2]) -> Self {
+        let len = points.len().min(CLIP_CAPACITY);
+        let mut p = Self {
+            pts: [DVec2::ZERO; CLIP_CAPACITY],
+            len,
+            broken: points.len() > CLIP_CAPACITY,
+        };
+        p.pts[..len].copy_from_slice(&points[..len]);
+        p
+    }
+
+    /// The points, in order.
+    pub fn points(&self) -> &[DVec2] {
+        &self.pts[..self.len]
+    }
+
+    /// The points, writable (to move the polygon into a cell's own coordinates).
+    pub fn points_mut(&mut self) -> &mut [DVec2] {
+        &mut self.pts[..self.len]
+    }
+
+    /// How many points there are.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Whether a clip produced more points than the capacity, so the points are not the
+    /// clipped polygon; callers give up on it (the sum over the cells would be wrong).
+    pub fn is_broken(&self) -> bool {
+        self.broken
+    }
+
+    /// Sutherland–Hodgman against the half-plane where coordinate `axis` (0: x or u, 1: y or
+    /// v) is ≥ `c` (`keep_above`) or ≤ `c`. Exact for any simple polygon against a
+    /// half-plane (the zero-width bridges it may leave add nothing to areas or moments);
+    /// crossings are put exactly on the line, so adjacent cells share them.
+    pub fn clip(&self, axis: usize, c: f64, keep_above: bool) -> Self {
+        let inside = |p: DVec2| {
+            if keep_above {
+                p[axis] >= c
+            } else {
+                p[axis] <= c
+            }
+        };
+        let mut out = Self {
+            pts: [DVec2::ZERO; CLIP_CAPACITY],
+            len: 0,
+            broken: self.broken,
+        };
+        let push = |p: DVec2, out: &mut Self| {
+            if out.len < CLIP_CAPACITY {
+                out.pts[out.len] = p;
+                out.len += 1;
+            } else {
+                out.broken = true;
+            }
+        };
+        for i in 0..self.len {
+            let (a, b) = (self.pts[i], self.pts[(i + 1) % self.len]);
+            let (ia, ib) = (inside(a), inside(b));
+            if ia {
+                push(a, &mut out);
+            }
+            if ia != ib {
+                let t = (c - a[axis]) / (b[axis] - a[axis]);
+                let mut q = a + (b - a) * t;
+                q[axis] = c;
+                push(q, &mut out);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounding_box_skips_nan_coordinates() {
+        let b = bounding_box(&[
+            DVec2::new(0.5, -1.0),
+            DVec2::new(f64::NAN, 2.0),
+            DVec2::new(-0.25, 0.0),
+        ]);
+        assert_eq!(b, Rect::new(-0.25, -1.0, 0.5, 2.0));
+    }
+
+    #[test]
+    fn clipping_a_square_by_a_strip_keeps_the_strip_with_crossings_on_the_lines() {
+        let square = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 2.0),
+            DVec2::new(0.0, 2.0),
+        ];
+        let strip = ClipPolygon::new(&square)
+            .clip(1, 0.5, true)
+            .clip(1, 1.25, false);
+        assert!(!strip.is_broken());
+        let b = bounding_box(strip.points());
+        assert_eq!(b, Rect::new(0.0, 0.5, 2.0, 1.25));
+        assert_eq!(
+            crate::footprint::polygon_area(strip.points()).abs(),
+            2.0 * 0.75
+        );
+    }
+
+    #[test]
+    fn a_polygon_too_long_for_the_capacity_is_broken_not_cut_short() {
+        // A comb of teeth crossing y = 0.5: clipping it keeps two points per tooth edge.
+        let mut comb = Vec::new();
+        for i in 0..11 {
+            comb.push(DVec2::new(i as f64, 0.0));
+            comb.push(DVec2::new(i as f64 + 0.5, 1.0));
+        }
+        comb.push(DVec2::new(11.0, -1.0));
+        comb.push(DVec2::new(0.0, -1.0));
+        assert!(ClipPolygon::new(&comb).is_broken());
+        let few = &comb[..CLIP_CAPACITY];
+        assert!(!ClipPolygon::new(few).is_broken());
+        assert!(ClipPolygon::new(few).clip(1, 0.5, false).is_broken());
+    }
+}
