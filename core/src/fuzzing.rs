@@ -56,7 +56,7 @@ impl<'a> Input<'a> {
     /// A value in `[lo, hi]`, or, for one tag byte in 16, any bit pattern (NaN and the
     /// infinities included), so hostile values are tried without drowning the sane ones.
     fn f32_in(&mut self, lo: f32, hi: f32) -> f32 {
-        if self.u8() % 16 == 0 {
+        if self.u8().is_multiple_of(16) {
             return f32::from_bits(self.u32());
         }
         let t = self.u32() as f32 / u32::MAX as f32;
@@ -64,7 +64,7 @@ impl<'a> Input<'a> {
     }
 
     fn f64_in(&mut self, lo: f64, hi: f64) -> f64 {
-        if self.u8() % 16 == 0 {
+        if self.u8().is_multiple_of(16) {
             return f64::from_bits(self.u64());
         }
         let t = self.u64() as f64 / u64::MAX as f64;
@@ -282,12 +282,12 @@ pub fn filters(data: &[u8]) {
             _ => FragmentMode::Exact,
         },
         reference_samples_per_axis: 1 + u32::from(input.u8() % 4),
-        reconstruction: if input.u8() % 2 == 0 {
+        reconstruction: if input.u8().is_multiple_of(2) {
             Reconstruction::Bilinear
         } else {
             Reconstruction::Nearest
         },
-        pixel_filter: if input.u8() % 2 == 0 {
+        pixel_filter: if input.u8().is_multiple_of(2) {
             PixelFilter::Box
         } else {
             PixelFilter::Gauss

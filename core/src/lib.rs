@@ -13,6 +13,7 @@ pub mod filter;
 pub mod footprint;
 pub mod fragments;
 pub mod fuzzing;
+pub mod geometry;
 pub mod inspect;
 pub mod integrate;
 pub mod lod;

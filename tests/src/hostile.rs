@@ -18,11 +18,11 @@ pub struct HostileCase {
 /// A GLB container from a JSON document and a binary chunk.
 pub fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
     let mut js = serde_json::to_vec(doc).expect("json");
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + js.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
