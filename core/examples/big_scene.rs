@@ -6,6 +6,10 @@
 //! - `mesh DIR TRIANGLES`: `DIR/big-mesh.gltf`, a rippled grid of about TRIANGLES triangles
 //!   under a 1024² texture, written by [`write_gltf`].
 //!
+//! - `render FILE`: loads FILE, builds its BVH and renders 1280 × 720 with the quadtree
+//!   filter, printing each step's seconds and the process's peak resident memory
+//!   (Linux's `VmHWM`): the figures `docs/robustness.md` records.
+//!
 //! `cargo run --release -p footprint-core --example big_scene -- texture /tmp/big 16384`
 
 use std::path::Path;
@@ -21,8 +25,15 @@ use footprint_core::wrap::WrapMode;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if let [what, file] = args.as_slice()
+        && what == "render"
+    {
+        return render(Path::new(file));
+    }
     let [what, dir, size] = args.as_slice() else {
-        return Err("usage: big_scene texture|mesh DIR SIDE|TRIANGLES".into());
+        return Err(
+            "usage: big_scene texture|mesh DIR SIDE|TRIANGLES, or big_scene render FILE".into(),
+        );
     };
     let dir = Path::new(dir);
     std::fs::create_dir_all(dir)?;
@@ -32,6 +43,71 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "mesh" => write_big_mesh(dir, size),
         other => Err(format!("unknown scene {other:?}: texture or mesh").into()),
     }
+}
+
+/// Peak resident memory of this process so far, GiB.
+fn peak_rss_gib() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(f64::NAN, |kib| kib / (1024.0 * 1024.0))
+}
+
+fn render(path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    use footprint_core::bvh::Bvh;
+    use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+    let t = std::time::Instant::now();
+    let scene = Scene::load(&path.display().to_string())?;
+    let load_secs = t.elapsed().as_secs_f64();
+    for w in &scene.warnings {
+        println!("warning: {w}");
+    }
+    println!(
+        "loaded {} triangles, {} textures ({}) in {load_secs:.2} s; peak RSS {:.2} GiB",
+        scene.triangle_count(),
+        scene.textures.len(),
+        scene
+            .textures
+            .iter()
+            .map(|t| format!("{}×{}", t.width_px(), t.height_px()))
+            .collect::<Vec<_>>()
+            .join(", "),
+        peak_rss_gib()
+    );
+    let t = std::time::Instant::now();
+    let scene = Arc::new(scene);
+    let bvh = Arc::new(Bvh::build(&scene));
+    println!(
+        "BVH in {:.2} s; peak RSS {:.2} GiB",
+        t.elapsed().as_secs_f64(),
+        peak_rss_gib()
+    );
+    let (w, h) = (1280, 720);
+    let camera = scene
+        .camera(0, w as f32 / h as f32)
+        .ok_or("the scene has no camera")?;
+    let t = std::time::Instant::now();
+    let (fb, report) = render_blocking(
+        scene.clone(),
+        bvh,
+        RenderSettings::new(w, h, camera),
+        FilterKind::Quadtree.build(),
+    );
+    if let Some(e) = report.error {
+        return Err(e.into());
+    }
+    let hits = fb.hits().iter().filter(|p| p.is_hit()).count();
+    println!(
+        "rendered {w}×{h} quadtree (pyramids built on first use) in {:.2} s, {hits} pixels hit; peak RSS {:.2} GiB",
+        t.elapsed().as_secs_f64(),
+        peak_rss_gib()
+    );
+    let out = path.with_extension("render.png");
+    fb.to_srgb8().save(&out)?;
+    println!("wrote {}", out.display());
+    Ok(())
 }
 
 fn write_big_texture(dir: &Path, side: u32) -> Result<(), Box<dyn std::error::Error>> {

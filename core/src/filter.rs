@@ -567,11 +567,15 @@ impl FragmentFilter<'_> {
         // only whole strips can be on other levels, and those were counted as they came.
         let on_other_levels = by_level.total();
         by_level.add(k, q.cells_read.saturating_sub(on_other_levels));
-        if !positive(q.area) || !q.weighted.is_finite() {
+        // A quad of denormal area (a uv triangle of 1e-33-sized corners, found by fuzzing)
+        // passes `positive` but its ratio overflows: such a quad is a point, and the cut's
+        // point lookup answers it.
+        let color = (q.weighted / q.area).as_vec4();
+        if !positive(q.area) || !color.is_finite() {
             return None;
         }
         Some(FilterSample {
-            color: (q.weighted / q.area).as_vec4(),
+            color,
             // The inspector's pieces: inner runs and rectangles, and boundary cells.
             stats: FilterStats::integrated(
                 k as f32,
@@ -667,11 +671,12 @@ impl FragmentFilter<'_> {
         }
         cells += thin_cells;
         by_level.add(k, thin_cells);
-        if !positive(area) || !weighted.is_finite() {
+        let color = (weighted / area).as_vec4();
+        if !positive(area) || !color.is_finite() {
             return point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v);
         }
         FilterSample {
-            color: (weighted / area).as_vec4(),
+            color,
             stats: FilterStats::integrated(k as f32, buf.len() as u64, cells, by_level),
         }
     }

@@ -221,8 +221,9 @@ pub fn cases() -> Vec<HostileCase> {
                            "values": {"bufferView": 0}}});
         }),
         edited("index-past-the-vertices", &["index"], |d| {
-            // Index data read from the uv floats: values far above the 3 vertices.
-            d["bufferViews"][2]["byteOffset"] = json!(40);
+            // Index data read from the uv floats (1.0f32's bytes 00 00 80 3F give the
+            // index 16256), far above the 3 vertices.
+            d["bufferViews"][2]["byteOffset"] = json!(44);
         }),
         edited("view-past-its-buffer", &["buffer"], |d| {
             d["bufferViews"][1]["byteLength"] = json!(4000);

@@ -120,3 +120,23 @@ fn truncated_sample_models_exit_2_or_render_never_panic() {
     eprintln!("{runs} truncated files rendered");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+#[test]
+fn nan_positions_render_with_a_warning_naming_the_dropped_triangles() {
+    use footprint_tests::hostile::{glb, triangle, triangle_bin};
+    let dir = std::env::temp_dir().join(format!("footprint-nan-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("nan-corner.glb");
+    let bin = triangle_bin([[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    std::fs::write(&path, glb(&triangle(), &bin)).unwrap();
+    let out = render(&path, &dir.join("out.png"));
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("warning:")
+            && stderr.contains("nan-corner.glb")
+            && stderr.contains("dropped 1 triangles"),
+        "{stderr}"
+    );
+}

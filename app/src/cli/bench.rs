@@ -217,7 +217,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let mut rows = Vec::new();
     let mut out = String::new();
     for spec in &args.scenes {
-        let scene = Arc::new(Scene::load(spec)?);
+        let scene = Arc::new(super::load_scene(spec)?);
         let bvh = Arc::new(Bvh::build(&scene));
         let camera = scene
             .camera(0, size.0 as f32 / size.1 as f32)

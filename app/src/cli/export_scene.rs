@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::bail;
-use footprint_core::scene::{Scene, write_gltf};
+use footprint_core::scene::write_gltf;
 
 /// Arguments of `footprint export-scene`.
 #[derive(clap::Args, Debug)]
@@ -37,7 +37,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             args.output.display()
         );
     }
-    let scene = Scene::load(&args.scene)?;
+    let scene = super::load_scene(&args.scene)?;
     let written = write_gltf(&scene, &args.output)?;
     for f in written {
         println!("{}", f.display());

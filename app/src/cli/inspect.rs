@@ -7,7 +7,6 @@ use footprint_core::bvh::Bvh;
 use footprint_core::filter::PyramidCache;
 use footprint_core::inspect::inspect_pixel;
 use footprint_core::render::{FilterKind, RenderSettings};
-use footprint_core::scene::Scene;
 
 use crate::cli::args::{Size, filter_parser, parse_size};
 
@@ -76,7 +75,7 @@ fn parse_pixel(text: &str, size: Size) -> anyhow::Result<(u32, u32)> {
 /// Runs the subcommand: the inspection is core's ([`inspect_pixel`]); this only prints it.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let (x, y) = parse_pixel(&args.pixel, args.size)?;
-    let scene = Arc::new(Scene::load(&args.scene)?);
+    let scene = Arc::new(super::load_scene(&args.scene)?);
     let bvh = Bvh::build(&scene);
     let Size {
         width_px,

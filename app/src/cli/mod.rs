@@ -17,6 +17,19 @@ pub mod plot;
 pub mod render;
 pub mod view;
 
+/// Loads a scene for a subcommand and prints its warnings (triangles dropped, images
+/// reduced, cameras skipped) on stderr, one `warning:` line each: they are not errors, but a
+/// render of a file that lost triangles must say so.
+pub(crate) fn load_scene(
+    spec: &str,
+) -> Result<footprint_core::scene::Scene, footprint_core::scene::SceneError> {
+    let scene = footprint_core::scene::Scene::load(spec)?;
+    for warning in &scene.warnings {
+        eprintln!("warning: {warning}");
+    }
+    Ok(scene)
+}
+
 /// Exact texture filtering over pixel footprints with a full quadtree.
 ///
 /// Without a subcommand, opens the viewer on builtin:checker (as `footprint view`).

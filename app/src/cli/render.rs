@@ -9,7 +9,6 @@ use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
 use footprint_core::metrics::{Aov, heat_map};
 use footprint_core::render::{FilterKind, RenderSettings, Renderer, Shading};
-use footprint_core::scene::Scene;
 
 use crate::cli::args::{FilterArgs, Size, filter_parser, parse_size};
 
@@ -168,7 +167,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
     }
     let load_start = Instant::now();
-    let scene = Scene::load(&args.scene)?;
+    let scene = super::load_scene(&args.scene)?;
     let scene_load_secs = load_start.elapsed().as_secs_f64();
     let scene = Arc::new(scene);
     let bvh = Arc::new(Bvh::build(&scene));

@@ -680,6 +680,7 @@ impl Viewer {
                 }
                 let aspect = self.aspect();
                 let scene = &self.scene.as_ref().expect("just set").scene;
+                let scene_warnings = scene.warnings.clone();
                 // A stored camera index the scene lacks falls back to its first view.
                 if scene.camera(self.settings.camera, aspect).is_none() {
                     self.settings.camera = 0;
@@ -691,6 +692,8 @@ impl Viewer {
                 self.reference_image = None;
                 self.metrics = None;
                 self.error = None;
+                // What the loader dropped or reduced is said, not hidden.
+                self.notice = (!scene_warnings.is_empty()).then(|| scene_warnings.join("; "));
             }
             Err(message) => {
                 // The scene shown before stays.
