@@ -5,4 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/footprint-target}"
-cargo run --release --locked -p footprint --example soak -- "${1:-600}" "${2:-../shared/assets}"
+# The test profile with the workspace's features (the build `cargo test --workspace` already
+# made) keeps this from compiling the whole GUI stack a second time; `cargo run` cannot take
+# --workspace, so the example is built, then run.
+cargo build --profile test --locked --workspace --example soak
+"$CARGO_TARGET_DIR/debug/examples/soak" "${1:-600}" "${2:-../shared/assets}"

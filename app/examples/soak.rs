@@ -4,7 +4,7 @@
 //! memory stays flat. Not run in CI (it is long by design); `scripts/soak.sh` runs it and
 //! `docs/robustness.md` records its numbers.
 //!
-//! `cargo run --release -p footprint --example soak -- [SECONDS] [SCENE_DIR]`
+//! `scripts/soak.sh [SECONDS] [SCENE_DIR]`
 //! (default 600 s; glTF files under SCENE_DIR, default `../shared/assets`, join the
 //! built-in scenes among those reloaded).
 

@@ -212,7 +212,35 @@ pub fn compose_split(
     Some(out)
 }
 
-/// The colour [`difference_false_colour`] gives a scaled difference `t` in [0, 1] (for the
+/// `top` drawn over `base` with `opacity` (0 to 1), as the viewer draws its heat-map overlay:
+/// per 8-bit sRGB channel, `top · opacity + base · (1 − opacity)` rounded to nearest, the
+/// result opaque. This is how the display composes it (egui blends the encoded values), so
+/// a saved view equals what was on screen. `None` when the sizes differ.
+pub fn blend_over(
+    base: &image::RgbaImage,
+    top: &image::RgbaImage,
+    opacity: f32,
+) -> Option<image::RgbaImage> {
+    if base.dimensions() != top.dimensions() {
+        return None;
+    }
+    let a = if opacity.is_nan() {
+        0.0
+    } else {
+        opacity.clamp(0.0, 1.0)
+    };
+    let mut out = base.clone();
+    for (o, t) in out.pixels_mut().zip(top.pixels()) {
+        for c in 0..3 {
+            let v = f32::from(t.0[c]) * a + f32::from(o.0[c]) * (1.0 - a);
+            o.0[c] = v.round().clamp(0.0, 255.0) as u8;
+        }
+        o.0[3] = 255;
+    }
+    Some(out)
+}
+
+/// The colour [`difference_false_color`] gives a scaled difference `t` in [0, 1] (for the
 /// legend).
 pub fn difference_ramp(t: f32) -> [u8; 3] {
     ramp(t)
@@ -402,6 +430,18 @@ pub fn flip_rgb8(test: &image::RgbaImage, reference: &image::RgbaImage) -> Optio
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn blend_over_weights_top_by_the_opacity_and_is_opaque() {
+        let base = image::RgbaImage::from_pixel(2, 1, image::Rgba([200, 100, 0, 255]));
+        let top = image::RgbaImage::from_pixel(2, 1, image::Rgba([0, 255, 50, 255]));
+        assert_eq!(blend_over(&base, &top, 0.0).unwrap(), base);
+        assert_eq!(blend_over(&base, &top, 1.0).unwrap(), top);
+        // 0.7 · top + 0.3 · base: 60, 208.5 → 209 (round half away), 35.
+        let mid = blend_over(&base, &top, 0.7).unwrap();
+        assert_eq!(mid.get_pixel(1, 0).0, [60, 209, 35, 255]);
+        assert!(blend_over(&base, &image::RgbaImage::new(1, 1), 0.5).is_none());
+    }
 
     #[test]
     fn difference_false_color_maps_the_largest_channel_difference() {

@@ -509,6 +509,39 @@ fn a_heat_map_overlay_shows_its_legend_without_tracing_again() {
 }
 
 #[test]
+fn saving_the_view_keeps_the_heat_map_as_shown() {
+    use footprint_core::metrics::{Aov, blend_over};
+    let dir = scratch("viewer-heat-export");
+    let path = dir.join("heat-view.png");
+    let dialogs = FixedDialogs {
+        open: None,
+        save: Some(path.clone()),
+    };
+    let mut h = harness_with(settings(), dialogs);
+    let plain = h.state().viewer.image_to_save(true).expect("an image");
+    h.state_mut()
+        .viewer
+        .apply(Command::SetOverlay(Some(Aov::Cells)));
+    h.state_mut().viewer.apply(Command::SetOverlayOpacity(0.6));
+    h.run_steps(2);
+    let heat = h.state().viewer.heat.clone().expect("a heat map");
+    h.state_mut().viewer.apply(Command::SaveView);
+    h.run_steps(2);
+    assert!(
+        h.state().viewer.error.is_none(),
+        "{:?}",
+        h.state().viewer.error
+    );
+    let saved = image::open(&path).unwrap().to_rgba8();
+    assert_eq!(saved, blend_over(&plain, &heat.image, 0.6).unwrap());
+    assert_ne!(saved, plain, "the overlay is in the file");
+    // The metadata says what was blended.
+    let meta = h.state().viewer.metadata(true);
+    let image = &meta.iter().find(|(k, _)| k == "footprint:image").unwrap().1;
+    assert!(image.contains("heat map of cells"), "{image}");
+}
+
+#[test]
 fn the_inspector_saves_its_view_and_data_and_shows_the_neighbours() {
     let dir = scratch("viewer-inspector-export");
     let path = dir.join("pixel.png");

@@ -217,7 +217,9 @@ impl Command {
             Command::OpenScene(_) => "Load a built-in scene or a recent file",
             Command::ReloadScene => "Load the current scene again from disk",
             Command::SaveImage => "Filter A's image at render resolution, sRGB PNG with metadata",
-            Command::SaveView => "The split or difference view at render resolution, as shown",
+            Command::SaveView => {
+                "The split or difference view at render resolution, as shown (with the heat map when one is on)"
+            }
             Command::FrameScene => "Move the camera so the whole scene is in view",
             Command::SceneCamera(_) => "One of the scene's own cameras",
             Command::SetFilterA(_) | Command::SetFilterB(_) => "Choose a side's filter",

@@ -1288,6 +1288,23 @@ impl Viewer {
         } else {
             self.settings.compare
         };
+        let shown = self.compare_image(compare, a, b)?;
+        // The heat-map overlay is part of the view as shown: blended as the display blends it.
+        match (&self.heat, self.settings.overlay) {
+            (Some(h), Some(aov)) if h.aov == aov => {
+                metrics::blend_over(&shown, &h.image, self.settings.overlay_opacity)
+            }
+            _ => Some(shown),
+        }
+    }
+
+    /// The compare view of the two sides' images.
+    fn compare_image(
+        &self,
+        compare: CompareMode,
+        a: image::RgbaImage,
+        b: image::RgbaImage,
+    ) -> Option<image::RgbaImage> {
         Some(match compare {
             CompareMode::OnlyA => a,
             CompareMode::OnlyB => b,
@@ -1348,7 +1365,15 @@ impl Viewer {
             (
                 "footprint:image".into(),
                 if view {
-                    format!("view as shown ({})", s.compare.label())
+                    match (&self.heat, s.overlay) {
+                        (Some(_), Some(aov)) => format!(
+                            "view as shown ({}) under the heat map of {} at opacity {:.2}",
+                            s.compare.label(),
+                            aov.name(),
+                            s.overlay_opacity
+                        ),
+                        _ => format!("view as shown ({})", s.compare.label()),
+                    }
                 } else {
                     "filter A".into()
                 },
