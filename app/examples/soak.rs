@@ -90,7 +90,9 @@ fn main() -> anyhow::Result<()> {
         false,
     );
     let mut rng = Lcg::new(20261217);
-    let pick = |rng: &mut Lcg, n: usize| (rng.next_u64() % n as u64) as usize;
+    // High bits: the low bits of a power-of-two LCG repeat with a short period, so `% n` on
+    // them would tie consecutive choices together (a first soak never loaded the broken file).
+    let pick = |rng: &mut Lcg, n: usize| ((rng.next_u64() >> 33) % n as u64) as usize;
     let start = Instant::now();
     let (rss_start, _) = rss_mib();
     let jobs_start = started_jobs();

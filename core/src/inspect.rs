@@ -21,6 +21,7 @@ use crate::render::{
     FilterKind, FilterStats, RenderSettings, SampleRequest, full_res_region_side_px,
 };
 use crate::scene::Scene;
+use crate::wrap::WrapMode;
 
 /// What the pixel's centre ray hit.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -599,30 +600,40 @@ pub fn draw_overlay(
     img
 }
 
-/// A window of one pyramid level around `centre_uv` (wrapped into \[0,1\)), at most
-/// `max_side` cells on a side, as sRGB bytes: the inspector's texture view. Returns the image
-/// and the uv rectangle [u_min, v_min, u_max, v_max] it covers.
+/// A window of one pyramid level centred on `centre_uv`, at most `max_side` cells on a side,
+/// as sRGB bytes: the inspector's texture view. Returns the image and the uv rectangle
+/// [u_min, v_min, u_max, v_max] it covers, in `centre_uv`'s own period: a window near an
+/// edge reaches past it and shows the texture as the sampler continues it (`wrap_u`,
+/// `wrap_v`), so a footprint across u = 0 is seen whole, not cut at the edge.
 pub fn level_window(
     pyramid: &crate::quadtree::Pyramid,
     level: u32,
     centre_uv: [f64; 2],
     max_side: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
 ) -> (image::RgbaImage, [f64; 4]) {
     let level = level.min(pyramid.finest_level());
     let cells = 1u64 << level;
-    let side = (max_side.max(1) as u64).min(cells);
-    let wrap = |x: f64| {
-        let f = x - x.floor();
-        if f.is_finite() { f } else { 0.0 }
-    };
-    let start = |c: f64| -> u64 {
-        let centre_cell = (wrap(c) * cells as f64) as i64;
-        (centre_cell - side as i64 / 2).clamp(0, (cells - side) as i64) as u64
+    let side = (max_side.max(1) as u64).min(cells) as i64;
+    // Far-away or non-finite centres are kept to a range where cell indices stay exact.
+    let start = |c: f64| -> i64 {
+        let cell = (c * cells as f64).floor();
+        let cell = if cell.is_finite() {
+            cell.clamp(-1e15, 1e15)
+        } else {
+            0.0
+        };
+        cell as i64 - side / 2
     };
     let (col0, row0) = (start(centre_uv[0]), start(centre_uv[1]));
+    let n = cells as u32;
     let img = image::RgbaImage::from_fn(side as u32, side as u32, |x, y| {
-        let c = pyramid.cell(level, (row0 + y as u64) as u32, (col0 + x as u64) as u32);
-        image::Rgba(crate::texture::encode_srgb8_fast(c))
+        let row = wrap_v.wrap_index((row0 + i64::from(y)) as f64, n);
+        let col = wrap_u.wrap_index((col0 + i64::from(x)) as f64, n);
+        image::Rgba(crate::texture::encode_srgb8_fast(
+            pyramid.cell(level, row, col),
+        ))
     });
     let size = 1.0 / cells as f64;
     (
@@ -764,7 +775,14 @@ mod tests {
             .quad
             .iter()
             .fold([0.0, 0.0], |a, p| [a[0] + p[0] / 4.0, a[1] + p[1] / 4.0]);
-        let (window, rect) = level_window(cache.get(tex).pyramid(), k, centre, 64);
+        let (window, rect) = level_window(
+            cache.get(tex).pyramid(),
+            k,
+            centre,
+            64,
+            WrapMode::Repeat,
+            WrapMode::Repeat,
+        );
         let img = draw_overlay(&window, rect, &o, &[], 4);
         assert_eq!(img.dimensions(), (window.width() * 4, window.height() * 4));
         let count = |c: [u8; 3]| img.pixels().filter(|p| p.0[..3] == c).count();
@@ -876,24 +894,33 @@ mod tests {
         ));
         let cache = PyramidCache::default();
         let p = cache.get(&texture);
-        let (img, rect) = level_window(p.pyramid(), 0, [0.3, -0.7], 64);
+        let (r, c) = (WrapMode::Repeat, WrapMode::ClampToEdge);
+        let (img, rect) = level_window(p.pyramid(), 0, [0.3, -0.7], 64, r, r);
         assert_eq!(img.dimensions(), (1, 1));
-        assert_eq!(rect, [0.0, 0.0, 1.0, 1.0]);
+        // The window is in the centre's own period.
+        assert_eq!(rect, [0.0, -1.0, 1.0, 0.0]);
         let (scene, _, _) = setup();
         let big = cache.get(&scene.textures[1]);
         let n = big.pyramid().finest_level();
-        let (img, rect) = level_window(big.pyramid(), n, [0.999, 0.5], 32);
+        let cells = 1u64 << n;
+        let expect = |img: &image::RgbaImage, x: u32, row: u32, col: u32| {
+            let cell = big.pyramid().cell(n, row, col);
+            assert_eq!(
+                img.get_pixel(x, 0).0,
+                crate::texture::encode_srgb8_fast(cell)
+            );
+        };
+        // regression: the inspector's export clamped its window at the texture's edge, so a
+        // footprint across u = 1 showed half. The window now reaches past it, wrapped.
+        let (img, rect) = level_window(big.pyramid(), n, [0.999, 0.5], 32, r, r);
         assert_eq!(img.dimensions(), (32, 32));
-        // Clamped at the texture's right edge.
-        assert!((rect[2] - 1.0).abs() < 1e-12);
-        let cell = big.pyramid().cell(
-            n,
-            (rect[1] * (1u64 << n) as f64) as u32,
-            ((1u64 << n) - 1) as u32,
-        );
-        assert_eq!(
-            img.get_pixel(31, 0).0,
-            crate::texture::encode_srgb8_fast(cell)
-        );
+        assert!(rect[0] < 0.999 && rect[2] > 1.0, "{rect:?}");
+        let row0 = (rect[1] * cells as f64).round() as u32;
+        let col_of = |x: u32| (rect[0] * cells as f64).round() as i64 + i64::from(x);
+        expect(&img, 31, row0, (col_of(31) - cells as i64) as u32);
+        expect(&img, 0, row0, col_of(0) as u32);
+        // Clamp to edge repeats the last column past the edge.
+        let (img, _) = level_window(big.pyramid(), n, [0.999, 0.5], 32, c, c);
+        expect(&img, 31, row0, (cells - 1) as u32);
     }
 }

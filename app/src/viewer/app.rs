@@ -1684,7 +1684,8 @@ impl ViewerApp {
                 let p = ui.painter();
                 // A window that holds the whole level is drawn 3 × 3 times: the quad may
                 // cross a wrap boundary, and its cells are drawn next to it.
-                let whole = uv_rect == [0.0, 0.0, 1.0, 1.0];
+                // (The window lies in the footprint's own period, so "whole" is its size.)
+                let whole = uv_rect[2] - uv_rect[0] >= 1.0 && uv_rect[3] - uv_rect[1] >= 1.0;
                 let tiles: &[(f32, f32)] = if whole {
                     &[
                         (-1.0, -1.0),

@@ -85,6 +85,24 @@ impl FileDialogs for FixedDialogs {
     }
 }
 
+/// The wrap modes of the inspected pixel's base-colour sampler (repeat when it has none), so
+/// the texture view continues the texture past its edge as the filter saw it.
+fn sampler_wraps(
+    scene: &Scene,
+    inspection: &footprint_core::inspect::PixelInspection,
+) -> (
+    footprint_core::wrap::WrapMode,
+    footprint_core::wrap::WrapMode,
+) {
+    inspection
+        .hit
+        .as_ref()
+        .and_then(|h| scene.meshes.get(h.mesh as usize))
+        .and_then(|m| scene.materials.get(m.material))
+        .and_then(|m| m.base_color_texture.as_ref())
+        .map_or(Default::default(), |b| (b.wrap_u, b.wrap_v))
+}
+
 /// A scene ready to render: the scene, its BVH, the renderer and the pyramid cache every
 /// filter built for it shares. Cloning shares all of them.
 #[derive(Clone)]
@@ -1022,7 +1040,8 @@ impl Viewer {
                 .iter()
                 .fold([0.0, 0.0], |a, p| [a[0] + p[0] * 0.25, a[1] + p[1] * 0.25]);
             let prepared = scene.cache.get(&scene.scene.textures[tex.index]);
-            let (img, rect) = level_window(prepared.pyramid(), level, centre, 256);
+            let (wrap_u, wrap_v) = sampler_wraps(&scene.scene, i);
+            let (img, rect) = level_window(prepared.pyramid(), level, centre, 256, wrap_u, wrap_v);
             let counter = self.level_view.as_ref().map_or(0, |v| v.3 + 1);
             Some((img, rect, level, counter))
         });
@@ -1460,8 +1479,15 @@ impl Viewer {
         };
         let centre = [(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5];
         let prepared = scene.cache.get(&scene.scene.textures[tex.index]);
-        let (window, window_uv) =
-            footprint_core::inspect::level_window(prepared.pyramid(), level, centre, side);
+        let (wrap_u, wrap_v) = sampler_wraps(&scene.scene, i);
+        let (window, window_uv) = footprint_core::inspect::level_window(
+            prepared.pyramid(),
+            level,
+            centre,
+            side,
+            wrap_u,
+            wrap_v,
+        );
         let scale = (512 / window.width().max(1)).clamp(1, 64);
         let picture = footprint_core::inspect::draw_overlay(
             &window,
