@@ -297,6 +297,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_settings_file_is_written_atomically_and_read_back() {
+        let dir = std::env::temp_dir().join(format!("footprint-settings-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let path = dir.join("nested").join("settings.json");
+        assert!(
+            ViewerSettings::load(&path).unwrap().is_none(),
+            "no file yet"
+        );
+        let settings = ViewerSettings {
+            sample_budget: 7,
+            ..ViewerSettings::default()
+        };
+        settings.store(&path).unwrap();
+        assert_eq!(ViewerSettings::load(&path).unwrap(), Some(settings.clone()));
+        // Replacing it leaves no temporary file behind.
+        settings.store(&path).unwrap();
+        let names: Vec<_> = std::fs::read_dir(path.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["settings.json"]);
+        // A truncated file (as eframe's non-atomic writer could leave) is an error naming it.
+        std::fs::write(&path, b"{\"scene\": \"builtin:ch").unwrap();
+        let err = format!("{:#}", ViewerSettings::load(&path).unwrap_err());
+        assert!(err.contains("settings.json"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
     fn settings_survive_a_serde_round_trip() {
         let mut s = ViewerSettings {
             filter_a: FilterKind::Ewa,
