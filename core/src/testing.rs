@@ -41,6 +41,39 @@ impl Lcg {
     }
 }
 
+/// The variable `.ci/run` sets so that missing sample models fail the run instead of
+/// skipping the tests that need them.
+pub const REQUIRE_SAMPLES_VAR: &str = "FOOTPRINT_REQUIRE_SAMPLE_MODELS";
+
+/// `dir` (the sample models, `../shared/assets` beside the repository) if it exists. A clone
+/// of the repository alone has none: then a visible "skipped" line is printed for
+/// `test_name` and `None` returned, unless [`REQUIRE_SAMPLES_VAR`] is set (as CI sets it),
+/// when their absence panics. Every test that needs the sample models, in core and in the
+/// integration tests, goes through this.
+///
+/// # Panics
+/// When `dir` is absent and [`REQUIRE_SAMPLES_VAR`] is set.
+pub fn sample_models_at(dir: &std::path::Path, test_name: &str) -> Option<std::path::PathBuf> {
+    if dir.is_dir() {
+        return Some(dir.to_owned());
+    }
+    if std::env::var_os(REQUIRE_SAMPLES_VAR).is_some() {
+        panic!(
+            "{test_name}: the sample models are missing at {} and {REQUIRE_SAMPLES_VAR} is set",
+            dir.display()
+        );
+    }
+    // Written to stderr directly, not with `eprintln!`: the test harness captures the
+    // macros' output of passing tests, and this line must be seen.
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stderr(),
+        "skipped: no sample models ({test_name}: {} is absent)",
+        dir.display()
+    );
+    None
+}
+
 /// A `w × h` texture of uniform random straight-alpha RGBA (linear), alpha included, so
 /// premultiplication is exercised too.
 pub fn random_texture(w: u32, h: u32, seed: u64) -> Texture {

@@ -1154,9 +1154,6 @@ fn the_release_profile_keeps_panic_unwind_for_the_loaders_catch_unwind() {
 // ---------------------------------------------------------------------------------------
 // Sample models
 
-/// The variable `.ci/run` sets so that missing sample models fail the run.
-const REQUIRE_SAMPLES_VAR: &str = "FOOTPRINT_REQUIRE_SAMPLE_MODELS";
-
 /// This crate's folder, read at run time first (a shared build cache may hold a test
 /// compiled in another checkout).
 fn crate_dir() -> PathBuf {
@@ -1170,26 +1167,9 @@ fn workspace_root() -> PathBuf {
     crate_dir().parent().expect("workspace root").to_owned()
 }
 
-/// The sample models folder if it exists; otherwise a visible "skipped" line, or a failure
-/// when [`REQUIRE_SAMPLES_VAR`] is set (as in tests/src/lib.rs).
+/// The sample models, or a visible "skipped" line (core's one helper for this).
 fn sample_models(test_name: &str) -> Option<PathBuf> {
-    let dir = workspace_root().join("../shared/assets");
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os(REQUIRE_SAMPLES_VAR).is_some() {
-        panic!(
-            "{test_name}: the sample models are missing at {} and {REQUIRE_SAMPLES_VAR} is set",
-            dir.display()
-        );
-    }
-    use std::io::Write as _;
-    let _ = writeln!(
-        std::io::stderr(),
-        "skipped: no sample models ({test_name}: {} is absent)",
-        dir.display()
-    );
-    None
+    footprint_core::testing::sample_models_at(&workspace_root().join("../shared/assets"), test_name)
 }
 
 /// Every `.gltf` and `.glb` under `dir`, sorted.

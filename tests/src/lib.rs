@@ -55,33 +55,13 @@ pub fn shared_assets() -> PathBuf {
     workspace_root().join("../shared/assets")
 }
 
-/// The variable `.ci/run` sets so that missing sample models fail the run instead of
-/// skipping the tests that need them.
-pub const REQUIRE_SAMPLES_VAR: &str = "FOOTPRINT_REQUIRE_SAMPLE_MODELS";
+pub use footprint_core::testing::REQUIRE_SAMPLES_VAR;
 
-/// The sample models folder if it exists. A clone of the repository alone has none: then the
-/// calling test prints a visible "skipped" line and returns, unless
-/// [`REQUIRE_SAMPLES_VAR`] is set (as CI sets it), when their absence fails the test.
+/// The sample models folder if it exists, else a visible "skipped" line, or a failure when
+/// [`REQUIRE_SAMPLES_VAR`] is set (core's `testing::sample_models_at`, shared with core's
+/// own tests).
 pub fn sample_models(test_name: &str) -> Option<PathBuf> {
-    let dir = shared_assets();
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os(REQUIRE_SAMPLES_VAR).is_some() {
-        panic!(
-            "{test_name}: the sample models are missing at {} and {REQUIRE_SAMPLES_VAR} is set",
-            dir.display()
-        );
-    }
-    // Written to stderr directly, not with `eprintln!`: the test harness captures the
-    // macros' output of passing tests, and this line must be seen.
-    use std::io::Write as _;
-    let _ = writeln!(
-        std::io::stderr(),
-        "skipped: no sample models ({test_name}: {} is absent)",
-        dir.display()
-    );
-    None
+    footprint_core::testing::sample_models_at(&shared_assets(), test_name)
 }
 
 /// A fresh scratch folder for one test.
