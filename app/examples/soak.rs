@@ -200,17 +200,25 @@ fn main() -> anyhow::Result<()> {
     );
     // Memory is flat when the second half's highest resident size is within a margin of the
     // first half's: loading different scenes moves it, growth without bound does not stop.
-    let half = samples.len() / 2;
-    let first = samples[..half.max(1)]
+    // The first minute is warm-up (every scene's first load, the allocator's arenas), so the
+    // halves are taken after it, and only when there are enough samples to compare.
+    let settled: Vec<f64> = samples
         .iter()
+        .filter(|s| s.0 >= 60.0)
         .map(|s| s.1)
-        .fold(0.0, f64::max);
-    let second = samples[half..].iter().map(|s| s.1).fold(0.0, f64::max);
-    println!("rss max first half {first:.1} MiB, second half {second:.1} MiB");
+        .collect();
     anyhow::ensure!(left == 0, "{left} render jobs never ended");
-    anyhow::ensure!(
-        second <= first * 1.25 + 64.0,
-        "memory grew: {first:.1} MiB in the first half, {second:.1} MiB in the second"
-    );
+    if settled.len() >= 4 {
+        let half = settled.len() / 2;
+        let first = settled[..half].iter().copied().fold(0.0, f64::max);
+        let second = settled[half..].iter().copied().fold(0.0, f64::max);
+        println!("rss max after warm-up: first half {first:.1} MiB, second half {second:.1} MiB");
+        anyhow::ensure!(
+            second <= first * 1.25 + 64.0,
+            "memory grew: {first:.1} MiB in the first half, {second:.1} MiB in the second"
+        );
+    } else {
+        println!("too short to compare memory after the first minute's warm-up");
+    }
     Ok(())
 }

@@ -509,6 +509,54 @@ fn a_heat_map_overlay_shows_its_legend_without_tracing_again() {
 }
 
 #[test]
+fn heat_maps_are_made_off_the_ui_thread_and_never_stand_for_another_statistic() {
+    use footprint_core::metrics::{Aov, heat_map};
+    use std::time::{Duration, Instant};
+    // The viewer as the window runs it (not the tests' blocking mode).
+    let mut viewer = footprint_app::viewer::Viewer::new(
+        settings(),
+        Arc::new(|| {}),
+        Box::new(FixedDialogs::default()),
+        false,
+    );
+    let until = |viewer: &mut footprint_app::viewer::Viewer,
+                 what: &str,
+                 done: &dyn Fn(&footprint_app::viewer::Viewer) -> bool| {
+        let start = Instant::now();
+        while !done(viewer) {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "timed out waiting for {what}"
+            );
+            viewer.update();
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    };
+    until(&mut viewer, "the full pass", &|v| {
+        v.progress().is_some_and(|(p, _)| p.finished) && v.frame.is_some()
+    });
+    viewer.apply(Command::SetOverlay(Some(Aov::K)));
+    viewer.update();
+    until(&mut viewer, "the k map", &|v| v.heat.is_some());
+    let renderer = viewer.scene.as_ref().unwrap().renderer.clone();
+    let heat = viewer.heat.clone().unwrap();
+    assert_eq!(heat.aov, Aov::K);
+    assert_eq!(
+        heat.image,
+        renderer.with_framebuffer(|fb| heat_map(fb, Aov::K).0)
+    );
+    // Switching the statistic drops the old map at once; the new one follows.
+    viewer.apply(Command::SetOverlay(Some(Aov::Cells)));
+    viewer.update();
+    assert!(viewer.heat.as_ref().is_none_or(|h| h.aov == Aov::Cells));
+    until(&mut viewer, "the cells map", &|v| v.heat.is_some());
+    assert_eq!(
+        viewer.heat.as_ref().unwrap().image,
+        renderer.with_framebuffer(|fb| heat_map(fb, Aov::Cells).0)
+    );
+}
+
+#[test]
 fn saving_the_view_keeps_the_heat_map_as_shown() {
     use footprint_core::metrics::{Aov, blend_over};
     let dir = scratch("viewer-heat-export");

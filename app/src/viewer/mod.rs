@@ -562,6 +562,9 @@ pub struct Viewer {
     /// the (statistic, framebuffer version) it was made for.
     pub heat: Option<HeatMap>,
     heat_pass: (u64, usize),
+    /// A heat map being computed off the UI thread: its statistic, the pass it is for, and
+    /// where it arrives.
+    heat_job: Option<(metrics::Aov, (u64, usize), Receiver<HeatMap>)>,
     /// The shimmer recording (shared with its thread).
     pub shimmer: Option<Arc<Mutex<Shimmer>>>,
     shimmer_stop: Arc<AtomicBool>,
@@ -646,6 +649,7 @@ impl Viewer {
             inspection_key: None,
             heat: None,
             heat_pass: (0, 0),
+            heat_job: None,
             shimmer: None,
             shimmer_stop: Arc::new(AtomicBool::new(false)),
             shimmer_frames: 8,
@@ -958,40 +962,74 @@ impl Viewer {
         let Some(aov) = self.settings.overlay else {
             let had = self.heat.is_some();
             self.heat = None;
+            self.heat_job = None;
             return had;
         };
+        let mut changed = false;
+        // A map computed off the UI thread has arrived.
+        if let Some((job_aov, pass, rx)) = &self.heat_job {
+            match rx.try_recv() {
+                Ok(map) => {
+                    if *job_aov == aov {
+                        self.heat_pass = *pass;
+                        self.heat = Some(map);
+                        changed = true;
+                    }
+                    self.heat_job = None;
+                }
+                Err(TryRecvError::Empty) => {}
+                Err(TryRecvError::Disconnected) => self.heat_job = None,
+            }
+        }
         let (Some(scene), Some(frame)) = (&self.scene, &self.frame) else {
-            return false;
+            return changed;
         };
+        let pass = (frame.generation, frame.passes_done);
+        // Another statistic: the old map must not stand for it while the new one is made.
+        if self.heat.as_ref().is_some_and(|h| h.aov != aov) {
+            self.heat = None;
+            changed = true;
+        }
         let stale = match &self.heat {
             None => true,
-            Some(h) => {
-                h.aov != aov
-                    || (h.version != frame.version
-                        && self.heat_pass != (frame.generation, frame.passes_done))
-            }
+            Some(h) => h.version != frame.version && self.heat_pass != pass,
         };
-        if !stale {
-            return false;
+        let pending = self
+            .heat_job
+            .as_ref()
+            .is_some_and(|(a, p, _)| *a == aov && *p == pass);
+        if !stale || pending {
+            return changed;
         }
-        let (version, image, range, histogram) = scene.renderer.with_framebuffer(|fb| {
-            let (image, range) = metrics::heat_map(fb, aov);
-            (
-                fb.version(),
-                image,
-                range,
-                metrics::aov_histogram(fb, aov, 32),
-            )
+        let compute = move |renderer: &Renderer| {
+            renderer.with_framebuffer(|fb| {
+                let (image, range) = metrics::heat_map(fb, aov);
+                HeatMap {
+                    aov,
+                    version: fb.version(),
+                    image,
+                    range,
+                    histogram: metrics::aov_histogram(fb, aov, 32),
+                }
+            })
+        };
+        if self.blocking {
+            self.heat_pass = pass;
+            self.heat = Some(compute(&scene.renderer));
+            return true;
+        }
+        // Off the UI thread: a 1280 × 720 map takes tens of milliseconds, a frame's budget
+        // several times over. The previous map stays shown until this one arrives.
+        let (tx, rx) = std::sync::mpsc::channel();
+        let renderer = Arc::clone(&scene.renderer);
+        let wake = Arc::clone(&self.wake);
+        std::thread::spawn(move || {
+            if tx.send(compute(&renderer)).is_ok() {
+                wake();
+            }
         });
-        self.heat_pass = (frame.generation, frame.passes_done);
-        self.heat = Some(HeatMap {
-            aov,
-            version,
-            image,
-            range,
-            histogram,
-        });
-        true
+        self.heat_job = Some((aov, pass, rx));
+        changed
     }
 
     /// Recomputes the inspection when the pixel, the view or a setting changed: the same
