@@ -815,6 +815,14 @@ fn empty_scenes_load_with_no_triangles() {
         let scene = load(name, &serde_json::to_vec(&json).unwrap()).unwrap();
         assert_eq!(scene.triangle_count(), 0, "{name}");
         assert!(scene.bounds().is_none());
+        assert!(
+            scene
+                .warnings
+                .iter()
+                .any(|w| w.contains(name) && w.contains("no triangles")),
+            "{name}: {:?}",
+            scene.warnings
+        );
     }
     expect_error("empty.gltf", b"", &[]);
     expect_error("whitespace.gltf", b"   \n", &[]);

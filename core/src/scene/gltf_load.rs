@@ -278,6 +278,13 @@ pub(super) fn load_checked(path: &Path, bytes: &[u8]) -> Result<Scene, SceneErro
             path.display()
         ));
     }
+    // A file with nothing to draw loads (it is valid glTF), but an empty picture must say why.
+    if scene.triangle_count() == 0 {
+        scene.warnings.push(format!(
+            "{}: the scene has no triangles to show",
+            path.display()
+        ));
+    }
     // Cameras from a file look one unit ahead; move their targets to the scene's centre depth
     // so orbiting turns around something visible.
     if let Some((lo, hi)) = scene.bounds() {
