@@ -393,7 +393,7 @@ impl Wave {
     fn for_each_break(&self, lo: f64, hi: f64, mut f: impl FnMut(f64)) {
         let h = self.half_texel;
         let (first, last) = self.line_range(lo - h, hi + h);
-        for step in 0..crate::filter::float_count(first, last) {
+        for step in 0..crate::fastmath::float_count(first, last) {
             let i = first + step as f64;
             if h == 0.0 {
                 if i > lo && i < hi {
@@ -665,7 +665,7 @@ fn for_each_cell_piece(
     let convex = is_convex(polygon);
     let poly = ClipPolygon::new(polygon);
     let mut cells = 0u64;
-    for step in 0..crate::filter::float_count(r0, r1 - 1.0) {
+    for step in 0..crate::fastmath::float_count(r0, r1 - 1.0) {
         let row = r0 + step as f64;
         let strip = poly.clip(1, row, true).clip(1, row + 1.0, false);
         if strip.is_broken() {
@@ -682,7 +682,7 @@ fn for_each_cell_piece(
                 };
             let sb = bounding_box(strip.points());
             let col_first = sb.u_min.floor();
-            for col_step in 0..crate::filter::float_count(col_first, sb.u_max.ceil() - 1.0) {
+            for col_step in 0..crate::fastmath::float_count(col_first, sb.u_max.ceil() - 1.0) {
                 let col = col_first + col_step as f64;
                 if col >= full_lo && col + 1.0 <= full_hi {
                     f(row, col, None);

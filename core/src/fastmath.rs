@@ -113,6 +113,15 @@ pub fn splitmix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// How many integers lie in `[first, last]` for integer-valued `first`, `last` (0 when
+/// `last < first` or either is not finite): the trip count of a loop over cells that must
+/// end even where f64 has no unit steps left (beyond 2^53 `x += 1.0` stops advancing).
+#[inline]
+pub fn float_count(first: f64, last: f64) -> u64 {
+    let n = last - first + 1.0;
+    if n.is_nan() || n <= 0.0 { 0 } else { n as u64 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

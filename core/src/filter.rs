@@ -959,11 +959,11 @@ fn ewa_on_level(
     let mut sum_w = 0.0;
     // Integer counters: beyond 2^53 `x += 1.0` stops advancing, and a float loop over a
     // footprint that far out never ended (found by fuzzing the filters).
-    for j in 0..float_count(t0, t1) {
+    for j in 0..crate::fastmath::float_count(t0, t1) {
         let it = t0 + j as f64;
         let tt = it - st.y;
         let row = wrap_v.wrap_index(it, side);
-        for i in 0..float_count(s0, s1) {
+        for i in 0..crate::fastmath::float_count(s0, s1) {
             let is = s0 + i as f64;
             let ss = is - st.x;
             let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
@@ -983,14 +983,6 @@ fn ewa_on_level(
     } else {
         bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v)
     }
-}
-
-/// How many integers lie in `[first, last]` for integer-valued `first`, `last` (0 when
-/// `last < first` or either is not finite): the trip count of a loop over cells that must
-/// end even where f64 has no unit steps left.
-pub(crate) fn float_count(first: f64, last: f64) -> u64 {
-    let n = last - first + 1.0;
-    if n.is_nan() || n <= 0.0 { 0 } else { n as u64 }
 }
 
 /// A deterministic value in [0, 1) from a few integers (splitmix64).

@@ -453,7 +453,7 @@ pub fn exact_polygon_integral(
     }
     let poly = ClipPolygon::new(polygon);
     let mut weighted = DVec4::ZERO;
-    for row_step in 0..crate::filter::float_count(r0, r1 - 1.0) {
+    for row_step in 0..crate::fastmath::float_count(r0, r1 - 1.0) {
         let row = r0 + row_step as f64;
         let strip = poly.clip(1, row / s, true).clip(1, (row + 1.0) / s, false);
         if strip.is_broken() {
@@ -463,7 +463,7 @@ pub fn exact_polygon_integral(
             let rb = bounding_box(strip.points());
             let col_first = (rb.u_min * s).floor();
             let col_end = (rb.u_max * s).ceil();
-            for col_step in 0..crate::filter::float_count(col_first, col_end - 1.0) {
+            for col_step in 0..crate::fastmath::float_count(col_first, col_end - 1.0) {
                 let col = col_first + col_step as f64;
                 let cell = strip.clip(0, col / s, true).clip(0, (col + 1.0) / s, false);
                 if cell.is_broken() {

@@ -74,6 +74,34 @@ pub fn sample_models_at(dir: &std::path::Path, test_name: &str) -> Option<std::p
     None
 }
 
+/// A GLB container of `json` and the binary chunk `bin` (omitted when empty): the JSON padded
+/// with spaces and the binary with zeros to four bytes, as the spec asks. The hostile-file
+/// tests of core and of the integration tests build their files with it.
+pub fn glb(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut json_bytes = serde_json::to_vec(json).expect("a JSON value serialises");
+    while !json_bytes.len().is_multiple_of(4) {
+        json_bytes.push(b' ');
+    }
+    let mut bin = bin.to_vec();
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json_bytes.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
+    let mut out = Vec::with_capacity(total);
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((json_bytes.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(&json_bytes);
+    if !bin.is_empty() {
+        out.extend((bin.len() as u32).to_le_bytes());
+        out.extend(b"BIN\0");
+        out.extend(&bin);
+    }
+    out
+}
+
 /// A `w × h` texture of uniform random straight-alpha RGBA (linear), alpha included, so
 /// premultiplication is exercised too.
 pub fn random_texture(w: u32, h: u32, seed: u64) -> Texture {

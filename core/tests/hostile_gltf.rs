@@ -53,32 +53,7 @@ fn triangle() -> (Value, Vec<u8>) {
     (json, bin)
 }
 
-/// A GLB container: the JSON padded with spaces and the binary chunk with zeros, as the
-/// spec asks.
-fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
-    let mut json_bytes = serde_json::to_vec(json).unwrap();
-    while !json_bytes.len().is_multiple_of(4) {
-        json_bytes.push(b' ');
-    }
-    let mut bin = bin.to_vec();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json_bytes.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
-    let mut out = Vec::with_capacity(total);
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((json_bytes.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(&json_bytes);
-    if !bin.is_empty() {
-        out.extend((bin.len() as u32).to_le_bytes());
-        out.extend(b"BIN\0");
-        out.extend(&bin);
-    }
-    out
-}
+use footprint_core::testing::glb;
 
 /// Sets the value at a JSON pointer, creating the last key of an object if needed.
 fn set(json: &mut Value, pointer: &str, value: Value) {

@@ -15,31 +15,7 @@ pub struct HostileCase {
     pub expect: &'static [&'static str],
 }
 
-/// A GLB container from a JSON document and a binary chunk.
-pub fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
-    let mut js = serde_json::to_vec(doc).expect("json");
-    while !js.len().is_multiple_of(4) {
-        js.push(b' ');
-    }
-    let mut bin = bin.to_vec();
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + js.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
-    let mut out = Vec::with_capacity(total);
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((js.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(js);
-    if !bin.is_empty() {
-        out.extend((bin.len() as u32).to_le_bytes());
-        out.extend(b"BIN\0");
-        out.extend(bin);
-    }
-    out
-}
+pub use footprint_core::testing::glb;
 
 /// A 2 × 2 RGBA PNG.
 pub fn tiny_png() -> Vec<u8> {

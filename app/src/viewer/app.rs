@@ -2155,8 +2155,9 @@ impl ViewerApp {
         let Some(path) = &self.settings_file else {
             return;
         };
-        if self.saved_settings.as_ref() == Some(&self.viewer.settings)
-            || (!now && self.settings_saved_at.elapsed().as_secs_f64() < 1.0)
+        // The clock first: comparing the settings every frame would be wasted work.
+        if (!now && self.settings_saved_at.elapsed().as_secs_f64() < 1.0)
+            || self.saved_settings.as_ref() == Some(&self.viewer.settings)
         {
             return;
         }

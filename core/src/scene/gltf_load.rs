@@ -833,23 +833,7 @@ mod tests {
         (json, bin)
     }
 
-    fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
-        let mut j = serde_json::to_vec(json).unwrap();
-        while !j.len().is_multiple_of(4) {
-            j.push(b' ');
-        }
-        let total = 12 + 8 + j.len() + 8 + bin.len();
-        let mut out = b"glTF".to_vec();
-        out.extend(2u32.to_le_bytes());
-        out.extend((total as u32).to_le_bytes());
-        out.extend((j.len() as u32).to_le_bytes());
-        out.extend(b"JSON");
-        out.extend(j);
-        out.extend((bin.len() as u32).to_le_bytes());
-        out.extend(b"BIN\0");
-        out.extend(bin);
-        out
-    }
+    use crate::testing::glb;
 
     /// Loads without the `catch_unwind`: a panic fails the test, so it is the checks that
     /// must stop every mutation. An error must name the file.
