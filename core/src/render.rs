@@ -168,6 +168,13 @@ pub struct Framebuffer {
     color: Vec<Vec4>,
     hits: Vec<PixelHit>,
     stats: Vec<FilterStats>,
+    /// The version at which each row last changed, so that a viewer re-encodes and uploads
+    /// only the rows a tile wrote since its last look.
+    row_versions: Vec<u64>,
+    /// Every aligned square of this many pixels holds one colour, hit and statistic (the
+    /// image is that of a finished coarse pass): a viewer may show it at 1/`block_px` of the
+    /// size.
+    block_px: u32,
 }
 
 impl Framebuffer {
@@ -181,7 +188,41 @@ impl Framebuffer {
             color: vec![background; n],
             hits: vec![PixelHit::MISS; n],
             stats: vec![FilterStats::default(); n],
+            row_versions: vec![0; height_px as usize],
+            block_px: 1,
         }
+    }
+
+    /// The side of the aligned squares of pixels that each hold one value: the block size of
+    /// the finished coarse pass the image shows, 1 once any full-resolution tile is in.
+    /// [`Framebuffer::block_colors`] gives the image at that resolution.
+    pub fn block_px(&self) -> u32 {
+        self.block_px
+    }
+
+    /// The rows changed after `version` (written by a tile at a later version), as one range
+    /// from the first to the last such row; `None` when none did.
+    pub fn rows_changed_since(&self, version: u64) -> Option<std::ops::Range<u32>> {
+        let first = self.row_versions.iter().position(|&v| v > version)?;
+        let last = self.row_versions.iter().rposition(|&v| v > version)?;
+        Some(first as u32..last as u32 + 1)
+    }
+
+    /// The colours of one pixel per [`Framebuffer::block_px`] square (its top-left one), row
+    /// by row: ⌈width / block⌉ × ⌈height / block⌉ values, the whole image when the block is
+    /// one pixel. A viewer shows a coarse pass from this at a fraction of the bytes.
+    pub fn block_colors(&self) -> (u32, u32, Vec<Vec4>) {
+        let b = self.block_px.max(1);
+        if b == 1 {
+            return (self.width_px, self.height_px, self.color.clone());
+        }
+        let (w, h) = (self.width_px.div_ceil(b), self.height_px.div_ceil(b));
+        let mut out = Vec::with_capacity(w as usize * h as usize);
+        for by in 0..h {
+            let row = (by * b) as usize * self.width_px as usize;
+            out.extend((0..w).map(|bx| self.color[row + (bx * b) as usize]));
+        }
+        (w, h, out)
     }
 
     /// The hits and statistics, writable: for tests of what is computed from them.
@@ -570,6 +611,11 @@ pub fn full_res_region_side_px(samples_per_pixel: u32) -> f32 {
     1.0 / (samples_per_pixel.max(1) as f32).sqrt()
 }
 
+/// The block size of the preview pass that a re-filtering job (one that reads a matching
+/// [`GBuffer`]) runs before its full-resolution pass: the hit of the pixel nearest each
+/// block's centre, filtered over the block.
+pub const REFILTER_PREVIEW_BLOCK_PX: u32 = 4;
+
 /// One pass of a job.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Pass {
@@ -877,7 +923,9 @@ fn render_tile(
     let mut layers: Vec<Vec<ShadedSample>> =
         filters.iter().map(|_| Vec::with_capacity(count)).collect();
     let centre_pass = b == 1 && pass.sample_index == 0;
-    let gbuffer = gbuffer.filter(|_| centre_pass);
+    // A re-filtering job reads its centre pass and its coarse preview from the G-buffer;
+    // jittered samples are always traced.
+    let gbuffer = gbuffer.filter(|_| pass.sample_index == 0);
     let mut centre_hits = Vec::with_capacity(if centre_pass && gbuffer.is_none() {
         count
     } else {
@@ -894,12 +942,22 @@ fn render_tile(
             } else {
                 Vec2::splat(b as f32 * 0.5)
             };
-            let sample_px = region + offset;
-            let ray = rays.ray(sample_px.x, sample_px.y);
-            let hit = match gbuffer {
-                Some(g) => g.hits[y as usize * g.width_px as usize + x as usize],
-                None => bvh.closest_hit(scene, &ray),
+            let (ray, hit) = match gbuffer {
+                Some(g) => {
+                    // The pixel nearest the block's centre (the pixel itself at full
+                    // resolution), with the centre ray its hit was traced along.
+                    let px = (x + b / 2).min(settings.width_px - 1);
+                    let py = (y + b / 2).min(settings.height_px - 1);
+                    let ray = rays.ray(px as f32 + 0.5, py as f32 + 0.5);
+                    (ray, g.hits[py as usize * g.width_px as usize + px as usize])
+                }
+                None => {
+                    let sample_px = region + offset;
+                    let ray = rays.ray(sample_px.x, sample_px.y);
+                    (ray, bvh.closest_hit(scene, &ray))
+                }
             };
+            let sample_px = region + offset;
             if centre_pass && gbuffer.is_none() {
                 centre_hits.push(hit);
             }
@@ -1057,10 +1115,22 @@ impl Renderer {
             let mut st = self.shared.lock();
             let gbuffer = st.gbuffer.clone().filter(|g| g.matches(&settings));
             if gbuffer.is_some() {
+                // The coarse passes become one preview read from the G-buffer (when the
+                // settings ask for coarse passes at all): the new filter's look at 1/16 of
+                // the cost, on screen long before the full re-filter.
+                let preview = passes.iter().any(|p| p.block_px > 1);
                 passes.retain(|p| p.block_px == 1);
+                if preview {
+                    passes.insert(
+                        0,
+                        Pass {
+                            block_px: REFILTER_PREVIEW_BLOCK_PX,
+                            sample_index: 0,
+                        },
+                    );
+                }
             }
             let (w, h) = (settings.width_px, settings.height_px);
-            let n = w as usize * h as usize;
             let version = st.framebuffers.iter().map(|f| f.version).max().unwrap_or(0);
             let background = self.shared.scene.background;
             // A new job keeps the old pixels (and their version) until its first tile
@@ -1080,12 +1150,11 @@ impl Renderer {
             for fb in &mut st.framebuffers {
                 fb.version = version + fresh as u64;
             }
-            st.accumulated = vec![vec![Vec4::ZERO; n]; filters.len()];
-            st.gbuffer_filling = if gbuffer.is_some() {
-                Vec::new()
-            } else {
-                vec![None; n]
-            };
+            // The full-resolution sums and the G-buffer being filled (~50 MB at 1280 × 720)
+            // are allocated by the job when its first full-resolution pass begins: here they
+            // would cost the caller, the viewer's UI thread, tens of milliseconds per move.
+            st.accumulated = Vec::new();
+            st.gbuffer_filling = Vec::new();
             st.progress = Progress {
                 generation,
                 pass_index: 0,
@@ -1242,10 +1311,23 @@ fn run_job(
     let current = || shared.generation.load(Ordering::SeqCst) == generation;
     for (pass_index, &pass) in passes.iter().enumerate() {
         let pass_start = Instant::now();
+        let full_res_buffers = (pass.block_px == 1 && pass.sample_index == 0).then(|| {
+            let n = w as usize * h as usize;
+            let filling = if gbuffer.is_none() {
+                vec![None; n]
+            } else {
+                Vec::new()
+            };
+            (vec![vec![Vec4::ZERO; n]; filters.len()], filling)
+        });
         {
             let mut st = shared.lock();
             if st.progress.generation != generation {
                 return;
+            }
+            if let Some((accumulated, filling)) = full_res_buffers {
+                st.accumulated = accumulated;
+                st.gbuffer_filling = filling;
             }
             st.progress.pass_index = pass_index;
             st.progress.block_px = pass.block_px;
@@ -1333,6 +1415,7 @@ fn run_job(
             rays: pass.ray_count(w, h),
         });
         st.progress.passes_done = pass_index + 1;
+        finish_pass_blocks(&mut st, pass);
         if pass.block_px == 1 && pass.sample_index == 0 && gbuffer.is_none() {
             let hits = std::mem::take(&mut st.gbuffer_filling);
             st.gbuffer = Some(Arc::new(GBuffer {
@@ -1354,6 +1437,14 @@ fn run_job(
     }
     drop(st);
     shared.changed.notify_all();
+}
+
+/// Marks a finished pass's block size on every framebuffer: all its tiles are in, so every
+/// aligned block of that size holds one value again.
+fn finish_pass_blocks(st: &mut State, pass: Pass) {
+    for fb in &mut st.framebuffers {
+        fb.block_px = pass.block_px;
+    }
 }
 
 fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
@@ -1413,6 +1504,11 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
             }
         }
         fb.version += 1;
+        let rows = tile.origin.y as usize..(tile.origin.y + tile.size.y) as usize;
+        fb.row_versions[rows].fill(fb.version);
+        // A finer tile breaks the coarser blocks; a pass that finishes makes its own block
+        // size hold everywhere again (`run_job`).
+        fb.block_px = fb.block_px.min(pass.block_px);
     }
 }
 
@@ -1666,6 +1762,91 @@ mod tests {
                 assert_eq!(fb.color(x, y).w, 1.0);
             }
         }
+        // Until the pass is marked finished the framebuffer does not claim its blocks.
+        assert_eq!(fb.block_px(), 1);
+        finish_pass_blocks(&mut st, pass);
+        let fb = &st.framebuffers[0];
+        assert_eq!(fb.block_px(), 8);
+        let (bw, bh, blocks) = fb.block_colors();
+        assert_eq!((bw, bh), (5, 3));
+        for by in 0..3 {
+            for bx in 0..5 {
+                assert_eq!(blocks[(by * 5 + bx) as usize], fb.color(bx * 8, by * 8));
+            }
+        }
+        assert_eq!(fb.rows_changed_since(0), Some(0..24));
+        let version = fb.version();
+        assert_eq!(fb.rows_changed_since(version), None);
+        // One tile of a finer pass: its rows changed, and the blocks are the finer ones.
+        let finer = Pass {
+            block_px: 4,
+            sample_index: 0,
+        };
+        settings.tile_blocks = 2;
+        let t = render_tile(
+            &scene,
+            &bvh,
+            &settings,
+            &filters,
+            finer,
+            UVec2::new(8, 8),
+            None,
+        );
+        write_tile(&mut st, &t, finer);
+        let fb = &st.framebuffers[0];
+        assert_eq!(fb.block_px(), 4);
+        assert_eq!(fb.rows_changed_since(version), Some(8..16));
+    }
+
+    #[test]
+    fn a_refilter_preview_reads_the_gbuffer_not_the_scene() {
+        // A G-buffer that says every pixel missed, for a camera that sees the ground: the
+        // preview pass shows the background everywhere, so its hits came from the G-buffer.
+        // One pixel holds a hit: the block around it shows it, taken from the pixel nearest
+        // the block's centre.
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let (w, h) = (16u32, 16u32);
+        let mut settings = RenderSettings::new(w, h, cam);
+        settings.tile_blocks = 4;
+        let rays = settings.camera.rays(w, h);
+        let (px, py) = (6u32, 10u32);
+        let hit = bvh
+            .closest_hit(&scene, &rays.ray(px as f32 + 0.5, py as f32 + 0.5))
+            .expect("the ground is seen");
+        let mut hits = vec![None; (w * h) as usize];
+        hits[(py * w + px) as usize] = Some(hit);
+        let gbuffer = GBuffer {
+            camera: settings.camera.clone(),
+            width_px: w,
+            height_px: h,
+            hits,
+        };
+        let filters = vec![FilterKind::Nearest.build()];
+        let pass = Pass {
+            block_px: REFILTER_PREVIEW_BLOCK_PX,
+            sample_index: 0,
+        };
+        let t = render_tile(
+            &scene,
+            &bvh,
+            &settings,
+            &filters,
+            pass,
+            UVec2::ZERO,
+            Some(&gbuffer),
+        );
+        assert_eq!(t.layers[0].len(), 16);
+        for (i, s) in t.layers[0].iter().enumerate() {
+            // Block (1, 2) is centred on pixel (6, 10).
+            if i == 2 * 4 + 1 {
+                assert!(s.hit.is_hit());
+                assert_eq!(s.hit.barycentric, hit.barycentric);
+            } else {
+                assert!(!s.hit.is_hit(), "block {i}");
+                assert_eq!(s.color, scene.background);
+            }
+        }
     }
 
     /// The filters the G-buffer tests switch between, with non-default options so that the
@@ -1719,8 +1900,10 @@ mod tests {
                     "{name} {}",
                     filter.name()
                 );
-                // Only the centre pass ran: no coarse pass, no trace.
-                assert_eq!(report.passes.len(), 1);
+                // Only the preview and the centre pass ran, both from the G-buffer: no
+                // coarse pass, no trace.
+                let passes: Vec<u32> = report.passes.iter().map(|p| p.pass.block_px).collect();
+                assert_eq!(passes, [REFILTER_PREVIEW_BLOCK_PX, 1]);
                 let refiltered = renderer.with_framebuffer(Clone::clone);
                 let (fresh, fresh_report) =
                     render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
@@ -1743,6 +1926,13 @@ mod tests {
                 FilterKind::Quadtree.build(),
             );
             assert!(same_pixels(&lit, &fresh));
+            // Settings without coarse passes get no preview either.
+            let mut plain = settings.clone();
+            plain.coarse_blocks_px.clear();
+            renderer.start(plain.clone(), FilterKind::Bilinear.build());
+            let report = renderer.wait();
+            assert!(report.refiltered);
+            assert_eq!(report.passes.len(), 1);
             // A camera move traces again.
             settings.camera = crate::camera::orbit(&settings.camera, 0.1, 0.0);
             renderer.start(settings.clone(), FilterKind::Quadtree.build());
@@ -1766,7 +1956,8 @@ mod tests {
         renderer.start(settings.clone(), quadtree.clone());
         let report = renderer.wait();
         assert!(report.refiltered);
-        assert_eq!(report.passes.len(), 3);
+        // The preview, the centre pass from the G-buffer, and two traced jittered passes.
+        assert_eq!(report.passes.len(), 4);
         let refiltered = renderer.with_framebuffer(Clone::clone);
         let (fresh, _) = render_blocking(scene, bvh, settings, quadtree);
         assert!(same_pixels(&refiltered, &fresh));

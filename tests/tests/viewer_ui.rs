@@ -98,7 +98,8 @@ fn choosing_a_filter_in_the_menu_refilters_without_tracing() {
     let (progress, report) = app.viewer.progress().unwrap();
     assert!(progress.finished);
     assert!(report.refiltered, "a filter change must not trace again");
-    assert_eq!(report.passes.len(), 1);
+    // A coarse preview and the centre pass, both read from the G-buffer.
+    assert_eq!(report.passes.len(), 2);
     let fresh = fresh_render(app, FilterKind::Ewa.build());
     assert_eq!(side_a(app).colors(), fresh.colors());
 }

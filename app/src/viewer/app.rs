@@ -55,6 +55,10 @@ struct Measure {
     refilter_first_secs: Vec<f64>,
     first_pass_render_secs: Vec<f64>,
     refilter_pass_render_secs: Vec<f64>,
+    /// Per step: the job's full-resolution centre pass on screen, and that pass's own time.
+    move_to_centre_image_secs: Vec<f64>,
+    refilter_centre_image_secs: Vec<f64>,
+    refilter_centre_pass_render_secs: Vec<f64>,
     tracing_frame_secs: Vec<f64>,
     outcome: Arc<Mutex<Option<Result<(), String>>>>,
 }
@@ -223,6 +227,9 @@ impl ViewerApp {
                 refilter_first_secs: Vec::new(),
                 first_pass_render_secs: Vec::new(),
                 refilter_pass_render_secs: Vec::new(),
+                move_to_centre_image_secs: Vec::new(),
+                refilter_centre_image_secs: Vec::new(),
+                refilter_centre_pass_render_secs: Vec::new(),
                 tracing_frame_secs: Vec::new(),
                 outcome: Arc::clone(&outcome),
             });
@@ -253,12 +260,27 @@ impl ViewerApp {
             return;
         };
         self.viewer.frame_dirty = false;
+        let rows = frame.changed_rows.clone();
         let set = |slot: &mut Option<TextureHandle>, name: &str, image: &Arc<ColorImage>| {
-            let image = Arc::clone(image);
             match slot {
-                // One texture per side, updated in place: never a new texture per frame.
-                Some(t) => t.set(image, TextureOptions::NEAREST),
-                None => *slot = Some(ctx.load_texture(name, image, TextureOptions::NEAREST)),
+                // One texture per side, updated in place: only the rows that changed, and a
+                // new texture only when the size does (a coarse pass is uploaded at its
+                // block resolution). A whole `set` would allocate a new GPU texture.
+                Some(t) if t.size() == image.size => {
+                    let rows = rows.clone().unwrap_or(0..image.size[1]);
+                    if !rows.is_empty() {
+                        let w = image.size[0];
+                        let band = ColorImage::new(
+                            [w, rows.len()],
+                            image.pixels[rows.start * w..rows.end * w].to_vec(),
+                        );
+                        t.set_partial([0, rows.start], band, TextureOptions::NEAREST);
+                    }
+                }
+                Some(t) => t.set(Arc::clone(image), TextureOptions::NEAREST),
+                None => {
+                    *slot = Some(ctx.load_texture(name, Arc::clone(image), TextureOptions::NEAREST))
+                }
             }
         };
         set(&mut self.tex_a, "footprint-a", &frame.a);
@@ -286,10 +308,8 @@ impl ViewerApp {
         {
             return;
         }
-        let image = ColorImage::from_rgba_unmultiplied(
-            [frame.size[0] as usize, frame.size[1] as usize],
-            &out,
-        );
+        // At the images' own size: a coarse pass's are at its block resolution.
+        let image = ColorImage::from_rgba_unmultiplied(frame.a.size, &out);
         match &mut self.tex_diff {
             Some(t) => t.set(image, TextureOptions::NEAREST),
             None => {
@@ -905,7 +925,14 @@ impl ViewerApp {
         } else {
             self.viewer.settings.compare
         };
-        let uv = |x0: f32, x1: f32| Rect::from_min_max(Pos2::new(x0, 0.0), Pos2::new(x1, 1.0));
+        // A coarse pass's image holds whole blocks, the last ones reaching past the image's
+        // edge: show only the part that covers the image.
+        let block = frame.block_px.max(1);
+        let covered = |n: u32| n as f32 / (n.div_ceil(block) * block) as f32;
+        let (u_max, v_max) = (covered(frame.size[0]), covered(frame.size[1]));
+        let uv = |x0: f32, x1: f32| {
+            Rect::from_min_max(Pos2::new(x0 * u_max, 0.0), Pos2::new(x1 * u_max, v_max))
+        };
         let split = self.viewer.settings.split;
         let split_x = image_rect.left() + split * image_rect.width();
         match compare {
@@ -971,10 +998,11 @@ impl ViewerApp {
             }
             if let Some((t, _, _)) = &self.tex_heat {
                 let alpha = (self.viewer.settings.overlay_opacity * 255.0) as u8;
+                // Heat maps are made at the full resolution.
                 painter.image(
                     t.id(),
                     image_rect,
-                    uv(0.0, 1.0),
+                    Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
                     Color32::from_white_alpha(alpha),
                 );
             }
@@ -2039,6 +2067,27 @@ impl ViewerApp {
                             }
                         }
                     }
+                    // The full-resolution centre pass on screen, once per step.
+                    let centre_done = if m.step < moves {
+                        m.move_to_centre_image_secs.len() > m.step
+                    } else {
+                        m.refilter_centre_image_secs.len() > m.step - moves
+                    };
+                    if let (Some(c), false) = (self.viewer.centre_image_secs, centre_done) {
+                        if m.step < moves {
+                            m.move_to_centre_image_secs.push(c);
+                        } else {
+                            m.refilter_centre_image_secs.push(c);
+                            if let Some((_, r)) = self.viewer.progress()
+                                && let Some(p) = r
+                                    .passes
+                                    .iter()
+                                    .find(|p| p.pass.block_px == 1 && p.pass.sample_index == 0)
+                            {
+                                m.refilter_centre_pass_render_secs.push(p.elapsed_secs);
+                            }
+                        }
+                    }
                     if progress.finished
                         && self.viewer.frame.as_ref().is_some_and(|f| {
                             self.viewer
@@ -2092,6 +2141,10 @@ impl ViewerApp {
             "refilter_k_change_to_refiltered_image_secs_p50": quantile(&m.refilter_first_secs, 0.5),
             "refilter_k_change_to_refiltered_image_secs_max": quantile(&m.refilter_first_secs, 1.0),
             "refilter_k_change_to_all_samples_secs_p50": quantile(&m.refilter_secs, 0.5),
+            "camera_move_to_centre_pass_image_secs_p50": quantile(&m.move_to_centre_image_secs, 0.5),
+            "refilter_k_change_to_centre_pass_image_secs_p50": quantile(&m.refilter_centre_image_secs, 0.5),
+            "refilter_k_change_to_centre_pass_image_secs_max": quantile(&m.refilter_centre_image_secs, 1.0),
+            "refilter_centre_pass_render_secs_p50": quantile(&m.refilter_centre_pass_render_secs, 0.5),
             "ui_frame_secs_while_tracing_p50": quantile(&m.tracing_frame_secs, 0.5),
             "ui_frame_secs_while_tracing_p95": quantile(&m.tracing_frame_secs, 0.95),
             "ui_frames_while_tracing": m.tracing_frame_secs.len(),

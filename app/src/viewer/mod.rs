@@ -190,6 +190,13 @@ pub struct DisplayFrame {
     pub passes_done: usize,
     /// Width and height in pixels.
     pub size: [u32; 2],
+    /// The images hold one pixel per square of this many pixels (a finished coarse pass:
+    /// ⌈width / block⌉ × ⌈height / block⌉), so a coarse pass costs a fraction of the bytes
+    /// to encode and upload.
+    pub block_px: u32,
+    /// The image rows that differ from the frame the presenter sent before this one (`None`:
+    /// all of them, e.g. after a change of size or block), so the UI uploads only those.
+    pub changed_rows: Option<std::ops::Range<usize>>,
     /// Filter A's image (straight sRGB, opaque but for BLEND over a transparent background),
     /// ready for a texture upload.
     pub a: Arc<egui::ColorImage>,
@@ -240,11 +247,32 @@ impl Presenter {
                         let pace = last.as_ref().is_some_and(|l| {
                             l.generation == frame.generation && frame.passes_done == l.passes_done
                         });
+                        let news = (frame.generation, frame.passes_done);
                         last = Some(frame.clone());
-                        *latest.lock().unwrap_or_else(|e| e.into_inner()) = Some(frame);
+                        {
+                            let mut slot = latest.lock().unwrap_or_else(|e| e.into_inner());
+                            // A frame the UI has not taken yet is replaced, so the rows it
+                            // changed must be uploaded with this one's.
+                            let frame = match slot.take() {
+                                Some(untaken) => frame.after_untaken(&untaken),
+                                None => frame,
+                            };
+                            *slot = Some(frame);
+                        }
                         wake();
                         if pace {
-                            std::thread::sleep(Duration::from_millis(100));
+                            // The pause ends early when a pass finishes or a new job starts:
+                            // a pass's finished image must not wait out a pause begun on
+                            // its tiles (it did, adding up to 100 ms to the first image
+                            // after a camera move).
+                            let until = Instant::now() + Duration::from_millis(100);
+                            while Instant::now() < until && !stop.load(Ordering::Relaxed) {
+                                std::thread::sleep(Duration::from_millis(3));
+                                let p = renderer.progress();
+                                if (p.generation, p.passes_done) != news {
+                                    break;
+                                }
+                            }
                         }
                     }
                 })
@@ -271,64 +299,153 @@ impl Drop for Presenter {
     }
 }
 
+impl DisplayFrame {
+    /// This frame, standing in for `untaken` as well (a frame the UI never took): the rows
+    /// either changed, or all of them when the two differ in size or block.
+    fn after_untaken(mut self, untaken: &DisplayFrame) -> Self {
+        let same_layout = untaken.size == self.size && untaken.block_px == self.block_px;
+        self.changed_rows = match (&self.changed_rows, &untaken.changed_rows) {
+            (Some(a), Some(b)) if same_layout => {
+                if a.is_empty() {
+                    Some(b.clone())
+                } else if b.is_empty() {
+                    Some(a.clone())
+                } else {
+                    Some(a.start.min(b.start)..a.end.max(b.end))
+                }
+            }
+            _ => None,
+        };
+        self
+    }
+}
+
 /// Copies the colours out under the renderer's lock (a memcpy) and encodes them outside it.
-/// `last` is the previous frame: its statistics are kept unless a pass finished since.
+/// `last` is the previous frame: its statistics are kept unless a pass finished since, and
+/// when it has the same layout only the rows written since are copied and encoded. A
+/// finished coarse pass is encoded at its block resolution.
 fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFrame {
     let keep_stats = |g: u64, p: usize| {
         last.filter(|l| l.generation == g && l.passes_done == p)
             .and_then(|l| l.stats.clone())
     };
-    type Copied = (
-        u64,
-        u64,
-        usize,
-        [u32; 2],
-        Vec<Vec<Vec4>>,
-        Option<Arc<[metrics::FrameStatMeans; 2]>>,
-    );
-    let (version, generation, passes_done, size, colors, stats): Copied = renderer
-        .with_framebuffers_and_progress(|fbs, progress| {
-            let stats = keep_stats(progress.generation, progress.passes_done).or_else(|| {
-                Some(Arc::new([
-                    metrics::frame_stat_means(&fbs[0]),
-                    metrics::frame_stat_means(fbs.get(1).unwrap_or(&fbs[0])),
-                ]))
-            });
-            (
-                fbs[0].version(),
-                progress.generation,
-                progress.passes_done,
-                [fbs[0].width_px(), fbs[0].height_px()],
-                fbs.iter().map(|f| f.colors().to_vec()).collect(),
-                stats,
-            )
+    /// The colours copied out: all of them at the block resolution, or the changed rows.
+    enum Copied {
+        Whole([u32; 2], Vec<Vec<Vec4>>),
+        /// The changed rows, their colours, and the last frame's images they patch.
+        Rows(
+            std::ops::Range<usize>,
+            Vec<Vec<Vec4>>,
+            [Arc<egui::ColorImage>; 2],
+        ),
+    }
+    struct Read {
+        version: u64,
+        generation: u64,
+        passes_done: usize,
+        size: [u32; 2],
+        block_px: u32,
+        copied: Copied,
+        stats: Option<Arc<[metrics::FrameStatMeans; 2]>>,
+    }
+    let read = renderer.with_framebuffers_and_progress(|fbs, progress| {
+        let stats = keep_stats(progress.generation, progress.passes_done).or_else(|| {
+            Some(Arc::new([
+                metrics::frame_stat_means(&fbs[0]),
+                metrics::frame_stat_means(fbs.get(1).unwrap_or(&fbs[0])),
+            ]))
         });
-    let image = |c: &[Vec4]| {
-        let pixels = c
-            .iter()
+        let fb = &fbs[0];
+        let size = [fb.width_px(), fb.height_px()];
+        let block_px = fb.block_px();
+        // Every framebuffer of a job takes the same tiles at the same versions, so the
+        // first one's changed rows are every one's.
+        let copied = match last {
+            Some(l) if l.size == size && l.block_px == 1 && block_px == 1 => {
+                let rows = fb
+                    .rows_changed_since(l.version)
+                    .map_or(0..0, |r| r.start as usize..r.end as usize);
+                let w = size[0] as usize;
+                let colors = fbs
+                    .iter()
+                    .map(|f| f.colors()[rows.start * w..rows.end * w].to_vec())
+                    .collect();
+                Copied::Rows(rows, colors, [Arc::clone(&l.a), Arc::clone(&l.b)])
+            }
+            _ => {
+                let mut block_size = [0, 0];
+                let colors = fbs
+                    .iter()
+                    .map(|f| {
+                        let (w, h, c) = f.block_colors();
+                        block_size = [w, h];
+                        c
+                    })
+                    .collect();
+                Copied::Whole(block_size, colors)
+            }
+        };
+        Read {
+            version: fb.version(),
+            generation: progress.generation,
+            passes_done: progress.passes_done,
+            size,
+            block_px,
+            copied,
+            stats,
+        }
+    });
+    let encode = |c: &[Vec4]| -> Vec<egui::Color32> {
+        c.iter()
             .map(|&v| {
                 let [r, g, b, a] = footprint_core::texture::encode_srgb8_fast(v);
                 egui::Color32::from_rgba_unmultiplied(r, g, b, a)
             })
-            .collect();
-        Arc::new(egui::ColorImage::new(
-            [size[0] as usize, size[1] as usize],
-            pixels,
-        ))
+            .collect()
     };
-    let a = image(&colors[0]);
-    let b = match colors.get(1) {
-        Some(c) => image(c),
-        None => Arc::clone(&a),
+    let (a, b, changed_rows) = match read.copied {
+        Copied::Rows(rows, colors, [last_a, last_b]) => {
+            let w = read.size[0] as usize;
+            let patch = |old: &Arc<egui::ColorImage>, c: &[Vec4]| {
+                if rows.is_empty() {
+                    return Arc::clone(old);
+                }
+                let mut image = egui::ColorImage::clone(old);
+                image.pixels[rows.start * w..rows.end * w].copy_from_slice(&encode(c));
+                Arc::new(image)
+            };
+            let a = patch(&last_a, &colors[0]);
+            let b = match colors.get(1) {
+                Some(c) => patch(&last_b, c),
+                None => Arc::clone(&a),
+            };
+            (a, b, Some(rows))
+        }
+        Copied::Whole(block_size, colors) => {
+            let image = |c: &[Vec4]| {
+                Arc::new(egui::ColorImage::new(
+                    [block_size[0] as usize, block_size[1] as usize],
+                    encode(c),
+                ))
+            };
+            let a = image(&colors[0]);
+            let b = match colors.get(1) {
+                Some(c) => image(c),
+                None => Arc::clone(&a),
+            };
+            (a, b, None)
+        }
     };
     DisplayFrame {
-        version,
-        generation,
-        passes_done,
-        size,
+        version: read.version,
+        generation: read.generation,
+        passes_done: read.passes_done,
+        size: read.size,
+        block_px: read.block_px,
+        changed_rows,
         a,
         b,
-        stats,
+        stats: read.stats,
     }
 }
 
@@ -511,6 +628,9 @@ pub struct Viewer {
     pub job_generation: u64,
     /// Latency of the last job's first image (seconds from start to the first new version).
     pub first_image_secs: Option<f64>,
+    /// Seconds from the start of the current job to its full-resolution centre pass taken
+    /// for display (the traced or re-filtered image at one sample per pixel), once it was.
+    pub centre_image_secs: Option<f64>,
     presenter: Option<Presenter>,
     /// The last frame taken from the presenter (or encoded synchronously).
     pub frame: Option<DisplayFrame>,
@@ -621,6 +741,7 @@ impl Viewer {
             job_started: None,
             job_generation: 0,
             first_image_secs: None,
+            centre_image_secs: None,
             presenter: None,
             frame: None,
             frame_dirty: false,
@@ -1148,6 +1269,21 @@ impl Viewer {
         {
             self.first_image_secs = Some(t.elapsed().as_secs_f64());
         }
+        if let (None, Some(t), Some(scene)) =
+            (self.centre_image_secs, self.job_started, &self.scene)
+            && frame.generation == self.job_generation
+        {
+            let report = scene.renderer.report();
+            let centre = report
+                .passes
+                .iter()
+                .position(|p| p.pass.block_px == 1 && p.pass.sample_index == 0);
+            if report.generation == frame.generation
+                && centre.is_some_and(|i| frame.passes_done > i)
+            {
+                self.centre_image_secs = Some(t.elapsed().as_secs_f64());
+            }
+        }
         self.frame = Some(frame);
         self.frame_dirty = true;
     }
@@ -1183,6 +1319,7 @@ impl Viewer {
         self.job_generation = scene.renderer.start_filters(key.render.clone(), filters);
         self.job_started = Some(Instant::now());
         self.first_image_secs = None;
+        self.centre_image_secs = None;
         self.job = Some(key);
         if self.blocking {
             scene.renderer.wait();
@@ -1601,4 +1738,91 @@ impl Viewer {
 /// Runs the viewer window until it is closed.
 pub fn run(options: ViewOptions) -> anyhow::Result<()> {
     app::run_native(options)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use footprint_core::render::{FilterKind, RenderSettings};
+
+    /// What the UI's upload does with a frame: a whole new image when the size changes,
+    /// otherwise the changed rows copied into the texture it holds.
+    fn apply(shown: &mut Option<egui::ColorImage>, frame: &DisplayFrame) {
+        match (shown.as_mut(), &frame.changed_rows) {
+            (Some(s), Some(rows)) if s.size == frame.a.size => {
+                let w = s.size[0];
+                s.pixels[rows.start * w..rows.end * w]
+                    .copy_from_slice(&frame.a.pixels[rows.start * w..rows.end * w]);
+            }
+            _ => *shown = Some(egui::ColorImage::clone(&frame.a)),
+        }
+    }
+
+    #[test]
+    fn partial_frames_rebuild_the_whole_image() {
+        // The presenter's frames, some of them never taken (the UI was busy), applied the
+        // way the UI uploads them: the texture ends equal to a whole encode of the finished
+        // image, and every frame's rows outside its changed range equal the last frame's.
+        let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+        let bvh = Arc::new(Bvh::build(&scene));
+        let pool = Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap(),
+        );
+        let renderer = Renderer::with_pool(scene.clone(), bvh, Some(pool));
+        let camera = scene.camera(0, 1.5).unwrap();
+        let mut settings = RenderSettings::new(96, 64, camera);
+        settings.tile_blocks = 4;
+        settings.samples_per_pixel = 2;
+        let mut shown: Option<egui::ColorImage> = None;
+        let mut last: Option<DisplayFrame> = None;
+        let mut untaken: Option<DisplayFrame> = None;
+        let mut sizes = std::collections::BTreeSet::new();
+        for (job, filter) in [FilterKind::Bilinear, FilterKind::Quadtree]
+            .into_iter()
+            .enumerate()
+        {
+            renderer.start(settings.clone(), filter.build());
+            for i in 0.. {
+                let finished = renderer.progress().finished;
+                let frame = encode_frame(&renderer, last.as_ref());
+                if let (Some(l), Some(rows)) = (&last, &frame.changed_rows) {
+                    let w = frame.a.size[0];
+                    for y in (0..frame.a.size[1]).filter(|y| !rows.contains(y)) {
+                        assert_eq!(
+                            frame.a.pixels[y * w..(y + 1) * w],
+                            l.a.pixels[y * w..(y + 1) * w],
+                            "job {job}, frame {i}, row {y} changed outside {rows:?}"
+                        );
+                    }
+                }
+                sizes.insert(frame.a.size);
+                last = Some(frame.clone());
+                let frame = match untaken.take() {
+                    Some(u) => frame.after_untaken(&u),
+                    None => frame,
+                };
+                // Every third frame is replaced before the UI takes it.
+                if i % 3 == 1 {
+                    untaken = Some(frame);
+                } else {
+                    apply(&mut shown, &frame);
+                }
+                if finished {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+        if let Some(u) = untaken.take() {
+            apply(&mut shown, &u);
+        }
+        let whole = encode_frame(&renderer, None);
+        assert_eq!(whole.block_px, 1);
+        assert_eq!(shown.unwrap().pixels, whole.a.pixels);
+        // The coarse passes went out at their block resolutions.
+        assert!(sizes.contains(&[12, 8]), "{sizes:?}");
+    }
 }
