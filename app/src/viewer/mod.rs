@@ -292,10 +292,10 @@ impl Presenter {
 
 impl Drop for Presenter {
     fn drop(&mut self) {
+        // The thread is told to stop and left to end on its own (within its 100 ms wait):
+        // joining it here stalled the UI thread for up to 140 ms at every scene load.
         self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+        drop(self.thread.take());
     }
 }
 
@@ -318,6 +318,14 @@ impl DisplayFrame {
         };
         self
     }
+}
+
+/// Drops `value` on a short-lived thread: freeing a scene's textures must not stall the UI.
+fn drop_elsewhere<T: Send + 'static>(value: T) {
+    // When no thread can be spawned the closure, and the value in it, is dropped here.
+    let _ = std::thread::Builder::new()
+        .name("footprint-drop".into())
+        .spawn(move || drop(value));
 }
 
 /// Copies the colours out under the renderer's lock (a memcpy) and encodes them outside it.
@@ -816,7 +824,11 @@ impl Viewer {
         match result {
             Ok(loaded) => {
                 self.presenter = None;
-                self.scene = Some(loaded);
+                // The previous scene's textures and pyramids (up to gigabytes) are freed on a
+                // thread of their own, not in this UI frame.
+                if let Some(old) = self.scene.replace(loaded) {
+                    drop_elsewhere(old);
+                }
                 self.settings.scene = spec.to_owned();
                 if !spec.starts_with("builtin:") {
                     self.settings.remember_file(spec);
@@ -1822,7 +1834,71 @@ mod tests {
         let whole = encode_frame(&renderer, None);
         assert_eq!(whole.block_px, 1);
         assert_eq!(shown.unwrap().pixels, whole.a.pixels);
-        // The coarse passes went out at their block resolutions.
-        assert!(sizes.contains(&[12, 8]), "{sizes:?}");
+        // Whole images went out at the full size, or at a coarse pass's block resolution.
+        let coarse = [[12, 8], [24, 16], [48, 32]];
+        assert!(
+            sizes.iter().all(|s| *s == [96, 64] || coarse.contains(s)),
+            "{sizes:?}"
+        );
+    }
+
+    /// A filter that holds every full-resolution sample until the test opens the gate, so
+    /// the job stops between its coarse pass and its first full-resolution tile.
+    struct Gate(std::sync::Mutex<bool>, std::sync::Condvar);
+
+    impl footprint_core::render::TextureFilter for Gate {
+        fn name(&self) -> &str {
+            "gate"
+        }
+
+        fn sample(
+            &self,
+            r: &footprint_core::render::SampleRequest<'_>,
+        ) -> footprint_core::render::FilterSample {
+            if r.region_side_px <= 1.0 {
+                let mut open = self.0.lock().unwrap();
+                while !*open {
+                    open = self.1.wait(open).unwrap();
+                }
+            }
+            footprint_core::render::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
+        }
+    }
+
+    #[test]
+    fn a_finished_coarse_pass_is_encoded_at_its_block_resolution() {
+        let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+        let bvh = Arc::new(Bvh::build(&scene));
+        let renderer = Renderer::new(scene.clone(), bvh);
+        let mut settings = RenderSettings::new(100, 60, scene.camera(0, 1.5).unwrap());
+        settings.coarse_blocks_px = vec![8];
+        let gate = Arc::new(Gate(
+            std::sync::Mutex::new(false),
+            std::sync::Condvar::new(),
+        ));
+        renderer.start(settings, gate.clone());
+        while renderer.progress().passes_done < 1 {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let frame = encode_frame(&renderer, None);
+        // ⌈100 / 8⌉ × ⌈60 / 8⌉ blocks, each the colour of its top-left pixel.
+        assert_eq!((frame.block_px, frame.a.size), (8, [13, 8]));
+        let fb = renderer.with_framebuffer(Clone::clone);
+        for by in 0..8 {
+            for bx in 0..13 {
+                let [r, g, b, a] =
+                    footprint_core::texture::encode_srgb8_fast(fb.color(bx * 8, by * 8));
+                assert_eq!(
+                    frame.a.pixels[(by * 13 + bx) as usize],
+                    egui::Color32::from_rgba_unmultiplied(r, g, b, a)
+                );
+            }
+        }
+        *gate.0.lock().unwrap() = true;
+        gate.1.notify_all();
+        renderer.wait();
+        let frame = encode_frame(&renderer, Some(&frame));
+        assert_eq!((frame.block_px, frame.a.size), (1, [100, 60]));
+        assert_eq!(frame.changed_rows, None);
     }
 }
