@@ -376,8 +376,17 @@ impl PyramidCache {
 /// One fragment's contribution, for the inspector.
 #[derive(Clone, Debug)]
 pub struct FragmentDetail {
-    /// The fragment.
+    /// The fragment as integrated: under the bilinear reconstruction the cut's rectangle
+    /// widened by one texel's variance ([`widen_to_texel`]); in the exact mode the
+    /// bounding box of the footprint quad.
     pub rect: Rect,
+    /// The fragment as the cut made it, before any widening (equal to `rect` under the
+    /// nearest reconstruction and in the exact mode).
+    pub cut_rect: Rect,
+    /// The exact mode's polygon as integrated on level k ([`exact_integrated_quad`]): the
+    /// footprint quad, or that quad widened; `None` for cover fragments and for the exact
+    /// bilinear integral on the texels, which weights the texels under the quad itself.
+    pub integrated_quad: Option<[DVec2; 4]>,
     /// Its integral on level k.
     pub integral: Integral,
     /// What the walk read.
@@ -494,8 +503,11 @@ impl FootprintFilter {
             let mut trace = Trace::default();
             let (rec, uv) = (self.options.reconstruction, &footprint.uv);
             if let Some(q) = exact_quad_integral(pyramid, uv, k, rec, wrap_u, wrap_v, &mut trace) {
+                let bounds = crate::geometry::bounding_box(uv);
                 let detail = FragmentDetail {
-                    rect: crate::geometry::bounding_box(uv),
+                    rect: bounds,
+                    cut_rect: bounds,
+                    integrated_quad: exact_integrated_quad(uv, k, pyramid.finest_level(), rec),
                     integral: Integral {
                         weighted: q.weighted,
                         area: q.area,
@@ -512,17 +524,21 @@ impl FootprintFilter {
         let mut rects = Vec::new();
         if footprint.area_uv() > 0.0 {
             cut(&footprint.uv, self.options.fragments, k, &mut rects);
-            if self.options.reconstruction == Reconstruction::Bilinear {
-                widen_to_texel(&mut rects, 1.0 / (1u64 << pyramid.finest_level()) as f64);
-            }
+        }
+        let cut_rects = rects.clone();
+        if self.options.reconstruction == Reconstruction::Bilinear {
+            widen_to_texel(&mut rects, 1.0 / (1u64 << pyramid.finest_level()) as f64);
         }
         let details = rects
             .into_iter()
-            .filter_map(|rect| {
+            .zip(cut_rects)
+            .filter_map(|(rect, cut_rect)| {
                 let mut trace = Trace::default();
                 let integral = integrate(pyramid, rect, k, wrap_u, wrap_v, &mut trace).ok()?;
                 Some(FragmentDetail {
                     rect,
+                    cut_rect,
+                    integrated_quad: None,
                     integral,
                     trace,
                 })
@@ -731,16 +747,30 @@ fn exact_quad_integral<V: crate::integrate::Visitor>(
     wrap_v: WrapMode,
     visitor: &mut V,
 ) -> Option<crate::exact::QuadIntegral> {
-    let finest = pyramid.finest_level();
+    match exact_integrated_quad(quad, k, pyramid.finest_level(), reconstruction) {
+        Some(integrated) => integrate_quad(pyramid, &integrated, k, wrap_u, wrap_v, visitor),
+        None => crate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor),
+    }
+}
+
+/// The polygon the exact mode integrates on level k of a pyramid whose finest level is
+/// `finest_level`: `quad` itself under the nearest reconstruction, `quad` widened by one
+/// texel's variance ([`widen_quad_to_texel`]) under the bilinear one on a coarser level,
+/// and `None` for the bilinear reconstruction on the texels (k = N), where the exact
+/// bilinear integral weights the texels under `quad` itself. The inspector draws it.
+pub fn exact_integrated_quad(
+    quad: &[DVec2; 4],
+    k: u32,
+    finest_level: u32,
+    reconstruction: Reconstruction,
+) -> Option<[DVec2; 4]> {
     match reconstruction {
-        Reconstruction::Nearest => integrate_quad(pyramid, quad, k, wrap_u, wrap_v, visitor),
-        Reconstruction::Bilinear if k == finest => {
-            crate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor)
-        }
-        Reconstruction::Bilinear => {
-            let widened = widen_quad_to_texel(quad, crate::fastmath::inv_pow2(finest));
-            integrate_quad(pyramid, &widened, k, wrap_u, wrap_v, visitor)
-        }
+        Reconstruction::Nearest => Some(*quad),
+        Reconstruction::Bilinear if k == finest_level => None,
+        Reconstruction::Bilinear => Some(widen_quad_to_texel(
+            quad,
+            crate::fastmath::inv_pow2(finest_level),
+        )),
     }
 }
 
@@ -1122,6 +1152,60 @@ pub fn request_footprint(r: &SampleRequest<'_>) -> Footprint {
     )
 }
 
+/// One of the Gaussian kernel's nested squares ([`GAUSS_SQUARES`]) as the filter integrates
+/// it for one pixel: a footprint of its own, weighted in the kernel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaussSquare {
+    /// Half the square's side, in pixels: [`GAUSS_SQUARES`]' half-width times the side of
+    /// the request's footprint region.
+    pub half_width_px: f64,
+    /// Its weight in the kernel (the weights sum to one).
+    pub weight: f64,
+    /// The square's footprint on the hit triangle's plane.
+    pub footprint: Footprint,
+}
+
+impl FootprintFilter {
+    /// The Gaussian kernel's squares for request `r` on a pyramid whose finest level is
+    /// `finest_level`, and the level k all of them are integrated on: what
+    /// [`TextureFilter::sample`] filters and weights under [`PixelFilter::Gauss`] (and the
+    /// inspector draws).
+    pub fn gauss_squares(
+        &self,
+        r: &SampleRequest<'_>,
+        finest_level: u32,
+    ) -> (u32, [GaussSquare; 3]) {
+        let block = r.region_side_px as f64;
+        let centre = r.region_origin_px.as_dvec2() + DVec2::splat(block * 0.5);
+        let (positions, uvs) = (r.triangle_positions(), r.triangle_uvs());
+        // Every square takes k from the pixel's own footprint: the outer squares, 2.2 px
+        // wide, would otherwise read coarser levels and blur what the kernel weights most.
+        // "auto" means the automatic choice fitted for this kernel (see
+        // [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]); an explicit bias or level is kept.
+        let lod = match self.options.lod {
+            l if l == LodChoice::default() => LodChoice::Auto {
+                bias: crate::lod::DEFAULT_GAUSS_LOD_BIAS,
+            },
+            l => l,
+        };
+        let k_pixel = lod.choose(&request_footprint(r), finest_level);
+        let squares = GAUSS_SQUARES.map(|(half_px, weight)| {
+            let h = half_px * block;
+            let ray = |dx: f64, dy: f64| {
+                let p = centre + DVec2::new(dx, dy);
+                r.rays.ray(p.x as f32, p.y as f32)
+            };
+            let corners = [ray(-h, -h), ray(h, -h), ray(h, h), ray(-h, h)];
+            GaussSquare {
+                half_width_px: h,
+                weight,
+                footprint: Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv),
+            }
+        });
+        (k_pixel, squares)
+    }
+}
+
 impl TextureFilter for FootprintFilter {
     fn name(&self) -> &str {
         self.method.name()
@@ -1151,40 +1235,20 @@ impl FootprintFilter {
             let footprint = request_footprint(r);
             return self.filter_footprint(prepared, &footprint, r.binding.wrap_u, r.binding.wrap_v);
         }
-        // Nested squares about the region's centre, each its own footprint and k.
-        let block = r.region_side_px as f64;
-        let centre = r.region_origin_px.as_dvec2() + DVec2::splat(block * 0.5);
-        let (positions, uvs) = (r.triangle_positions(), r.triangle_uvs());
+        // Nested squares about the region's centre, each its own footprint, on one k.
+        let (k_pixel, squares) = self.gauss_squares(r, prepared.pyramid().finest_level());
         let mut color = DVec4::ZERO;
         let mut stats = FilterStats::default();
-        // Every square takes k from the pixel's own footprint: the outer squares, 2.2 px
-        // wide, would otherwise read coarser levels and blur what the kernel weights most.
-        // "auto" means the automatic choice fitted for this kernel (see
-        // [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]); an explicit bias or level is kept.
-        let lod = match self.options.lod {
-            l if l == LodChoice::default() => LodChoice::Auto {
-                bias: crate::lod::DEFAULT_GAUSS_LOD_BIAS,
-            },
-            l => l,
-        };
-        let k_pixel = Some(lod.choose(&request_footprint(r), prepared.pyramid().finest_level()));
-        for (half_px, weight) in GAUSS_SQUARES {
-            let h = half_px * block;
-            let ray = |dx: f64, dy: f64| {
-                let p = centre + DVec2::new(dx, dy);
-                r.rays.ray(p.x as f32, p.y as f32)
-            };
-            let corners = [ray(-h, -h), ray(h, -h), ray(h, h), ray(-h, h)];
-            let footprint = Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv);
+        for square in squares {
             let s = self.filter_footprint_on(
                 prepared,
-                &footprint,
+                &square.footprint,
                 r.binding.wrap_u,
                 r.binding.wrap_v,
-                k_pixel,
+                Some(k_pixel),
             );
-            color += s.color.as_dvec4() * weight;
-            stats.k += s.stats.k * weight as f32;
+            color += s.color.as_dvec4() * square.weight;
+            stats.k += s.stats.k * square.weight as f32;
             stats.fragments += s.stats.fragments;
             stats.cells_read += s.stats.cells_read;
             stats.cells_by_level.merge(&s.stats.cells_by_level);

@@ -90,6 +90,38 @@ pub struct InspectedFragment {
     pub case: &'static str,
     /// The walk's trace.
     pub trace: Trace,
+    /// The fragment as the cut made it, when `rect` (what was integrated) differs from it:
+    /// under the bilinear reconstruction each cut rectangle is widened by one texel's
+    /// variance before it is integrated. Absent when nothing was widened.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cut_rect: Option<[f64; 4]>,
+    /// The exact mode's polygon as integrated on level k, when it is not the footprint quad
+    /// itself: under the bilinear reconstruction on a level coarser than N, the quad widened
+    /// by one texel's variance. Absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub integrated_quad: Option<[[f64; 2]; 4]>,
+}
+
+/// One of the Gaussian pixel kernel's nested squares, as the filter integrated it for this
+/// pixel.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InspectedGaussPart {
+    /// Half the square's side, in pixels.
+    pub half_width_px: f64,
+    /// Its weight in the kernel (the weights sum to one).
+    pub weight: f64,
+    /// The square's footprint corners in unit uv (top-left, top-right, bottom-right,
+    /// bottom-left).
+    pub uv: [[f64; 2]; 4],
+    /// That footprint's area in unit uv.
+    pub area_uv: f64,
+    /// The level it was integrated on (the pixel's own, shared by the three squares).
+    pub k: u32,
+    /// Its colour (linear premultiplied RGBA): Σ weight × colour over the parts is the
+    /// pixel's colour.
+    pub rgba: [f32; 4],
+    /// What its integral read.
+    pub stats: FilterStats,
 }
 
 /// Everything about one pixel (see `footprint inspect --help` for the JSON it becomes).
@@ -126,6 +158,11 @@ pub struct PixelInspection {
     /// The filter's statistics.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stats: Option<FilterStats>,
+    /// With the Gaussian pixel kernel and a filter that integrates it as nested squares
+    /// (`quadtree`, `sat`, `closed-form`): the squares, each with its weight, footprint,
+    /// level and colour. `fragments` stays the pixel's own square's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gauss_parts: Option<Vec<InspectedGaussPart>>,
 }
 
 /// Inspects pixel (`x`, `y`) of the image `settings` describes, with `filter` and `options`,
@@ -164,6 +201,7 @@ pub fn inspect_pixel(
         quad_area: None,
         rgba: None,
         stats: None,
+        gauss_parts: None,
     };
     let Some(hit) = bvh.closest_hit(scene, &ray) else {
         return Some(out);
@@ -250,6 +288,16 @@ pub fn inspect_pixel(
                 cells_read: d.integral.cells_read,
                 case: d.integral.case.label(),
                 trace: d.trace.clone(),
+                cut_rect: (d.cut_rect != d.rect).then_some([
+                    d.cut_rect.u_min,
+                    d.cut_rect.v_min,
+                    d.cut_rect.u_max,
+                    d.cut_rect.v_max,
+                ]),
+                integrated_quad: d
+                    .integrated_quad
+                    .filter(|q| *q != footprint.uv)
+                    .map(|q| q.map(|p| p.to_array())),
             })
             .collect(),
     );
@@ -269,7 +317,55 @@ pub fn inspect_pixel(
     rgba.insert("reference".to_owned(), reference.color.to_array());
     out.rgba = Some(rgba);
     out.stats = Some(chosen.stats);
+    out.gauss_parts = gauss_parts(filter, options, cache, &request, &prepared);
     Some(out)
+}
+
+/// The Gaussian kernel's squares as `filter` integrates them for `request` (the same
+/// [`FootprintFilter::gauss_squares`] and the same call per square as the filter's sample),
+/// or `None` when the kernel is the box or the filter does not integrate squares.
+fn gauss_parts(
+    filter: FilterKind,
+    options: &FilterOptions,
+    cache: &Arc<PyramidCache>,
+    request: &SampleRequest<'_>,
+    prepared: &crate::filter::PreparedTexture,
+) -> Option<Vec<InspectedGaussPart>> {
+    let method = match filter {
+        FilterKind::Quadtree => Method::Quadtree,
+        FilterKind::Sat => Method::Sat,
+        FilterKind::ClosedForm => Method::ClosedForm,
+        _ => return None,
+    };
+    if options.pixel_filter != crate::filter::PixelFilter::Gauss {
+        return None;
+    }
+    let integrator = FootprintFilter::with_cache(method, *options, Arc::clone(cache));
+    let (k, squares) = integrator.gauss_squares(request, prepared.pyramid().finest_level());
+    let (wrap_u, wrap_v) = (request.binding.wrap_u, request.binding.wrap_v);
+    Some(
+        squares
+            .iter()
+            .map(|square| {
+                let s = integrator.filter_footprint_on(
+                    prepared,
+                    &square.footprint,
+                    wrap_u,
+                    wrap_v,
+                    Some(k),
+                );
+                InspectedGaussPart {
+                    half_width_px: square.half_width_px,
+                    weight: square.weight,
+                    uv: square.footprint.uv.map(|p| p.to_array()),
+                    area_uv: square.footprint.area_uv(),
+                    k,
+                    rgba: s.color.to_array(),
+                    stats: s.stats,
+                }
+            })
+            .collect(),
+    )
 }
 
 /// A quadtree cell the walk read, as a rectangle to draw over the texture.
@@ -285,6 +381,30 @@ pub struct OverlayCell {
     pub whole: bool,
     /// The share of the cell that counts: 1 for whole cells, overlap / cell area for partial.
     pub weight: f64,
+    /// Its row on its level (before the move by whole periods).
+    pub row: u32,
+    /// Its column on its level.
+    pub col: u32,
+    /// The area it adds to the integral, in unit uv: the cell's area for a whole cell, its
+    /// overlap with the fragment (or the exact mode's quad) for a partial one; times the
+    /// number of periods its piece stands for. For the exact bilinear integral on the
+    /// texels (k = N) a partial read's weight is its share of the tent moments instead, so
+    /// these sum to the integral's weight, not to a drawn area.
+    pub overlap_area: f64,
+    /// A partial cell's colour (linear premultiplied RGBA), as the trace recorded it; whole
+    /// cells are recorded by the strip and have none.
+    pub rgba: Option<[f32; 4]>,
+}
+
+/// One of the Gaussian kernel's squares, to draw with its weight.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OverlayGaussPart {
+    /// Its footprint's corners, moved by the overlay's period shift.
+    pub quad: [[f64; 2]; 4],
+    /// Its weight in the kernel.
+    pub weight: f64,
+    /// Half its side in pixels.
+    pub half_width_px: f64,
 }
 
 /// What the inspector draws over the texture, from one inspection: the quad, the fragments
@@ -296,8 +416,17 @@ pub struct InspectorOverlay {
     pub period_shift: [f64; 2],
     /// The footprint quad's corners.
     pub quad: [[f64; 2]; 4],
-    /// The fragments' rectangles, in the quadtree filter's order.
+    /// The fragments' rectangles as integrated, in the quadtree filter's order.
     pub fragments: Vec<[f64; 4]>,
+    /// The same fragments as the cut made them (equal to `fragments` unless the bilinear
+    /// reconstruction widened them).
+    pub cut_fragments: Vec<[f64; 4]>,
+    /// Whether `fragments` are widened versions of `cut_fragments`.
+    pub widened: bool,
+    /// The exact mode's integrated polygon when it is not the quad (widened).
+    pub integrated_quad: Option<[[f64; 2]; 4]>,
+    /// The Gaussian kernel's squares (empty for the box kernel).
+    pub gauss_parts: Vec<OverlayGaussPart>,
     /// Every cell read, coarse strips first, with the fragment it belongs to.
     pub cells: Vec<(usize, OverlayCell)>,
     /// Whole cells per level (index = level).
@@ -320,18 +449,35 @@ impl PixelInspection {
             if shift[0].is_finite() { shift[0] } else { 0.0 },
             if shift[1].is_finite() { shift[1] } else { 0.0 },
         ];
+        let move_rect = |r: &[f64; 4]| {
+            [
+                r[0] - shift[0],
+                r[1] - shift[1],
+                r[2] - shift[0],
+                r[3] - shift[1],
+            ]
+        };
+        let move_quad = |q: &[[f64; 2]; 4]| q.map(|p| [p[0] - shift[0], p[1] - shift[1]]);
         let mut out = InspectorOverlay {
             period_shift: shift,
-            quad: footprint.uv.map(|p| [p[0] - shift[0], p[1] - shift[1]]),
-            fragments: fragments
+            quad: move_quad(&footprint.uv),
+            fragments: fragments.iter().map(|f| move_rect(&f.rect)).collect(),
+            cut_fragments: fragments
                 .iter()
-                .map(|f| {
-                    [
-                        f.rect[0] - shift[0],
-                        f.rect[1] - shift[1],
-                        f.rect[2] - shift[0],
-                        f.rect[3] - shift[1],
-                    ]
+                .map(|f| move_rect(f.cut_rect.as_ref().unwrap_or(&f.rect)))
+                .collect(),
+            widened: fragments.iter().any(|f| f.cut_rect.is_some()),
+            integrated_quad: fragments
+                .iter()
+                .find_map(|f| f.integrated_quad.as_ref().map(move_quad)),
+            gauss_parts: self
+                .gauss_parts
+                .iter()
+                .flatten()
+                .map(|g| OverlayGaussPart {
+                    quad: move_quad(&g.uv),
+                    weight: g.weight,
+                    half_width_px: g.half_width_px,
                 })
                 .collect(),
             cells: Vec::new(),
@@ -351,6 +497,7 @@ impl PixelInspection {
         for (i, f) in fragments.iter().enumerate() {
             for piece in &f.trace.pieces {
                 for s in &piece.whole_strips {
+                    let size = 1.0 / (1u64 << s.level) as f64;
                     for col in s.col_start..s.col_end {
                         out.cells.push((
                             i,
@@ -359,6 +506,10 @@ impl PixelInspection {
                                 rect: cell_rect(s.level, s.row, col),
                                 whole: true,
                                 weight: 1.0,
+                                row: s.row,
+                                col,
+                                overlap_area: size * size * piece.scale,
+                                rgba: None,
                             },
                         ));
                     }
@@ -373,6 +524,10 @@ impl PixelInspection {
                             rect: cell_rect(c.level, c.row, c.col),
                             whole: false,
                             weight: c.overlap_area / (size * size),
+                            row: c.row,
+                            col: c.col,
+                            overlap_area: c.overlap_area * piece.scale,
+                            rgba: Some(c.color),
                         },
                     ));
                     out.partial_by_level[slot(c.level)] += 1;
@@ -517,9 +672,12 @@ pub fn level_color(level: u32) -> [u8; 3] {
 }
 
 /// The inspector's texture view as an image: the level window `window` (covering
-/// `window_uv`) magnified `scale` times (nearest: cells stay squares), with the cells the
-/// walk read (whole cells tinted, partial cells outlined, in their level's colour), the
-/// fragments (white outlines), the neighbours' footprints (cyan) and the quad (yellow).
+/// `window_uv`) magnified `scale` times (nearest: cells stay squares, 1 to 64 output pixels
+/// per cell), with the cells the walk read (whole cells tinted, partial cells outlined, in
+/// their level's colour), the fragments (white outlines; where the bilinear reconstruction
+/// widened them, the cut's rectangles inside in [`CUT_FRAGMENT_COLOR`]), the neighbours'
+/// footprints (cyan), the Gaussian kernel's squares ([`GAUSS_PART_COLOR`]), the exact mode's
+/// widened quad ([`INTEGRATED_QUAD_COLOR`]) and the quad (yellow).
 pub fn draw_overlay(
     window: &image::RgbaImage,
     window_uv: [f64; 4],
@@ -574,6 +732,13 @@ pub fn draw_overlay(
     for (_, cell) in &overlay.cells {
         rect(&mut img, cell.rect, level_color(cell.level), cell.whole);
     }
+    // Under the bilinear reconstruction the cut's rectangles (grey) lie inside the widened
+    // ones that were integrated (white).
+    if overlay.widened {
+        for f in &overlay.cut_fragments {
+            rect(&mut img, *f, CUT_FRAGMENT_COLOR, false);
+        }
+    }
     for f in &overlay.fragments {
         rect(&mut img, *f, [255, 255, 255], false);
     }
@@ -596,9 +761,25 @@ pub fn draw_overlay(
     for n in neighbours {
         polygon(&mut img, n, [0, 220, 255]);
     }
+    for g in &overlay.gauss_parts {
+        polygon(&mut img, &g.quad, GAUSS_PART_COLOR);
+    }
+    if let Some(q) = &overlay.integrated_quad {
+        polygon(&mut img, q, INTEGRATED_QUAD_COLOR);
+    }
     polygon(&mut img, &overlay.quad, [255, 200, 0]);
     img
 }
+
+/// The colour of the cut's rectangles where the bilinear reconstruction widened them (the
+/// viewer's legend and [`draw_overlay`] use it).
+pub const CUT_FRAGMENT_COLOR: [u8; 3] = [150, 150, 150];
+
+/// The colour of the exact mode's widened quad.
+pub const INTEGRATED_QUAD_COLOR: [u8; 3] = [255, 120, 0];
+
+/// The colour of the Gaussian kernel's squares.
+pub const GAUSS_PART_COLOR: [u8; 3] = [255, 80, 255];
 
 /// A window of one pyramid level centred on `centre_uv`, at most `max_side` cells on a side,
 /// as sRGB bytes: the inspector's texture view. Returns the image and the uv rectangle
@@ -750,6 +931,287 @@ mod tests {
             )
             .is_none()
         );
+    }
+
+    /// Pixels of the 160 × 80 checker view on the ground, from near to the horizon.
+    const GROUND: [(u32, u32); 4] = [(80, 70), (20, 60), (150, 45), (100, 42)];
+
+    fn inspect_with(options: &FilterOptions, x: u32, y: u32) -> (PixelInspection, Arc<Scene>) {
+        let (scene, bvh, settings) = setup();
+        let cache = Arc::new(PyramidCache::default());
+        let i = inspect_pixel(
+            &scene,
+            &bvh,
+            &settings,
+            FilterKind::Quadtree,
+            options,
+            &cache,
+            x,
+            y,
+        )
+        .unwrap();
+        (i, scene)
+    }
+
+    fn shoelace(q: &[[f64; 2]; 4]) -> f64 {
+        (0..4)
+            .map(|k| {
+                let (p, r) = (q[k], q[(k + 1) % 4]);
+                p[0] * r[1] - r[0] * p[1]
+            })
+            .sum::<f64>()
+            .abs()
+            * 0.5
+    }
+
+    /// Whether `p` lies inside the convex quad `q` (either winding).
+    fn inside_convex(q: &[[f64; 2]; 4], p: [f64; 2]) -> bool {
+        let side = |k: usize| {
+            let (a, b) = (q[k], q[(k + 1) % 4]);
+            (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+        };
+        let s: Vec<f64> = (0..4).map(side).collect();
+        s.iter().all(|&v| v > 0.0) || s.iter().all(|&v| v < 0.0)
+    }
+
+    fn close(a: f64, b: f64, rel: f64) -> bool {
+        (a - b).abs() <= rel * a.abs().max(b.abs()) + 1e-300
+    }
+
+    #[test]
+    fn the_gauss_parts_are_the_squares_the_filter_weighted() {
+        use crate::filter::PixelFilter;
+        let (scene, bvh, settings) = setup();
+        let cache = Arc::new(PyramidCache::default());
+        let mut checked = 0;
+        for fragments in [
+            crate::fragments::FragmentMode::Exact,
+            crate::fragments::FragmentMode::CellSlabs,
+        ] {
+            let options = FilterOptions {
+                pixel_filter: PixelFilter::Gauss,
+                fragments,
+                ..FilterOptions::default()
+            };
+            let filter = FilterKind::Quadtree.build_shared(&options, &cache);
+            let (fb, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter);
+            for (x, y) in GROUND {
+                let i = inspect_pixel(
+                    &scene,
+                    &bvh,
+                    &settings,
+                    FilterKind::Quadtree,
+                    &options,
+                    &cache,
+                    x,
+                    y,
+                )
+                .unwrap();
+                let parts = i.gauss_parts.as_ref().expect("Gaussian kernel");
+                assert_eq!(parts.len(), 3);
+                // The kernel's weights, and the pixel's colour is exactly their weighted sum
+                // of the parts' colours (accumulated as the filter does, in f64).
+                let mut color = glam::DVec4::ZERO;
+                let mut stats = FilterStats::default();
+                for (part, (half, weight)) in parts.iter().zip(crate::filter::GAUSS_SQUARES) {
+                    assert_eq!((part.half_width_px, part.weight), (half, weight));
+                    color += glam::Vec4::from_array(part.rgba).as_dvec4() * part.weight;
+                    stats.k += part.stats.k * part.weight as f32;
+                    stats.fragments += part.stats.fragments;
+                    stats.cells_read += part.stats.cells_read;
+                    stats.cells_by_level.merge(&part.stats.cells_by_level);
+                }
+                assert_eq!(
+                    color.as_vec4().to_array(),
+                    i.rgba.as_ref().unwrap()["quadtree"]
+                );
+                // What the parts read is what the renderer's pixel read.
+                assert_eq!(stats, fb.stat(x, y), "pixel ({x}, {y})");
+                assert_eq!(i.stats, Some(stats));
+                // Nested squares about one centre: each area grows with the square's, and
+                // each smaller square lies inside the next.
+                for pair in parts.windows(2) {
+                    let ratio = pair[1].area_uv / pair[0].area_uv;
+                    let expect = (pair[1].half_width_px / pair[0].half_width_px).powi(2);
+                    assert!(close(ratio, expect, 0.2), "{ratio} vs {expect}");
+                    for p in pair[0].uv {
+                        assert!(inside_convex(&pair[1].uv, p), "pixel ({x}, {y})");
+                    }
+                }
+                // The overlay draws them, moved with the quad.
+                let o = i.overlay().unwrap();
+                assert_eq!(o.gauss_parts.len(), 3);
+                assert!(close(
+                    shoelace(&o.gauss_parts[0].quad),
+                    parts[0].area_uv,
+                    1e-6
+                ));
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 8);
+        // The box kernel has none.
+        let (i, _) = inspect_with(&FilterOptions::default(), 80, 70);
+        assert!(i.gauss_parts.is_none());
+        assert!(i.overlay().unwrap().gauss_parts.is_empty());
+    }
+
+    #[test]
+    fn widened_fragments_are_what_was_integrated_and_hold_the_cut_ones() {
+        use crate::filter::Reconstruction;
+        use crate::fragments::FragmentMode;
+        for reconstruction in [Reconstruction::Bilinear, Reconstruction::Nearest] {
+            let options = FilterOptions {
+                fragments: FragmentMode::CellSlabs,
+                reconstruction,
+                ..FilterOptions::default()
+            };
+            for (x, y) in GROUND {
+                let (i, _) = inspect_with(&options, x, y);
+                let frags = i.fragments.as_ref().unwrap();
+                let fp = i.footprint.as_ref().unwrap();
+                // The cut rectangles are the cut of the quad, in order.
+                let mut cut = Vec::new();
+                crate::fragments::cut(
+                    &fp.uv.map(glam::DVec2::from_array),
+                    FragmentMode::CellSlabs,
+                    i.k.unwrap(),
+                    &mut cut,
+                );
+                assert_eq!(cut.len(), frags.len());
+                for (f, c) in frags.iter().zip(&cut) {
+                    let c = [c.u_min, c.v_min, c.u_max, c.v_max];
+                    // What was integrated is `rect`: its area is the integral's.
+                    let area = (f.rect[2] - f.rect[0]) * (f.rect[3] - f.rect[1]);
+                    assert!(close(area, f.area, 1e-12), "{area} vs {}", f.area);
+                    match reconstruction {
+                        Reconstruction::Nearest => {
+                            assert_eq!(f.cut_rect, None);
+                            assert_eq!(f.rect, c);
+                        }
+                        Reconstruction::Bilinear => {
+                            assert_eq!(f.cut_rect, Some(c));
+                            // Widened on every side the stack allows, never narrowed.
+                            assert!(f.rect[0] <= c[0] && f.rect[1] <= c[1]);
+                            assert!(f.rect[2] >= c[2] && f.rect[3] >= c[3]);
+                            assert!(f.rect != c);
+                        }
+                    }
+                }
+                let o = i.overlay().unwrap();
+                assert_eq!(o.widened, reconstruction == Reconstruction::Bilinear);
+                for (w, c) in o.fragments.iter().zip(&o.cut_fragments) {
+                    assert!(w[0] <= c[0] && w[1] <= c[1] && w[2] >= c[2] && w[3] >= c[3]);
+                }
+            }
+        }
+        // The exact mode integrates the quad itself under the nearest reconstruction, and
+        // under the bilinear one on a level coarser than N the widened quad, whose area is
+        // the integral's.
+        let mut widened = 0;
+        // The checker's texture is 128² (N = 7): near pixels integrate on the texels, so a
+        // fixed coarser level is tried too.
+        let coarse = FilterOptions {
+            lod: crate::lod::LodChoice::Fixed(5),
+            ..FilterOptions::default()
+        };
+        for ((x, y), options) in GROUND
+            .into_iter()
+            .flat_map(|p| [(p, FilterOptions::default()), (p, coarse)])
+        {
+            let (i, _) = inspect_with(&options, x, y);
+            let f = &i.fragments.as_ref().unwrap()[0];
+            let finest = i.texture.as_ref().unwrap().as_ref().unwrap().finest_level;
+            if i.k.unwrap() < finest {
+                let q = f.integrated_quad.expect("widened");
+                assert!(
+                    close(shoelace(&q), f.area, 1e-9),
+                    "{} vs {}",
+                    shoelace(&q),
+                    f.area
+                );
+                assert!(shoelace(&q) > i.quad_area.unwrap());
+                assert!(i.overlay().unwrap().integrated_quad.is_some());
+                widened += 1;
+            } else {
+                assert!(f.integrated_quad.is_none());
+            }
+            let nearest = FilterOptions {
+                reconstruction: Reconstruction::Nearest,
+                ..FilterOptions::default()
+            };
+            let (i, _) = inspect_with(&nearest, x, y);
+            assert!(i.fragments.as_ref().unwrap()[0].integrated_quad.is_none());
+            assert!(i.overlay().unwrap().integrated_quad.is_none());
+        }
+        assert!(widened >= 5, "{widened}");
+    }
+
+    #[test]
+    fn the_exact_modes_boundary_cells_and_whole_cells_sum_to_the_quad() {
+        use crate::filter::Reconstruction;
+        let nearest = FilterOptions {
+            reconstruction: Reconstruction::Nearest,
+            ..FilterOptions::default()
+        };
+        let cache = PyramidCache::default();
+        let mut boundary = 0;
+        for (x, y) in GROUND {
+            let (i, scene) = inspect_with(&nearest, x, y);
+            let o = i.overlay().unwrap();
+            let k = i.k.unwrap();
+            let tex = &scene.textures[i.texture.as_ref().unwrap().as_ref().unwrap().index];
+            let prepared = cache.get(tex);
+            let area: f64 = o.cells.iter().map(|(_, c)| c.overlap_area).sum();
+            let quad_area = i.quad_area.unwrap();
+            // The cells add up to the integral's area; that is the quad's to rounding (the
+            // integral sums per-row strip areas, the quad's area is one shoelace).
+            let integrated = i.fragments.as_ref().unwrap()[0].area;
+            assert!(close(area, integrated, 1e-12), "{area} vs {integrated}");
+            assert!(close(area, quad_area, 1e-7), "{area} vs {quad_area}");
+            // Σ whole cells' colour × area + Σ boundary cells' colour × exact overlap is the
+            // quad's integral: divided by its area, the pixel's colour.
+            let mut weighted = glam::DVec4::ZERO;
+            for (_, c) in &o.cells {
+                let color = match c.rgba {
+                    Some(rgba) => {
+                        assert!(!c.whole && c.level == k);
+                        assert!(c.weight > 0.0 && c.weight <= 1.0 + 1e-12, "{}", c.weight);
+                        let size = 1.0 / (1u64 << k) as f64;
+                        assert!(close(c.weight * size * size, c.overlap_area, 1e-12));
+                        boundary += 1;
+                        glam::Vec4::from_array(rgba)
+                    }
+                    None => prepared.pyramid().cell(c.level, c.row, c.col),
+                };
+                weighted += color.as_dvec4() * c.overlap_area;
+            }
+            let color = i.rgba.as_ref().unwrap()["quadtree"];
+            for ch in 0..4 {
+                let got = weighted[ch] / quad_area;
+                assert!((got - color[ch] as f64).abs() < 1e-5, "channel {ch}: {got}");
+            }
+        }
+        assert!(boundary > 8);
+        // Under the bilinear reconstruction on a level coarser than N the cells sum to the
+        // widened quad that was integrated. (On the texels, k = N, the exact bilinear
+        // integral's reads are weighted by the tent's moments, not by areas.)
+        let coarse = FilterOptions {
+            lod: crate::lod::LodChoice::Fixed(5),
+            ..FilterOptions::default()
+        };
+        for (x, y) in GROUND {
+            let (i, _) = inspect_with(&coarse, x, y);
+            let area: f64 = i
+                .overlay()
+                .unwrap()
+                .cells
+                .iter()
+                .map(|(_, c)| c.overlap_area)
+                .sum();
+            let integrated = i.fragments.as_ref().unwrap()[0].area;
+            assert!(close(area, integrated, 1e-9), "{area} vs {integrated}");
+        }
     }
 
     #[test]

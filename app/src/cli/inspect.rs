@@ -24,12 +24,17 @@ Output: one JSON object with
   k           the final level the quadtree walk used
   fragments   of the pixel's own square (also with --pixel-filter gauss), per fragment: rect [u_min, v_min, u_max, v_max], area, weighted_rgba,
               cells_read, case, and trace (per in-range piece: the strips of whole cells per
-              level and the partial level-k cells with their overlap areas)
+              level and the partial level-k cells with their overlap areas); cut_rect, the
+              fragment as cut, when the bilinear reconstruction widened it into rect;
+              integrated_quad, the exact mode's quad as widened and integrated
   fragments_area, quad_area  Σ fragment area and the footprint quad's area (unit uv)
   filter      the --filter name
   rgba        the texture value (linear premultiplied) from --filter, bilinear and reference
   stats       the filter's k, fragments, cells_read and cells_by_level (pyramid cells read
               on each level, index = level; empty for filters that read the texture itself)
+  gauss_parts with --pixel-filter gauss (quadtree, sat, closed-form): the kernel's nested
+              squares, each half_width_px, weight, uv, area_uv, k, rgba and stats; the
+              weighted rgba sum to the filter's
 Exit codes: 0 success, 2 unknown scene, bad argument or a pixel outside the image.")]
 pub struct Args {
     /// The scene: builtin:checker (default), builtin:sweep, builtin:room, or a .gltf/.glb file.
