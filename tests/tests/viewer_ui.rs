@@ -692,3 +692,135 @@ fn zoomed_in_the_inspected_pixel_shows_its_cells_inside_it() {
     h.mask(status);
     h.snapshot("viewer_pixel_inside");
 }
+
+#[test]
+fn the_inspector_saves_its_view_at_the_chosen_scale() {
+    let dir = scratch("viewer-inspector-scale");
+    let path = dir.join("pixel.png");
+    let dialogs = FixedDialogs {
+        open: None,
+        save: Some(path.clone()),
+    };
+    let mut h = harness_with(settings(), dialogs);
+    h.state_mut().viewer.apply(Command::Inspect([160, 150]));
+    h.run_steps(2);
+    let auto = h.state().viewer.inspection_picture().expect("a picture");
+    for px in [1u32, 3, 8] {
+        h.state_mut()
+            .viewer
+            .apply(Command::SetInspectExportScale(Some(px)));
+        h.run_steps(1);
+        let picture = h.state().viewer.inspection_picture().unwrap();
+        assert_eq!(picture.px_per_cell, px);
+        // The window framing the footprint does not change with the scale; the picture is
+        // that many pixels per cell.
+        assert_eq!(picture.side_cells, auto.side_cells);
+        let side = auto.side_cells * px;
+        assert_eq!(picture.image.dimensions(), (side, side));
+        h.state_mut().viewer.apply(Command::SaveInspection);
+        h.run_steps(1);
+        assert!(
+            h.state().viewer.error.is_none(),
+            "{:?}",
+            h.state().viewer.error
+        );
+        let png = image::open(&path).unwrap().to_rgba8();
+        assert_eq!(png, picture.image, "{px} px per cell");
+    }
+    // Out-of-range scales are kept to what the drawing supports.
+    h.state_mut()
+        .viewer
+        .apply(Command::SetInspectExportScale(Some(1000)));
+    let max = footprint_app::viewer::MAX_EXPORT_PX_PER_CELL;
+    assert_eq!(h.state().viewer.inspect_export_px_per_cell, Some(max));
+}
+
+#[test]
+fn a_heat_map_alone_is_saved_as_core_makes_it() {
+    use footprint_core::metrics::{Aov, heat_map};
+    let dir = scratch("viewer-heat-alone");
+    let path = dir.join("heat.png");
+    let dialogs = FixedDialogs {
+        open: None,
+        save: Some(path.clone()),
+    };
+    let mut h = harness_with(settings(), dialogs);
+    // Without a heat map there is nothing to save, and the user is told so.
+    h.state_mut().viewer.apply(Command::SaveHeatMap);
+    assert!(h.state().viewer.error.is_some());
+    assert!(!path.exists());
+    h.state_mut().viewer.apply(Command::DismissError);
+    h.state_mut()
+        .viewer
+        .apply(Command::SetOverlay(Some(Aov::Fragments)));
+    h.run_steps(2);
+    // The overlay panel offers the save.
+    h.get_by_label("Save heat map…").click();
+    h.run_steps(2);
+    assert!(
+        h.state().viewer.error.is_none(),
+        "{:?}",
+        h.state().viewer.error
+    );
+    let saved = image::open(&path).unwrap().to_rgba8();
+    let (expected, _) = heat_map(&side_a(h.state()), Aov::Fragments);
+    assert_eq!(saved, expected);
+    let text = footprint_app::viewer::export::read_png_text(&path).unwrap();
+    let image = &text.iter().find(|(k, _)| k == "footprint:image").unwrap().1;
+    assert!(image.starts_with("heat map of fragments"), "{image}");
+    // A second save asks before replacing the file.
+    h.state_mut().viewer.apply(Command::SaveHeatMap);
+    let pending = h.state().viewer.pending_overwrite.clone().expect("asked");
+    assert!(pending.heat_map);
+    h.state_mut().viewer.apply(Command::ConfirmOverwrite(true));
+    assert!(h.state().viewer.error.is_none());
+    assert_eq!(image::open(&path).unwrap().to_rgba8(), expected);
+}
+
+#[test]
+fn snapshot_of_the_texture_view_alone() {
+    // The Gaussian kernel under the exact mode: the quad, its three squares with their
+    // weights, the widened quad, and the boundary cells with their weights written in them.
+    let mut s = settings();
+    s.pixel_filter = footprint_core::filter::PixelFilter::Gauss;
+    // A tall window, so that the inspector shows its texture view without scrolling.
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1100.0, 1500.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            ViewerApp::new(&cc.egui_ctx, s, Box::new(FixedDialogs::default()), true)
+        });
+    h.run_steps(3);
+    h.state_mut().viewer.apply(Command::Inspect([160, 150]));
+    h.state_mut().viewer.apply(Command::CloseShimmer);
+    h.run_steps(3);
+    let app = h.state();
+    let o = app.viewer.overlay.clone().expect("inspected");
+    assert_eq!(o.gauss_parts.len(), 3);
+    assert!(o.cells.iter().any(|(_, c)| !c.whole), "boundary cells");
+    // The kernel's table lists each square's weight.
+    let parts = app
+        .viewer
+        .inspection
+        .as_ref()
+        .unwrap()
+        .gauss_parts
+        .clone()
+        .unwrap();
+    for g in &parts {
+        let weight = format!("{:.3}", g.weight);
+        assert!(h.query_all_by_label(&weight).count() >= 1, "{weight}");
+    }
+    let rect = h.state().texture_view_rect.expect("laid out");
+    let ppp = h.ctx.pixels_per_point();
+    let full = h.render().expect("rendered");
+    let crop = image::imageops::crop_imm(
+        &full,
+        (rect.min.x * ppp) as u32,
+        (rect.min.y * ppp) as u32,
+        (rect.width() * ppp) as u32,
+        (rect.height() * ppp) as u32,
+    )
+    .to_image();
+    egui_kittest::image_snapshot(&crop, "viewer_texture_view");
+}

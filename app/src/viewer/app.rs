@@ -12,6 +12,7 @@ use egui::{
 use footprint_core::filter::{PixelFilter, Reconstruction};
 use footprint_core::fragments::FragmentMode;
 use footprint_core::glam;
+use footprint_core::inspect::InspectorOverlay;
 use footprint_core::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::render::{FilterKind, Shading};
 
@@ -56,8 +57,33 @@ struct Measure {
     first_pass_render_secs: Vec<f64>,
     refilter_pass_render_secs: Vec<f64>,
     tracing_frame_secs: Vec<f64>,
+    /// The inspector after a click and the overlay switch, seconds (once measured).
+    inspector_secs: Option<(f64, f64)>,
+    /// The shimmer playback phase.
+    shimmer: ShimmerMeasure,
     outcome: Arc<Mutex<Option<Result<(), String>>>>,
 }
+
+/// The shimmer playback in the timing script: the recording is made, then played for
+/// [`SHIMMER_PLAY_SECS`] while the UI frames and the recorded frames shown are counted.
+#[derive(Default)]
+struct ShimmerMeasure {
+    /// When the recording was asked for.
+    recording_started: Option<Instant>,
+    /// Seconds from the request to the maps (recording and flicker maps done).
+    recording_secs: Option<f64>,
+    /// When playback began (the first frame with the maps).
+    playing_since: Option<Instant>,
+    /// UI frames drawn during playback, and the CPU seconds of each.
+    ui_frame_secs: Vec<f64>,
+    /// Times the shown recorded frame changed during playback.
+    frames_shown: usize,
+    /// The recorded frame shown last.
+    last_shown: Option<usize>,
+}
+
+/// How long the timing script plays the shimmer recording.
+const SHIMMER_PLAY_SECS: f64 = 5.0;
 
 /// Camera moves, then filter/k switches, in the timing script.
 const MEASURE_MOVES: usize = 12;
@@ -118,6 +144,12 @@ pub struct ViewerApp {
     replay_playing: Option<Instant>,
     /// The fragment the pointer is over, in the texture view or the table.
     hovered_fragment: Option<usize>,
+    /// The drawn cell (index into the overlay's cells) the pointer was over last frame, in
+    /// the texture view or the boundary-cell table, and the one it is over this frame.
+    hovered_cell: Option<usize>,
+    hovered_cell_now: Option<usize>,
+    /// Where the inspector's texture view was drawn last frame (tests snapshot it alone).
+    pub texture_view_rect: Option<Rect>,
 }
 
 impl ViewerApp {
@@ -159,6 +191,9 @@ impl ViewerApp {
             replay_level: None,
             replay_playing: None,
             hovered_fragment: None,
+            hovered_cell: None,
+            hovered_cell_now: None,
+            texture_view_rect: None,
         }
     }
 
@@ -224,6 +259,8 @@ impl ViewerApp {
                 first_pass_render_secs: Vec::new(),
                 refilter_pass_render_secs: Vec::new(),
                 tracing_frame_secs: Vec::new(),
+                inspector_secs: None,
+                shimmer: ShimmerMeasure::default(),
                 outcome: Arc::clone(&outcome),
             });
         }
@@ -327,6 +364,7 @@ impl ViewerApp {
                 ui.separator();
                 item(ui, out, Command::SaveImage);
                 item(ui, out, Command::SaveView);
+                item(ui, out, Command::SaveHeatMap);
                 ui.separator();
                 item(ui, out, Command::Quit);
             });
@@ -735,6 +773,13 @@ impl ViewerApp {
             }
         }
         let Some(h) = &self.viewer.heat else { return };
+        if ui
+            .button(Command::SaveHeatMap.name())
+            .on_hover_text(Command::SaveHeatMap.help())
+            .clicked()
+        {
+            out.push(Command::SaveHeatMap);
+        }
         // Legend: the ramp from the smallest to the largest value.
         let (rect, _) = ui.allocate_exact_size(
             Vec2::new(ui.available_width().min(220.0), 14.0),
@@ -1423,6 +1468,29 @@ impl ViewerApp {
                 out.push(Command::SaveInspection);
             }
         });
+        ui.horizontal(|ui| {
+            let chosen = self.viewer.inspect_export_px_per_cell;
+            let mut auto = chosen.is_none();
+            if ui
+                .checkbox(&mut auto, "auto")
+                .on_hover_text("Saved view about 512 pixels on a side")
+                .changed()
+            {
+                out.push(Command::SetInspectExportScale((!auto).then_some(8)));
+            }
+            if let Some(mut px) = chosen
+                && ui
+                    .add(
+                        egui::DragValue::new(&mut px)
+                            .range(1..=super::MAX_EXPORT_PX_PER_CELL)
+                            .suffix(" px per cell"),
+                    )
+                    .changed()
+            {
+                out.push(Command::SetInspectExportScale(Some(px)));
+            }
+            ui.label("saved view scale");
+        });
         // Colours side by side.
         let reference = rgba.get("reference").copied().unwrap_or([0.0; 4]);
         egui::Grid::new("inspect-rgba")
@@ -1505,6 +1573,13 @@ impl ViewerApp {
                         }
                     });
             });
+        if let Some(parts) = &i.gauss_parts {
+            self.gauss_table(ui, parts, size);
+        }
+        if let Some(o) = self.viewer.overlay.clone() {
+            self.boundary_table(ui, &o, size);
+        }
+        self.hovered_cell = self.hovered_cell_now.take();
         if let Some(o) = &self.viewer.overlay {
             egui::CollapsingHeader::new("Levels")
                 .default_open(true)
@@ -1564,6 +1639,98 @@ impl ViewerApp {
                 i.filter, st.k, st.fragments, st.cells_read
             ));
         }
+    }
+
+    /// The Gaussian kernel's squares: size, weight, level, area and colour, each a part of
+    /// the pixel's colour.
+    fn gauss_table(
+        &self,
+        ui: &mut egui::Ui,
+        parts: &[footprint_core::inspect::InspectedGaussPart],
+        size: [f64; 2],
+    ) {
+        egui::CollapsingHeader::new(format!("Gaussian kernel: {} squares", parts.len()))
+            .default_open(true)
+            .show(ui, |ui| {
+                egui::Grid::new("inspect-gauss")
+                    .striped(true)
+                    .show(ui, |ui| {
+                        for h in [
+                            "half-width",
+                            "weight",
+                            "k",
+                            "area (texels²)",
+                            "linear RGB",
+                            "weighted",
+                        ] {
+                            ui.strong(h);
+                        }
+                        ui.end_row();
+                        for g in parts {
+                            ui.monospace(format!("{:.3} px", g.half_width_px));
+                            ui.monospace(format!("{:.3}", g.weight));
+                            ui.monospace(g.k.to_string());
+                            ui.monospace(format!("{:.2}", g.area_uv * size[0] * size[1]));
+                            ui.monospace(format!(
+                                "{:.4} {:.4} {:.4}",
+                                g.rgba[0], g.rgba[1], g.rgba[2]
+                            ));
+                            ui.monospace(format!(
+                                "{:.4} {:.4} {:.4}",
+                                g.rgba[0] as f64 * g.weight,
+                                g.rgba[1] as f64 * g.weight,
+                                g.rgba[2] as f64 * g.weight
+                            ));
+                            ui.end_row();
+                        }
+                    });
+                ui.label("The pixel's colour is the sum of the weighted column.");
+            });
+    }
+
+    /// The partial cells with their exact weights (the exact mode's boundary cells, a
+    /// cover's partial level-k cells); hovering a row marks its cell in the texture view.
+    fn boundary_table(&mut self, ui: &mut egui::Ui, o: &InspectorOverlay, size: [f64; 2]) {
+        let partial: Vec<(usize, &(usize, footprint_core::inspect::OverlayCell))> = o
+            .cells
+            .iter()
+            .enumerate()
+            .filter(|(_, (_, c))| !c.whole)
+            .collect();
+        egui::CollapsingHeader::new(format!("Boundary cells ({})", partial.len()))
+            .id_salt("inspect-boundary")
+            .default_open(partial.len() <= 16)
+            .show(ui, |ui| {
+                ui.label("Level-k cells read with a partial weight: the share of the cell inside the quad (fragment).");
+                egui::Grid::new("inspect-boundary-grid")
+                    .striped(true)
+                    .show(ui, |ui| {
+                        for h in ["#", "fragment", "level", "row", "col", "weight", "area (texels²)", "linear RGB"] {
+                            ui.strong(h);
+                        }
+                        ui.end_row();
+                        for (n, (index, (fragment, c))) in partial.iter().enumerate() {
+                            let hl = self.hovered_cell == Some(*index);
+                            let text = |t: String| {
+                                let rt = egui::RichText::new(t).monospace();
+                                if hl { rt.color(Color32::YELLOW) } else { rt }
+                            };
+                            let mut hovered = ui.label(text(n.to_string())).hovered();
+                            ui.label(text(fragment.to_string()));
+                            ui.label(text(c.level.to_string()));
+                            ui.label(text(c.row.to_string()));
+                            ui.label(text(c.col.to_string()));
+                            hovered |= ui.label(text(format!("{:.4}", c.weight))).hovered();
+                            ui.label(text(format!("{:.4}", c.overlap_area * size[0] * size[1])));
+                            let rgba = c.rgba.unwrap_or([0.0; 4]);
+                            ui.label(text(format!("{:.3} {:.3} {:.3}", rgba[0], rgba[1], rgba[2])));
+                            if hovered {
+                                self.hovered_cell_now = Some(*index);
+                            }
+                            ui.end_row();
+                        }
+                    });
+            });
     }
 
     fn texture_view(&mut self, ui: &mut egui::Ui, out: &mut Vec<Command>, finest: u32, k: u32) {
@@ -1673,12 +1840,27 @@ impl ViewerApp {
         let neighbours = self.viewer.neighbour_quads.clone();
         let side = 360.0f32;
         let (frame_rect, _) = ui.allocate_exact_size(Vec2::splat(side), Sense::hover());
+        self.texture_view_rect = Some(frame_rect);
         let mut child = ui.new_child(egui::UiBuilder::new().max_rect(frame_rect));
         let mut scene_rect = self.level_scene_rect;
         let mut hovered = None;
+        let mut hovered_cell = None;
+        let mut scene_layer = None;
+        // Screen points per scene unit (the scene is square and fitted to the frame): dashes
+        // and label sizes are chosen on screen, not in the zoomed scene.
+        let zoom = frame_rect.width() / scene_rect.width().max(1e-6);
+        let previous_cell = self.hovered_cell;
+        // Labels drawn after the scene on the frame's own painter, crisp at any zoom:
+        // (scene position, screen offset, text, colour, anchor).
+        let mut labels: Vec<(Pos2, Vec2, String, Color32, Align2)> = Vec::new();
+        // How many weights are already written in a cell: the exact bilinear integral reads
+        // a texel once for each square between texel centres it touches, and each read's
+        // weight is listed under the previous one.
+        let mut written: std::collections::HashMap<(u32, u32, u32), f32> = Default::default();
         egui::Scene::new()
             .zoom_range(0.05..=256.0)
             .show(&mut child, &mut scene_rect, |ui| {
+                scene_layer = Some(ui.layer_id());
                 let content = Rect::from_min_size(Pos2::ZERO, Vec2::splat(side));
                 ui.allocate_rect(content, Sense::hover());
                 let p = ui.painter();
@@ -1722,17 +1904,82 @@ impl ViewerApp {
                         ((v - uv_rect[1]) / h) as f32 * side,
                     )
                 };
-                for (_, c) in o.cells.iter().filter(|(_, c)| c.level <= upto) {
+                let pointer = ui.ctx().pointer_hover_pos();
+                let pointer_in_view = pointer.is_some_and(|q| ui.response().rect.contains(q));
+                let scene_pointer = ui.input(|i| i.pointer.hover_pos());
+                // Boundary cells get their exact weight written in them once a cell is
+                // large enough on screen to hold the number.
+                let cell_points = (side / img.width().max(1) as f32) * zoom;
+                for (index, (_, c)) in o
+                    .cells
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, (_, c))| c.level <= upto)
+                {
                     let r = Rect::from_min_max(to(c.rect[0], c.rect[1]), to(c.rect[2], c.rect[3]));
                     let col = level_color(c.level);
                     if c.whole {
                         p.rect_filled(r, 0.0, col.gamma_multiply(0.35));
-                        p.rect_stroke(r, 0.0, Stroke::new(0.5, col), egui::StrokeKind::Inside);
+                        p.rect_stroke(
+                            r,
+                            0.0,
+                            Stroke::new(0.5 / zoom, col),
+                            egui::StrokeKind::Inside,
+                        );
                     } else {
-                        p.rect_stroke(r, 0.0, Stroke::new(1.0, col), egui::StrokeKind::Inside);
+                        let hl = previous_cell == Some(index);
+                        let stroke = if hl {
+                            Stroke::new(3.0 / zoom, Color32::YELLOW)
+                        } else {
+                            Stroke::new(1.0 / zoom, col)
+                        };
+                        p.rect_stroke(r, 0.0, stroke, egui::StrokeKind::Inside);
+                        if pointer_in_view && scene_pointer.is_some_and(|q| r.contains(q)) {
+                            hovered_cell = Some(index);
+                        }
+                        let on_screen = r.width() * zoom;
+                        if on_screen >= 36.0 && cell_points >= 36.0 {
+                            let below = written.entry((c.level, c.row, c.col)).or_default();
+                            let offset = Vec2::new(0.0, *below);
+                            *below += 11.0;
+                            labels.push((
+                                r.center(),
+                                offset,
+                                format!("{:.3}", c.weight),
+                                if hl { Color32::YELLOW } else { Color32::WHITE },
+                                Align2::CENTER_CENTER,
+                            ));
+                        }
                     }
                 }
-                let pointer = ui.ctx().pointer_hover_pos();
+                let dashed = |p: &egui::Painter, pts: &[Pos2], color: Color32| {
+                    let mut closed = pts.to_vec();
+                    closed.push(pts[0]);
+                    p.extend(egui::Shape::dashed_line(
+                        &closed,
+                        Stroke::new(1.2 / zoom, color),
+                        5.0 / zoom,
+                        3.0 / zoom,
+                    ));
+                };
+                let rgb = |c: [u8; 3]| Color32::from_rgb(c[0], c[1], c[2]);
+                // Under the bilinear reconstruction: each fragment as the cut made it
+                // (dashed), inside the widened rectangle that was integrated.
+                if o.widened {
+                    for c in &o.cut_fragments {
+                        let r = Rect::from_min_max(to(c[0], c[1]), to(c[2], c[3]));
+                        dashed(
+                            p,
+                            &[
+                                r.left_top(),
+                                r.right_top(),
+                                r.right_bottom(),
+                                r.left_bottom(),
+                            ],
+                            rgb(footprint_core::inspect::CUT_FRAGMENT_COLOR),
+                        );
+                    }
+                }
                 for (n, f) in o.fragments.iter().enumerate() {
                     let r = Rect::from_min_max(to(f[0], f[1]), to(f[2], f[3]));
                     let hl = self.hovered_fragment == Some(n);
@@ -1740,23 +1987,19 @@ impl ViewerApp {
                         r,
                         0.0,
                         Stroke::new(
-                            if hl { 2.5 } else { 1.0 },
+                            if hl { 2.5 } else { 1.0 } / zoom,
                             if hl { Color32::YELLOW } else { Color32::WHITE },
                         ),
                         egui::StrokeKind::Middle,
                     );
-                    p.text(
+                    labels.push((
                         r.center(),
-                        Align2::CENTER_CENTER,
+                        Vec2::ZERO,
                         n.to_string(),
-                        egui::FontId::monospace(9.0),
                         Color32::WHITE,
-                    );
-                    if pointer.is_some_and(|q| ui.response().rect.contains(q))
-                        && ui
-                            .input(|i| i.pointer.hover_pos())
-                            .is_some_and(|q| r.contains(q))
-                    {
+                        Align2::CENTER_CENTER,
+                    ));
+                    if pointer_in_view && scene_pointer.is_some_and(|q| r.contains(q)) {
                         hovered = Some(n);
                     }
                 }
@@ -1764,18 +2007,61 @@ impl ViewerApp {
                     let pts: Vec<Pos2> = n.iter().map(|q| to(q[0], q[1])).collect();
                     p.add(egui::Shape::closed_line(
                         pts,
-                        Stroke::new(1.0, Color32::from_rgb(0, 220, 255)),
+                        Stroke::new(1.0 / zoom, Color32::from_rgb(0, 220, 255)),
                     ));
+                }
+                // The Gaussian kernel's squares, each labelled with its weight at its
+                // top-left corner.
+                for g in &o.gauss_parts {
+                    let pts: Vec<Pos2> = g.quad.iter().map(|q| to(q[0], q[1])).collect();
+                    labels.push((
+                        pts[0],
+                        Vec2::ZERO,
+                        format!("w {:.3}", g.weight),
+                        rgb(footprint_core::inspect::GAUSS_PART_COLOR),
+                        Align2::LEFT_BOTTOM,
+                    ));
+                    p.add(egui::Shape::closed_line(
+                        pts,
+                        Stroke::new(1.5 / zoom, rgb(footprint_core::inspect::GAUSS_PART_COLOR)),
+                    ));
+                }
+                if let Some(q) = &o.integrated_quad {
+                    let pts: Vec<Pos2> = q.iter().map(|q| to(q[0], q[1])).collect();
+                    dashed(p, &pts, rgb(footprint_core::inspect::INTEGRATED_QUAD_COLOR));
                 }
                 let quad: Vec<Pos2> = o.quad.iter().map(|q| to(q[0], q[1])).collect();
                 p.add(egui::Shape::closed_line(
                     quad,
-                    Stroke::new(2.0, Color32::from_rgb(255, 200, 0)),
+                    Stroke::new(2.0 / zoom, Color32::from_rgb(255, 200, 0)),
                 ));
             });
         self.level_scene_rect = scene_rect;
         if hovered.is_some() {
             self.hovered_fragment = hovered;
+        }
+        if hovered_cell.is_some() {
+            self.hovered_cell_now = hovered_cell;
+        }
+        // The labels, mapped from the scene (fitted to the frame, centre on centre) to the
+        // screen, on a layer of their own above the scene's (both sublayers of the window's,
+        // egui nests one level), so that they keep their size at any zoom.
+        let scale = frame_rect.width() / scene_rect.width().max(1e-6);
+        let labels_layer = egui::LayerId::new(
+            ui.layer_id().order,
+            ui.scope_id().with("texture-view-labels"),
+        );
+        if let Some(scene) = scene_layer {
+            ui.ctx().set_sublayer(ui.layer_id(), scene);
+        }
+        ui.ctx().set_sublayer(ui.layer_id(), labels_layer);
+        let painter = ui
+            .ctx()
+            .layer_painter(labels_layer)
+            .with_clip_rect(frame_rect.intersect(ui.clip_rect()));
+        for (at, offset, text, color, anchor) in labels {
+            let screen = frame_rect.center() + (at - scene_rect.center()) * scale + offset;
+            painter.text(screen, anchor, text, egui::FontId::monospace(10.0), color);
         }
         ui.horizontal_wrapped(|ui| {
             ui.label("levels:");
@@ -1784,7 +2070,27 @@ impl ViewerApp {
                 ui.painter().rect_filled(r, 1.0, level_color(l));
                 ui.label(l.to_string());
             }
-            ui.label("filled: whole cells, outlined: partial level-k cells; yellow: the quad; white: fragments");
+            ui.label("filled: whole cells, outlined: partial level-k cells (their weight written in them when zoomed in); yellow: the quad; white: fragments as integrated");
+            if o.widened {
+                ui.colored_label(
+                    Color32::from_gray(150),
+                    "grey dashed: fragments as cut, before the bilinear widening",
+                );
+            }
+            if o.integrated_quad.is_some() {
+                let c = footprint_core::inspect::INTEGRATED_QUAD_COLOR;
+                ui.colored_label(
+                    Color32::from_rgb(c[0], c[1], c[2]),
+                    "orange dashed: the quad widened for the bilinear reconstruction, as integrated",
+                );
+            }
+            if !o.gauss_parts.is_empty() {
+                let c = footprint_core::inspect::GAUSS_PART_COLOR;
+                ui.colored_label(
+                    Color32::from_rgb(c[0], c[1], c[2]),
+                    "magenta: the Gaussian kernel's squares, with their weights",
+                );
+            }
         });
     }
 
@@ -2068,17 +2374,68 @@ impl ViewerApp {
         }
         // The inspector after a click and an overlay switch, timed on the finished image.
         let [w, h] = self.viewer.render_size();
-        let t = Instant::now();
-        self.viewer.apply(Command::Inspect([w / 2, h * 3 / 4]));
-        self.viewer.update();
-        let inspect_secs = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        self.viewer.apply(Command::SetOverlay(Some(
-            footprint_core::metrics::Aov::Cells,
-        )));
-        self.viewer.update();
-        let overlay_secs = t.elapsed().as_secs_f64();
+        let Some((inspect_secs, overlay_secs)) = m.inspector_secs else {
+            let t = Instant::now();
+            self.viewer.apply(Command::Inspect([w / 2, h * 3 / 4]));
+            self.viewer.update();
+            let inspect_secs = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            self.viewer.apply(Command::SetOverlay(Some(
+                footprint_core::metrics::Aov::Cells,
+            )));
+            self.viewer.update();
+            m.inspector_secs = Some((inspect_secs, t.elapsed().as_secs_f64()));
+            // Then the shimmer mode: its recording (at half the render size) and playback.
+            self.viewer.apply(Command::CloseInspector);
+            self.viewer.apply(Command::SetOverlay(None));
+            self.viewer.apply(Command::RecordShimmer(8));
+            m.shimmer.recording_started = Some(Instant::now());
+            return;
+        };
+        let Some(shimmer) = self.viewer.shimmer.clone() else {
+            return;
+        };
+        let (ready, error, shimmer_size) = {
+            let st = shimmer.lock().unwrap_or_else(|e| e.into_inner());
+            (st.maps.is_some(), st.error.clone(), st.size)
+        };
+        if error.is_none() {
+            if !ready {
+                return;
+            }
+            let sm = &mut m.shimmer;
+            let Some(since) = sm.playing_since else {
+                sm.recording_secs = sm.recording_started.map(|t| t.elapsed().as_secs_f64());
+                sm.playing_since = Some(Instant::now());
+                return;
+            };
+            // What this frame showed (drawn before this runs) and what it cost.
+            let shown = self.tex_shimmer.as_ref().map(|t| t.2);
+            if shown.is_some() && shown != sm.last_shown {
+                sm.frames_shown += 1;
+                sm.last_shown = shown;
+            }
+            if let Some(&t) = self.frame_secs.last() {
+                sm.ui_frame_secs.push(t);
+            }
+            // Playback paces itself (the shimmer window asks for a frame every 60 ms and
+            // shows eight recorded frames a second); nothing here asks for more.
+            if since.elapsed().as_secs_f64() < SHIMMER_PLAY_SECS {
+                return;
+            }
+        }
+        let sm = &m.shimmer;
+        let played = sm.playing_since.map_or(0.0, |t| t.elapsed().as_secs_f64());
+        let per_sec = |n: usize| if played > 0.0 { n as f64 / played } else { 0.0 };
         let report = serde_json::json!({
+            "shimmer_size": shimmer_size,
+            "shimmer_error": error,
+            "shimmer_recording_secs": sm.recording_secs,
+            "shimmer_playback_secs": played,
+            "shimmer_playback_frames_shown_per_sec": per_sec(sm.frames_shown),
+            "shimmer_playback_ui_frames_per_sec": per_sec(sm.ui_frame_secs.len()),
+            "shimmer_playback_ui_frame_secs_p50": quantile(&sm.ui_frame_secs, 0.5),
+            "shimmer_playback_ui_frame_secs_p95": quantile(&sm.ui_frame_secs, 0.95),
             "inspector_after_click_secs": inspect_secs,
             "overlay_switch_secs": overlay_secs,
             "render_size": [w, h],

@@ -138,9 +138,14 @@ pub enum Command {
     CloseShimmer,
     /// Show or hide the eight neighbouring pixels' footprints in the inspector.
     ToggleNeighbours,
-    /// Save the inspector's texture view with its overlays (PNG, 4 px per cell) and its data
+    /// Save the inspector's texture view with its overlays (PNG, at the chosen scale) and its data
     /// (JSON, as `footprint inspect` prints it).
     SaveInspection,
+    /// Output pixels per texture cell in the inspector's saved view (`None`: about 512
+    /// pixels on a side).
+    SetInspectExportScale(Option<u32>),
+    /// Save the heat map alone (its colours at render resolution, no image under it) as PNG.
+    SaveHeatMap,
     /// Answer to "overwrite the file?".
     ConfirmOverwrite(bool),
     /// Close the error window.
@@ -188,6 +193,7 @@ impl Command {
             Command::ReloadScene => "Reload scene".into(),
             Command::SaveImage => "Save image (filter A)…".into(),
             Command::SaveView => "Save view as shown…".into(),
+            Command::SaveHeatMap => "Save heat map…".into(),
             Command::FrameScene => "Frame the scene".into(),
             Command::SceneCamera(i) => format!("Scene camera {i}"),
             Command::SetFilterA(f) => format!("A: {}", f.name()),
@@ -241,7 +247,10 @@ impl Command {
             Command::Rerender => "Trace again from the coarse passes (drops the G-buffer)",
             Command::Quit => "Close the viewer (settings are saved)",
             Command::SaveInspection => {
-                "The texture view with its overlays as PNG (4 px per cell) and the inspection as JSON beside it"
+                "The texture view with its overlays as PNG (at the chosen pixels per cell) and the inspection as JSON beside it"
+            }
+            Command::SaveHeatMap => {
+                "The heat map alone, its colours at render resolution, as PNG (the view with it blended in is \"Save view as shown\")"
             }
             _ => "A control or gesture of the viewer",
         }

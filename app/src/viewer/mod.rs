@@ -435,6 +435,20 @@ pub struct ReferenceMetrics {
     pub flip_b: f64,
 }
 
+/// The most output pixels per texture cell the inspector's export draws.
+pub const MAX_EXPORT_PX_PER_CELL: u32 = 64;
+
+/// The inspector's texture view as saved (see [`Viewer::inspection_picture`]).
+#[derive(Clone, Debug)]
+pub struct InspectionPicture {
+    /// The picture: `side_cells × px_per_cell` pixels on a side.
+    pub image: image::RgbaImage,
+    /// Cells of the shown level on a side of the window.
+    pub side_cells: u32,
+    /// Output pixels per cell.
+    pub px_per_cell: u32,
+}
+
 /// A save that waits for the user's "overwrite?" answer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PendingOverwrite {
@@ -442,6 +456,8 @@ pub struct PendingOverwrite {
     pub path: PathBuf,
     /// Whether it is the view as shown (or filter A's image).
     pub view: bool,
+    /// Whether it is the heat map alone (then `view` is ignored).
+    pub heat_map: bool,
 }
 
 /// The image view's zoom and pan.
@@ -555,6 +571,9 @@ pub struct Viewer {
     pub show_neighbours: bool,
     /// Those footprints, placed next to the inspected one (uv corners).
     pub neighbour_quads: Vec<[[f64; 2]; 4]>,
+    /// Output pixels per texture cell in the inspector's saved view (`None`: about 512
+    /// pixels on a side).
+    pub inspect_export_px_per_cell: Option<u32>,
     /// The inspected hit's uv → pixel map (draws the cells inside the pixel when zoomed).
     pub pixel_map: Option<footprint_core::inspect::UvToPixel>,
     inspection_key: Option<InspectionKey>,
@@ -645,6 +664,7 @@ impl Viewer {
             inspection_ms: 0.0,
             show_neighbours: false,
             neighbour_quads: Vec::new(),
+            inspect_export_px_per_cell: None,
             pixel_map: None,
             inspection_key: None,
             heat: None,
@@ -860,7 +880,11 @@ impl Viewer {
                 if let Some(p) = self.pending_overwrite.take()
                     && yes
                 {
-                    self.save(p.view, Some(p.path));
+                    if p.heat_map {
+                        self.save_heat_map(Some(p.path));
+                    } else {
+                        self.save(p.view, Some(p.path));
+                    }
                 }
             }
             Command::DismissError => self.error = None,
@@ -893,6 +917,10 @@ impl Viewer {
                 self.shimmer = None;
             }
             Command::SaveInspection => self.save_inspection(),
+            Command::SaveHeatMap => self.save_heat_map(None),
+            Command::SetInspectExportScale(s) => {
+                self.inspect_export_px_per_cell = s.map(|s| s.clamp(1, MAX_EXPORT_PX_PER_CELL));
+            }
             Command::CloseInspector => {
                 self.inspected = None;
                 self.inspection = None;
@@ -1477,26 +1505,16 @@ impl Viewer {
         }
     }
 
-    /// Writes the inspection as JSON (what `footprint inspect` prints for the pixel) next to
-    /// the texture view's PNG with its overlays.
-    fn save_inspection(&mut self) {
+    /// The inspector's texture view with its overlays as the saved PNG shows it: a window
+    /// framing the footprint (three times its extent, 8 to 256 cells) rather than the view's
+    /// whole window, at [`Viewer::inspect_export_px_per_cell`] output pixels per cell.
+    pub fn inspection_picture(&self) -> Option<InspectionPicture> {
         let (Some(i), Some(o), Some(_)) = (&self.inspection, &self.overlay, &self.level_view)
         else {
-            self.error = Some("no textured pixel inspected".into());
-            return;
+            return None;
         };
-        let [x, y] = i.pixel;
-        let Some(path) = self
-            .dialogs
-            .save_png(&format!("footprint-pixel-{x}-{y}.png"))
-        else {
-            return;
-        };
-        let json_path = path.with_extension("json");
-        // A window framing the footprint (three times its extent, 8 to 256 cells), magnified
-        // to about 512 pixels, rather than the view's whole window.
         let (Some(scene), Some(Some(tex))) = (&self.scene, &i.texture) else {
-            return;
+            return None;
         };
         let level = self.level_view.as_ref().map_or(0, |v| v.2);
         let cells = (1u64 << level) as f64;
@@ -1526,7 +1544,10 @@ impl Viewer {
             wrap_u,
             wrap_v,
         );
-        let scale = (512 / window.width().max(1)).clamp(1, 64);
+        let scale = self
+            .inspect_export_px_per_cell
+            .unwrap_or((512 / window.width().max(1)).max(1))
+            .clamp(1, MAX_EXPORT_PX_PER_CELL);
         let picture = footprint_core::inspect::draw_overlay(
             &window,
             window_uv,
@@ -1534,6 +1555,35 @@ impl Viewer {
             &self.neighbour_quads,
             scale,
         );
+        Some(InspectionPicture {
+            image: picture,
+            side_cells: window.width(),
+            px_per_cell: scale,
+        })
+    }
+
+    /// Writes the inspection as JSON (what `footprint inspect` prints for the pixel) next to
+    /// the texture view's PNG with its overlays.
+    fn save_inspection(&mut self) {
+        let (Some(i), Some(_), Some(_)) = (&self.inspection, &self.overlay, &self.level_view)
+        else {
+            self.error = Some("no textured pixel inspected".into());
+            return;
+        };
+        let [x, y] = i.pixel;
+        let Some(path) = self
+            .dialogs
+            .save_png(&format!("footprint-pixel-{x}-{y}.png"))
+        else {
+            return;
+        };
+        let json_path = path.with_extension("json");
+        let Some(InspectionPicture { image: picture, .. }) = self.inspection_picture() else {
+            return;
+        };
+        let Some(i) = &self.inspection else {
+            return;
+        };
         let json = match serde_json::to_value(i).and_then(|v| serde_json::to_string_pretty(&v)) {
             Ok(j) => j,
             Err(e) => {
@@ -1574,7 +1624,11 @@ impl Viewer {
                 };
                 if p.exists() {
                     // Never overwrite without asking.
-                    self.pending_overwrite = Some(PendingOverwrite { path: p, view });
+                    self.pending_overwrite = Some(PendingOverwrite {
+                        path: p,
+                        view,
+                        heat_map: false,
+                    });
                     return;
                 }
                 p
@@ -1585,6 +1639,51 @@ impl Viewer {
             return;
         };
         match export::write_png(&path, &img, &self.metadata(view)) {
+            Ok(()) => self.notice = Some(format!("saved {}", path.display())),
+            Err(e) => self.error = Some(format!("{e:#}")),
+        }
+    }
+
+    /// Saves the heat map alone (its colours, at render resolution, no image under it) as
+    /// PNG, asking before it replaces a file; the metadata names the statistic and its
+    /// value range.
+    fn save_heat_map(&mut self, confirmed: Option<PathBuf>) {
+        let Some(heat) = self.heat.clone() else {
+            self.error = Some("no heat map shown: choose an overlay first".into());
+            return;
+        };
+        let path = match confirmed {
+            Some(p) => p,
+            None => {
+                let Some(p) = self
+                    .dialogs
+                    .save_png(&format!("footprint-heat-{}.png", heat.aov.name()))
+                else {
+                    return;
+                };
+                if p.exists() {
+                    self.pending_overwrite = Some(PendingOverwrite {
+                        path: p,
+                        view: false,
+                        heat_map: true,
+                    });
+                    return;
+                }
+                p
+            }
+        };
+        let mut text = self.metadata(false);
+        for (k, v) in &mut text {
+            if k == "footprint:image" {
+                *v = format!(
+                    "heat map of {} (filter A), {} to {}",
+                    heat.aov.name(),
+                    heat.range.0,
+                    heat.range.1
+                );
+            }
+        }
+        match export::write_png(&path, &heat.image, &text) {
             Ok(()) => self.notice = Some(format!("saved {}", path.display())),
             Err(e) => self.error = Some(format!("{e:#}")),
         }
