@@ -754,8 +754,10 @@ fn a_heat_map_alone_is_saved_as_core_makes_it() {
         .viewer
         .apply(Command::SetOverlay(Some(Aov::Fragments)));
     h.run_steps(2);
-    // The overlay panel offers the save.
-    h.get_by_label("Save heat map…").click();
+    // The File menu offers the save.
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Save heat map").click();
     h.run_steps(2);
     assert!(
         h.state().viewer.error.is_none(),
@@ -780,7 +782,7 @@ fn a_heat_map_alone_is_saved_as_core_makes_it() {
 #[test]
 fn snapshot_of_the_texture_view_alone() {
     // The Gaussian kernel under the exact mode: the quad, its three squares with their
-    // weights, the widened quad, and the boundary cells with their weights written in them.
+    // weights, and (k = N, bilinear) the texels read with their weights written in them.
     let mut s = settings();
     s.pixel_filter = footprint_core::filter::PixelFilter::Gauss;
     // A tall window, so that the inspector shows its texture view without scrolling.

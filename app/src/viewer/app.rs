@@ -773,13 +773,6 @@ impl ViewerApp {
             }
         }
         let Some(h) = &self.viewer.heat else { return };
-        if ui
-            .button(Command::SaveHeatMap.name())
-            .on_hover_text(Command::SaveHeatMap.help())
-            .clicked()
-        {
-            out.push(Command::SaveHeatMap);
-        }
         // Legend: the ramp from the smallest to the largest value.
         let (rect, _) = ui.allocate_exact_size(
             Vec2::new(ui.available_width().min(220.0), 14.0),
@@ -1701,7 +1694,7 @@ impl ViewerApp {
             .id_salt("inspect-boundary")
             .default_open(partial.len() <= 16)
             .show(ui, |ui| {
-                ui.label("Level-k cells read with a partial weight: the share of the cell inside the quad (fragment).");
+                ui.label("Level-k cells read with a partial weight: the share of the cell inside the quad (or fragment); for the exact bilinear integral on the texels (k = N), the texel's share of the bilinear tent over the quad.");
                 egui::Grid::new("inspect-boundary-grid")
                     .striped(true)
                     .show(ui, |ui| {
