@@ -39,8 +39,9 @@ pub struct Args {
     #[arg(long, value_name = "X,Y", value_parser = parse_pixel)]
     pub inspect: Option<[u32; 2]>,
     /// Run a timing script in the window (launch to first full image, 12 camera moves to
-    /// their first and full image, 12 k switches re-filtered, UI frame times while tracing)
-    /// and write the figures to this JSON file, then exit.
+    /// their first and full image, 12 k switches re-filtered, UI frame times while tracing,
+    /// an inspection, an overlay switch, the shimmer recording and 5 s of its playback) and
+    /// write the figures to this JSON file, then exit.
     #[arg(long, value_name = "FILE.json", conflicts_with = "screenshot")]
     pub measure: Option<PathBuf>,
 }

@@ -1460,13 +1460,13 @@ impl ViewerApp {
             {
                 out.push(Command::SaveInspection);
             }
-        });
-        ui.horizontal(|ui| {
             let chosen = self.viewer.inspect_export_px_per_cell;
             let mut auto = chosen.is_none();
             if ui
-                .checkbox(&mut auto, "auto")
-                .on_hover_text("Saved view about 512 pixels on a side")
+                .checkbox(&mut auto, "auto scale")
+                .on_hover_text(
+                    "The saved view about 512 pixels on a side; off: a chosen number of pixels per cell",
+                )
                 .changed()
             {
                 out.push(Command::SetInspectExportScale((!auto).then_some(8)));
@@ -1482,7 +1482,6 @@ impl ViewerApp {
             {
                 out.push(Command::SetInspectExportScale(Some(px)));
             }
-            ui.label("saved view scale");
         });
         // Colours side by side.
         let reference = rgba.get("reference").copied().unwrap_or([0.0; 4]);
