@@ -826,3 +826,56 @@ fn snapshot_of_the_texture_view_alone() {
     .to_image();
     egui_kittest::image_snapshot(&crop, "viewer_texture_view");
 }
+
+#[test]
+fn hovering_a_boundary_cell_marks_its_table_row_and_the_reverse() {
+    use footprint_core::fragments::FragmentMode;
+    // Cell slabs under the bilinear reconstruction: widened fragments with partial level-k
+    // cells; a fixed coarse k makes the cells large in the view.
+    let mut s = settings();
+    s.fragments = FragmentMode::CellSlabs;
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1100.0, 1500.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            ViewerApp::new(&cc.egui_ctx, s, Box::new(FixedDialogs::default()), true)
+        });
+    h.run_steps(3);
+    h.state_mut().viewer.apply(Command::Inspect([160, 150]));
+    h.state_mut().viewer.apply(Command::SetInspectK(Some(5)));
+    h.state_mut().viewer.apply(Command::CloseShimmer);
+    h.run_steps(3);
+    let o = h.state().viewer.overlay.clone().expect("inspected");
+    assert!(o.widened, "bilinear widens the cut");
+    let (index, cell) = o
+        .cells
+        .iter()
+        .enumerate()
+        .map(|(i, (_, c))| (i, c.clone()))
+        .find(|(_, c)| !c.whole)
+        .expect("a partial cell");
+    // The pointer over the cell in the view marks it.
+    let centre = [
+        (cell.rect[0] + cell.rect[2]) * 0.5,
+        (cell.rect[1] + cell.rect[3]) * 0.5,
+    ];
+    let at = h.state().texture_view_pos(centre).expect("drawn");
+    assert!(h.state().texture_view_rect.unwrap().contains(at));
+    h.hover_at(at);
+    h.run_steps(2);
+    assert_eq!(h.state().hovered_cell(), Some(index));
+    // Away from the view, nothing is marked; over the cell's weight in the table, it is.
+    h.hover_at(Pos2::new(5.0, 1400.0));
+    h.run_steps(2);
+    assert_eq!(h.state().hovered_cell(), None);
+    let weight = format!("{:.4}", cell.weight);
+    let row = h
+        .query_all_by_label(&weight)
+        .next()
+        .expect("the table lists the weight");
+    let at = row.rect().center();
+    h.hover_at(at);
+    h.run_steps(2);
+    let marked = h.state().hovered_cell().expect("a row is hovered");
+    assert_eq!(o.cells[marked].1.weight, cell.weight);
+}

@@ -85,6 +85,9 @@ struct ShimmerMeasure {
 /// How long the timing script plays the shimmer recording.
 const SHIMMER_PLAY_SECS: f64 = 5.0;
 
+/// The texture view's side, in points (and the side of its scene's content).
+const TEXTURE_VIEW_SIDE: f32 = 360.0;
+
 /// Camera moves, then filter/k switches, in the timing script.
 const MEASURE_MOVES: usize = 12;
 const MEASURE_SWITCHES: usize = 12;
@@ -1633,6 +1636,28 @@ impl ViewerApp {
         }
     }
 
+    /// The drawn cell (index into the overlay's cells) the pointer was over last frame, in
+    /// the texture view or the boundary-cell table.
+    pub fn hovered_cell(&self) -> Option<usize> {
+        self.hovered_cell
+    }
+
+    /// Where `uv` (in the overlay's period, as its shapes are given) was drawn on screen in
+    /// the texture view last frame.
+    pub fn texture_view_pos(&self, uv: [f64; 2]) -> Option<Pos2> {
+        let frame = self.texture_view_rect?;
+        let (_, uv_rect, _, _) = self.viewer.level_view.as_ref()?;
+        let scene = self.level_scene_rect;
+        let w = (uv_rect[2] - uv_rect[0]).max(1e-12);
+        let h = (uv_rect[3] - uv_rect[1]).max(1e-12);
+        let side = TEXTURE_VIEW_SIDE;
+        let p = Pos2::new(
+            ((uv[0] - uv_rect[0]) / w) as f32 * side,
+            ((uv[1] - uv_rect[1]) / h) as f32 * side,
+        );
+        Some(frame.center() + (p - scene.center()) * (frame.width() / scene.width().max(1e-6)))
+    }
+
     /// The Gaussian kernel's squares: size, weight, level, area and colour, each a part of
     /// the pixel's colour.
     fn gauss_table(
@@ -1734,7 +1759,7 @@ impl ViewerApp {
             // A new pixel or level: frame the footprint (with room for its neighbourhood)
             // rather than the whole window of cells.
             if let Some(o) = &self.viewer.overlay {
-                let side = 360.0f32;
+                let side = TEXTURE_VIEW_SIDE;
                 let w = (uv_rect[2] - uv_rect[0]).max(1e-12);
                 let h = (uv_rect[3] - uv_rect[1]).max(1e-12);
                 let to = |u: f64, v: f64| {
@@ -1830,7 +1855,7 @@ impl ViewerApp {
         };
         let tex_id = tex.id();
         let neighbours = self.viewer.neighbour_quads.clone();
-        let side = 360.0f32;
+        let side = TEXTURE_VIEW_SIDE;
         let (frame_rect, _) = ui.allocate_exact_size(Vec2::splat(side), Sense::hover());
         self.texture_view_rect = Some(frame_rect);
         let mut child = ui.new_child(egui::UiBuilder::new().max_rect(frame_rect));
@@ -1854,7 +1879,9 @@ impl ViewerApp {
             .show(&mut child, &mut scene_rect, |ui| {
                 scene_layer = Some(ui.layer_id());
                 let content = Rect::from_min_size(Pos2::ZERO, Vec2::splat(side));
-                ui.allocate_rect(content, Sense::hover());
+                // The response's hover position is in the scene's coordinates (the raw
+                // pointer is on the screen): shapes are hit-tested with it.
+                let scene_pointer = ui.allocate_rect(content, Sense::hover()).hover_pos();
                 let p = ui.painter();
                 // A window that holds the whole level is drawn 3 × 3 times: the quad may
                 // cross a wrap boundary, and its cells are drawn next to it.
@@ -1896,9 +1923,6 @@ impl ViewerApp {
                         ((v - uv_rect[1]) / h) as f32 * side,
                     )
                 };
-                let pointer = ui.ctx().pointer_hover_pos();
-                let pointer_in_view = pointer.is_some_and(|q| ui.response().rect.contains(q));
-                let scene_pointer = ui.input(|i| i.pointer.hover_pos());
                 // Boundary cells get their exact weight written in them once a cell is
                 // large enough on screen to hold the number.
                 let cell_points = (side / img.width().max(1) as f32) * zoom;
@@ -1926,7 +1950,7 @@ impl ViewerApp {
                             Stroke::new(1.0 / zoom, col)
                         };
                         p.rect_stroke(r, 0.0, stroke, egui::StrokeKind::Inside);
-                        if pointer_in_view && scene_pointer.is_some_and(|q| r.contains(q)) {
+                        if scene_pointer.is_some_and(|q| r.contains(q)) {
                             hovered_cell = Some(index);
                         }
                         let on_screen = r.width() * zoom;
@@ -1991,7 +2015,7 @@ impl ViewerApp {
                         Color32::WHITE,
                         Align2::CENTER_CENTER,
                     ));
-                    if pointer_in_view && scene_pointer.is_some_and(|q| r.contains(q)) {
+                    if scene_pointer.is_some_and(|q| r.contains(q)) {
                         hovered = Some(n);
                     }
                 }
