@@ -14,8 +14,8 @@ use std::time::{Duration, Instant};
 
 use footprint_app::viewer::{Command, FixedDialogs, RenderSize, Viewer, ViewerSettings};
 use footprint_core::filter::{PixelFilter, Reconstruction};
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::metrics::Aov;
 use footprint_core::render::{FilterKind, running_jobs, started_jobs};
 use footprint_core::scene::BUILTIN_NAMES;

@@ -11,12 +11,12 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use footprint_core::NoTrace;
+use footprint_core::integrate::sat::Sat;
 use footprint_core::integrate::{Rect, integrate, integrate_brute_force};
-use footprint_core::quadtree::Pyramid;
-use footprint_core::sat::Sat;
 use footprint_core::testing::{Lcg, random_opaque_texture};
 use footprint_core::texture::Texture;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::pyramid::Pyramid;
+use footprint_core::texture::wrap::WrapMode;
 
 const FRAGMENTS: usize = 32;
 

@@ -21,7 +21,7 @@ use footprint_core::scene::{
     AlphaMode, Material, Mesh, NamedCamera, Scene, TextureBinding, UvTransform, write_gltf,
 };
 use footprint_core::texture::Texture;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::wrap::WrapMode;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -11,11 +11,11 @@ use footprint_core::bvh::Bvh;
 use footprint_core::filter::{
     FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
 };
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::scene::Scene;
 use footprint_core::testing::mesh_pixel_footprints;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::wrap::WrapMode;
 
 fn main() {
     let mut args = std::env::args().skip(1);

@@ -19,8 +19,8 @@ use std::time::Instant;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::metrics::psnr_rgb8;
 use footprint_core::render::{FilterKind, Framebuffer, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::{FilterOptions, PyramidCache};
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::{FilterKind, RenderSettings, Renderer};
 use footprint_core::scene::Scene;
 

@@ -10,14 +10,14 @@
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
-use footprint_core::exact::{integrate_quad, integrate_quad_bilinear};
 use footprint_core::filter::PreparedTexture;
 use footprint_core::footprint::Footprint;
-use footprint_core::fragments::widen_quad_to_texel;
+use footprint_core::footprint::fragments::widen_quad_to_texel;
 use footprint_core::integrate::NoTrace;
+use footprint_core::integrate::exact::{integrate_quad, integrate_quad_bilinear};
 use footprint_core::scene::Scene;
 use footprint_core::testing::{Lcg, mesh_pixel_footprints, random_texture};
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::wrap::WrapMode;
 use glam::DVec2;
 
 fn report(name: &str, prepared: &PreparedTexture, footprints: &[Footprint]) {

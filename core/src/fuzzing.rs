@@ -15,14 +15,14 @@ use glam::{DVec4, Vec2, Vec3, Vec4};
 use crate::bvh::Bvh;
 use crate::camera::Camera;
 use crate::filter::{FilterOptions, PixelFilter, Reconstruction};
-use crate::fragments::FragmentMode;
+use crate::footprint::fragments::FragmentMode;
+use crate::footprint::lod::LodChoice;
 use crate::integrate::{NoTrace, Rect, Trace, integrate, integrate_brute_force, integrate_thin};
-use crate::lod::LodChoice;
-use crate::quadtree::Pyramid;
 use crate::render::{FilterKind, RenderSettings, render_blocking};
 use crate::scene::{AlphaMode, Material, Mesh, Scene, SceneError, TextureBinding, UvTransform};
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::WrapMode;
 use crate::texture::{ColorSpace, Texture};
-use crate::wrap::WrapMode;
 
 /// Reads fuzz input as a stream of small typed values; past the end every read gives zero,
 /// so every input, the empty one included, decodes to something.

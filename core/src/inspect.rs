@@ -15,13 +15,13 @@ use serde::Serialize;
 use crate::bvh::Bvh;
 use crate::filter::{FilterOptions, FootprintFilter, Method, PyramidCache, request_footprint};
 use crate::footprint::FootprintKind;
-use crate::fragments::total_area;
+use crate::footprint::fragments::total_area;
 use crate::integrate::Trace;
 use crate::render::{
     FilterKind, FilterStats, RenderSettings, SampleRequest, full_res_region_side_px,
 };
 use crate::scene::Scene;
-use crate::wrap::WrapMode;
+use crate::texture::wrap::WrapMode;
 
 /// What the pixel's centre ray hit.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -256,7 +256,7 @@ pub fn inspect_pixel(
     // A cover's fragments are rectangles; the exact mode's one detail is the quad itself
     // (its rect is the bounding box), so its integrated area is what counts.
     out.fragments_area = Some(
-        if options.fragments == crate::fragments::FragmentMode::Exact {
+        if options.fragments == crate::footprint::fragments::FragmentMode::Exact {
             details.iter().map(|d| d.integral.area).sum()
         } else {
             total_area(&rects)
@@ -606,7 +606,7 @@ pub fn draw_overlay(
 /// edge reaches past it and shows the texture as the sampler continues it (`wrap_u`,
 /// `wrap_v`), so a footprint across u = 0 is seen whole, not cut at the edge.
 pub fn level_window(
-    pyramid: &crate::quadtree::Pyramid,
+    pyramid: &crate::texture::pyramid::Pyramid,
     level: u32,
     centre_uv: [f64; 2],
     max_side: u32,
@@ -662,7 +662,7 @@ mod tests {
     #[test]
     fn the_inspection_is_what_the_renderer_integrated() {
         use crate::filter::Reconstruction;
-        use crate::fragments::FragmentMode;
+        use crate::footprint::fragments::FragmentMode;
         let nearest = FilterOptions {
             reconstruction: Reconstruction::Nearest,
             ..FilterOptions::default()
@@ -703,7 +703,7 @@ mod tests {
                 let frags = i.fragments.as_ref().unwrap();
                 // The exact mode integrates the quad as one detail (its pieces are counted in
                 // the statistics); a cover lists each fragment.
-                if options.fragments == crate::fragments::FragmentMode::Exact {
+                if options.fragments == crate::footprint::fragments::FragmentMode::Exact {
                     assert_eq!(frags.len(), 1);
                     // Without widening, the integrated area is the quad's.
                     if options.reconstruction == crate::filter::Reconstruction::Nearest {

@@ -25,7 +25,7 @@ pub enum Aov {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error(
     "aov {0:?} is not k, fragments, cells, or cells:L with a level L from 0 to {max}",
-    max = crate::quadtree::MAX_LEVEL
+    max = crate::texture::pyramid::MAX_LEVEL
 )]
 pub struct AovError(pub String);
 
@@ -56,7 +56,7 @@ impl Aov {
                     .ok_or_else(err)?
                     .parse()
                     .map_err(|_| err())?;
-                if (level as u32) <= crate::quadtree::MAX_LEVEL {
+                if (level as u32) <= crate::texture::pyramid::MAX_LEVEL {
                     Ok(Aov::CellsOnLevel(level))
                 } else {
                     Err(err())

@@ -6,20 +6,20 @@
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
-use footprint_core::closed_form::{
+use footprint_core::filter::closed_form::{
     Checker, MAX_EXACT_CELLS, analyze, bilinear_polygon_integral, cell_polygon_integral,
     checker_polygon_integral,
 };
 use footprint_core::filter::{
     FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
 };
+use footprint_core::footprint::fragments::exact_polygon_integral;
 use footprint_core::footprint::{Footprint, polygon_area};
-use footprint_core::fragments::exact_polygon_integral;
-use footprint_core::quadtree::Pyramid;
 use footprint_core::scene::Scene;
 use footprint_core::testing::{mesh_pixel_footprints, random_texture};
+use footprint_core::texture::pyramid::Pyramid;
+use footprint_core::texture::wrap::WrapMode;
 use footprint_core::texture::{ColorSpace, Texture};
-use footprint_core::wrap::WrapMode;
 use glam::{DVec2, DVec4, Vec4};
 use proptest::prelude::*;
 

@@ -5,18 +5,20 @@
 
 use std::sync::Arc;
 
-use footprint_core::closed_form::bilinear_polygon_integral;
-use footprint_core::exact::{integrate_quad, integrate_quad_bilinear};
+use footprint_core::filter::closed_form::bilinear_polygon_integral;
 use footprint_core::filter::{
     FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
 };
+use footprint_core::footprint::fragments::{
+    FragmentMode, exact_polygon_integral, widen_quad_to_texel,
+};
 use footprint_core::footprint::{Footprint, FootprintKind, polygon_area};
-use footprint_core::fragments::{FragmentMode, exact_polygon_integral, widen_quad_to_texel};
+use footprint_core::integrate::exact::{integrate_quad, integrate_quad_bilinear};
 use footprint_core::integrate::{NoTrace, Rect, Trace, integrate};
-use footprint_core::quadtree::Pyramid;
 use footprint_core::testing::random_texture;
 use footprint_core::texture::Texture;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::pyramid::Pyramid;
+use footprint_core::texture::wrap::WrapMode;
 use glam::{DVec2, Vec4};
 use proptest::prelude::*;
 
@@ -217,7 +219,7 @@ fn an_axis_aligned_rectangle_widens_as_the_fragments_do() {
     let texel = 0.02;
     let w = widen_quad_to_texel(&q, texel);
     let mut rects = [r];
-    footprint_core::fragments::widen_to_texel(&mut rects, texel);
+    footprint_core::footprint::fragments::widen_to_texel(&mut rects, texel);
     let got = footprint_core::geometry::bounding_box(&w);
     for (a, b) in [
         (got.u_min, rects[0].u_min),
@@ -230,8 +232,8 @@ fn an_axis_aligned_rectangle_widens_as_the_fragments_do() {
     // A rotated quad keeps its centroid and gains texel²/12 of variance on every axis.
     let q = quad(DVec2::new(0.5, 0.5), 0.7, 3.0, 4.0, 1.5, 6);
     let w = widen_quad_to_texel(&q, texel);
-    let (c0, s0) = footprint_core::fragments::polygon_covariance(&q).unwrap();
-    let (c1, s1) = footprint_core::fragments::polygon_covariance(&w).unwrap();
+    let (c0, s0) = footprint_core::footprint::fragments::polygon_covariance(&q).unwrap();
+    let (c1, s1) = footprint_core::footprint::fragments::polygon_covariance(&w).unwrap();
     assert!((c0 - c1).length() < 1e-12);
     let eps = texel * texel / 12.0;
     assert!((s1[0] - s0[0] - eps).abs() < 1e-12 && (s1[2] - s0[2] - eps).abs() < 1e-12);

@@ -9,13 +9,13 @@ use footprint_core::filter::{
     PixelFilter, PreparedTexture, Reconstruction,
 };
 use footprint_core::footprint::Footprint;
-use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 use footprint_core::testing::mesh_pixel_footprints;
 use footprint_core::texture::Texture;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::wrap::WrapMode;
 use glam::{DVec2, Vec4};
 use proptest::prelude::*;
 

@@ -1,12 +1,12 @@
 //! Property checks of the footprint cut: fragments cover the quad, lose no area below it, and
 //! the exact polygon integral agrees with the walk on axis-aligned quads.
 
+use footprint_core::footprint::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
 use footprint_core::footprint::{Footprint, polygon_area};
-use footprint_core::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
 use footprint_core::integrate::{NoTrace, Rect, integrate};
-use footprint_core::quadtree::Pyramid;
 use footprint_core::texture::Texture;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::pyramid::Pyramid;
+use footprint_core::texture::wrap::WrapMode;
 use glam::DVec2;
 use proptest::prelude::*;
 

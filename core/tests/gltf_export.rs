@@ -17,8 +17,8 @@ use footprint_core::scene::{
     AlphaMode, BUILTIN_NAMES, Material, Mesh, NamedCamera, Scene, SceneError, TextureBinding,
     UvTransform, write_gltf,
 };
+use footprint_core::texture::wrap::WrapMode;
 use footprint_core::texture::{ColorSpace, Texture};
-use footprint_core::wrap::WrapMode;
 use glam::{Vec2, Vec3, Vec4};
 
 /// The bound on a texel's round-trip error through a 16-bit sRGB PNG: half a code

@@ -6,14 +6,14 @@ use std::collections::HashMap;
 
 use footprint_core::NoTrace;
 use footprint_core::glam::{DVec4, Vec4};
+use footprint_core::integrate::sat::Sat;
 use footprint_core::integrate::{
     Case, IntegrateError, Rect, Trace, integrate, integrate_brute_force, integrate_thin,
 };
-use footprint_core::quadtree::Pyramid;
-use footprint_core::sat::Sat;
 use footprint_core::testing::random_texture;
+use footprint_core::texture::pyramid::Pyramid;
+use footprint_core::texture::wrap::WrapMode;
 use footprint_core::texture::{ColorSpace, Texture};
-use footprint_core::wrap::WrapMode;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 

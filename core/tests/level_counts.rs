@@ -6,11 +6,11 @@ use std::sync::Arc;
 
 use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
 use footprint_core::footprint::Footprint;
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::LEVEL_SLOTS;
 use footprint_core::testing::random_texture;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::wrap::WrapMode;
 use glam::DVec2;
 use proptest::prelude::*;
 

@@ -8,7 +8,7 @@ use footprint_core::camera::{Camera, Ray};
 use footprint_core::glam::{DVec2, Vec2, Vec3};
 use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
 use footprint_core::scene::{Scene, SceneError};
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::wrap::WrapMode;
 
 fn asset(rel: &str) -> String {
     footprint_tests::shared_assets()

@@ -13,7 +13,7 @@ use egui_kittest::kittest::Queryable;
 use footprint_app::viewer::app::ViewerApp;
 use footprint_app::viewer::{Command, CompareMode, FixedDialogs, RenderSize, ViewerSettings};
 use footprint_core::bvh::Bvh;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 

@@ -3,10 +3,10 @@
 //! it appears.
 
 use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::FilterKind;
-use footprint_core::wrap::WrapMode;
+use footprint_core::texture::wrap::WrapMode;
 
 /// Image size `WIDTHxHEIGHT` in pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

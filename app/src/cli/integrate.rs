@@ -4,9 +4,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use footprint_core::integrate::{Rect, Trace, integrate};
-use footprint_core::quadtree::Pyramid;
+use footprint_core::texture::pyramid::Pyramid;
+use footprint_core::texture::wrap::WrapMode;
 use footprint_core::texture::{ColorSpace, Texture};
-use footprint_core::wrap::WrapMode;
 use serde_json::json;
 
 use crate::cli::args::WrapArg;

@@ -11,8 +11,8 @@ use anyhow::{Context, bail};
 use footprint_core::filter::{FootprintFilter, Method, PreparedTexture};
 use footprint_core::footprint::Footprint;
 use footprint_core::render::{FilterKind, FilterSample};
+use footprint_core::texture::wrap::WrapMode;
 use footprint_core::texture::{ColorSpace, Texture};
-use footprint_core::wrap::WrapMode;
 use glam::DVec2;
 
 use crate::cli::args::{IntegrationArgs, WrapArg, filter_parser};

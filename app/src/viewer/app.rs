@@ -10,9 +10,9 @@ use egui::{
     TextureOptions, Vec2,
 };
 use footprint_core::filter::{PixelFilter, Reconstruction};
-use footprint_core::fragments::FragmentMode;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::glam;
-use footprint_core::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::render::{FilterKind, Shading};
 
 use super::command::{Command, GESTURES};
@@ -480,7 +480,10 @@ impl ViewerApp {
         if let FragmentMode::Slabs(n) = s.fragments {
             let mut v = n;
             if ui
-                .add(egui::Slider::new(&mut v, 1..=footprint_core::fragments::MAX_SLABS).text("N"))
+                .add(
+                    egui::Slider::new(&mut v, 1..=footprint_core::footprint::fragments::MAX_SLABS)
+                        .text("N"),
+                )
                 .changed()
             {
                 out.push(Command::SetFragments(FragmentMode::Slabs(v)));
@@ -717,7 +720,7 @@ impl ViewerApp {
             let mut v = l as u32;
             if ui
                 .add(
-                    egui::Slider::new(&mut v, 0..=footprint_core::quadtree::MAX_LEVEL)
+                    egui::Slider::new(&mut v, 0..=footprint_core::texture::pyramid::MAX_LEVEL)
                         .text("level L"),
                 )
                 .changed()
@@ -794,8 +797,8 @@ impl ViewerApp {
                     })
                     .max()
             })
-            .unwrap_or(footprint_core::quadtree::MAX_LEVEL)
-            .min(footprint_core::quadtree::MAX_LEVEL)
+            .unwrap_or(footprint_core::texture::pyramid::MAX_LEVEL)
+            .min(footprint_core::texture::pyramid::MAX_LEVEL)
     }
 
     fn status_bar(&self, ui: &mut egui::Ui) {

@@ -5,9 +5,9 @@
 
 use egui::{Key, KeyboardShortcut, Modifiers};
 use footprint_core::filter::{PixelFilter, Reconstruction};
-use footprint_core::fragments::FragmentMode;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::Vec2;
-use footprint_core::lod::LodChoice;
 use footprint_core::render::{FilterKind, Shading};
 
 use super::settings::{CompareMode, RenderSize};

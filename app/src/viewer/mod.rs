@@ -27,9 +27,9 @@ use std::time::{Duration, Instant};
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::{self, Camera};
 use footprint_core::filter::{Method, PixelFilter, PyramidCache};
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::inspect::{InspectorOverlay, PixelInspection, inspect_pixel, level_window};
-use footprint_core::lod::LodChoice;
 use footprint_core::metrics;
 use footprint_core::render::{
     FilterKind, FilterStats, JobReport, PixelHit, Progress, RenderSettings, Renderer,
@@ -91,8 +91,8 @@ fn sampler_wraps(
     scene: &Scene,
     inspection: &footprint_core::inspect::PixelInspection,
 ) -> (
-    footprint_core::wrap::WrapMode,
-    footprint_core::wrap::WrapMode,
+    footprint_core::texture::wrap::WrapMode,
+    footprint_core::texture::wrap::WrapMode,
 ) {
     inspection
         .hit

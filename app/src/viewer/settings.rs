@@ -8,8 +8,8 @@
 //! dropped by [`ViewerSettings::sanitize`] when they are used, never a crash.
 
 use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
-use footprint_core::fragments::FragmentMode;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::fragments::FragmentMode;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::{FilterKind, Shading};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

@@ -23,7 +23,7 @@ use super::{
 };
 use crate::camera::Camera;
 use crate::texture::Texture;
-use crate::wrap::WrapMode;
+use crate::texture::wrap::WrapMode;
 
 /// The prefix that selects a built-in scene instead of a file.
 pub const BUILTIN_PREFIX: &str = "builtin:";

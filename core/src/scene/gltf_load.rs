@@ -25,11 +25,11 @@ use super::{
     AlphaMode, Material, Mesh, NamedCamera, Scene, SceneError, TextureBinding, UvTransform,
 };
 use crate::camera::Camera;
+use crate::texture::wrap::WrapMode;
 use crate::texture::{
     ColorSpace, MAX_TEXTURE_MEMORY_BYTES, MAX_TEXTURE_SIDE_PX, Texture, fitted_size,
     texture_memory_bytes,
 };
-use crate::wrap::WrapMode;
 
 /// Reads and loads a `.gltf` or `.glb` file.
 pub(super) fn load_path(path: &Path) -> Result<Scene, SceneError> {

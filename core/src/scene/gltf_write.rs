@@ -15,8 +15,8 @@ use glam::{Vec2, Vec3, Vec4};
 use serde_json::{Value, json};
 
 use super::{AlphaMode, Mesh, Scene, SceneError, UvTransform};
+use crate::texture::wrap::WrapMode;
 use crate::texture::{ColorSpace, Texture, encode_srgb8, linear_to_srgb, srgb_to_linear_fast};
-use crate::wrap::WrapMode;
 
 /// glTF `componentType` FLOAT.
 const FLOAT: u32 = 5126;

@@ -19,8 +19,8 @@ use std::sync::Arc;
 use glam::{DVec2, Mat3, Vec2, Vec3, Vec4};
 
 use crate::camera::Camera;
+use crate::texture::wrap::WrapMode;
 use crate::texture::{Texture, TextureError};
-use crate::wrap::WrapMode;
 
 pub use builtin::{BUILTIN_NAMES, BUILTIN_PREFIX, builtin};
 pub use gltf_validate::{MAX_ACCESSOR_COUNT, MAX_SCENE_TRIANGLES, MAX_SCENE_VERTICES};

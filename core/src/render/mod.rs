@@ -116,8 +116,8 @@ fn saturate_u32(x: u64) -> u32 {
 }
 
 /// How many levels a [`LevelCells`] holds: 0 (the 1 × 1 root) to
-/// [`crate::quadtree::MAX_LEVEL`].
-pub const LEVEL_SLOTS: usize = crate::quadtree::MAX_LEVEL as usize + 1;
+/// [`crate::texture::pyramid::MAX_LEVEL`].
+pub const LEVEL_SLOTS: usize = crate::texture::pyramid::MAX_LEVEL as usize + 1;
 
 /// Cells read per pyramid level for one pixel (index = level), each count saturating at
 /// `u16::MAX` so a pixel's statistics stay small (28 bytes) in a full-HD framebuffer.
@@ -388,7 +388,7 @@ pub enum FilterKind {
     /// n × n stratified sub-pixel rays, each bilinear on level 0: the ground truth.
     Reference,
     /// The closed-form box integral over the footprint quad (analytic for checkerboards,
-    /// [`crate::closed_form`]).
+    /// [`crate::filter::closed_form`]).
     ClosedForm,
 }
 
@@ -1672,7 +1672,7 @@ mod tests {
     /// re-filter is seen to honour them.
     fn refilter_filters() -> Vec<Arc<dyn TextureFilter>> {
         use crate::filter::{FilterOptions, PixelFilter};
-        use crate::lod::LodChoice;
+        use crate::footprint::lod::LodChoice;
         let gauss = FilterOptions {
             pixel_filter: PixelFilter::Gauss,
             ..FilterOptions::default()

@@ -13,7 +13,7 @@
 //!   starts or ends inside a whole cell across the slab.
 //!
 //! - [`FragmentMode::Exact`] (the default): no cover at all. The quad is integrated exactly
-//!   on level k by [`crate::exact::integrate_quad`]: per level-k row an inner span of whole
+//!   on level k by [`crate::integrate::exact::integrate_quad`]: per level-k row an inner span of whole
 //!   cells and boundary cells weighted by their exact overlap. [`cut`] gives its cell slabs
 //!   (for the callers that need rectangles: `sat`, and a quad the exact path refuses).
 //!
@@ -26,8 +26,8 @@ use glam::{DVec2, DVec4};
 use crate::fastmath::{ceil_f, floor_f, inv_pow2, max_f, min_f, pow2};
 use crate::geometry::{ClipPolygon, bounding_box};
 use crate::integrate::Rect;
-use crate::quadtree::Pyramid;
-use crate::wrap::WrapMode;
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::WrapMode;
 
 /// The most slabs a cut makes (`slabs:N` accepts 1 to this; cell slabs are coarsened to it).
 pub const MAX_SLABS: u32 = 64;
@@ -42,7 +42,7 @@ pub enum FragmentMode {
     /// Slabs aligned to level-k cell rows or columns (`cells`).
     CellSlabs,
     /// No cover: the exact integral over the quad itself on level k (`exact`,
-    /// [`crate::exact::integrate_quad`]); as rectangles (for `sat`), the cell slabs.
+    /// [`crate::integrate::exact::integrate_quad`]); as rectangles (for `sat`), the cell slabs.
     Exact,
 }
 

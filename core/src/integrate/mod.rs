@@ -17,17 +17,20 @@
 //! lengths, which are computed from the original f64 corners (the paper's fixed-point lengths
 //! would carry a 2^-M error that tiny fragments cannot afford).
 
+pub mod exact;
+pub mod sat;
+
 use std::ops::Range;
 
 use glam::{DVec4, Vec4};
 
 use crate::fastmath::{ceil_i64, floor_i64, inv_pow2, max_f, min_f, pow2};
-use crate::quadtree::Pyramid;
-use crate::wrap::{WrapMode, split_interval};
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::{WrapMode, split_interval};
 
 /// M, the number of fractional bits of the fixed-point coordinates. 1.0 itself is 2^M, one
 /// bit more, held in a `u64`; the largest level an index can be taken on is M, far above
-/// [`crate::quadtree::MAX_LEVEL`].
+/// [`crate::texture::pyramid::MAX_LEVEL`].
 pub const FIXED_POINT_BITS: u32 = 32;
 
 const FIXED_ONE: f64 = (1u64 << FIXED_POINT_BITS) as f64;
@@ -690,7 +693,7 @@ pub struct ThinSum {
 }
 
 /// Formula (3) applied directly to a fragment that lies within one or two level-k rows (or
-/// columns), as the cell slabs of [`crate::fragments`] do (the interior ones one row, the
+/// columns), as the cell slabs of [`crate::footprint::fragments`] do (the interior ones one row, the
 /// end ones, lengthened by the bilinear widening, two): Σ over its cells of colour ×
 /// overlap, each cell wrapped on its own, so a fragment across the texture's edge needs no
 /// split. This is the walk's case 2.3 (2.2), and for two rows the walk's partial frame

@@ -62,7 +62,7 @@ impl Default for LodChoice {
 pub struct LodChoiceError(pub String);
 
 impl LodChoice {
-    /// Parses `auto`, a level `N` (0 to [`crate::quadtree::MAX_LEVEL`]) or `bias:B`.
+    /// Parses `auto`, a level `N` (0 to [`crate::texture::pyramid::MAX_LEVEL`]) or `bias:B`.
     pub fn parse(text: &str) -> Result<Self, LodChoiceError> {
         let err = || LodChoiceError(text.to_owned());
         if text == "auto" {
@@ -76,7 +76,7 @@ impl LodChoice {
             return Ok(Self::Auto { bias });
         }
         match text.parse::<u32>() {
-            Ok(k) if k <= crate::quadtree::MAX_LEVEL => Ok(Self::Fixed(k)),
+            Ok(k) if k <= crate::texture::pyramid::MAX_LEVEL => Ok(Self::Fixed(k)),
             _ => Err(err()),
         }
     }

@@ -5,11 +5,14 @@
 //! premultiplied values: averaging sRGB-encoded bytes darkens edges, and averaging straight
 //! alpha bleeds the colour of transparent texels into opaque ones.
 
+pub mod pyramid;
+pub mod wrap;
+
 use std::path::{Path, PathBuf};
 
 use glam::Vec4;
 
-use crate::wrap::WrapMode;
+use crate::texture::wrap::WrapMode;
 
 /// The largest width or height of a stored texture, in pixels.
 ///
@@ -36,12 +39,12 @@ pub const MAX_DECODE_ALLOC_BYTES: u64 = 4 << 30;
 pub const MAX_TEXTURE_MEMORY_BYTES: u64 = 8 << 30;
 
 /// The bytes a `width_px × height_px` texture holds once loaded and prepared for filtering:
-/// its f32 RGBA texels plus its full pyramid ([`crate::quadtree::Pyramid::build`]). The
+/// its f32 RGBA texels plus its full pyramid ([`crate::texture::pyramid::Pyramid::build`]). The
 /// summed-area tables, built lazily per level, are not counted.
 pub fn texture_memory_bytes(width_px: u32, height_px: u32) -> u64 {
     let texel = std::mem::size_of::<Vec4>() as u64;
-    let n = crate::quadtree::finest_level_for(width_px, height_px);
-    let pyramid_cells = crate::quadtree::level_offset(n + 1) as u64;
+    let n = crate::texture::pyramid::finest_level_for(width_px, height_px);
+    let pyramid_cells = crate::texture::pyramid::level_offset(n + 1) as u64;
     (width_px as u64 * height_px as u64 + pyramid_cells) * texel
 }
 
@@ -858,7 +861,7 @@ mod tests {
         // 1×1: one texel and a one-cell pyramid.
         assert_eq!(texture_memory_bytes(1, 1), 32);
         // 16384²: 2^28 texels plus a pyramid capped at level 13.
-        let pyramid = crate::quadtree::level_offset(14) as u64;
+        let pyramid = crate::texture::pyramid::level_offset(14) as u64;
         assert_eq!(
             texture_memory_bytes(16384, 16384),
             ((1u64 << 28) + pyramid) * 16

@@ -53,12 +53,12 @@ use glam::{DVec2, DVec4, Vec4};
 
 use crate::filter::{FilterOptions, PreparedTexture, Reconstruction};
 use crate::footprint::Footprint;
-use crate::fragments::{FragmentMode, MAX_SLABS};
+use crate::footprint::fragments::{FragmentMode, MAX_SLABS};
+use crate::footprint::lod::LodChoice;
 use crate::geometry::{ClipPolygon, bounding_box};
-use crate::lod::LodChoice;
-use crate::quadtree::Pyramid;
 use crate::render::{FilterSample, FilterStats};
-use crate::wrap::{PeriodRounding, WrapMode};
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::{PeriodRounding, WrapMode};
 
 /// The most cells (in the polygon's bounding box, on the level integrated) that the exact
 /// clipping of a non-checkerboard texture visits; larger footprints fall back to the quadtree
@@ -723,7 +723,7 @@ fn in_unit_uv(weighted: DVec4, pts: &[DVec2], n: u32, pieces: u64) -> ClosedForm
 /// Σ over cells of colour × area(cell ∩ polygon), the wrap modes applied per cell
 /// (clamp-to-edge continues the edge cells). `None` for a polygon that is not finite, has
 /// too few or too many points, or whose bounding box spans more than `max_cells` cells.
-/// The same as [`crate::fragments::exact_polygon_integral`], with the work counted.
+/// The same as [`crate::footprint::fragments::exact_polygon_integral`], with the work counted.
 pub fn cell_polygon_integral(
     pyramid: &Pyramid,
     level: u32,
@@ -769,7 +769,9 @@ pub fn bilinear_polygon_integral(
     let mut weighted = DVec4::ZERO;
     let cells = for_each_cell_piece(pts, max_cells, |row, col, piece| {
         let [m0, ms, mt, mst] = match piece {
-            Some(p) => crate::exact::polygon_moments(p, DVec2::ZERO).map(|m| m * orientation),
+            Some(p) => {
+                crate::integrate::exact::polygon_moments(p, DVec2::ZERO).map(|m| m * orientation)
+            }
             // The unit square: ∬ 1, s, t, st = 1, ½, ½, ¼.
             None => [1.0, 0.5, 0.5, 0.25],
         };

@@ -1,5 +1,5 @@
 //! The exact integral of the level-k texture over the footprint quad itself (fragment mode
-//! `exact`, [`crate::fragments::FragmentMode::Exact`]): ∬_Q T_k, with no excess area.
+//! `exact`, [`crate::footprint::fragments::FragmentMode::Exact`]): ∬_Q T_k, with no excess area.
 //!
 //! The quad (any convex polygon of up to [`MAX_POINTS`] points) is cut along the level-k
 //! cell rows. In each row its section is a convex polygon (the *strip*), and the row's cells
@@ -44,8 +44,8 @@ use glam::{DVec2, DVec4};
 
 use crate::fastmath::{ceil_f, floor_f, inv_pow2, max_f, min_f, pow2};
 use crate::integrate::{Rect, Visitor, integrate, wrap_cell};
-use crate::quadtree::Pyramid;
-use crate::wrap::WrapMode;
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::WrapMode;
 
 /// The most points a polygon may have (a footprint quad has four).
 pub const MAX_POINTS: usize = 8;
@@ -360,7 +360,7 @@ fn integrate_grid<V: Visitor>(
     if !(3..=MAX_POINTS).contains(&n)
         || k > pyramid.finest_level()
         || !polygon.iter().all(|p| p.is_finite())
-        || !crate::closed_form::is_convex(polygon)
+        || !crate::filter::closed_form::is_convex(polygon)
     {
         return None;
     }
@@ -865,7 +865,8 @@ mod tests {
             let a = integrate_quad(&p, &q, k, w, w, &mut NoTrace).unwrap();
             let b = integrate(&p, r, k, w, w, &mut NoTrace).unwrap();
             let (o, _) =
-                crate::fragments::exact_polygon_integral(&p, &q, k, w, w, 1 << 20).unwrap();
+                crate::footprint::fragments::exact_polygon_integral(&p, &q, k, w, w, 1 << 20)
+                    .unwrap();
             assert!(
                 (a.weighted - o).abs().max_element() < 1e-9,
                 "{k} {a:?} {o} {}",

@@ -9,8 +9,8 @@
 use glam::DVec4;
 
 use crate::integrate::{Case, Integral, IntegrateError, Rect};
-use crate::quadtree::Pyramid;
-use crate::wrap::{WrapMode, split_interval};
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::{WrapMode, split_interval};
 
 /// The summed-area table of one level.
 #[derive(Clone, Debug)]

@@ -19,6 +19,9 @@
 //! All geometry here is f64: grazing corners reach thousands of texture periods, where f32
 //! would lose the footprint's shape.
 
+pub mod fragments;
+pub mod lod;
+
 use glam::{DVec2, DVec3, Vec3};
 
 use crate::camera::Ray;

@@ -1,12 +1,12 @@
 //! The footprint filters: every one takes the same [`Footprint`] (the pixel's quad in uv).
 //!
 //! - `quadtree` (this project's method): by default (`--fragments exact`) the exact integral
-//!   of the level-k texture over the quad itself ([`crate::exact`]: per level-k row whole
+//!   of the level-k texture over the quad itself ([`crate::integrate::exact`]: per level-k row whole
 //!   inner cells, walked by the paper's method where they form large blocks, and boundary
 //!   cells by their exact overlap); with the other modes the quad is cut into fragments
-//!   ([`crate::fragments`]), each fragment's weighted colour is the paper's exact walk over
+//!   ([`crate::footprint::fragments`]), each fragment's weighted colour is the paper's exact walk over
 //!   the level-k texture ([`crate::integrate`](mod@crate::integrate)); k chosen per pixel
-//!   ([`crate::lod`]); the colour is Σ weighted / Σ area.
+//!   ([`crate::footprint::lod`]); the colour is Σ weighted / Σ area.
 //! - `sat`: the same fragments and k, integrated with a summed-area table of level k: an
 //!   independent exactness cross-check (and the classic constant-time baseline).
 //! - `trilinear`: GPU-style: level of detail from the footprint's longer axis, bilinear on
@@ -20,7 +20,7 @@
 //!   with area weights.
 //! - `closed-form`: the exact box integral over the quad itself, analytic for checkerboards,
 //!   else by clipping small footprints against the texels, else the quadtree at k = N
-//!   ([`crate::closed_form`]).
+//!   ([`crate::filter::closed_form`]).
 //!
 //! A footprint of zero area (a point, e.g. from a degenerate triangle) is a point lookup in
 //! every filter: the footprint methods take the level-N texel that holds it (the limit of the
@@ -29,23 +29,25 @@
 //! Pyramids (and summed-area tables) are built once per texture and shared by all threads,
 //! see [`PyramidCache`].
 
+pub mod closed_form;
+
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock, RwLock};
 
 use glam::{DVec2, DVec4, Vec2, Vec4};
 
-use crate::exact::integrate_quad;
 use crate::fastmath::{ceil_f, floor_f};
+use crate::footprint::fragments::{FragmentMode, cut, widen_quad_to_texel, widen_to_texel};
+use crate::footprint::lod::LodChoice;
 use crate::footprint::{Footprint, clamp_anisotropy};
-use crate::fragments::{FragmentMode, cut, widen_quad_to_texel, widen_to_texel};
+use crate::integrate::exact::integrate_quad;
+use crate::integrate::sat::Sat;
 use crate::integrate::{Integral, Rect, Trace, integrate, integrate_thin};
-use crate::lod::LodChoice;
-use crate::quadtree::Pyramid;
 use crate::render::{FilterSample, FilterStats, LevelCells, SampleRequest, TextureFilter};
-use crate::sat::Sat;
 use crate::texture::Texture;
-use crate::wrap::{PeriodRounding, WrapMode};
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::{PeriodRounding, WrapMode};
 
 /// pbrt-v4's default maximum anisotropy for EWA.
 pub const EWA_MAX_ANISOTROPY: f64 = 8.0;
@@ -74,7 +76,7 @@ pub enum Method {
     Reference,
     /// The closed-form box integral over the footprint quad: analytic for checkerboards,
     /// exact clipping for small footprints on other textures, else the quadtree at k = N
-    /// ([`crate::closed_form`]).
+    /// ([`crate::filter::closed_form`]).
     ClosedForm,
 }
 
@@ -104,11 +106,11 @@ pub enum Reconstruction {
     /// squares.
     Nearest,
     /// As the `bilinear` and `reference` filters see the texture. With `--fragments exact`
-    /// at k = N, exactly ([`crate::exact::integrate_quad_bilinear`]); on coarser levels,
+    /// at k = N, exactly ([`crate::integrate::exact::integrate_quad_bilinear`]); on coarser levels,
     /// and for the cover modes, the quad (or each axis of the cut, from L to
     /// √(L² + texel²)) is widened to the moments of the exact kernel, the box convolved
-    /// with a one-texel box ([`crate::fragments::widen_quad_to_texel`],
-    /// [`crate::fragments::widen_to_texel`]), so a vanishing footprint returns the bilinear
+    /// with a one-texel box ([`crate::footprint::fragments::widen_quad_to_texel`],
+    /// [`crate::footprint::fragments::widen_to_texel`]), so a vanishing footprint returns the bilinear
     /// value and a large one its plain box.
     #[default]
     Bilinear,
@@ -146,7 +148,7 @@ pub enum PixelFilter {
     /// the nested squares [`GAUSS_SQUARES`], each its own footprint integrated exactly on
     /// the k of the pixel's own footprint (the squares' own widths would put the outer ones
     /// on coarser levels, which blurred: −1.2 to −3 dB, docs/benchmarks.md), `auto` with
-    /// [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]; for `reference` as Gaussian-weighted samples
+    /// [`crate::footprint::lod::DEFAULT_GAUSS_LOD_BIAS`]; for `reference` as Gaussian-weighted samples
     /// over the support.
     Gauss,
 }
@@ -219,7 +221,7 @@ pub struct PreparedTexture {
     texture: Arc<Texture>,
     pyramid: Pyramid,
     sats: Vec<OnceLock<Sat>>,
-    structure: OnceLock<crate::closed_form::TextureStructure>,
+    structure: OnceLock<crate::filter::closed_form::TextureStructure>,
 }
 
 impl PreparedTexture {
@@ -253,11 +255,11 @@ impl PreparedTexture {
         self.sats[level as usize].get_or_init(|| Sat::new(&self.pyramid, level))
     }
 
-    /// The uniform level and checkerboard of the texels ([`crate::closed_form::analyze`]),
+    /// The uniform level and checkerboard of the texels ([`crate::filter::closed_form::analyze`]),
     /// found on first use.
-    pub fn structure(&self) -> &crate::closed_form::TextureStructure {
+    pub fn structure(&self) -> &crate::filter::closed_form::TextureStructure {
         self.structure
-            .get_or_init(|| crate::closed_form::analyze(&self.pyramid))
+            .get_or_init(|| crate::filter::closed_form::analyze(&self.pyramid))
     }
 }
 
@@ -468,9 +470,13 @@ impl FootprintFilter {
                 wrap_u,
                 wrap_v,
             ),
-            Method::ClosedForm => {
-                crate::closed_form::filter(prepared, &footprint, &self.options, wrap_u, wrap_v)
-            }
+            Method::ClosedForm => crate::filter::closed_form::filter(
+                prepared,
+                &footprint,
+                &self.options,
+                wrap_u,
+                wrap_v,
+            ),
         }
     }
 
@@ -718,7 +724,7 @@ fn finite_footprint(footprint: &Footprint) -> Footprint {
 
 /// The exact integral over the quad for [`FragmentMode::Exact`]: with the bilinear
 /// reconstruction on the texels (k = N) the exact bilinear integral
-/// ([`crate::exact::integrate_quad_bilinear`]); on a coarser level the quad widened by the
+/// ([`crate::integrate::exact::integrate_quad_bilinear`]); on a coarser level the quad widened by the
 /// texel's variance ([`widen_quad_to_texel`], whose error against the exact bilinear box is
 /// small once the footprint spans several texels, see docs/benchmarks.md) integrated on
 /// level k; with the nearest reconstruction the quad itself.
@@ -730,12 +736,12 @@ fn exact_quad_integral<V: crate::integrate::Visitor>(
     wrap_u: WrapMode,
     wrap_v: WrapMode,
     visitor: &mut V,
-) -> Option<crate::exact::QuadIntegral> {
+) -> Option<crate::integrate::exact::QuadIntegral> {
     let finest = pyramid.finest_level();
     match reconstruction {
         Reconstruction::Nearest => integrate_quad(pyramid, quad, k, wrap_u, wrap_v, visitor),
         Reconstruction::Bilinear if k == finest => {
-            crate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor)
+            crate::integrate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor)
         }
         Reconstruction::Bilinear => {
             let widened = widen_quad_to_texel(quad, crate::fastmath::inv_pow2(finest));
@@ -1160,10 +1166,10 @@ impl FootprintFilter {
         // Every square takes k from the pixel's own footprint: the outer squares, 2.2 px
         // wide, would otherwise read coarser levels and blur what the kernel weights most.
         // "auto" means the automatic choice fitted for this kernel (see
-        // [`crate::lod::DEFAULT_GAUSS_LOD_BIAS`]); an explicit bias or level is kept.
+        // [`crate::footprint::lod::DEFAULT_GAUSS_LOD_BIAS`]); an explicit bias or level is kept.
         let lod = match self.options.lod {
             l if l == LodChoice::default() => LodChoice::Auto {
-                bias: crate::lod::DEFAULT_GAUSS_LOD_BIAS,
+                bias: crate::footprint::lod::DEFAULT_GAUSS_LOD_BIAS,
             },
             l => l,
         };
