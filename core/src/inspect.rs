@@ -15,13 +15,13 @@ use serde::Serialize;
 use crate::bvh::Bvh;
 use crate::filter::{FilterOptions, FootprintFilter, Method, PyramidCache, request_footprint};
 use crate::footprint::FootprintKind;
-use crate::fragments::total_area;
+use crate::footprint::fragments::total_area;
 use crate::integrate::Trace;
 use crate::render::{
     FilterKind, FilterStats, RenderSettings, SampleRequest, full_res_region_side_px,
 };
 use crate::scene::Scene;
-use crate::wrap::WrapMode;
+use crate::texture::wrap::WrapMode;
 
 /// What the pixel's centre ray hit.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -304,7 +304,7 @@ pub fn inspect_pixel(
     // A cover's fragments are rectangles; the exact mode's one detail is the quad itself
     // (its rect is the bounding box), so its integrated area is what counts.
     out.fragments_area = Some(
-        if options.fragments == crate::fragments::FragmentMode::Exact {
+        if options.fragments == crate::footprint::fragments::FragmentMode::Exact {
             details.iter().map(|d| d.integral.area).sum()
         } else {
             total_area(&rects)
@@ -787,7 +787,7 @@ pub const GAUSS_PART_COLOR: [u8; 3] = [255, 80, 255];
 /// edge reaches past it and shows the texture as the sampler continues it (`wrap_u`,
 /// `wrap_v`), so a footprint across u = 0 is seen whole, not cut at the edge.
 pub fn level_window(
-    pyramid: &crate::quadtree::Pyramid,
+    pyramid: &crate::texture::pyramid::Pyramid,
     level: u32,
     centre_uv: [f64; 2],
     max_side: u32,
@@ -843,7 +843,7 @@ mod tests {
     #[test]
     fn the_inspection_is_what_the_renderer_integrated() {
         use crate::filter::Reconstruction;
-        use crate::fragments::FragmentMode;
+        use crate::footprint::fragments::FragmentMode;
         let nearest = FilterOptions {
             reconstruction: Reconstruction::Nearest,
             ..FilterOptions::default()
@@ -884,7 +884,7 @@ mod tests {
                 let frags = i.fragments.as_ref().unwrap();
                 // The exact mode integrates the quad as one detail (its pieces are counted in
                 // the statistics); a cover lists each fragment.
-                if options.fragments == crate::fragments::FragmentMode::Exact {
+                if options.fragments == crate::footprint::fragments::FragmentMode::Exact {
                     assert_eq!(frags.len(), 1);
                     // Without widening, the integrated area is the quad's.
                     if options.reconstruction == crate::filter::Reconstruction::Nearest {
@@ -985,8 +985,8 @@ mod tests {
         let cache = Arc::new(PyramidCache::default());
         let mut checked = 0;
         for fragments in [
-            crate::fragments::FragmentMode::Exact,
-            crate::fragments::FragmentMode::CellSlabs,
+            crate::footprint::fragments::FragmentMode::Exact,
+            crate::footprint::fragments::FragmentMode::CellSlabs,
         ] {
             let options = FilterOptions {
                 pixel_filter: PixelFilter::Gauss,
@@ -1059,7 +1059,7 @@ mod tests {
     #[test]
     fn widened_fragments_are_what_was_integrated_and_hold_the_cut_ones() {
         use crate::filter::Reconstruction;
-        use crate::fragments::FragmentMode;
+        use crate::footprint::fragments::FragmentMode;
         for reconstruction in [Reconstruction::Bilinear, Reconstruction::Nearest] {
             let options = FilterOptions {
                 fragments: FragmentMode::CellSlabs,
@@ -1072,7 +1072,7 @@ mod tests {
                 let fp = i.footprint.as_ref().unwrap();
                 // The cut rectangles are the cut of the quad, in order.
                 let mut cut = Vec::new();
-                crate::fragments::cut(
+                crate::footprint::fragments::cut(
                     &fp.uv.map(glam::DVec2::from_array),
                     FragmentMode::CellSlabs,
                     i.k.unwrap(),
@@ -1112,7 +1112,7 @@ mod tests {
         // The checker's texture is 128² (N = 7): near pixels integrate on the texels, so a
         // fixed coarser level is tried too.
         let coarse = FilterOptions {
-            lod: crate::lod::LodChoice::Fixed(5),
+            lod: crate::footprint::lod::LodChoice::Fixed(5),
             ..FilterOptions::default()
         };
         for ((x, y), options) in GROUND
@@ -1197,7 +1197,7 @@ mod tests {
         // widened quad that was integrated. (On the texels, k = N, the exact bilinear
         // integral's reads are weighted by the tent's moments, not by areas.)
         let coarse = FilterOptions {
-            lod: crate::lod::LodChoice::Fixed(5),
+            lod: crate::footprint::lod::LodChoice::Fixed(5),
             ..FilterOptions::default()
         };
         for (x, y) in GROUND {

@@ -13,7 +13,7 @@ use egui_kittest::kittest::Queryable;
 use footprint_app::viewer::app::ViewerApp;
 use footprint_app::viewer::{Command, CompareMode, FixedDialogs, RenderSize, ViewerSettings};
 use footprint_core::bvh::Bvh;
-use footprint_core::lod::LodChoice;
+use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
@@ -830,7 +830,7 @@ fn snapshot_of_the_texture_view_alone() {
 
 #[test]
 fn hovering_a_boundary_cell_marks_its_table_row_and_the_reverse() {
-    use footprint_core::fragments::FragmentMode;
+    use footprint_core::footprint::fragments::FragmentMode;
     // Cell slabs under the bilinear reconstruction: widened fragments with partial level-k
     // cells; a fixed coarse k makes the cells large in the view.
     let mut s = settings();
