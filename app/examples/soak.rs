@@ -13,11 +13,12 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use footprint_app::viewer::{Command, FixedDialogs, RenderSize, Viewer, ViewerSettings};
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{PixelFilter, Reconstruction};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
 use footprint_core::metrics::Aov;
-use footprint_core::render::{FilterKind, running_jobs, started_jobs};
+use footprint_core::render::{running_jobs, started_jobs};
 use footprint_core::scene::BUILTIN_NAMES;
 use footprint_core::testing::Lcg;
 

@@ -11,7 +11,8 @@ use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use footprint_core::bvh::Bvh;
-use footprint_core::render::{FilterKind, RenderSettings, Renderer};
+use footprint_core::filter::FilterKind;
+use footprint_core::render::{RenderSettings, Renderer};
 use footprint_core::scene::Scene;
 
 /// The scenes measured: built-ins by name, and the sample model with the most triangles.

@@ -57,7 +57,8 @@ fn peak_rss_gib() -> f64 {
 
 fn render(path: &Path) -> Result<(), Box<dyn std::error::Error>> {
     use footprint_core::bvh::Bvh;
-    use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+    use footprint_core::filter::FilterKind;
+    use footprint_core::render::{RenderSettings, render_blocking};
     let t = std::time::Instant::now();
     let scene = Scene::load(&path.display().to_string())?;
     let load_secs = t.elapsed().as_secs_f64();

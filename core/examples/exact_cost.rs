@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+    FilterKind, FilterOptions, FootprintFilter, PreparedTexture, Reconstruction,
 };
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
@@ -47,7 +47,7 @@ fn main() {
         for rec in [Reconstruction::Bilinear, Reconstruction::Nearest] {
             for mode in [FragmentMode::CellSlabs, FragmentMode::Exact] {
                 let f = FootprintFilter::new(
-                    Method::Quadtree,
+                    FilterKind::Quadtree,
                     FilterOptions {
                         lod: LodChoice::parse(lod).expect("k"),
                         fragments: mode,

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+    FilterKind, FilterOptions, FootprintFilter, PreparedTexture, Reconstruction,
 };
 use footprint_core::footprint::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
 use footprint_core::footprint::lod::LodChoice;
@@ -66,7 +66,7 @@ fn main() {
     let mut rects = Vec::new();
     for mode in modes {
         let exact_k = FootprintFilter::new(
-            Method::Quadtree,
+            FilterKind::Quadtree,
             FilterOptions {
                 lod: LodChoice::Fixed(7),
                 fragments: mode,
@@ -76,7 +76,7 @@ fn main() {
             },
         );
         let auto = FootprintFilter::new(
-            Method::Quadtree,
+            FilterKind::Quadtree,
             FilterOptions {
                 fragments: mode,
                 reconstruction: Reconstruction::Nearest,

@@ -18,11 +18,12 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
 use footprint_core::metrics::psnr_rgb8;
-use footprint_core::render::{FilterKind, Framebuffer, RenderSettings, render_blocking};
+use footprint_core::render::{Framebuffer, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
 struct Variant {

@@ -7,9 +7,10 @@
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{FilterOptions, PyramidCache};
 use footprint_core::footprint::lod::LodChoice;
-use footprint_core::render::{FilterKind, RenderSettings, Renderer};
+use footprint_core::render::{RenderSettings, Renderer};
 use footprint_core::scene::Scene;
 
 fn main() {

@@ -14,7 +14,7 @@ use obvhs::cwbvh::CwBvh;
 use obvhs::ray::RayHit;
 
 use crate::camera::Ray;
-use crate::scene::Scene;
+use crate::scene::{Scene, is_within_range};
 
 // `Hit` and `TriangleRef` live with the scene they index (so `scene` does not depend on
 // `bvh`); they are re-exported here, where the tracer produces them.
@@ -96,19 +96,6 @@ impl std::fmt::Debug for Bvh {
 /// Rays start this far (relative to the direction's length) in front of their origin, so a
 /// camera placed exactly on a surface does not see it.
 const T_MIN: f32 = 1e-6;
-
-/// The largest world coordinate (in absolute value) a triangle corner may have. obvhs builds
-/// in f32 and multiplies extents into surface areas and costs; corners near f32's limit
-/// (1e37, found by fuzzing the glTF loader) made those infinite and broke its CWBVH
-/// conversion's invariants. 1e12 leaves areas of 1e24 summed over millions of nodes well
-/// inside f32, and is far beyond any real scene (a million kilometres in metres).
-pub const MAX_WORLD_COORDINATE: f32 = 1e12;
-
-/// Whether a corner is finite and within [`MAX_WORLD_COORDINATE`] on every axis: the
-/// triangles the BVH accepts (others are dropped; the glTF loader counts them in a warning).
-pub fn is_within_range(p: Vec3) -> bool {
-    p.is_finite() && p.abs().max_element() <= MAX_WORLD_COORDINATE
-}
 
 impl Bvh {
     /// Builds the BVH over every triangle of `scene`; triangles with a corner that fails

@@ -14,11 +14,12 @@ use glam::{DVec4, Vec2, Vec3, Vec4};
 
 use crate::bvh::Bvh;
 use crate::camera::Camera;
+use crate::filter::FilterKind;
 use crate::filter::{FilterOptions, PixelFilter, Reconstruction};
 use crate::footprint::fragments::FragmentMode;
 use crate::footprint::lod::LodChoice;
 use crate::integrate::{NoTrace, Rect, Trace, integrate, integrate_brute_force, integrate_thin};
-use crate::render::{FilterKind, RenderSettings, render_blocking};
+use crate::render::{RenderSettings, render_blocking};
 use crate::scene::{AlphaMode, Material, Mesh, Scene, SceneError, TextureBinding, UvTransform};
 use crate::texture::pyramid::Pyramid;
 use crate::texture::wrap::WrapMode;

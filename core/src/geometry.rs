@@ -1,10 +1,89 @@
-//! Plane geometry shared by the fragment cuts, the exact oracle and the closed form: the
-//! bounding box of a polygon and one polygon clipper against axis-aligned lines.
+//! Plane geometry in unit texture coordinates, the lowest layer with [`crate::fastmath`]:
+//! the axis-aligned [`Rect`] that fragments and walks are made of, a polygon's signed area,
+//! convexity and bounding box, and one polygon clipper against axis-aligned lines, shared by
+//! the footprint, the fragment cuts, the exact integral, its oracle and the closed form.
 
 use glam::DVec2;
 
-use crate::fastmath::{max_f, min_f};
-use crate::integrate::Rect;
+use crate::fastmath::{max_f, min_f, pow2};
+
+/// An axis-aligned rectangle in unit texture coordinates, half-open on its max sides.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Rect {
+    /// Left edge (inclusive).
+    pub u_min: f64,
+    /// Top edge (inclusive).
+    pub v_min: f64,
+    /// Right edge (exclusive).
+    pub u_max: f64,
+    /// Bottom edge (exclusive).
+    pub v_max: f64,
+}
+
+impl Rect {
+    /// A rectangle from its two corners.
+    pub const fn new(u_min: f64, v_min: f64, u_max: f64, v_max: f64) -> Self {
+        Self {
+            u_min,
+            v_min,
+            u_max,
+            v_max,
+        }
+    }
+
+    /// Width × height (zero or positive for a valid rectangle).
+    pub fn area(&self) -> f64 {
+        (self.u_max - self.u_min) * (self.v_max - self.v_min)
+    }
+
+    /// Width along u.
+    pub fn width(&self) -> f64 {
+        self.u_max - self.u_min
+    }
+
+    /// Height along v.
+    pub fn height(&self) -> f64 {
+        self.v_max - self.v_min
+    }
+
+    /// True when all four coordinates are finite.
+    pub fn is_finite(&self) -> bool {
+        self.u_min.is_finite()
+            && self.v_min.is_finite()
+            && self.u_max.is_finite()
+            && self.v_max.is_finite()
+    }
+
+    /// Perimeter measured in level-k cells, the unit of the cells-read bound.
+    pub fn perimeter_in_cells(&self, k: u32) -> f64 {
+        2.0 * (self.width() + self.height()) * pow2(k)
+    }
+}
+
+/// The signed area of a polygon (shoelace), positive when its vertices run counter-clockwise
+/// in a y-up frame.
+pub fn polygon_area(points: &[DVec2]) -> f64 {
+    let n = points.len();
+    let mut twice = 0.0;
+    for i in 0..n {
+        let (p, q) = (points[i], points[(i + 1) % n]);
+        twice += p.x * q.y - q.x * p.y;
+    }
+    0.5 * twice
+}
+
+/// Whether a polygon is convex (every turn the same way; collinear points allowed).
+pub fn is_convex(polygon: &[DVec2]) -> bool {
+    let n = polygon.len();
+    let (mut pos, mut neg) = (false, false);
+    for i in 0..n {
+        let (a, b, c) = (polygon[i], polygon[(i + 1) % n], polygon[(i + 2) % n]);
+        let turn = (b - a).perp_dot(c - b);
+        pos |= turn > 0.0;
+        neg |= turn < 0.0;
+    }
+    !(pos && neg)
+}
 
 /// The bounding box of a polygon (empty, with infinite bounds the wrong way round, for no
 /// points).
@@ -151,10 +230,7 @@ mod tests {
         assert!(!strip.is_broken());
         let b = bounding_box(strip.points());
         assert_eq!(b, Rect::new(0.0, 0.5, 2.0, 1.25));
-        assert_eq!(
-            crate::footprint::polygon_area(strip.points()).abs(),
-            2.0 * 0.75
-        );
+        assert_eq!(polygon_area(strip.points()).abs(), 2.0 * 0.75);
     }
 
     #[test]

@@ -13,13 +13,12 @@ use glam::Vec2;
 use serde::Serialize;
 
 use crate::bvh::Bvh;
-use crate::filter::{FilterOptions, FootprintFilter, Method, PyramidCache, request_footprint};
+use crate::filter::{FilterKind, FilterStats, SampleRequest};
+use crate::filter::{FilterOptions, FootprintFilter, PyramidCache, request_footprint};
 use crate::footprint::FootprintKind;
 use crate::footprint::fragments::total_area;
 use crate::integrate::Trace;
-use crate::render::{
-    FilterKind, FilterStats, RenderSettings, SampleRequest, full_res_region_side_px,
-};
+use crate::render::{RenderSettings, full_res_region_side_px};
 use crate::scene::Scene;
 use crate::texture::wrap::WrapMode;
 
@@ -194,19 +193,14 @@ pub fn inspect_pixel(
     let request = SampleRequest {
         scene,
         bvh,
-        camera,
         rays,
         hit: &hit,
         ray,
-        material,
         binding,
         texture,
         uv,
         region_origin_px,
-        block_px: 1,
         region_side_px: side,
-        width_px,
-        height_px,
     };
     let chosen = filter.build_shared(options, cache).sample(&request);
     let bilinear = FilterKind::Bilinear
@@ -217,7 +211,7 @@ pub fn inspect_pixel(
         .sample(&request);
 
     let footprint = request_footprint(&request);
-    let quadtree = FootprintFilter::with_cache(Method::Quadtree, *options, Arc::clone(cache));
+    let quadtree = FootprintFilter::with_cache(FilterKind::Quadtree, *options, Arc::clone(cache));
     let prepared = cache.get(texture);
     let (k, details) =
         quadtree.quadtree_details(&prepared, &footprint, binding.wrap_u, binding.wrap_v);
@@ -335,10 +329,10 @@ impl PixelInspection {
                 })
                 .collect(),
             cells: Vec::new(),
-            whole_by_level: vec![0; crate::render::LEVEL_SLOTS],
-            partial_by_level: vec![0; crate::render::LEVEL_SLOTS],
+            whole_by_level: vec![0; crate::filter::LEVEL_SLOTS],
+            partial_by_level: vec![0; crate::filter::LEVEL_SLOTS],
         };
-        let slot = |level: u32| (level as usize).min(crate::render::LEVEL_SLOTS - 1);
+        let slot = |level: u32| (level as usize).min(crate::filter::LEVEL_SLOTS - 1);
         let cell_rect = |level: u32, row: u32, col: u32| {
             let size = 1.0 / (1u64 << level) as f64;
             [
@@ -716,7 +710,7 @@ mod tests {
                 }
                 // The overlay's cells per level are the walk's, level by level.
                 let o = i.overlay().unwrap();
-                for level in 0..crate::render::LEVEL_SLOTS {
+                for level in 0..crate::filter::LEVEL_SLOTS {
                     assert_eq!(
                         o.whole_by_level[level] + o.partial_by_level[level],
                         stats.cells_by_level.0[level] as u64,

@@ -5,7 +5,8 @@
 //! peak 255: PSNR = 10·log₁₀(255² / MSE). FLIP is NVIDIA's ꟻLIP (LDR), through the `nv-flip`
 //! crate, at its default 67 pixels per degree; 0 means identical, higher is worse.
 
-use crate::render::{FilterStats, Framebuffer, PixelHit};
+use crate::filter::FilterStats;
+use crate::render::{Framebuffer, PixelHit};
 
 /// A per-pixel filter statistic drawn as a heat map.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -348,7 +349,7 @@ pub struct FrameStatMeans {
     pub k: f64,
     /// Mean fragment count.
     pub fragments: f64,
-    /// Mean cells read on each pyramid level (index = level, [`crate::render::LEVEL_SLOTS`]
+    /// Mean cells read on each pyramid level (index = level, [`crate::filter::LEVEL_SLOTS`]
     /// entries).
     pub cells_by_level: Vec<f64>,
 }
@@ -356,7 +357,7 @@ pub struct FrameStatMeans {
 /// The means of `fb`'s per-pixel statistics over its hit pixels (zeros when none hit).
 pub fn frame_stat_means(fb: &Framebuffer) -> FrameStatMeans {
     let mut sum = [0.0; 3];
-    let mut by_level = vec![0.0; crate::render::LEVEL_SLOTS];
+    let mut by_level = vec![0.0; crate::filter::LEVEL_SLOTS];
     let mut n = 0u64;
     for (h, s) in fb.hits().iter().zip(fb.stats()) {
         if h.is_hit() {
@@ -510,14 +511,14 @@ mod tests {
         hits[0].mesh = 0;
         stats[0].cells_read = 10;
         stats[0].k = 3.0;
-        stats[0].cells_by_level = crate::render::LevelCells::single(2, 10);
+        stats[0].cells_by_level = crate::filter::LevelCells::single(2, 10);
         stats[1].cells_read = 1000;
         let m = frame_stat_means(&fb);
         assert_eq!(m.hit_pixels, 1);
         assert_eq!(m.cells_read, 10.0);
         assert_eq!(m.k, 3.0);
         assert_eq!(m.cells_by_level[2], 10.0);
-        assert_eq!(m.cells_by_level.len(), crate::render::LEVEL_SLOTS);
+        assert_eq!(m.cells_by_level.len(), crate::filter::LEVEL_SLOTS);
     }
 
     #[test]
@@ -572,7 +573,7 @@ mod tests {
             k: 3.0,
             fragments: 4,
             cells_read: 7,
-            cells_by_level: crate::render::LevelCells::single(5, 3),
+            cells_by_level: crate::filter::LevelCells::single(5, 3),
         };
         assert_eq!(Aov::Cells.value(&s), 3.0);
         assert_eq!(Aov::CellsOnLevel(5).value(&s), 2.0);

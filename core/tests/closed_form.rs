@@ -7,17 +7,18 @@ use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::closed_form::{
-    Checker, MAX_EXACT_CELLS, analyze, bilinear_polygon_integral, cell_polygon_integral,
-    checker_polygon_integral,
+    MAX_EXACT_CELLS, bilinear_polygon_integral, cell_polygon_integral, checker_polygon_integral,
 };
 use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+    FilterKind, FilterOptions, FootprintFilter, PreparedTexture, Reconstruction,
 };
+use footprint_core::footprint::Footprint;
 use footprint_core::footprint::fragments::exact_polygon_integral;
-use footprint_core::footprint::{Footprint, polygon_area};
+use footprint_core::geometry::polygon_area;
 use footprint_core::scene::Scene;
 use footprint_core::testing::{mesh_pixel_footprints, random_texture};
 use footprint_core::texture::pyramid::Pyramid;
+use footprint_core::texture::structure::{Checker, analyze};
 use footprint_core::texture::wrap::WrapMode;
 use footprint_core::texture::{ColorSpace, Texture};
 use glam::{DVec2, DVec4, Vec4};
@@ -345,7 +346,7 @@ fn detection_finds_the_builtin_ground_and_a_checker_png_and_nothing_else() {
 
 fn closed_form(reconstruction: Reconstruction) -> FootprintFilter {
     FootprintFilter::new(
-        Method::ClosedForm,
+        FilterKind::ClosedForm,
         FilterOptions {
             reconstruction,
             ..FilterOptions::default()

@@ -7,12 +7,13 @@ use std::sync::Arc;
 
 use footprint_core::filter::closed_form::bilinear_polygon_integral;
 use footprint_core::filter::{
-    FilterOptions, FootprintFilter, Method, PreparedTexture, Reconstruction,
+    FilterKind, FilterOptions, FootprintFilter, PreparedTexture, Reconstruction,
 };
 use footprint_core::footprint::fragments::{
     FragmentMode, exact_polygon_integral, widen_quad_to_texel,
 };
-use footprint_core::footprint::{Footprint, FootprintKind, polygon_area};
+use footprint_core::footprint::{Footprint, FootprintKind};
+use footprint_core::geometry::polygon_area;
 use footprint_core::integrate::exact::{integrate_quad, integrate_quad_bilinear};
 use footprint_core::integrate::{NoTrace, Rect, Trace, integrate};
 use footprint_core::testing::random_texture;
@@ -159,7 +160,7 @@ proptest! {
         let prepared = PreparedTexture::new(tex);
         let wrap = WRAPS[w];
         for reconstruction in [Reconstruction::Bilinear, Reconstruction::Nearest] {
-            let f = FootprintFilter::new(Method::Quadtree, FilterOptions {
+            let f = FootprintFilter::new(FilterKind::Quadtree, FilterOptions {
                 reconstruction,
                 ..FilterOptions::default()
             });
@@ -187,7 +188,7 @@ fn exact_is_the_default_and_the_inspector_pieces_sum_to_the_filter_color() {
         let fp = footprint(q);
         for reconstruction in [Reconstruction::Bilinear, Reconstruction::Nearest] {
             let f = FootprintFilter::new(
-                Method::Quadtree,
+                FilterKind::Quadtree,
                 FilterOptions {
                     reconstruction,
                     ..FilterOptions::default()

@@ -4,14 +4,15 @@
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{
-    FilterOptions, FootprintFilter, GAUSS_RADIUS_PX, GAUSS_SIGMA_PX, GAUSS_SQUARES, Method,
-    PixelFilter, PreparedTexture, Reconstruction,
+    FilterOptions, FootprintFilter, GAUSS_RADIUS_PX, GAUSS_SIGMA_PX, GAUSS_SQUARES, PixelFilter,
+    PreparedTexture, Reconstruction,
 };
 use footprint_core::footprint::Footprint;
 use footprint_core::footprint::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
 use footprint_core::footprint::lod::LodChoice;
-use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+use footprint_core::render::{RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 use footprint_core::testing::mesh_pixel_footprints;
 use footprint_core::texture::Texture;
@@ -19,12 +20,12 @@ use footprint_core::texture::wrap::WrapMode;
 use glam::{DVec2, Vec4};
 use proptest::prelude::*;
 
-const ALL_METHODS: [Method; 5] = [
-    Method::Quadtree,
-    Method::Sat,
-    Method::Trilinear,
-    Method::Ewa,
-    Method::Reference,
+const ALL_METHODS: [FilterKind; 5] = [
+    FilterKind::Quadtree,
+    FilterKind::Sat,
+    FilterKind::Trilinear,
+    FilterKind::Ewa,
+    FilterKind::Reference,
 ];
 
 fn random_texture(seed: u64, w: u32, h: u32) -> Arc<Texture> {
@@ -77,10 +78,10 @@ fn every_filter_returns_the_mean_over_the_whole_texture() {
                 let s = f.filter_footprint(&prepared, &whole, WrapMode::Repeat, WrapMode::Repeat);
                 let err = (s.color - mean).abs().max_element();
                 let tol = match (method, reconstruction) {
-                    (Method::Reference, _) => reference_tolerance,
+                    (FilterKind::Reference, _) => reference_tolerance,
                     // Widening the whole texture to √(1 + texel²) adds a frame of wrapped
                     // edge texels ~texel²/2 wide: ~1e-4 of the area for 64².
-                    (Method::Quadtree | Method::Sat, Reconstruction::Bilinear) => 1e-4,
+                    (FilterKind::Quadtree | FilterKind::Sat, Reconstruction::Bilinear) => 1e-4,
                     _ => 1e-5,
                 };
                 assert!(
@@ -108,8 +109,8 @@ proptest! {
         let prepared = PreparedTexture::new(random_texture(seed, w, h));
         let fp = Footprint::parallelogram(DVec2::new(cx, cy), DVec2::new(ax, ay), DVec2::new(bx, by));
         let options = FilterOptions { lod: k, fragments, ..FilterOptions::default() };
-        let q = FootprintFilter::new(Method::Quadtree, options).filter_footprint(&prepared, &fp, wrap, wrap);
-        let s = FootprintFilter::new(Method::Sat, options).filter_footprint(&prepared, &fp, wrap, wrap);
+        let q = FootprintFilter::new(FilterKind::Quadtree, options).filter_footprint(&prepared, &fp, wrap, wrap);
+        let s = FootprintFilter::new(FilterKind::Sat, options).filter_footprint(&prepared, &fp, wrap, wrap);
         prop_assert!(q.color.is_finite());
         prop_assert_eq!(q.stats.k, s.stats.k);
         prop_assert_eq!(q.stats.fragments, s.stats.fragments);
@@ -131,7 +132,7 @@ proptest! {
         let texture = random_texture(seed, 32, 32);
         let prepared = PreparedTexture::new(Arc::clone(&texture));
         let fp = Footprint::parallelogram(DVec2::new(u, v), DVec2::new(1e-9, 0.0), DVec2::new(0.0, 1e-9));
-        let q = FootprintFilter::new(Method::Quadtree, FilterOptions::default()).filter_footprint(&prepared, &fp, wrap, wrap);
+        let q = FootprintFilter::new(FilterKind::Quadtree, FilterOptions::default()).filter_footprint(&prepared, &fp, wrap, wrap);
         let b = texture.bilinear(DVec2::new(u, v), wrap, wrap);
         prop_assert!((q.color - b).abs().max_element() < 1e-5, "{} vs {b}", q.color);
     }
@@ -167,7 +168,7 @@ fn quadtree_pixels_match_the_checkerboard_closed_form_within_the_cut_error() {
             reconstruction: Reconstruction::Nearest,
             ..FilterOptions::default()
         };
-        let filter = FootprintFilter::new(Method::Quadtree, options);
+        let filter = FootprintFilter::new(FilterKind::Quadtree, options);
         let (mut checked, mut worst_excess) = (0, 0.0f64);
         let mut rects = Vec::new();
         for fp in &footprints {

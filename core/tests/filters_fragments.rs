@@ -1,8 +1,9 @@
 //! Property checks of the footprint cut: fragments cover the quad, lose no area below it, and
 //! the exact polygon integral agrees with the walk on axis-aligned quads.
 
+use footprint_core::footprint::Footprint;
 use footprint_core::footprint::fragments::{FragmentMode, cut, exact_polygon_integral, total_area};
-use footprint_core::footprint::{Footprint, polygon_area};
+use footprint_core::geometry::polygon_area;
 use footprint_core::integrate::{NoTrace, Rect, integrate};
 use footprint_core::texture::Texture;
 use footprint_core::texture::pyramid::Pyramid;

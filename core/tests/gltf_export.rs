@@ -12,7 +12,8 @@ use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::Camera;
-use footprint_core::render::{FilterKind, Framebuffer, RenderSettings, render_blocking};
+use footprint_core::filter::FilterKind;
+use footprint_core::render::{Framebuffer, RenderSettings, render_blocking};
 use footprint_core::scene::{
     AlphaMode, BUILTIN_NAMES, Material, Mesh, NamedCamera, Scene, SceneError, TextureBinding,
     UvTransform, write_gltf,

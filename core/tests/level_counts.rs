@@ -4,11 +4,11 @@
 
 use std::sync::Arc;
 
-use footprint_core::filter::{FilterOptions, FootprintFilter, Method, PreparedTexture};
+use footprint_core::filter::LEVEL_SLOTS;
+use footprint_core::filter::{FilterKind, FilterOptions, FootprintFilter, PreparedTexture};
 use footprint_core::footprint::Footprint;
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
-use footprint_core::render::LEVEL_SLOTS;
 use footprint_core::testing::random_texture;
 use footprint_core::texture::wrap::WrapMode;
 use glam::DVec2;
@@ -43,7 +43,7 @@ proptest! {
     ) {
         let p = prepared();
         let f = footprint(cx, cy, angle, major, aniso);
-        for method in [Method::Quadtree, Method::Sat, Method::Trilinear, Method::Ewa, Method::ClosedForm] {
+        for method in [FilterKind::Quadtree, FilterKind::Sat, FilterKind::Trilinear, FilterKind::Ewa, FilterKind::ClosedForm] {
             let options = FilterOptions {
                 lod: LodChoice::Auto { bias },
                 fragments: mode,
@@ -69,7 +69,7 @@ proptest! {
         // Inside the texture, so the inspector's unshifted fragments are the filter's.
         prop_assume!(f.uv.iter().all(|q| q.x > 0.0 && q.x < 1.0 && q.y > 0.0 && q.y < 1.0));
         let filter = FootprintFilter::new(
-            Method::Quadtree,
+            FilterKind::Quadtree,
             FilterOptions { fragments: mode, ..FilterOptions::default() },
         );
         let s = filter.filter_footprint(&p, &f, WrapMode::Repeat, WrapMode::Repeat);
@@ -97,7 +97,7 @@ proptest! {
 fn trilinear_and_ewa_read_two_adjacent_levels() {
     let p = prepared();
     let f = footprint(0.5, 0.5, 0.3, 0.05, 2.0);
-    for method in [Method::Trilinear, Method::Ewa] {
+    for method in [FilterKind::Trilinear, FilterKind::Ewa] {
         let s = FootprintFilter::new(method, FilterOptions::default()).filter_footprint(
             &p,
             &f,

@@ -7,7 +7,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
-use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+use footprint_core::filter::FilterKind;
+use footprint_core::render::{RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
 const WIDTH_PX: u32 = 160;

@@ -5,8 +5,9 @@ use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::{Camera, Ray};
+use footprint_core::filter::FilterKind;
 use footprint_core::glam::{DVec2, Vec2, Vec3};
-use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+use footprint_core::render::{RenderSettings, render_blocking};
 use footprint_core::scene::{Scene, SceneError};
 use footprint_core::texture::wrap::WrapMode;
 

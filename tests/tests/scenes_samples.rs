@@ -4,7 +4,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
-use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+use footprint_core::filter::FilterKind;
+use footprint_core::render::{RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
 /// The shared sample models, by path relative to the workspace root (never copied).

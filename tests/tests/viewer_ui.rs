@@ -13,8 +13,9 @@ use egui_kittest::kittest::Queryable;
 use footprint_app::viewer::app::ViewerApp;
 use footprint_app::viewer::{Command, CompareMode, FixedDialogs, RenderSize, ViewerSettings};
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::FilterKind;
 use footprint_core::footprint::lod::LodChoice;
-use footprint_core::render::{FilterKind, RenderSettings, render_blocking};
+use footprint_core::render::{RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
 const RENDER: [u32; 2] = [320, 180];
@@ -47,7 +48,7 @@ fn harness() -> Harness<'static, ViewerApp> {
 /// The same view rendered by core alone, for comparison with what the viewer shows.
 fn fresh_render(
     app: &ViewerApp,
-    filter: Arc<dyn footprint_core::render::TextureFilter>,
+    filter: Arc<dyn footprint_core::filter::TextureFilter>,
 ) -> footprint_core::render::Framebuffer {
     let scene = Arc::clone(&app.viewer.scene.as_ref().unwrap().scene);
     let bvh = Arc::new(Bvh::build(&scene));

@@ -2,10 +2,10 @@
 //! name takes the same values, has the same default and says the same in `--help` wherever
 //! it appears.
 
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
-use footprint_core::render::FilterKind;
 use footprint_core::texture::wrap::WrapMode;
 
 /// Image size `WIDTHxHEIGHT` in pixels.

@@ -16,9 +16,10 @@ use std::sync::Arc;
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::Camera;
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{FilterOptions, PixelFilter};
 use footprint_core::metrics::{flip_rgb8, psnr_rgb8};
-use footprint_core::render::{FilterKind, Framebuffer, RenderSettings, render_blocking};
+use footprint_core::render::{Framebuffer, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
 use crate::cli::args::{Size, parse_size_flag};
@@ -161,12 +162,7 @@ fn variant(name: &str) -> anyhow::Result<Variant> {
             all.join(", ")
         )
     })?;
-    if pixel_filter == PixelFilter::Gauss
-        && !matches!(
-            kind,
-            FilterKind::Quadtree | FilterKind::Sat | FilterKind::ClosedForm
-        )
-    {
+    if pixel_filter == PixelFilter::Gauss && !kind.integrates_box() {
         bail!(
             "--filters: {name:?}: the Gaussian pixel kernel exists for quadtree, sat and closed-form only"
         );

@@ -4,9 +4,10 @@ use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::PyramidCache;
 use footprint_core::inspect::inspect_pixel;
-use footprint_core::render::{FilterKind, RenderSettings};
+use footprint_core::render::RenderSettings;
 
 use crate::cli::args::{Size, filter_parser, parse_size};
 

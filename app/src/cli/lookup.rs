@@ -8,9 +8,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use footprint_core::filter::{FootprintFilter, Method, PreparedTexture};
+use footprint_core::filter::{FilterKind, FilterSample};
+use footprint_core::filter::{FootprintFilter, PreparedTexture};
 use footprint_core::footprint::Footprint;
-use footprint_core::render::{FilterKind, FilterSample};
 use footprint_core::texture::wrap::WrapMode;
 use footprint_core::texture::{ColorSpace, Texture};
 use glam::DVec2;
@@ -126,20 +126,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let queries = read_queries(&args.queries)?;
     let wrap: WrapMode = args.wrap.into();
     let options = args.integration.options();
-    let method = match args.filter {
-        FilterKind::Bilinear | FilterKind::Nearest => None,
-        FilterKind::Quadtree => Some(Method::Quadtree),
-        FilterKind::Trilinear => Some(Method::Trilinear),
-        FilterKind::Ewa => Some(Method::Ewa),
-        FilterKind::Sat => Some(Method::Sat),
-        FilterKind::Reference => Some(Method::Reference),
-        FilterKind::ClosedForm => Some(Method::ClosedForm),
-    };
-    let filter = method.map(|m| FootprintFilter::new(m, options));
+    // Every kind takes the footprint explicitly; the point kinds read its centre (s, t).
+    let filter = FootprintFilter::new(args.filter, options);
     let prepared = PreparedTexture::new(Arc::clone(&texture));
-    if let Some(f) = &filter
-        && f.method() == Method::Sat
-    {
+    if args.filter == FilterKind::Sat {
         // Build the tables before the clock starts, as the pyramid is: preparation is not
         // part of a lookup.
         for k in 0..=prepared.pyramid().finest_level() {
@@ -147,16 +137,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
     }
     let lookup = |q: &Query| -> FilterSample {
-        match (&filter, args.filter) {
-            (Some(f), _) => {
-                let fp = Footprint::parallelogram(q.st, q.d_dx, q.d_dy);
-                f.filter_footprint(&prepared, &fp, wrap, wrap)
-            }
-            (None, FilterKind::Nearest) => {
-                FilterSample::point(texture.nearest(q.st, wrap, wrap), 1)
-            }
-            (None, _) => FilterSample::point(texture.bilinear(q.st, wrap, wrap), 4),
-        }
+        let fp = Footprint::parallelogram(q.st, q.d_dx, q.d_dy);
+        filter.filter_footprint(&prepared, &fp, wrap, wrap)
     };
     let start = Instant::now();
     let results: Vec<FilterSample> = queries.iter().map(lookup).collect();

@@ -7,8 +7,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::FilterKind;
 use footprint_core::metrics::{Aov, heat_map};
-use footprint_core::render::{FilterKind, RenderSettings, Renderer, Shading};
+use footprint_core::render::{RenderSettings, Renderer, Shading};
 
 use crate::cli::args::{FilterArgs, Size, filter_parser, parse_size};
 

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use footprint_core::render::FilterKind;
+use footprint_core::filter::FilterKind;
 
 use super::args::{Size, filter_parser, parse_size};
 

@@ -9,11 +9,12 @@ use egui::{
     Align2, Color32, ColorImage, Key, PointerButton, Pos2, Rect, Sense, Stroke, TextureHandle,
     TextureOptions, Vec2,
 };
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{PixelFilter, Reconstruction};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::glam;
-use footprint_core::render::{FilterKind, Shading};
+use footprint_core::render::Shading;
 
 use super::command::{Command, GESTURES};
 use super::settings::{CompareMode, RenderSize, ViewerSettings, settings_path};

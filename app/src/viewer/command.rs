@@ -4,11 +4,12 @@
 //! are generated from one table (as rerun's `UICommand`).
 
 use egui::{Key, KeyboardShortcut, Modifiers};
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{PixelFilter, Reconstruction};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::Vec2;
-use footprint_core::render::{FilterKind, Shading};
+use footprint_core::render::Shading;
 
 use super::settings::{CompareMode, RenderSize};
 

@@ -26,14 +26,13 @@ use std::time::{Duration, Instant};
 
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::{self, Camera};
-use footprint_core::filter::{Method, PixelFilter, PyramidCache};
+use footprint_core::filter::{FilterKind, FilterStats};
+use footprint_core::filter::{PixelFilter, PyramidCache};
 use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::inspect::{InspectorOverlay, PixelInspection, inspect_pixel, level_window};
 use footprint_core::metrics;
-use footprint_core::render::{
-    FilterKind, FilterStats, JobReport, PixelHit, Progress, RenderSettings, Renderer,
-};
+use footprint_core::render::{JobReport, PixelHit, Progress, RenderSettings, Renderer};
 use footprint_core::scene::Scene;
 
 pub use command::Command;
@@ -361,8 +360,8 @@ pub struct Shimmer {
 fn record_shimmer(
     scene: &LoadedScene,
     render: RenderSettings,
-    filters: [Arc<dyn footprint_core::render::TextureFilter>; 2],
-    reference: Arc<dyn footprint_core::render::TextureFilter>,
+    filters: [Arc<dyn footprint_core::filter::TextureFilter>; 2],
+    reference: Arc<dyn footprint_core::filter::TextureFilter>,
     frames: usize,
     state: &Mutex<Shimmer>,
     stop: &AtomicBool,
@@ -1309,19 +1308,11 @@ impl Viewer {
         if !footprint {
             return kind.name().to_owned();
         }
-        let method = match kind {
-            FilterKind::Quadtree => Some(Method::Quadtree),
-            FilterKind::Sat => Some(Method::Sat),
-            _ => None,
-        };
         let mut d = format!("{} ({}", kind.name(), s.pixel_filter.name());
-        if method.is_some() {
+        if kind.reads_k_and_fragments() {
             d += &format!(", k {}, {}", s.k.name(), s.fragments.name());
         }
-        if matches!(
-            kind,
-            FilterKind::Quadtree | FilterKind::Sat | FilterKind::ClosedForm
-        ) {
+        if kind.integrates_box() {
             d += &format!(", {} texels", s.reconstruction.name());
         }
         d + ")"

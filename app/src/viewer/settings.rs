@@ -7,10 +7,11 @@
 //! loads; values that no longer apply (a deleted recent file, a camera the scene lacks) are
 //! dropped by [`ViewerSettings::sanitize`] when they are used, never a crash.
 
+use footprint_core::filter::FilterKind;
 use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
-use footprint_core::render::{FilterKind, Shading};
+use footprint_core::render::Shading;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

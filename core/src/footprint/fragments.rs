@@ -470,7 +470,7 @@ pub fn exact_polygon_integral(
                     return None;
                 }
                 if cell.len() >= 3 {
-                    let a = crate::footprint::polygon_area(cell.points()).abs();
+                    let a = crate::geometry::polygon_area(cell.points()).abs();
                     if a > 0.0 {
                         let (ri, ci) = (wrap_v.wrap_index(row, n), wrap_u.wrap_index(col, n));
                         weighted += pyramid.cell(level, ri, ci).as_dvec4() * a;
@@ -479,7 +479,7 @@ pub fn exact_polygon_integral(
             }
         }
     }
-    let area = crate::footprint::polygon_area(polygon).abs();
+    let area = crate::geometry::polygon_area(polygon).abs();
     Some((weighted, area))
 }
 
@@ -644,7 +644,7 @@ mod tests {
     #[test]
     fn a_diamond_loses_half_to_its_box_and_less_to_slabs() {
         let q = diamond();
-        let quad_area = crate::footprint::polygon_area(&q).abs();
+        let quad_area = crate::geometry::polygon_area(&q).abs();
         assert!((quad_area - 0.08).abs() < 1e-12);
         let mut out = Vec::new();
         cut(&q, FragmentMode::BoundingBox, 8, &mut out);
@@ -794,7 +794,7 @@ mod tests {
         let mut out = Vec::new();
         cut(&q, FragmentMode::CellSlabs, 12, &mut out);
         assert!(out.len() <= MAX_SLABS as usize && !out.is_empty());
-        assert!(total_area(&out) >= crate::footprint::polygon_area(&q).abs() * (1.0 - 1e-12));
+        assert!(total_area(&out) >= crate::geometry::polygon_area(&q).abs() * (1.0 - 1e-12));
     }
 
     #[test]

@@ -25,7 +25,7 @@ pub mod lod;
 use glam::{DVec2, DVec3, Vec3};
 
 use crate::camera::Ray;
-use crate::integrate::Rect;
+use crate::geometry::{Rect, polygon_area};
 
 /// The largest axis ratio of a fallback (ray-differential) footprint: the shorter axis is
 /// grown to at least 1/16 of the longer one, as GPUs and pbrt clamp anisotropy.
@@ -73,6 +73,21 @@ impl Footprint {
             uv: [uv; 4],
             centre_uv: uv,
             kind: FootprintKind::Point,
+        }
+    }
+
+    /// This footprint, or the point footprint at its centre (at the origin if that is not
+    /// finite either) when a corner is not finite: no filter can integrate over such a quad,
+    /// so every filter first takes its footprint through here.
+    pub fn finite_or_point(&self) -> Self {
+        if self.uv.iter().all(|p| p.is_finite()) {
+            *self
+        } else {
+            Self::point(if self.centre_uv.is_finite() {
+                self.centre_uv
+            } else {
+                DVec2::ZERO
+            })
         }
     }
 
@@ -238,18 +253,6 @@ pub fn clamp_anisotropy(a: &mut DVec2, b: &mut DVec2, max_anisotropy: f64) {
             long.perp() / max_anisotropy
         };
     }
-}
-
-/// The signed area of a polygon (shoelace), positive when its vertices run counter-clockwise
-/// in a y-up frame.
-pub fn polygon_area(points: &[DVec2]) -> f64 {
-    let n = points.len();
-    let mut twice = 0.0;
-    for i in 0..n {
-        let (p, q) = (points[i], points[(i + 1) % n]);
-        twice += p.x * q.y - q.x * p.y;
-    }
-    0.5 * twice
 }
 
 /// The affine map from the triangle's plane to uv, in f64.

@@ -360,7 +360,7 @@ fn integrate_grid<V: Visitor>(
     if !(3..=MAX_POINTS).contains(&n)
         || k > pyramid.finest_level()
         || !polygon.iter().all(|p| p.is_finite())
-        || !crate::filter::closed_form::is_convex(polygon)
+        || !crate::geometry::is_convex(polygon)
     {
         return None;
     }

@@ -25,6 +25,7 @@ use std::ops::Range;
 use glam::{DVec4, Vec4};
 
 use crate::fastmath::{ceil_i64, floor_i64, inv_pow2, max_f, min_f, pow2};
+pub use crate::geometry::Rect;
 use crate::texture::pyramid::Pyramid;
 use crate::texture::wrap::{WrapMode, split_interval};
 
@@ -34,59 +35,6 @@ use crate::texture::wrap::{WrapMode, split_interval};
 pub const FIXED_POINT_BITS: u32 = 32;
 
 const FIXED_ONE: f64 = (1u64 << FIXED_POINT_BITS) as f64;
-
-/// An axis-aligned rectangle in unit texture coordinates, half-open on its max sides.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Rect {
-    /// Left edge (inclusive).
-    pub u_min: f64,
-    /// Top edge (inclusive).
-    pub v_min: f64,
-    /// Right edge (exclusive).
-    pub u_max: f64,
-    /// Bottom edge (exclusive).
-    pub v_max: f64,
-}
-
-impl Rect {
-    /// A rectangle from its two corners.
-    pub const fn new(u_min: f64, v_min: f64, u_max: f64, v_max: f64) -> Self {
-        Self {
-            u_min,
-            v_min,
-            u_max,
-            v_max,
-        }
-    }
-
-    /// Width × height (zero or positive for a valid rectangle).
-    pub fn area(&self) -> f64 {
-        (self.u_max - self.u_min) * (self.v_max - self.v_min)
-    }
-
-    /// Width along u.
-    pub fn width(&self) -> f64 {
-        self.u_max - self.u_min
-    }
-
-    /// Height along v.
-    pub fn height(&self) -> f64 {
-        self.v_max - self.v_min
-    }
-
-    /// True when all four coordinates are finite.
-    pub fn is_finite(&self) -> bool {
-        self.u_min.is_finite()
-            && self.v_min.is_finite()
-            && self.u_max.is_finite()
-            && self.v_max.is_finite()
-    }
-
-    /// Perimeter measured in level-k cells, the unit of the cells-read bound.
-    pub fn perimeter_in_cells(&self, k: u32) -> f64 {
-        2.0 * (self.width() + self.height()) * pow2(k)
-    }
-}
 
 /// Which step of the paper computed a fragment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -487,80 +435,145 @@ fn overlap_from(start: f64, cell: f64, lo: f64, hi: f64) -> f64 {
     max_f(min_f(hi, start + cell) - max_f(lo, start), 0.0)
 }
 
-/// The walk over one in-range, non-empty piece.
+/// The level-k cells an in-range piece's corners fall in, and its separation levels: what
+/// every case of the walk starts from (step 1 and formulas (4) and (5)).
+#[derive(Clone, Copy, Debug)]
+struct Corners {
+    /// I_D along u and v: the first level on which the corners lie in different cells.
+    i_du: u32,
+    i_dv: u32,
+    /// The paper's I = max(I_Du, I_Dv).
+    separation_level: u32,
+    /// Level-k columns and rows of the min and (half-open) max corner.
+    col_first: u32,
+    col_last: u32,
+    row_first: u32,
+    row_last: u32,
+}
+
+impl Corners {
+    #[inline]
+    fn of(r: &Rect, k: u32) -> Self {
+        let shift = FIXED_POINT_BITS - k;
+        let (fu0, fu1) = fixed_span(r.u_min, r.u_max);
+        let (fv0, fv1) = fixed_span(r.v_min, r.v_max);
+        let i_du = first_differing_level(fu0, fu1);
+        let i_dv = first_differing_level(fv0, fv1);
+        Self {
+            i_du,
+            i_dv,
+            separation_level: i_du.max(i_dv),
+            col_first: (fu0 >> shift) as u32,
+            col_last: (fu1 >> shift) as u32,
+            row_first: (fv0 >> shift) as u32,
+            row_last: (fv1 >> shift) as u32,
+        }
+    }
+}
+
+/// The walk over one in-range, non-empty piece: step 2's three cases where the piece stays
+/// inside one level-k cell on at least one axis, else step 3 (whole cells coarse to fine,
+/// then the partial cells on level k).
+#[inline]
 fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Walk {
-    let shift = FIXED_POINT_BITS - k;
-    let (fu0, fu1) = fixed_span(r.u_min, r.u_max);
-    let (fv0, fv1) = fixed_span(r.v_min, r.v_max);
-    // Step 1: the separation level.
-    let i_du = first_differing_level(fu0, fu1);
-    let i_dv = first_differing_level(fv0, fv1);
-    let separation_level = i_du.max(i_dv);
-    // The level-k cells the corners fall in (formulas (4) and (5), half-open max corner).
-    let col_first = (fu0 >> shift) as u32;
-    let col_last = (fu1 >> shift) as u32;
-    let row_first = (fv0 >> shift) as u32;
-    let row_last = (fv1 >> shift) as u32;
+    let c = Corners::of(r, k);
+    let (weighted, cells_read, case) = match (c.i_du > k, c.i_dv > k) {
+        (true, true) => walk_single_cell(pyramid, r, k, &c, visitor),
+        (true, false) => walk_column(pyramid, r, k, &c, visitor),
+        (false, true) => walk_row(pyramid, r, k, &c, visitor),
+        (false, false) => {
+            let (whole, whole_cells, whole_k) = walk_whole_cells(pyramid, r, k, visitor);
+            let (partial, partial_cells) = walk_partial_cells(pyramid, r, k, &c, whole_k, visitor);
+            (whole + partial, whole_cells + partial_cells, Case::General)
+        }
+    };
+    Walk {
+        weighted,
+        cells_read,
+        separation_level: c.separation_level,
+        case,
+    }
+}
+
+/// Case 2.1, formula (2): the piece lies inside one level-k cell.
+#[inline]
+fn walk_single_cell<V: Visitor>(
+    pyramid: &Pyramid,
+    r: &Rect,
+    k: u32,
+    c: &Corners,
+    visitor: &mut V,
+) -> (DVec4, u64, Case) {
+    let color = pyramid.cell(k, c.row_first, c.col_first);
+    let area = r.area();
+    visitor.partial_cell(k, c.row_first, c.col_first, area, color);
+    (color.as_dvec4() * area, 1, Case::SingleCell)
+}
+
+/// Case 2.2, formula (3): one column, rows row_first..=row_last. The first and last rows
+/// carry their covered lengths L_A and L_C, the rows between the whole 2^-k.
+#[inline]
+fn walk_column<V: Visitor>(
+    pyramid: &Pyramid,
+    r: &Rect,
+    k: u32,
+    c: &Corners,
+    visitor: &mut V,
+) -> (DVec4, u64, Case) {
     let cell = inv_pow2(k);
+    let width = r.width();
+    let mut acc = DVec4::ZERO;
+    for row in c.row_first..=c.row_last {
+        let length = overlap(row, cell, r.v_min, r.v_max);
+        let color = pyramid.cell(k, row, c.col_first);
+        visitor.partial_cell(k, row, c.col_first, width * length, color);
+        acc += color.as_dvec4() * length;
+    }
+    let cells_read = (c.row_last - c.row_first + 1) as u64;
+    (acc * width, cells_read, Case::Column)
+}
 
-    // Step 2: on at least one axis the fragment stays inside one level-k cell.
-    if i_du > k && i_dv > k {
-        // 2.1, formula (2).
-        let c = pyramid.cell(k, row_first, col_first);
-        let area = r.area();
-        visitor.partial_cell(k, row_first, col_first, area, c);
-        return Walk {
-            weighted: c.as_dvec4() * area,
-            cells_read: 1,
-            separation_level,
-            case: Case::SingleCell,
-        };
+/// Case 2.3: the same with the axes swapped; the cells of one row are contiguous.
+#[inline]
+fn walk_row<V: Visitor>(
+    pyramid: &Pyramid,
+    r: &Rect,
+    k: u32,
+    c: &Corners,
+    visitor: &mut V,
+) -> (DVec4, u64, Case) {
+    let cell = inv_pow2(k);
+    let height = r.height();
+    let cells = &pyramid.row(k, c.row_first)[c.col_first as usize..=c.col_last as usize];
+    let mut acc = DVec4::ZERO;
+    for (col, color) in (c.col_first..=c.col_last).zip(cells) {
+        let length = overlap(col, cell, r.u_min, r.u_max);
+        visitor.partial_cell(k, c.row_first, col, height * length, *color);
+        acc += color.as_dvec4() * length;
     }
-    if i_du > k {
-        // 2.2, formula (3): one column, rows row_first..=row_last. The first and last rows
-        // carry their covered lengths L_A and L_C, the rows between the whole 2^-k.
-        let width = r.width();
-        let mut acc = DVec4::ZERO;
-        for row in row_first..=row_last {
-            let length = overlap(row, cell, r.v_min, r.v_max);
-            let c = pyramid.cell(k, row, col_first);
-            visitor.partial_cell(k, row, col_first, width * length, c);
-            acc += c.as_dvec4() * length;
-        }
-        return Walk {
-            weighted: acc * width,
-            cells_read: (row_last - row_first + 1) as u64,
-            separation_level,
-            case: Case::Column,
-        };
-    }
-    if i_dv > k {
-        // 2.3: the same with the axes swapped; the cells of one row are contiguous.
-        let height = r.height();
-        let cells = &pyramid.row(k, row_first)[col_first as usize..=col_last as usize];
-        let mut acc = DVec4::ZERO;
-        for (col, c) in (col_first..=col_last).zip(cells) {
-            let length = overlap(col, cell, r.u_min, r.u_max);
-            visitor.partial_cell(k, row_first, col, height * length, *c);
-            acc += c.as_dvec4() * length;
-        }
-        return Walk {
-            weighted: acc * height,
-            cells_read: (col_last - col_first + 1) as u64,
-            separation_level,
-            case: Case::Row,
-        };
-    }
+    let cells_read = (c.col_last - c.col_first + 1) as u64;
+    (acc * height, cells_read, Case::Row)
+}
 
-    // Step 3.1: whole cells, coarse to fine. P2(i) is the rectangle of level-i cells wholly
-    // inside the fragment, in the ceil form: rows ⌈v_min·2^i⌉ … ⌊v_max·2^i⌋ − 1 (and the same
-    // for columns), so that sides lying on cell boundaries count their cells as whole. P1(i)
-    // is P2(i−1) seen on level i; level i reads only the ring P2(i) \ P1(i), row by row.
-    //
-    // The walk may start on any level as long as P1 is empty there; it starts on the first
-    // level whose cells are no larger than the fragment's shorter side, because no whole cell
-    // can exist above it. For an unaligned fragment this level is ≥ I + 1, the paper's start;
-    // for an aligned one it can be coarser, which is what makes the whole texture one read.
+/// Step 3.1: whole cells, coarse to fine. Returns their weighted colour, the cells read and
+/// P2(k), the whole level-k cells (inclusive rows and columns), if any.
+///
+/// P2(i) is the rectangle of level-i cells wholly inside the fragment, in the ceil form:
+/// rows ⌈v_min·2^i⌉ … ⌊v_max·2^i⌋ − 1 (and the same for columns), so that sides lying on
+/// cell boundaries count their cells as whole. P1(i) is P2(i−1) seen on level i; level i
+/// reads only the ring P2(i) \ P1(i), row by row.
+///
+/// The walk may start on any level as long as P1 is empty there; it starts on the first
+/// level whose cells are no larger than the fragment's shorter side, because no whole cell
+/// can exist above it. For an unaligned fragment this level is ≥ I + 1, the paper's start;
+/// for an aligned one it can be coarser, which is what makes the whole texture one read.
+#[inline]
+fn walk_whole_cells<V: Visitor>(
+    pyramid: &Pyramid,
+    r: &Rect,
+    k: u32,
+    visitor: &mut V,
+) -> (DVec4, u64, Option<[u32; 4]>) {
     let mut weighted = DVec4::ZERO;
     let mut cells_read = 0u64;
     let min_side = r.width().min(r.height());
@@ -629,14 +642,29 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
             whole_k = Some(p2);
         }
     }
+    (weighted, cells_read, whole_k)
+}
 
-    // Step 3.2: partial cells on level k, between P2(k) and the fragment's edges (the four
-    // corner cells and four edge strips), each weighted by its overlap area. The partial rows
-    // (at most one above and one below P2(k)) are read across; the partial columns (at most
-    // one left and one right) down the rows of P2(k), where every cell is whole along v.
+/// Step 3.2: partial cells on level k, between P2(k) (`whole_k`) and the fragment's edges
+/// (the four corner cells and four edge strips), each weighted by its overlap area. The
+/// partial rows (at most one above and one below P2(k)) are read across; the partial
+/// columns (at most one left and one right) down the rows of P2(k), where every cell is
+/// whole along v. Returns their weighted colour and the cells read.
+#[inline]
+fn walk_partial_cells<V: Visitor>(
+    pyramid: &Pyramid,
+    r: &Rect,
+    k: u32,
+    c: &Corners,
+    whole_k: Option<[u32; 4]>,
+    visitor: &mut V,
+) -> (DVec4, u64) {
+    let (col_first, col_last) = (c.col_first, c.col_last);
+    let cell = inv_pow2(k);
     let cells_k = pyramid.level(k);
     let side_k = 1usize << k;
     let mut partial = DVec4::ZERO;
+    let mut cells_read = 0u64;
     let mut partial_row = |row: u32, acc: &mut DVec4, n: &mut u64| {
         let length_v = overlap(row, cell, r.v_min, r.v_max);
         let start = row as usize * side_k;
@@ -652,12 +680,12 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     };
     match whole_k {
         None => {
-            for row in row_first..=row_last {
+            for row in c.row_first..=c.row_last {
                 partial_row(row, &mut partial, &mut cells_read);
             }
         }
         Some(w) => {
-            for row in (row_first..w[0]).chain(w[1] + 1..row_last + 1) {
+            for row in (c.row_first..w[0]).chain(w[1] + 1..c.row_last + 1) {
                 partial_row(row, &mut partial, &mut cells_read);
             }
             let left = (col_first < w[2]).then_some(col_first);
@@ -675,12 +703,7 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
             }
         }
     }
-    Walk {
-        weighted: weighted + partial,
-        cells_read,
-        separation_level,
-        case: Case::General,
-    }
+    (partial, cells_read)
 }
 
 /// What [`integrate_thin`] returns: the weighted colour and the cells read.

@@ -261,7 +261,7 @@ pub(super) fn load_checked(path: &Path, bytes: &[u8]) -> Result<Scene, SceneErro
              positions, or positions beyond ±{:e} (the BVH's range)",
             path.display(),
             totals.non_finite,
-            crate::bvh::MAX_WORLD_COORDINATE
+            super::MAX_WORLD_COORDINATE
         ));
     }
     if totals.degenerate > 0 {
@@ -652,7 +652,7 @@ impl Ctx<'_> {
             // hit. Both are dropped and counted for the scene's warnings.
             let finite_vertex: Vec<bool> = (0..n)
                 .map(|v| {
-                    crate::bvh::is_within_range(positions[v])
+                    super::is_within_range(positions[v])
                         && tex_coords
                             .iter()
                             .all(|uvs| uvs.get(v).is_none_or(|uv| uv.is_finite()))

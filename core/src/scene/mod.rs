@@ -26,6 +26,20 @@ pub use builtin::{BUILTIN_NAMES, BUILTIN_PREFIX, builtin};
 pub use gltf_validate::{MAX_ACCESSOR_COUNT, MAX_SCENE_TRIANGLES, MAX_SCENE_VERTICES};
 pub use gltf_write::write_gltf;
 
+/// The largest world coordinate (in absolute value) a triangle corner may have. obvhs builds
+/// in f32 and multiplies extents into surface areas and costs; corners near f32's limit
+/// (1e37, found by fuzzing the glTF loader) made those infinite and broke its CWBVH
+/// conversion's invariants. 1e12 leaves areas of 1e24 summed over millions of nodes well
+/// inside f32, and is far beyond any real scene (a million kilometres in metres).
+pub const MAX_WORLD_COORDINATE: f32 = 1e12;
+
+/// Whether a corner is finite and within [`MAX_WORLD_COORDINATE`] on every axis: the
+/// triangles the scene keeps and the BVH accepts (others are dropped; the glTF loader counts
+/// them in a warning).
+pub fn is_within_range(p: Vec3) -> bool {
+    p.is_finite() && p.abs().max_element() <= MAX_WORLD_COORDINATE
+}
+
 /// Errors from loading or exporting a scene. Every variant names the file (or built-in scene) and what is
 /// wrong with it.
 #[derive(Debug, thiserror::Error)]

@@ -5,7 +5,9 @@
 //! premultiplied values: averaging sRGB-encoded bytes darkens edges, and averaging straight
 //! alpha bleeds the colour of transparent texels into opaque ones.
 
+pub mod levels;
 pub mod pyramid;
+pub mod structure;
 pub mod wrap;
 
 use std::path::{Path, PathBuf};
@@ -43,8 +45,8 @@ pub const MAX_TEXTURE_MEMORY_BYTES: u64 = 8 << 30;
 /// summed-area tables, built lazily per level, are not counted.
 pub fn texture_memory_bytes(width_px: u32, height_px: u32) -> u64 {
     let texel = std::mem::size_of::<Vec4>() as u64;
-    let n = crate::texture::pyramid::finest_level_for(width_px, height_px);
-    let pyramid_cells = crate::texture::pyramid::level_offset(n + 1) as u64;
+    let n = levels::finest_level_for(width_px, height_px);
+    let pyramid_cells = levels::level_offset(n + 1) as u64;
     (width_px as u64 * height_px as u64 + pyramid_cells) * texel
 }
 
@@ -861,7 +863,7 @@ mod tests {
         // 1×1: one texel and a one-cell pyramid.
         assert_eq!(texture_memory_bytes(1, 1), 32);
         // 16384²: 2^28 texels plus a pyramid capped at level 13.
-        let pyramid = crate::texture::pyramid::level_offset(14) as u64;
+        let pyramid = levels::level_offset(14) as u64;
         assert_eq!(
             texture_memory_bytes(16384, 16384),
             ((1u64 << 28) + pyramid) * 16

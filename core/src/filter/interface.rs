@@ -1,0 +1,213 @@
+//! The interface between the renderer and the texture filters: what a filter is asked
+//! ([`SampleRequest`]: the hit, its uv, the region of the image it stands for) and what it
+//! answers ([`FilterSample`]: the colour and the [`FilterStats`] the heat maps show).
+
+use glam::{DVec2, Vec2, Vec3, Vec4};
+
+use crate::bvh::Bvh;
+use crate::camera::{Ray, RayGenerator};
+use crate::footprint::Footprint;
+use crate::scene::{Hit, Scene, TextureBinding};
+use crate::texture::Texture;
+/// Per-pixel statistics reported by a texture filter: the level, fragments and cells of a
+/// footprint filter, the texels read by a point filter (no level, no fragments), and zero
+/// for misses and untextured hits. The constructors below are the shapes filters report.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FilterStats {
+    /// The pyramid level (k) the filter integrated on; 0 for filters without levels.
+    pub k: f32,
+    /// How many axis-aligned fragments the footprint was cut into.
+    pub fragments: u32,
+    /// How many texels or pyramid cells were read.
+    pub cells_read: u32,
+    /// Of those, the pyramid cells read on each level. Filters that read the texture itself
+    /// rather than its pyramid (`nearest`, `bilinear`, the `reference` samples) leave it
+    /// empty; for the others it sums to `cells_read` (unless a count saturated).
+    pub cells_by_level: LevelCells,
+}
+
+impl FilterStats {
+    /// The statistics of a lookup of the texture itself rather than of its pyramid (the
+    /// point filters, the reference's bilinear samples): no level, no fragments, `cells_read`
+    /// texels and no pyramid cells.
+    pub fn texels(cells_read: u64) -> Self {
+        Self {
+            k: 0.0,
+            fragments: 0,
+            cells_read: saturate_u32(cells_read),
+            cells_by_level: LevelCells::default(),
+        }
+    }
+
+    /// The statistics of `cells` pyramid cells read on `level` alone, without fragments: a
+    /// point lookup on a level, or a closed form counted in pieces on the level it used.
+    pub fn on_level(level: u32, cells: u64) -> Self {
+        Self {
+            k: level as f32,
+            fragments: 0,
+            cells_read: saturate_u32(cells),
+            cells_by_level: LevelCells::single(level, cells),
+        }
+    }
+
+    /// The statistics of an integration on level `k` (fractional for the mip filters) over
+    /// `fragments` pieces that read `cells_read` cells, `cells_by_level` of them per level;
+    /// the counts saturate at `u32::MAX`.
+    pub fn integrated(k: f32, fragments: u64, cells_read: u64, cells_by_level: LevelCells) -> Self {
+        Self {
+            k,
+            fragments: saturate_u32(fragments),
+            cells_read: saturate_u32(cells_read),
+            cells_by_level,
+        }
+    }
+}
+
+/// `x` as a `u32`, `u32::MAX` if it does not fit.
+fn saturate_u32(x: u64) -> u32 {
+    x.min(u32::MAX as u64) as u32
+}
+
+/// How many levels a [`LevelCells`] holds: 0 (the 1 × 1 root) to
+/// [`crate::texture::pyramid::MAX_LEVEL`].
+pub const LEVEL_SLOTS: usize = crate::texture::pyramid::MAX_LEVEL as usize + 1;
+
+/// Cells read per pyramid level for one pixel (index = level), each count saturating at
+/// `u16::MAX` so a pixel's statistics stay small (28 bytes) in a full-HD framebuffer.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct LevelCells(pub [u16; LEVEL_SLOTS]);
+
+impl LevelCells {
+    /// `count` cells on `level`, none elsewhere.
+    pub fn single(level: u32, count: u64) -> Self {
+        let mut c = Self::default();
+        c.add(level, count);
+        c
+    }
+
+    /// Adds `count` cells on `level` (levels beyond the last slot count on the last).
+    #[inline]
+    pub fn add(&mut self, level: u32, count: u64) {
+        let slot = &mut self.0[(level as usize).min(LEVEL_SLOTS - 1)];
+        *slot = slot.saturating_add(count.min(u16::MAX as u64) as u16);
+    }
+
+    /// Adds another pixel's (or square's) counts.
+    pub fn merge(&mut self, other: &LevelCells) {
+        for (a, b) in self.0.iter_mut().zip(other.0) {
+            *a = a.saturating_add(b);
+        }
+    }
+
+    /// The cells read on `level` (0 beyond the last slot).
+    pub fn on(&self, level: u32) -> u16 {
+        self.0.get(level as usize).copied().unwrap_or(0)
+    }
+
+    /// Σ over levels.
+    pub fn total(&self) -> u64 {
+        self.0.iter().map(|&c| c as u64).sum()
+    }
+}
+
+/// Everything a texture filter reads to compute one texture value for one ray hit, and
+/// nothing more (every field is read by some filter).
+///
+/// The point filters use only `texture`, `uv` and the binding's wrap modes; footprint filters also use
+/// the pixel's corner rays ([`SampleRequest::corner_rays`]) and the hit triangle's positions
+/// and uvs ([`SampleRequest::triangle_positions`], [`SampleRequest::triangle_uvs`]) to
+/// project the pixel footprint into uv space.
+pub struct SampleRequest<'a> {
+    /// The scene being rendered.
+    pub scene: &'a Scene,
+    /// Its BVH, for filters that trace rays of their own (the `reference` filter's
+    /// sub-pixel samples).
+    pub bvh: &'a Bvh,
+    /// The camera's ray generator for this image size.
+    pub rays: RayGenerator,
+    /// The hit being shaded.
+    pub hit: &'a Hit,
+    /// The ray that produced the hit.
+    pub ray: Ray,
+    /// Its base-colour texture binding (uv set, wrap modes, transform).
+    pub binding: &'a TextureBinding,
+    /// The texture itself.
+    pub texture: &'a Texture,
+    /// The uv at the hit, transformed by the binding's KHR_texture_transform.
+    pub uv: DVec2,
+    /// The top-left corner of the region this sample stands for, in continuous pixel
+    /// coordinates (jittered passes shift it by the jitter).
+    pub region_origin_px: Vec2,
+    /// The side of the square region the footprint covers, in pixels: the block size in
+    /// coarse passes, one pixel for a single full-resolution sample, and the sub-pixel size
+    /// 1/√n when n samples per pixel are averaged (each jittered sample stands for 1/n of
+    /// the pixel, so a whole-pixel footprint per sample would blur by the jitter).
+    pub region_side_px: f32,
+}
+
+impl SampleRequest<'_> {
+    /// The rays through the region's four corners (top-left, top-right, bottom-right,
+    /// bottom-left); in coarse passes the region is the whole block, so the footprint covers
+    /// what the block shows.
+    pub fn corner_rays(&self) -> [Ray; 4] {
+        self.rays
+            .square_corners(self.region_origin_px, self.region_side_px)
+    }
+
+    /// World-space corners of the hit triangle.
+    pub fn triangle_positions(&self) -> [Vec3; 3] {
+        self.scene.meshes[self.hit.triangle.mesh as usize]
+            .triangle_positions(self.hit.triangle.triangle)
+    }
+
+    /// The hit triangle's corner uvs in the binding's uv set, transformed by its
+    /// KHR_texture_transform, in f64 (the same space as [`SampleRequest::uv`]).
+    pub fn triangle_uvs(&self) -> [DVec2; 3] {
+        let mesh = &self.scene.meshes[self.hit.triangle.mesh as usize];
+        mesh.triangle_uvs(self.hit.triangle.triangle, self.binding.tex_coord)
+            .map(|uv| self.binding.transform.apply(uv.as_dvec2()))
+    }
+}
+
+/// A filter's answer: the texture value (linear premultiplied) and its statistics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterSample {
+    /// Filtered texture colour, linear premultiplied RGBA.
+    pub color: Vec4,
+    /// Statistics for the heat maps.
+    pub stats: FilterStats,
+}
+
+impl FilterSample {
+    /// A lookup of the texture itself (nearest or bilinear) that read `cells` texels: no
+    /// level, no fragments, no pyramid cells.
+    pub fn point(color: Vec4, cells: u32) -> Self {
+        Self {
+            color,
+            stats: FilterStats::texels(cells as u64),
+        }
+    }
+}
+
+/// How a texture is filtered at a hit. Implementations must be deterministic (the renderer
+/// promises the same image for the same seed) and cheap to share across threads.
+pub trait TextureFilter: Send + Sync {
+    /// A short name for messages and stats.
+    fn name(&self) -> &str;
+
+    /// Filters `request.texture` for one hit.
+    fn sample(&self, request: &SampleRequest<'_>) -> FilterSample;
+}
+
+/// The footprint of a render request: the pixel's (or block's) corner rays on the hit
+/// triangle's plane.
+pub fn request_footprint(r: &SampleRequest<'_>) -> Footprint {
+    Footprint::project(
+        &r.corner_rays(),
+        &r.ray,
+        r.region_side_px as f64,
+        r.triangle_positions(),
+        r.triangle_uvs(),
+        r.uv,
+    )
+}

@@ -1,0 +1,177 @@
+//! The mipmap filters on the footprint: GPU-style `trilinear` and pbrt-v4's `ewa`.
+
+use glam::{DVec2, DVec4, Vec4};
+
+use crate::fastmath::{ceil_f, floor_f};
+use crate::filter::interface::{FilterSample, FilterStats, LevelCells};
+use crate::filter::options::Reconstruction;
+use crate::filter::point::{bilinear_on_level, positive, zero_area_lookup};
+use crate::footprint::{Footprint, clamp_anisotropy};
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::WrapMode;
+/// pbrt-v4's default maximum anisotropy for EWA.
+pub const EWA_MAX_ANISOTROPY: f64 = 8.0;
+
+/// GPU-style trilinear mipmapping: level of detail from the footprint's longer axis,
+/// bilinear on the two nearest levels, blended.
+pub(crate) fn trilinear(
+    pyramid: &Pyramid,
+    f: &Footprint,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> FilterSample {
+    let n = pyramid.finest_level();
+    let (a, b) = f.axes_uv();
+    // GPU rule: ρ = the longer axis in level-N texels, λ = log₂ ρ levels above N.
+    let rho = a.length().max(b.length()) * (1u64 << n) as f64;
+    let lambda = if rho > 0.0 { rho.log2() } else { 0.0 };
+    let (color, k, by_level) = if !positive(lambda) {
+        (
+            bilinear_on_level(pyramid, n, f.centre_uv, wrap_u, wrap_v),
+            n as f32,
+            LevelCells::single(n, 4),
+        )
+    } else if lambda >= n as f64 {
+        (pyramid.mean(), 0.0, LevelCells::single(0, 1))
+    } else {
+        let fine = n - floor_f(lambda) as u32;
+        let t = (lambda - floor_f(lambda)) as f32;
+        let c0 = bilinear_on_level(pyramid, fine, f.centre_uv, wrap_u, wrap_v);
+        let c1 = bilinear_on_level(pyramid, fine - 1, f.centre_uv, wrap_u, wrap_v);
+        let mut by_level = LevelCells::single(fine, 4);
+        by_level.add(fine - 1, 4);
+        (c0.lerp(c1, t), (n as f64 - lambda) as f32, by_level)
+    };
+    FilterSample {
+        color,
+        stats: FilterStats::integrated(k, 0, by_level.total(), by_level),
+    }
+}
+
+/// pbrt-v4's elliptical weighted average over the footprint's ellipse, on the two levels
+/// around the shorter axis's level, blended.
+pub(crate) fn ewa(
+    pyramid: &Pyramid,
+    f: &Footprint,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> FilterSample {
+    let n = pyramid.finest_level();
+    let (mut d0, mut d1) = f.axes_uv();
+    if d0.length_squared() < d1.length_squared() {
+        std::mem::swap(&mut d0, &mut d1);
+    }
+    if d1.length() > 0.0 {
+        clamp_anisotropy(&mut d0, &mut d1, EWA_MAX_ANISOTROPY);
+    }
+    let shorter = d1.length();
+    if !positive(shorter) {
+        return zero_area_lookup(
+            pyramid,
+            f.centre_uv,
+            Reconstruction::Bilinear,
+            wrap_u,
+            wrap_v,
+        );
+    }
+    // pbrt counts levels from the finest (0) up; ours count from the coarsest.
+    let lod = (n as f64 + shorter.log2()).max(0.0);
+    let ilod = floor_f(lod);
+    let t = (lod - ilod) as f32;
+    let mut cells = 0u32;
+    let mut by_level = LevelCells::default();
+    let mut at = |pbrt_level: f64| -> Vec4 {
+        if pbrt_level >= n as f64 {
+            cells += 1;
+            by_level.add(0, 1);
+            return pyramid.mean();
+        }
+        let level = n - pbrt_level as u32;
+        let before = cells;
+        let c = ewa_on_level(
+            pyramid,
+            level,
+            f.centre_uv,
+            d0,
+            d1,
+            wrap_u,
+            wrap_v,
+            &mut cells,
+        );
+        by_level.add(level, (cells - before) as u64);
+        c
+    };
+    let c0 = at(ilod);
+    let c1 = at(ilod + 1.0);
+    FilterSample {
+        color: c0.lerp(c1, t),
+        stats: FilterStats::integrated((n as f64 - lod).max(0.0) as f32, 0, cells as u64, by_level),
+    }
+}
+
+/// pbrt-v4's `MIPMap::EWA` on one level: the ellipse of the axes `d0`, `d1` (plus one texel
+/// of reconstruction filter), a truncated Gaussian exp(−2r²) − exp(−2) over the texels inside.
+#[allow(clippy::too_many_arguments)]
+fn ewa_on_level(
+    pyramid: &Pyramid,
+    level: u32,
+    uv: DVec2,
+    d0: DVec2,
+    d1: DVec2,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    cells: &mut u32,
+) -> Vec4 {
+    let side = 1u32 << level;
+    let res = side as f64;
+    let st = uv * res - 0.5;
+    let (d0, d1) = (d0 * res, d1 * res);
+    let mut a = d0.y * d0.y + d1.y * d1.y + 1.0;
+    let mut b = -2.0 * (d0.x * d0.y + d1.x * d1.y);
+    let mut c = d0.x * d0.x + d1.x * d1.x + 1.0;
+    let inv_f = 1.0 / (a * c - b * b * 0.25);
+    a *= inv_f;
+    b *= inv_f;
+    c *= inv_f;
+    let det = -b * b + 4.0 * a * c;
+    let inv_det = 1.0 / det;
+    let (u_sqrt, v_sqrt) = ((det * c).max(0.0).sqrt(), (a * det).max(0.0).sqrt());
+    let s0 = ceil_f(st.x - 2.0 * inv_det * u_sqrt);
+    let s1 = floor_f(st.x + 2.0 * inv_det * u_sqrt);
+    let t0 = ceil_f(st.y - 2.0 * inv_det * v_sqrt);
+    let t1 = floor_f(st.y + 2.0 * inv_det * v_sqrt);
+    if !(s0.is_finite() && s1.is_finite() && t0.is_finite() && t1.is_finite())
+        || (s1 - s0 + 1.0) * (t1 - t0 + 1.0) > 1e6
+    {
+        return bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v);
+    }
+    let cutoff = (-2.0f64).exp();
+    let mut sum = DVec4::ZERO;
+    let mut sum_w = 0.0;
+    // Integer counters: beyond 2^53 `x += 1.0` stops advancing, and a float loop over a
+    // footprint that far out never ended (found by fuzzing the filters).
+    for j in 0..crate::fastmath::float_count(t0, t1) {
+        let it = t0 + j as f64;
+        let tt = it - st.y;
+        let row = wrap_v.wrap_index(it, side);
+        for i in 0..crate::fastmath::float_count(s0, s1) {
+            let is = s0 + i as f64;
+            let ss = is - st.x;
+            let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
+            if r2 < 1.0 {
+                let w = (-2.0 * r2).exp() - cutoff;
+                sum += pyramid
+                    .cell(level, row, wrap_u.wrap_index(is, side))
+                    .as_dvec4()
+                    * w;
+                sum_w += w;
+                *cells += 1;
+            }
+        }
+    }
+    if sum_w > 0.0 {
+        (sum / sum_w).as_vec4()
+    } else {
+        bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v)
+    }
+}

@@ -1,0 +1,342 @@
+//! The fragment filters: `quadtree` (the paper's walk, or with `--fragments exact` the exact
+//! integral over the quad itself) and `sat` (a summed-area table over the same fragments),
+//! and the inspector's per-fragment trace of the quadtree filter.
+
+use std::cell::RefCell;
+
+use glam::{DVec2, DVec4, Vec4};
+
+use crate::filter::interface::{FilterSample, FilterStats, LevelCells};
+use crate::filter::options::{FilterOptions, Reconstruction};
+use crate::filter::point::{point_cell, positive, zero_area_lookup};
+use crate::filter::prepared::{PreparedTexture, SAT_MAX_LEVEL};
+use crate::footprint::Footprint;
+use crate::footprint::fragments::{FragmentMode, cut, widen_quad_to_texel, widen_to_texel};
+use crate::integrate::exact::integrate_quad;
+use crate::integrate::{Case, Integral, Rect, Trace, integrate, integrate_thin};
+use crate::texture::pyramid::Pyramid;
+use crate::texture::wrap::{PeriodRounding, WrapMode};
+
+thread_local! {
+    /// A reusable fragment buffer.
+    static FRAGMENTS: RefCell<Vec<Rect>> = const { RefCell::new(Vec::new()) };
+}
+/// One fragment's contribution, for the inspector.
+#[derive(Clone, Debug)]
+pub struct FragmentDetail {
+    /// The fragment.
+    pub rect: Rect,
+    /// Its integral on level k.
+    pub integral: Integral,
+    /// What the walk read.
+    pub trace: Trace,
+}
+/// The fragment filters (`quadtree`, `sat`) of one method and its options, borrowed: what a
+/// [`FootprintFilter`] of those runs, and what the closed form falls back to without building
+/// a filter (whose pyramid cache, dropped after one pixel, would make every thread forget
+/// its cached shortcuts).
+struct FragmentFilter<'a> {
+    integrator: FragmentIntegrator,
+    options: &'a FilterOptions,
+}
+
+/// How a fragment filter integrates its fragments: the `quadtree` filter walks the pyramid
+/// (or integrates the quad exactly), the `sat` filter reads a summed-area table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum FragmentIntegrator {
+    /// The paper's walk ([`integrate`]), the thin path and the exact quad: `quadtree`.
+    Walk,
+    /// The summed-area table of level k: `sat`.
+    Sat,
+}
+
+impl FragmentFilter<'_> {
+    /// [`FragmentMode::Exact`]: the quad (widened for the bilinear reconstruction) integrated
+    /// exactly on level k; `None` when [`integrate_quad`] refuses it (not convex, too many
+    /// rows), and the caller cuts it into cell slabs instead.
+    fn exact_quad(
+        &self,
+        pyramid: &Pyramid,
+        quad: &[DVec2; 4],
+        k: u32,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+    ) -> Option<FilterSample> {
+        let mut by_level = LevelCells::default();
+        let q = exact_quad_integral(
+            pyramid,
+            quad,
+            k,
+            self.options.reconstruction,
+            wrap_u,
+            wrap_v,
+            &mut CountStrips(&mut by_level),
+        )?;
+        // Every partial read is on level k (boundary cells, and the walk's partial frame);
+        // only whole strips can be on other levels, and those were counted as they came.
+        let on_other_levels = by_level.total();
+        by_level.add(k, q.cells_read.saturating_sub(on_other_levels));
+        // A quad of denormal area (a uv triangle of 1e-33-sized corners, found by fuzzing)
+        // passes `positive` but its ratio overflows: such a quad is a point, and the cut's
+        // point lookup answers it.
+        let color = (q.weighted / q.area).as_vec4();
+        if !positive(q.area) || !color.is_finite() {
+            return None;
+        }
+        Some(FilterSample {
+            color,
+            // The inspector's pieces: inner runs and rectangles, and boundary cells.
+            stats: FilterStats::integrated(
+                k as f32,
+                q.inner_pieces + q.boundary_cells,
+                q.cells_read,
+                by_level,
+            ),
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn fragments_filter(
+        &self,
+        prepared: &PreparedTexture,
+        footprint: &Footprint,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+        k: Option<u32>,
+        buf: &mut Vec<Rect>,
+    ) -> FilterSample {
+        let pyramid = prepared.pyramid();
+        let finest = pyramid.finest_level();
+        if footprint.area_uv() <= 0.0 {
+            return zero_area_lookup(
+                pyramid,
+                footprint.centre_uv,
+                self.options.reconstruction,
+                wrap_u,
+                wrap_v,
+            );
+        }
+        let mut k = k.unwrap_or_else(|| self.options.lod.choose(footprint, finest));
+        if self.integrator == FragmentIntegrator::Sat {
+            k = k.min(SAT_MAX_LEVEL);
+        }
+        // Whole periods do not change a repeating texture: moving the quad next to [0,1)²
+        // lets most fragments skip the wrap split, and keeps the coordinates small.
+        let shift = DVec2::new(
+            wrap_u.period_shift(footprint.centre_uv.x, PeriodRounding::Down),
+            wrap_v.period_shift(footprint.centre_uv.y, PeriodRounding::Down),
+        );
+        let quad = footprint.uv.map(|p| p - shift);
+        if self.integrator == FragmentIntegrator::Walk
+            && self.options.fragments == FragmentMode::Exact
+            && let Some(s) = self.exact_quad(pyramid, &quad, k, wrap_u, wrap_v)
+        {
+            return s;
+        }
+        cut(&quad, self.options.fragments, k, buf);
+        if self.options.reconstruction == Reconstruction::Bilinear {
+            widen_to_texel(buf, crate::fastmath::inv_pow2(finest));
+        }
+        let mut weighted = DVec4::ZERO;
+        let mut area = 0.0;
+        let mut cells = 0u64;
+        let mut by_level = LevelCells::default();
+        let mut thin_cells = 0u64;
+        for r in buf.iter() {
+            // Cell slabs are one level-k row (or column) thick, two at the widened ends:
+            // formula (3) directly.
+            if self.integrator == FragmentIntegrator::Walk
+                && let Some(t) = integrate_thin(pyramid, *r, k, wrap_u, wrap_v)
+            {
+                weighted += t.weighted;
+                area += r.area();
+                thin_cells += t.cells_read;
+                continue;
+            }
+            let result = match self.integrator {
+                FragmentIntegrator::Sat => {
+                    let i = prepared.sat(k).integrate(*r, wrap_u, wrap_v);
+                    if let Ok(i) = &i {
+                        by_level.add(k, i.cells_read);
+                    }
+                    i
+                }
+                FragmentIntegrator::Walk => integrate(
+                    pyramid,
+                    *r,
+                    k,
+                    wrap_u,
+                    wrap_v,
+                    &mut CountLevels(&mut by_level),
+                ),
+            };
+            // Fragments of a finite quad are finite and ordered, so the walk cannot fail;
+            // a fragment it refused would only lose its share of the area.
+            if let Ok(i) = result {
+                weighted += i.weighted;
+                area += i.area;
+                cells += i.cells_read;
+            }
+        }
+        cells += thin_cells;
+        by_level.add(k, thin_cells);
+        let color = (weighted / area).as_vec4();
+        if !positive(area) || !color.is_finite() {
+            return point_cell(pyramid, footprint.centre_uv, wrap_u, wrap_v);
+        }
+        FilterSample {
+            color,
+            stats: FilterStats::integrated(k as f32, buf.len() as u64, cells, by_level),
+        }
+    }
+}
+/// The fragment filter of `integrator` with `options` over `footprint` (already finite, see
+/// [`Footprint::finite_or_point`]), on level `k` when given (else chosen by the options'
+/// [`crate::footprint::lod::LodChoice`]).
+pub(crate) fn fragment_filter(
+    integrator: FragmentIntegrator,
+    options: &FilterOptions,
+    prepared: &PreparedTexture,
+    footprint: &Footprint,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    k: Option<u32>,
+) -> FilterSample {
+    let filter = FragmentFilter {
+        integrator,
+        options,
+    };
+    FRAGMENTS
+        .with_borrow_mut(|buf| filter.fragments_filter(prepared, footprint, wrap_u, wrap_v, k, buf))
+}
+
+/// The `quadtree` filter with `options` over `footprint` (made finite as every filter makes
+/// it), with no filter object and so no pyramid cache of its own: the closed form's fallback.
+pub(crate) fn quadtree_filter(
+    prepared: &PreparedTexture,
+    footprint: &Footprint,
+    options: &FilterOptions,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> FilterSample {
+    let footprint = footprint.finite_or_point();
+    fragment_filter(
+        FragmentIntegrator::Walk,
+        options,
+        prepared,
+        &footprint,
+        wrap_u,
+        wrap_v,
+        None,
+    )
+}
+
+/// The exact integral over the quad for [`FragmentMode::Exact`]: with the bilinear
+/// reconstruction on the texels (k = N) the exact bilinear integral
+/// ([`crate::integrate::exact::integrate_quad_bilinear`]); on a coarser level the quad widened by the
+/// texel's variance ([`widen_quad_to_texel`], whose error against the exact bilinear box is
+/// small once the footprint spans several texels, see docs/benchmarks.md) integrated on
+/// level k; with the nearest reconstruction the quad itself.
+fn exact_quad_integral<V: crate::integrate::Visitor>(
+    pyramid: &Pyramid,
+    quad: &[DVec2; 4],
+    k: u32,
+    reconstruction: Reconstruction,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+    visitor: &mut V,
+) -> Option<crate::integrate::exact::QuadIntegral> {
+    let finest = pyramid.finest_level();
+    match reconstruction {
+        Reconstruction::Nearest => integrate_quad(pyramid, quad, k, wrap_u, wrap_v, visitor),
+        Reconstruction::Bilinear if k == finest => {
+            crate::integrate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor)
+        }
+        Reconstruction::Bilinear => {
+            let widened = widen_quad_to_texel(quad, crate::fastmath::inv_pow2(finest));
+            integrate_quad(pyramid, &widened, k, wrap_u, wrap_v, visitor)
+        }
+    }
+}
+/// A walk visitor that only counts the cells read on each level (for the per-level heat
+/// maps): an add per strip or partial cell, nothing recorded.
+struct CountLevels<'a>(&'a mut LevelCells);
+
+impl crate::integrate::Visitor for CountLevels<'_> {
+    #[inline]
+    fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
+        self.0.add(level, cols.len() as u64);
+    }
+    #[inline]
+    fn partial_cell(&mut self, level: u32, _row: u32, _col: u32, _area: f64, _color: Vec4) {
+        self.0.add(level, 1);
+    }
+}
+
+/// A visitor that counts only the whole strips per level (the exact quad's partial reads,
+/// one call per boundary cell, are all on level k and counted in bulk).
+struct CountStrips<'a>(&'a mut LevelCells);
+
+impl crate::integrate::Visitor for CountStrips<'_> {
+    #[inline]
+    fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
+        self.0.add(level, cols.len() as u64);
+    }
+}
+
+/// The quadtree filter with the walk's trace per fragment, for the inspector; the colour
+/// Σ weighted / Σ area equals [`crate::filter::FootprintFilter::filter_footprint`]'s
+/// for `quadtree` up to rounding (the filter first moves the quad by whole
+/// periods; the fragments here keep the footprint's own coordinates).
+pub(crate) fn quadtree_details(
+    options: &FilterOptions,
+    prepared: &PreparedTexture,
+    footprint: &Footprint,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> (u32, Vec<FragmentDetail>) {
+    let pyramid = prepared.pyramid();
+    let k = options.lod.choose(footprint, pyramid.finest_level());
+    if options.fragments == FragmentMode::Exact && footprint.area_uv() > 0.0 {
+        // One detail: the quad's bounding box, with the trace of the exact integral
+        // (inner runs and walked rectangles as whole strips, boundary cells as partial
+        // cells with their overlap areas), the same code path as the filter.
+        let mut trace = Trace::default();
+        let (rec, uv) = (options.reconstruction, &footprint.uv);
+        if let Some(q) = exact_quad_integral(pyramid, uv, k, rec, wrap_u, wrap_v, &mut trace) {
+            let detail = FragmentDetail {
+                rect: crate::geometry::bounding_box(uv),
+                integral: Integral {
+                    weighted: q.weighted,
+                    area: q.area,
+                    cells_read: q.cells_read,
+                    separation_level: 0,
+                    case: Case::General,
+                    pieces: trace.pieces.len() as u32,
+                },
+                trace,
+            };
+            return (k, vec![detail]);
+        }
+    }
+    let mut rects = Vec::new();
+    if footprint.area_uv() > 0.0 {
+        cut(&footprint.uv, options.fragments, k, &mut rects);
+        if options.reconstruction == Reconstruction::Bilinear {
+            widen_to_texel(&mut rects, 1.0 / (1u64 << pyramid.finest_level()) as f64);
+        }
+    }
+    let details = rects
+        .into_iter()
+        .filter_map(|rect| {
+            let mut trace = Trace::default();
+            let integral = integrate(pyramid, rect, k, wrap_u, wrap_v, &mut trace).ok()?;
+            Some(FragmentDetail {
+                rect,
+                integral,
+                trace,
+            })
+        })
+        .collect();
+    (k, details)
+}

@@ -1,0 +1,152 @@
+//! The image a render job fills: colours, the hit of every pixel's centre ray and the
+//! filter's statistics per pixel, and the sRGB encodings for display and export.
+
+use glam::{Vec2, Vec4};
+
+use crate::filter::FilterStats;
+/// The mesh index stored in [`PixelHit`] for a pixel whose ray hit nothing.
+pub const NO_HIT: u32 = u32::MAX;
+
+/// What a pixel's (centre) ray hit: the data the viewer's inspector and heat maps need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelHit {
+    /// Index into [`crate::scene::Scene::meshes`], or [`NO_HIT`].
+    pub mesh: u32,
+    /// Triangle index within the mesh (meaningless when `mesh` is [`NO_HIT`]).
+    pub triangle: u32,
+    /// Barycentric weights of the triangle's second and third corner.
+    pub barycentric: Vec2,
+    /// The base-colour texture coordinate looked up (after KHR_texture_transform), or zero for
+    /// untextured materials.
+    pub uv: Vec2,
+    /// Ray parameter of the hit (distance along the unnormalised camera ray).
+    pub t: f32,
+}
+
+impl PixelHit {
+    /// A pixel that saw only background.
+    pub const MISS: Self = Self {
+        mesh: NO_HIT,
+        triangle: 0,
+        barycentric: Vec2::ZERO,
+        uv: Vec2::ZERO,
+        t: f32::INFINITY,
+    };
+
+    /// Whether the ray hit geometry.
+    pub fn is_hit(&self) -> bool {
+        self.mesh != NO_HIT
+    }
+}
+/// One image with its per-pixel hit data and filter statistics, row-major from the top.
+#[derive(Clone, Debug)]
+pub struct Framebuffer {
+    // The render jobs write these directly (a tile at a time, under their lock).
+    pub(super) width_px: u32,
+    pub(super) height_px: u32,
+    /// Increases every time pixels change, so a viewer can upload only when it moved.
+    pub(super) version: u64,
+    /// Linear-light premultiplied RGBA.
+    pub(super) color: Vec<Vec4>,
+    pub(super) hits: Vec<PixelHit>,
+    pub(super) stats: Vec<FilterStats>,
+}
+
+impl Framebuffer {
+    /// A framebuffer filled with `background`.
+    pub fn new(width_px: u32, height_px: u32, background: Vec4) -> Self {
+        let n = width_px as usize * height_px as usize;
+        Self {
+            width_px,
+            height_px,
+            version: 0,
+            color: vec![background; n],
+            hits: vec![PixelHit::MISS; n],
+            stats: vec![FilterStats::default(); n],
+        }
+    }
+
+    /// The hits and statistics, writable: for tests of what is computed from them.
+    #[doc(hidden)]
+    pub fn pixels_mut_for_tests(&mut self) -> (&mut [PixelHit], &mut [FilterStats]) {
+        (&mut self.hits, &mut self.stats)
+    }
+
+    /// Width in pixels.
+    pub fn width_px(&self) -> u32 {
+        self.width_px
+    }
+
+    /// Height in pixels.
+    pub fn height_px(&self) -> u32 {
+        self.height_px
+    }
+
+    /// The change counter (see [`crate::render::Renderer::framebuffer_if_newer`]).
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
+    /// All colours, linear premultiplied, row-major from the top.
+    pub fn colors(&self) -> &[Vec4] {
+        &self.color
+    }
+
+    /// All pixel hits, row-major from the top.
+    pub fn hits(&self) -> &[PixelHit] {
+        &self.hits
+    }
+
+    /// All filter statistics, row-major from the top.
+    pub fn stats(&self) -> &[FilterStats] {
+        &self.stats
+    }
+
+    #[inline]
+    fn index(&self, x: u32, y: u32) -> usize {
+        y as usize * self.width_px as usize + x as usize
+    }
+
+    /// The colour of pixel (`x`, `y`).
+    pub fn color(&self, x: u32, y: u32) -> Vec4 {
+        self.color[self.index(x, y)]
+    }
+
+    /// The hit of pixel (`x`, `y`).
+    pub fn hit(&self, x: u32, y: u32) -> PixelHit {
+        self.hits[self.index(x, y)]
+    }
+
+    /// The filter statistics of pixel (`x`, `y`).
+    pub fn stat(&self, x: u32, y: u32) -> FilterStats {
+        self.stats[self.index(x, y)]
+    }
+
+    /// The image as straight-alpha sRGB bytes, row-major RGBA, written into `out` (resized
+    /// to fit) with [`crate::texture::encode_srgb8_fast`]: the same bytes as
+    /// [`Framebuffer::to_srgb8`] without a `powf` per channel, for display while tracing.
+    pub fn write_srgb8(&self, out: &mut Vec<u8>) {
+        srgb8_from_colors(&self.color, out);
+    }
+
+    /// The image as straight-alpha sRGB bytes (for PNG export and display).
+    pub fn to_srgb8(&self) -> image::RgbaImage {
+        let bytes = self
+            .color
+            .iter()
+            .flat_map(|&c| crate::texture::encode_srgb8(c))
+            .collect();
+        image::RgbaImage::from_raw(self.width_px, self.height_px, bytes)
+            .expect("the buffer holds width × height RGBA pixels by construction")
+    }
+}
+
+/// Encodes linear premultiplied colours as straight-alpha sRGB RGBA bytes into `out` (resized
+/// to fit) with [`crate::texture::encode_srgb8_fast`]: what a presenting thread does with a
+/// copy of [`Framebuffer::colors`], outside the renderer's lock.
+pub fn srgb8_from_colors(colors: &[Vec4], out: &mut Vec<u8>) {
+    out.resize(colors.len() * 4, 0);
+    for (px, &c) in out.chunks_exact_mut(4).zip(colors) {
+        px.copy_from_slice(&crate::texture::encode_srgb8_fast(c));
+    }
+}

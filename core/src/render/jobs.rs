@@ -1,0 +1,1269 @@
+//! The render jobs: passes split into tiles that rayon renders in parallel, generations and
+//! cancellation, progress and reports, and the G-buffer a later job re-filters from.
+
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::Instant;
+
+use glam::{UVec2, Vec2, Vec4};
+use rayon::prelude::*;
+
+use crate::bvh::Bvh;
+use crate::camera::Camera;
+use crate::filter::{FilterKind, TextureFilter};
+use crate::render::framebuffer::Framebuffer;
+use crate::render::settings::{Pass, RenderSettings, full_res_region_side_px};
+use crate::render::shading::{ShadedSample, shade_hit};
+use crate::scene::{Hit, Scene};
+/// Progress of the current job, for polling.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Progress {
+    /// The job's generation (0 before the first job).
+    pub generation: u64,
+    /// Index of the pass being rendered (or the last one, when done).
+    pub pass_index: usize,
+    /// Number of passes in the job.
+    pub pass_count: usize,
+    /// Block size of the pass being rendered.
+    pub block_px: u32,
+    /// Fraction of the job's rays traced, 0 to 1.
+    pub fraction_done: f32,
+    /// The job ran to the end.
+    pub finished: bool,
+    /// The job was cancelled (by [`Renderer::cancel`], a newer job, or a panic in a worker:
+    /// see [`JobReport::error`]).
+    pub cancelled: bool,
+    /// The job re-filters a kept [`GBuffer`] instead of tracing its centre pass.
+    #[serde(default)]
+    pub refiltered: bool,
+    /// Passes of the job that have finished (the first complete image is after one).
+    #[serde(default)]
+    pub passes_done: usize,
+}
+
+/// Timing of one finished pass.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PassStats {
+    /// The pass.
+    pub pass: Pass,
+    /// Wall-clock seconds from the pass's start to its last tile.
+    pub elapsed_secs: f64,
+    /// Primary rays traced.
+    pub rays: u64,
+}
+
+/// What a job did: per-pass timings.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct JobReport {
+    /// The job's generation.
+    pub generation: u64,
+    /// Finished passes, in order.
+    pub passes: Vec<PassStats>,
+    /// Seconds from the job's start to its end (or cancellation).
+    pub elapsed_secs: f64,
+    /// Whether all passes finished.
+    pub finished: bool,
+    /// Whether the centre pass re-filtered a kept [`GBuffer`] (no coarse passes, no trace).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub refiltered: bool,
+    /// Why the job stopped early, when a render worker panicked (the tile and the message).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+impl JobReport {
+    /// Total primary rays over all finished passes.
+    pub fn rays(&self) -> u64 {
+        self.passes.iter().map(|p| p.rays).sum()
+    }
+}
+/// The geometry of one full-resolution pixel-centre sample, kept so that a change of filter
+/// re-shades the image without tracing it again: the closest hit of the centre ray (or
+/// `None`). The footprint is not stored: it is a pure function of this hit and the pixel's
+/// corner rays (four ray–plane intersections, recomputed in a few nanoseconds), so the
+/// re-filtered pixel is bit for bit the traced one.
+pub type GBufferTexel = Option<Hit>;
+
+/// The G-buffer of one camera and image size: the hit of every pixel's centre sample.
+#[derive(Clone, Debug)]
+pub struct GBuffer {
+    /// The camera the hits were traced with.
+    pub camera: Camera,
+    /// Image width in pixels.
+    pub width_px: u32,
+    /// Image height in pixels.
+    pub height_px: u32,
+    /// One hit per pixel, row-major from the top.
+    pub hits: Vec<GBufferTexel>,
+}
+
+impl GBuffer {
+    /// Bytes each pixel costs in a G-buffer (the size of [`GBufferTexel`]).
+    pub const BYTES_PER_PIXEL: usize = std::mem::size_of::<GBufferTexel>();
+
+    /// Whether this G-buffer holds the centre hits of an image of `settings`' camera and size
+    /// (shading, filters and samples per pixel do not change the centre hits).
+    pub fn matches(&self, settings: &RenderSettings) -> bool {
+        self.width_px == settings.width_px
+            && self.height_px == settings.height_px
+            && self.camera == settings.camera
+    }
+}
+/// A deterministic jitter in [0, 1)² for pixel (`x`, `y`) and sample `s` (sample 0 is the
+/// centre), from a hash so that tiles can be rendered in any order and on any thread.
+fn jitter(seed: u64, x: u32, y: u32, s: u32) -> Vec2 {
+    if s == 0 {
+        return Vec2::splat(0.5);
+    }
+    let mut h = seed ^ ((x as u64) << 40) ^ ((y as u64) << 20) ^ s as u64;
+    // A splitmix64 sequence started at the packed pixel and sample.
+    let mut next = || {
+        h = h.wrapping_add(crate::fastmath::SPLITMIX_GAMMA);
+        crate::fastmath::splitmix64(h)
+    };
+    let a = (next() >> 40) as f32 / (1u64 << 24) as f32;
+    let b = (next() >> 40) as f32 / (1u64 << 24) as f32;
+    Vec2::new(a, b)
+}
+
+/// The side of a pass's tiles in pixels: `tile_blocks` blocks.
+fn tile_side_px(settings: &RenderSettings, pass: Pass) -> u32 {
+    settings
+        .tile_blocks
+        .max(1)
+        .saturating_mul(pass.block_px.max(1))
+}
+
+/// One rendered tile of one pass, before it is copied into the framebuffers.
+struct TileResult {
+    origin: UVec2,
+    size: UVec2,
+    /// One layer of samples per filter of the job, each one sample per block, row-major.
+    layers: Vec<Vec<ShadedSample>>,
+    /// The traced centre hits, one per pixel, for the full-resolution centre pass only (the
+    /// G-buffer being filled); empty otherwise.
+    centre_hits: Vec<GBufferTexel>,
+}
+
+/// Renders one tile of `pass` with every filter of the job. With `gbuffer`, the
+/// full-resolution centre pass reads its hits from it instead of tracing.
+fn render_tile(
+    scene: &Scene,
+    bvh: &Bvh,
+    settings: &RenderSettings,
+    filters: &[Arc<dyn TextureFilter>],
+    pass: Pass,
+    origin: UVec2,
+    gbuffer: Option<&GBuffer>,
+) -> TileResult {
+    let side_px = tile_side_px(settings, pass);
+    let size = UVec2::new(
+        side_px.min(settings.width_px - origin.x),
+        side_px.min(settings.height_px - origin.y),
+    );
+    let b = pass.block_px;
+    let blocks = UVec2::new(size.x.div_ceil(b), size.y.div_ceil(b));
+    let count = (blocks.x * blocks.y) as usize;
+    let mut layers: Vec<Vec<ShadedSample>> =
+        filters.iter().map(|_| Vec::with_capacity(count)).collect();
+    let centre_pass = b == 1 && pass.sample_index == 0;
+    let gbuffer = gbuffer.filter(|_| centre_pass);
+    let mut centre_hits = Vec::with_capacity(if centre_pass && gbuffer.is_none() {
+        count
+    } else {
+        0
+    });
+    let rays = settings.camera.rays(settings.width_px, settings.height_px);
+    for by in 0..blocks.y {
+        for bx in 0..blocks.x {
+            let x = origin.x + bx * b;
+            let y = origin.y + by * b;
+            let region = Vec2::new(x as f32, y as f32);
+            let offset = if b == 1 {
+                jitter(settings.seed, x, y, pass.sample_index)
+            } else {
+                Vec2::splat(b as f32 * 0.5)
+            };
+            let sample_px = region + offset;
+            let ray = rays.ray(sample_px.x, sample_px.y);
+            let hit = match gbuffer {
+                Some(g) => g.hits[y as usize * g.width_px as usize + x as usize],
+                None => bvh.closest_hit(scene, &ray),
+            };
+            if centre_pass && gbuffer.is_none() {
+                centre_hits.push(hit);
+            }
+            // At full resolution the footprint is centred on the ray; with n samples per
+            // pixel each stands for 1/n of the pixel, so its region is 1/√n pixels wide.
+            let (region_origin, region_side) = if b == 1 {
+                let side = full_res_region_side_px(settings.samples_per_pixel);
+                (sample_px - Vec2::splat(side * 0.5), side)
+            } else {
+                (region, b as f32)
+            };
+            for (layer, filter) in layers.iter_mut().zip(filters) {
+                layer.push(shade_hit(
+                    scene,
+                    bvh,
+                    settings,
+                    filter.as_ref(),
+                    &rays,
+                    ray,
+                    hit.as_ref(),
+                    region_origin,
+                    region_side,
+                ));
+            }
+        }
+    }
+    TileResult {
+        origin,
+        size,
+        layers,
+        centre_hits,
+    }
+}
+
+struct State {
+    /// One framebuffer per filter of the current job (at least one).
+    framebuffers: Vec<Framebuffer>,
+    /// Running sums of the full-resolution samples of the current job, per filter.
+    accumulated: Vec<Vec<Vec4>>,
+    /// The centre hits of the running job's full-resolution pass, while it is traced.
+    gbuffer_filling: Vec<GBufferTexel>,
+    /// The last complete G-buffer (from this job or an earlier one).
+    gbuffer: Option<Arc<GBuffer>>,
+    progress: Progress,
+    report: JobReport,
+}
+
+struct Shared {
+    scene: Arc<Scene>,
+    bvh: Arc<Bvh>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    generation: AtomicU64,
+    state: Mutex<State>,
+    changed: Condvar,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        // Workers never panic while holding the lock (a tile is rendered before it is
+        // taken, and a panicking tile is caught outside it), and pixels are plain values, so
+        // a poisoned lock would still hold a consistent state.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// Runs render jobs in the background and lets a caller poll progress and pixels.
+///
+/// A job renders one image per filter from the same rays (the viewer's compare: a second
+/// filter costs a filter pass, not a trace). The hits of the full-resolution centre pass
+/// are kept as a [`GBuffer`]; a later job with the same camera and size re-filters from it
+/// instead of tracing, skipping the coarse passes.
+///
+/// ```no_run
+/// # use std::sync::Arc;
+/// # use footprint_core::{scene::Scene, bvh::Bvh, render::*};
+/// let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+/// let bvh = Arc::new(Bvh::build(&scene));
+/// let renderer = Renderer::new(scene.clone(), bvh);
+/// let camera = scene.camera(0, 16.0 / 9.0).unwrap();
+/// renderer.start(RenderSettings::new(320, 180, camera), FilterKind::Bilinear.build());
+/// let report = renderer.wait();
+/// let image = renderer.with_framebuffer(|fb| fb.to_srgb8());
+/// # let _ = (report, image);
+/// ```
+pub struct Renderer {
+    shared: Arc<Shared>,
+}
+
+impl Renderer {
+    /// A renderer for `scene` with its `bvh`, on rayon's global thread pool.
+    pub fn new(scene: Arc<Scene>, bvh: Arc<Bvh>) -> Self {
+        Self::with_pool(scene, bvh, None)
+    }
+
+    /// A renderer that runs its tiles on `pool` (e.g. one thread, to measure rays per core).
+    pub fn with_pool(
+        scene: Arc<Scene>,
+        bvh: Arc<Bvh>,
+        pool: Option<Arc<rayon::ThreadPool>>,
+    ) -> Self {
+        let background = scene.background;
+        Self {
+            shared: Arc::new(Shared {
+                scene,
+                bvh,
+                pool,
+                generation: AtomicU64::new(0),
+                state: Mutex::new(State {
+                    framebuffers: vec![Framebuffer::new(1, 1, background)],
+                    accumulated: Vec::new(),
+                    gbuffer_filling: Vec::new(),
+                    gbuffer: None,
+                    progress: Progress::default(),
+                    report: JobReport::default(),
+                }),
+                changed: Condvar::new(),
+            }),
+        }
+    }
+
+    /// The scene being rendered.
+    pub fn scene(&self) -> &Arc<Scene> {
+        &self.shared.scene
+    }
+
+    /// The scene's BVH.
+    pub fn bvh(&self) -> &Arc<Bvh> {
+        &self.shared.bvh
+    }
+
+    /// Cancels any running job and starts a new one with one filter; returns its generation.
+    /// Returns at once.
+    pub fn start(&self, settings: RenderSettings, filter: Arc<dyn TextureFilter>) -> u64 {
+        self.start_filters(settings, vec![filter])
+    }
+
+    /// Cancels any running job and starts one that renders an image per filter of `filters`
+    /// (at least one; an empty list renders with bilinear) from the same rays; returns its
+    /// generation at once. When the last complete G-buffer matches `settings` (same camera
+    /// and size), the job skips the coarse passes and the full-resolution centre pass reads
+    /// its hits from the G-buffer: a filter, kernel, k or shading change costs a filter pass,
+    /// not a trace. Jittered passes are traced as always.
+    pub fn start_filters(
+        &self,
+        settings: RenderSettings,
+        mut filters: Vec<Arc<dyn TextureFilter>>,
+    ) -> u64 {
+        if filters.is_empty() {
+            filters.push(FilterKind::Bilinear.build());
+        }
+        let generation = self.shared.generation.fetch_add(1, Ordering::SeqCst) + 1;
+        let mut passes = settings.passes();
+        let gbuffer = {
+            let mut st = self.shared.lock();
+            let gbuffer = st.gbuffer.clone().filter(|g| g.matches(&settings));
+            if gbuffer.is_some() {
+                passes.retain(|p| p.block_px == 1);
+            }
+            let (w, h) = (settings.width_px, settings.height_px);
+            let n = w as usize * h as usize;
+            let version = st.framebuffers.iter().map(|f| f.version).max().unwrap_or(0);
+            let background = self.shared.scene.background;
+            // A new job keeps the old pixels (and their version) until its first tile
+            // arrives, so a viewer shows no blank frame; a new size or filter count starts
+            // from the background, which is a new version. All framebuffers of a job share
+            // one version.
+            let fresh = st.framebuffers.len() != filters.len()
+                || st
+                    .framebuffers
+                    .iter()
+                    .any(|f| f.width_px != w || f.height_px != h);
+            if fresh {
+                st.framebuffers = (0..filters.len())
+                    .map(|_| Framebuffer::new(w, h, background))
+                    .collect();
+            }
+            for fb in &mut st.framebuffers {
+                fb.version = version + fresh as u64;
+            }
+            st.accumulated = vec![vec![Vec4::ZERO; n]; filters.len()];
+            st.gbuffer_filling = if gbuffer.is_some() {
+                Vec::new()
+            } else {
+                vec![None; n]
+            };
+            st.progress = Progress {
+                generation,
+                pass_index: 0,
+                pass_count: passes.len(),
+                block_px: passes.first().map_or(1, |p| p.block_px),
+                fraction_done: 0.0,
+                finished: false,
+                cancelled: false,
+                refiltered: gbuffer.is_some(),
+                passes_done: 0,
+            };
+            st.report = JobReport {
+                generation,
+                refiltered: gbuffer.is_some(),
+                ..Default::default()
+            };
+            gbuffer
+        };
+        let shared = Arc::clone(&self.shared);
+        let running = RunningJob::start();
+        std::thread::spawn(move || {
+            let _running = running;
+            let job = || {
+                run_job(
+                    &shared,
+                    generation,
+                    &settings,
+                    &filters,
+                    &passes,
+                    gbuffer.as_deref(),
+                )
+            };
+            match &shared.pool {
+                Some(pool) => pool.install(job),
+                None => job(),
+            }
+        });
+        generation
+    }
+
+    /// Cancels the running job (if any); it stops within one tile.
+    pub fn cancel(&self) {
+        self.shared.generation.fetch_add(1, Ordering::SeqCst);
+        let mut st = self.shared.lock();
+        if !st.progress.finished {
+            st.progress.cancelled = true;
+        }
+        drop(st);
+        self.shared.changed.notify_all();
+    }
+
+    /// The current job's progress. Never blocks for longer than a tile copy.
+    pub fn progress(&self) -> Progress {
+        self.shared.lock().progress
+    }
+
+    /// Calls `f` with the first filter's framebuffer (briefly holding the lock workers copy
+    /// tiles under).
+    pub fn with_framebuffer<R>(&self, f: impl FnOnce(&Framebuffer) -> R) -> R {
+        f(&self.shared.lock().framebuffers[0])
+    }
+
+    /// Calls `f` with every filter's framebuffer, in the order of the job's filters.
+    pub fn with_framebuffers<R>(&self, f: impl FnOnce(&[Framebuffer]) -> R) -> R {
+        f(&self.shared.lock().framebuffers)
+    }
+
+    /// Calls `f` with the framebuffers and the progress they belong to, read under one lock
+    /// (a presenting thread labels each image with its job and pass).
+    pub fn with_framebuffers_and_progress<R>(
+        &self,
+        f: impl FnOnce(&[Framebuffer], &Progress) -> R,
+    ) -> R {
+        let st = self.shared.lock();
+        f(&st.framebuffers, &st.progress)
+    }
+
+    /// A copy of the first framebuffer if its version is newer than `version`.
+    pub fn framebuffer_if_newer(&self, version: u64) -> Option<Framebuffer> {
+        let st = self.shared.lock();
+        (st.framebuffers[0].version > version).then(|| st.framebuffers[0].clone())
+    }
+
+    /// The current framebuffer version (every framebuffer of a job shares it).
+    pub fn version(&self) -> u64 {
+        self.shared.lock().framebuffers[0].version
+    }
+
+    /// Blocks until the framebuffer version exceeds `version`, the job ends, or `timeout`
+    /// passes; returns the version then. For a presenting thread that must not spin.
+    pub fn wait_for_version(&self, version: u64, timeout: std::time::Duration) -> u64 {
+        let deadline = Instant::now() + timeout;
+        let mut st = self.shared.lock();
+        loop {
+            let v = st.framebuffers[0].version;
+            let now = Instant::now();
+            if v > version || now >= deadline {
+                return v;
+            }
+            st = self
+                .shared
+                .changed
+                .wait_timeout(st, deadline - now)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
+    }
+
+    /// The last complete G-buffer (the centre hits of the last finished full-resolution pass).
+    pub fn gbuffer(&self) -> Option<Arc<GBuffer>> {
+        self.shared.lock().gbuffer.clone()
+    }
+
+    /// Blocks until the current job finishes or is cancelled, and returns its report.
+    pub fn wait(&self) -> JobReport {
+        let mut st = self.shared.lock();
+        while !st.progress.finished && !st.progress.cancelled && st.progress.generation != 0 {
+            st = self
+                .shared
+                .changed
+                .wait(st)
+                .unwrap_or_else(|e| e.into_inner());
+        }
+        st.report.clone()
+    }
+
+    /// The report of the current (or last) job so far.
+    pub fn report(&self) -> JobReport {
+        self.shared.lock().report.clone()
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        // Stop the background job: nobody can read its pixels any more.
+        self.shared.generation.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
+use crate::texture::panic_message;
+
+fn run_job(
+    shared: &Shared,
+    generation: u64,
+    settings: &RenderSettings,
+    filters: &[Arc<dyn TextureFilter>],
+    passes: &[Pass],
+    gbuffer: Option<&GBuffer>,
+) {
+    let job_start = Instant::now();
+    let (w, h) = (settings.width_px, settings.height_px);
+    let total_rays: u64 = passes.iter().map(|p| p.ray_count(w, h)).sum();
+    let mut rays_before = 0u64;
+    let current = || shared.generation.load(Ordering::SeqCst) == generation;
+    for (pass_index, &pass) in passes.iter().enumerate() {
+        let pass_start = Instant::now();
+        {
+            let mut st = shared.lock();
+            if st.progress.generation != generation {
+                return;
+            }
+            st.progress.pass_index = pass_index;
+            st.progress.block_px = pass.block_px;
+        }
+        let tile = tile_side_px(settings, pass);
+        let tiles: Vec<UVec2> = (0..h.div_ceil(tile))
+            .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| UVec2::new(tx * tile, ty * tile)))
+            .collect();
+        let rays_done = AtomicU64::new(0);
+        tiles.par_iter().for_each(|&origin| {
+            if !current() {
+                return;
+            }
+            // A panic in a filter or the tracer is caught per tile, outside the lock: the job
+            // stops with an error naming the tile, and the renderer stays usable.
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                render_tile(
+                    &shared.scene,
+                    &shared.bvh,
+                    settings,
+                    filters,
+                    pass,
+                    origin,
+                    gbuffer,
+                )
+            }));
+            let result = match result {
+                Ok(r) => r,
+                Err(payload) => {
+                    let message = format!(
+                        "render worker panicked on the tile at ({}, {}) of pass {} (1/{}): {}",
+                        origin.x,
+                        origin.y,
+                        pass_index + 1,
+                        pass.block_px,
+                        panic_message(payload.as_ref())
+                    );
+                    // Stop the job: its image can no longer be complete.
+                    if shared
+                        .generation
+                        .compare_exchange(
+                            generation,
+                            generation + 1,
+                            Ordering::SeqCst,
+                            Ordering::SeqCst,
+                        )
+                        .is_ok()
+                    {
+                        let mut st = shared.lock();
+                        if st.report.error.is_none() {
+                            st.report.error = Some(message);
+                        }
+                    }
+                    return;
+                }
+            };
+            let mut st = shared.lock();
+            // Checked again under the lock: a job cancelled while this tile rendered must not
+            // overwrite the pixels of its successor.
+            if !current() {
+                return;
+            }
+            write_tile(&mut st, &result, pass);
+            let n = result.layers[0].len() as u64;
+            let done = rays_done.fetch_add(n, Ordering::Relaxed) + n;
+            st.progress.fraction_done = ((rays_before + done) as f64 / total_rays as f64) as f32;
+            drop(st);
+            shared.changed.notify_all();
+        });
+        if !current() {
+            let mut st = shared.lock();
+            if st.progress.generation == generation {
+                st.progress.cancelled = true;
+                st.report.elapsed_secs = job_start.elapsed().as_secs_f64();
+            }
+            drop(st);
+            shared.changed.notify_all();
+            return;
+        }
+        rays_before += pass.ray_count(w, h);
+        let mut st = shared.lock();
+        st.report.passes.push(PassStats {
+            pass,
+            elapsed_secs: pass_start.elapsed().as_secs_f64(),
+            rays: pass.ray_count(w, h),
+        });
+        st.progress.passes_done = pass_index + 1;
+        if pass.block_px == 1 && pass.sample_index == 0 && gbuffer.is_none() {
+            let hits = std::mem::take(&mut st.gbuffer_filling);
+            st.gbuffer = Some(Arc::new(GBuffer {
+                camera: settings.camera.clone(),
+                width_px: w,
+                height_px: h,
+                hits,
+            }));
+        }
+        drop(st);
+        shared.changed.notify_all();
+    }
+    let mut st = shared.lock();
+    if st.progress.generation == generation && current() {
+        st.progress.finished = true;
+        st.progress.fraction_done = 1.0;
+        st.report.finished = true;
+        st.report.elapsed_secs = job_start.elapsed().as_secs_f64();
+    }
+    drop(st);
+    shared.changed.notify_all();
+}
+
+fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
+    let State {
+        framebuffers,
+        accumulated,
+        gbuffer_filling,
+        ..
+    } = st;
+    let width = framebuffers[0].width_px as usize;
+    let b = pass.block_px as usize;
+    let tile_w = tile.size.x as usize;
+    let blocks_x = tile_w.div_ceil(b);
+    if !tile.centre_hits.is_empty() {
+        for y in 0..tile.size.y as usize {
+            let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
+            gbuffer_filling[row..row + tile_w]
+                .copy_from_slice(&tile.centre_hits[y * tile_w..(y + 1) * tile_w]);
+        }
+    }
+    for ((fb, accumulated), layer) in framebuffers.iter_mut().zip(accumulated).zip(&tile.layers) {
+        // This runs under the framebuffer lock, so it works row by row with slice fills: a
+        // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's
+        // time.
+        for y in 0..tile.size.y as usize {
+            let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
+            let first_sample = (y / b) * blocks_x;
+            if b == 1 {
+                let samples = &layer[first_sample..first_sample + tile_w];
+                let range = row..row + tile_w;
+                if pass.sample_index == 0 {
+                    for (i, s) in range.zip(samples) {
+                        accumulated[i] = s.color;
+                        fb.color[i] = s.color;
+                        // Hits and stats describe the pixel-centre sample, which the
+                        // inspector reproduces; jittered samples only refine the colour.
+                        fb.hits[i] = s.hit;
+                        fb.stats[i] = s.stats;
+                    }
+                } else {
+                    let inv_n = 1.0 / (pass.sample_index as f32 + 1.0);
+                    for (i, s) in range.zip(samples) {
+                        accumulated[i] += s.color;
+                        fb.color[i] = accumulated[i] * inv_n;
+                    }
+                }
+            } else {
+                for (bx, s) in layer[first_sample..first_sample + blocks_x]
+                    .iter()
+                    .enumerate()
+                {
+                    let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
+                    fb.color[range.clone()].fill(s.color);
+                    fb.hits[range.clone()].fill(s.hit);
+                    fb.stats[range].fill(s.stats);
+                }
+            }
+        }
+        fb.version += 1;
+    }
+}
+
+/// Job threads of every [`Renderer`] in the process that have started and not yet returned.
+static RUNNING_JOBS: AtomicUsize = AtomicUsize::new(0);
+/// Job threads started in the process, ever.
+static STARTED_JOBS: AtomicU64 = AtomicU64::new(0);
+
+/// Job threads of all renderers in this process still running: a cancelled job's thread
+/// ends within one tile, so after a cancel and a short wait this falls back to the jobs
+/// that were not cancelled. The soak test (`scripts/soak.sh`) watches it for jobs that
+/// never end.
+pub fn running_jobs() -> usize {
+    RUNNING_JOBS.load(Ordering::SeqCst)
+}
+
+/// Job threads started by all renderers in this process since it began.
+pub fn started_jobs() -> u64 {
+    STARTED_JOBS.load(Ordering::SeqCst)
+}
+
+/// Counts a job thread as running from its creation until it is dropped, however the
+/// thread ends (a panic included).
+struct RunningJob;
+
+impl RunningJob {
+    fn start() -> Self {
+        RUNNING_JOBS.fetch_add(1, Ordering::SeqCst);
+        STARTED_JOBS.fetch_add(1, Ordering::SeqCst);
+        RunningJob
+    }
+}
+
+impl Drop for RunningJob {
+    fn drop(&mut self) {
+        RUNNING_JOBS.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Renders a whole job on the calling thread's pool and returns the framebuffer and report:
+/// the convenience the command line, tests and benchmarks use.
+pub fn render_blocking(
+    scene: Arc<Scene>,
+    bvh: Arc<Bvh>,
+    settings: RenderSettings,
+    filter: Arc<dyn TextureFilter>,
+) -> (Framebuffer, JobReport) {
+    let renderer = Renderer::new(scene, bvh);
+    renderer.start(settings, filter);
+    let report = renderer.wait();
+    let fb = renderer.with_framebuffer(Clone::clone);
+    (fb, report)
+}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::{FilterSample, FilterStats, SampleRequest};
+    use crate::render::*;
+    use crate::scene::AlphaMode;
+    use glam::Vec3;
+
+    fn setup(name: &str) -> (Arc<Scene>, Arc<Bvh>) {
+        let scene = Arc::new(Scene::load(name).unwrap());
+        let bvh = Arc::new(Bvh::build(&scene));
+        (scene, bvh)
+    }
+
+    /// Records the region side of every sample it is asked for.
+    struct RegionRecorder(std::sync::Mutex<Vec<f32>>);
+
+    impl TextureFilter for RegionRecorder {
+        fn name(&self) -> &str {
+            "region-recorder"
+        }
+        fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+            self.0.lock().unwrap().push(r.region_side_px);
+            FilterSample {
+                color: Vec4::ONE,
+                stats: FilterStats::default(),
+            }
+        }
+    }
+
+    #[test]
+    fn jittered_samples_get_sub_pixel_footprints() {
+        let (scene, bvh) = setup("builtin:checker");
+        let camera = scene.camera(0, 1.0).unwrap();
+        for (spp, want) in [(1u32, 1.0f32), (4, 0.5), (9, 1.0 / 3.0)] {
+            let mut settings = RenderSettings::new(16, 16, camera.clone());
+            settings.samples_per_pixel = spp;
+            settings.coarse_blocks_px = vec![4];
+            let recorder = Arc::new(RegionRecorder(Default::default()));
+            let (_, report) =
+                render_blocking(scene.clone(), bvh.clone(), settings, recorder.clone());
+            assert!(report.finished);
+            let seen = recorder.0.lock().unwrap().clone();
+            // The coarse pass traces one sample per 4 × 4 block, each standing for its
+            // block; the full-resolution passes one per pixel and pass, each for 1/√n px.
+            let near = |side: f32, expected: f32| (side - expected).abs() < 1e-6;
+            let coarse = seen.iter().filter(|&&side| near(side, 4.0)).count();
+            let fine = seen.iter().filter(|&&side| near(side, want)).count();
+            assert_eq!(coarse, 16, "spp {spp}: {seen:?}");
+            assert_eq!(fine, 256 * spp as usize, "spp {spp}");
+            assert_eq!(
+                coarse + fine,
+                seen.len(),
+                "spp {spp}: a region of another side"
+            );
+        }
+    }
+
+    #[test]
+    fn passes_go_coarse_to_fine_then_jitter() {
+        let cam = Camera::look_at(Vec3::Z, Vec3::ZERO, 1.0, 1.0);
+        let mut s = RenderSettings::new(10, 10, cam);
+        s.samples_per_pixel = 3;
+        let p: Vec<(u32, u32)> = s
+            .passes()
+            .iter()
+            .map(|p| (p.block_px, p.sample_index))
+            .collect();
+        assert_eq!(p, vec![(8, 0), (4, 0), (2, 0), (1, 0), (1, 1), (1, 2)]);
+        assert_eq!(
+            Pass {
+                block_px: 4,
+                sample_index: 0
+            }
+            .ray_count(10, 9),
+            9
+        );
+        assert_eq!(jitter(1, 2, 3, 0), Vec2::splat(0.5));
+        // Jitter depends on the seed, the pixel and the sample, and stays inside the pixel.
+        assert_ne!(jitter(1, 2, 3, 1), jitter(2, 2, 3, 1));
+        assert_ne!(jitter(1, 2, 3, 1), jitter(1, 3, 3, 1));
+        assert_ne!(jitter(1, 2, 3, 1), jitter(1, 2, 3, 2));
+        for s in 1..200 {
+            let j = jitter(9, s, 2 * s, s);
+            assert!(
+                (0.0..1.0).contains(&j.x) && (0.0..1.0).contains(&j.y),
+                "{j}"
+            );
+        }
+    }
+
+    #[test]
+    fn full_job_is_deterministic_and_matches_shade_sample() {
+        let (scene, bvh) = setup("builtin:room");
+        let cam = scene.camera(0, 2.0).unwrap();
+        let mut settings = RenderSettings::new(64, 32, cam);
+        settings.samples_per_pixel = 2;
+        settings.seed = 7;
+        settings.tile_blocks = 16;
+        let filter = FilterKind::Bilinear.build();
+        let (a, report) =
+            render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
+        assert!(report.finished);
+        assert_eq!(report.passes.len(), 5);
+        assert_eq!(report.rays(), 8 * 4 + 16 * 8 + 32 * 16 + 2 * 64 * 32);
+        let (b, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
+        assert_eq!(a.colors(), b.colors());
+        // The stored hit and statistics are the pixel-centre sample's, and the colour is the
+        // mean of the centre sample and the jittered one (the bilinear filter ignores the
+        // region, so `shade_sample`'s whole-pixel region gives the same values).
+        let shade = |sample_px: Vec2| {
+            shade_sample(
+                &scene,
+                &bvh,
+                &settings,
+                filter.as_ref(),
+                sample_px,
+                sample_px - Vec2::splat(0.5),
+                1,
+            )
+        };
+        let pixel = Vec2::new(20.0, 10.0);
+        let s = shade(pixel + Vec2::splat(0.5));
+        let jittered = shade(pixel + jitter(settings.seed, 20, 10, 1));
+        assert!(s.hit.is_hit());
+        assert_eq!(a.hit(20, 10), s.hit);
+        assert_eq!(a.stat(20, 10), s.stats);
+        assert_eq!(s.stats, FilterStats::texels(4));
+        assert_eq!(a.color(20, 10), (s.color + jittered.color) * 0.5);
+        assert!(a.hits().iter().filter(|h| h.is_hit()).count() > 64 * 32 / 2);
+        // A different seed changes the jittered average but not the hits.
+        settings.seed = 8;
+        let (c, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter);
+        assert_ne!(a.colors(), c.colors());
+        assert_eq!(a.hits(), c.hits());
+        // With one sample per pixel the region is the whole pixel, as `shade_sample`'s, so a
+        // footprint filter's colour, hit and statistics all match it.
+        settings.samples_per_pixel = 1;
+        let quadtree = FilterKind::Quadtree.build();
+        let (q, _) = render_blocking(
+            scene.clone(),
+            bvh.clone(),
+            settings.clone(),
+            quadtree.clone(),
+        );
+        for (x, y) in [(20, 10), (40, 20), (5, 28)] {
+            let centre = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+            let s = shade_sample(
+                &scene,
+                &bvh,
+                &settings,
+                quadtree.as_ref(),
+                centre,
+                centre - Vec2::splat(0.5),
+                1,
+            );
+            assert_eq!(q.hit(x, y), s.hit, "({x}, {y})");
+            assert_eq!(q.stat(x, y), s.stats, "({x}, {y})");
+            assert_eq!(q.color(x, y), s.color, "({x}, {y})");
+        }
+        assert!(q.stat(20, 10).cells_read > 0);
+    }
+
+    #[test]
+    fn coarse_pass_fills_blocks_completely() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut settings = RenderSettings::new(40, 24, cam);
+        settings.coarse_blocks_px = vec![8];
+        let filters = vec![FilterKind::Nearest.build()];
+        let mut st = State {
+            framebuffers: vec![Framebuffer::new(40, 24, Vec4::ZERO)],
+            accumulated: vec![vec![Vec4::ZERO; 40 * 24]],
+            gbuffer_filling: vec![None; 40 * 24],
+            gbuffer: None,
+            progress: Progress::default(),
+            report: JobReport::default(),
+        };
+        let pass = Pass {
+            block_px: 8,
+            sample_index: 0,
+        };
+        // Tiles are 4 blocks of 8 pixels wide: two cover the 40-pixel width, the second
+        // clipped to one block.
+        settings.tile_blocks = 4;
+        for tx in 0..2 {
+            let t = render_tile(
+                &scene,
+                &bvh,
+                &settings,
+                &filters,
+                pass,
+                UVec2::new(tx * 32, 0),
+                None,
+            );
+            assert_eq!(t.size, UVec2::new(if tx == 0 { 32 } else { 8 }, 24));
+            // Coarse passes do not fill the G-buffer.
+            assert!(t.centre_hits.is_empty());
+            write_tile(&mut st, &t, pass);
+        }
+        let fb = &st.framebuffers[0];
+        for y in 0..24 {
+            for x in 0..40 {
+                assert_eq!(fb.color(x, y), fb.color(x / 8 * 8, y / 8 * 8), "({x}, {y})");
+                assert_eq!(fb.color(x, y).w, 1.0);
+            }
+        }
+    }
+
+    /// The filters the G-buffer tests switch between, with non-default options so that the
+    /// re-filter is seen to honour them.
+    fn refilter_filters() -> Vec<Arc<dyn TextureFilter>> {
+        use crate::filter::{FilterOptions, PixelFilter};
+        use crate::footprint::lod::LodChoice;
+        let gauss = FilterOptions {
+            pixel_filter: PixelFilter::Gauss,
+            ..FilterOptions::default()
+        };
+        let fixed = FilterOptions {
+            lod: LodChoice::Fixed(3),
+            ..FilterOptions::default()
+        };
+        vec![
+            FilterKind::Quadtree.build(),
+            FilterKind::Quadtree.build_with(&gauss),
+            FilterKind::Quadtree.build_with(&fixed),
+            FilterKind::Ewa.build(),
+            FilterKind::Nearest.build(),
+            FilterKind::ClosedForm.build(),
+        ]
+    }
+
+    fn same_pixels(a: &Framebuffer, b: &Framebuffer) -> bool {
+        a.colors() == b.colors() && a.hits() == b.hits() && a.stats() == b.stats()
+    }
+
+    #[test]
+    fn refiltering_the_gbuffer_equals_a_fresh_render_bit_for_bit() {
+        for name in ["builtin:checker", "builtin:room"] {
+            let (scene, bvh) = setup(name);
+            let cam = scene.camera(0, 2.0).unwrap();
+            let mut settings = RenderSettings::new(96, 48, cam);
+            settings.tile_blocks = 16;
+            let renderer = Renderer::new(scene.clone(), bvh.clone());
+            renderer.start(settings.clone(), FilterKind::Bilinear.build());
+            let first = renderer.wait();
+            assert!(first.finished && !first.refiltered);
+            let gbuffer = renderer
+                .gbuffer()
+                .expect("a finished centre pass keeps its hits");
+            assert!(gbuffer.matches(&settings));
+            assert_eq!(gbuffer.hits.len(), 96 * 48);
+            for filter in refilter_filters() {
+                renderer.start(settings.clone(), filter.clone());
+                let report = renderer.wait();
+                assert!(
+                    report.finished && report.refiltered,
+                    "{name} {}",
+                    filter.name()
+                );
+                // Only the centre pass ran: no coarse pass, no trace.
+                assert_eq!(report.passes.len(), 1);
+                let refiltered = renderer.with_framebuffer(Clone::clone);
+                let (fresh, fresh_report) =
+                    render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter.clone());
+                assert!(!fresh_report.refiltered);
+                assert!(
+                    same_pixels(&refiltered, &fresh),
+                    "{name}: {} differs after re-filtering",
+                    filter.name()
+                );
+            }
+            // Shading is applied after the hit too: Lambert re-filters.
+            settings.shading = Shading::Lambert;
+            renderer.start(settings.clone(), FilterKind::Quadtree.build());
+            assert!(renderer.wait().refiltered);
+            let lit = renderer.with_framebuffer(Clone::clone);
+            let (fresh, _) = render_blocking(
+                scene.clone(),
+                bvh.clone(),
+                settings.clone(),
+                FilterKind::Quadtree.build(),
+            );
+            assert!(same_pixels(&lit, &fresh));
+            // A camera move traces again.
+            settings.camera = crate::camera::orbit(&settings.camera, 0.1, 0.0);
+            renderer.start(settings.clone(), FilterKind::Quadtree.build());
+            let moved = renderer.wait();
+            assert!(moved.finished && !moved.refiltered);
+            assert_eq!(moved.passes.len(), 4);
+        }
+    }
+
+    #[test]
+    fn jittered_passes_after_a_refilter_run_as_before() {
+        let (scene, bvh) = setup("builtin:sweep");
+        let cam = scene.camera(0, 1.5).unwrap();
+        let mut settings = RenderSettings::new(48, 32, cam);
+        settings.samples_per_pixel = 3;
+        settings.seed = 5;
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start(settings.clone(), FilterKind::Bilinear.build());
+        renderer.wait();
+        let quadtree = FilterKind::Quadtree.build();
+        renderer.start(settings.clone(), quadtree.clone());
+        let report = renderer.wait();
+        assert!(report.refiltered);
+        assert_eq!(report.passes.len(), 3);
+        let refiltered = renderer.with_framebuffer(Clone::clone);
+        let (fresh, _) = render_blocking(scene, bvh, settings, quadtree);
+        assert!(same_pixels(&refiltered, &fresh));
+    }
+
+    #[test]
+    fn a_job_with_several_filters_renders_each_as_alone() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 2.0).unwrap();
+        let mut settings = RenderSettings::new(64, 32, cam);
+        settings.samples_per_pixel = 2;
+        let filters = vec![FilterKind::Quadtree.build(), FilterKind::Bilinear.build()];
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start_filters(settings.clone(), filters.clone());
+        let report = renderer.wait();
+        assert!(report.finished);
+        // One trace for both: the rays are counted once.
+        assert_eq!(report.rays(), 8 * 4 + 16 * 8 + 32 * 16 + 2 * 64 * 32);
+        let both = renderer.with_framebuffers(|f| f.to_vec());
+        assert_eq!(both.len(), 2);
+        assert_eq!(both[0].version(), both[1].version());
+        for (fb, filter) in both.iter().zip(filters) {
+            let (alone, _) = render_blocking(scene.clone(), bvh.clone(), settings.clone(), filter);
+            assert!(same_pixels(fb, &alone));
+        }
+        assert!(!same_pixels(&both[0], &both[1]));
+    }
+
+    /// A filter that panics on every sample whose hit is on the right half of the image.
+    struct PanicsOnTheRight;
+
+    impl TextureFilter for PanicsOnTheRight {
+        fn name(&self) -> &str {
+            "panics-on-the-right"
+        }
+        fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+            assert!(r.region_origin_px.x < 32.0, "this filter panics on purpose");
+            FilterSample {
+                color: Vec4::ONE,
+                stats: FilterStats::default(),
+            }
+        }
+    }
+
+    #[test]
+    fn a_panicking_filter_stops_the_job_with_an_error_and_the_renderer_works_on() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut settings = RenderSettings::new(64, 64, cam);
+        settings.tile_blocks = 16;
+        let renderer = Renderer::new(scene, bvh);
+        renderer.start(settings.clone(), Arc::new(PanicsOnTheRight));
+        let report = renderer.wait();
+        assert!(!report.finished);
+        assert!(renderer.progress().cancelled);
+        let error = report.error.expect("the panic is reported");
+        assert!(error.contains("panics on purpose"), "{error}");
+        assert!(error.contains("tile at ("), "{error}");
+        // The next job renders normally.
+        renderer.start(settings, FilterKind::Nearest.build());
+        let report = renderer.wait();
+        assert!(report.finished && report.error.is_none());
+    }
+
+    #[test]
+    fn the_display_encoding_is_the_export_encoding() {
+        let (scene, bvh) = setup("builtin:room");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let (fb, _) = render_blocking(
+            scene,
+            bvh,
+            RenderSettings::new(40, 30, cam),
+            FilterKind::Quadtree.build(),
+        );
+        let mut fast = Vec::new();
+        fb.write_srgb8(&mut fast);
+        assert_eq!(fast, fb.to_srgb8().into_raw());
+    }
+
+    #[test]
+    fn a_new_job_cancels_the_old_one() {
+        let (scene, bvh) = setup("builtin:sweep");
+        let renderer = Renderer::new(scene.clone(), bvh);
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut big = RenderSettings::new(1600, 1600, cam.clone());
+        big.samples_per_pixel = 64;
+        let g1 = renderer.start(big, FilterKind::Bilinear.build());
+        let small = RenderSettings::new(32, 32, cam);
+        let g2 = renderer.start(small, FilterKind::Nearest.build());
+        assert_eq!(g2, g1 + 1);
+        let report = renderer.wait();
+        assert!(report.finished);
+        assert_eq!(report.generation, g2);
+        let p = renderer.progress();
+        assert!(p.finished && !p.cancelled && p.fraction_done == 1.0);
+        assert_eq!(renderer.with_framebuffer(|fb| fb.width_px()), 32);
+        let v = renderer.with_framebuffer(|fb| fb.version());
+        assert!(renderer.framebuffer_if_newer(v).is_none());
+        assert!(renderer.framebuffer_if_newer(v - 1).is_some());
+        // While a long job runs, polling sees the framebuffer change and progress grow
+        // without waiting for the end.
+        let mut big = RenderSettings::new(800, 800, scene.camera(0, 1.0).unwrap());
+        big.samples_per_pixel = 16;
+        renderer.start(big, FilterKind::Bilinear.build());
+        let start = std::time::Instant::now();
+        let mut seen_partial = false;
+        while start.elapsed() < std::time::Duration::from_secs(20) {
+            let p = renderer.progress();
+            if !p.finished && p.fraction_done > 0.0 && renderer.framebuffer_if_newer(v).is_some() {
+                seen_partial = true;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        assert!(
+            seen_partial,
+            "no partial image was visible while the job ran"
+        );
+        // Cancelling a long job ends it without finishing.
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut big = RenderSettings::new(2000, 2000, cam);
+        big.samples_per_pixel = 64;
+        renderer.start(big, FilterKind::Bilinear.build());
+        renderer.cancel();
+        let r = renderer.wait();
+        assert!(!r.finished);
+        assert!(renderer.progress().cancelled);
+    }
+
+    #[test]
+    fn alpha_modes_and_lambert_shade_as_documented() {
+        let (scene, bvh) = setup("builtin:room");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut settings = RenderSettings::new(32, 32, cam);
+        let filter = FilterKind::Nearest.build();
+        let centre = |scene: &Scene, bvh: &Bvh, settings: &RenderSettings| {
+            shade_sample(
+                scene,
+                bvh,
+                settings,
+                filter.as_ref(),
+                Vec2::splat(16.0),
+                Vec2::splat(15.5),
+                1,
+            )
+        };
+        let unlit = centre(&scene, &bvh, &settings);
+        assert!(unlit.hit.is_hit());
+        let mesh = unlit.hit.mesh;
+        let m = scene.meshes[mesh as usize].material;
+        assert_eq!(scene.materials[m].alpha_mode, AlphaMode::Opaque);
+        // OPAQUE shows the straight colour, opaque.
+        assert_eq!(unlit.color.w, 1.0);
+        let with_material = |alpha_mode: AlphaMode| {
+            let mut s = (*scene).clone();
+            s.materials[m].alpha_mode = alpha_mode;
+            s.materials[m].base_color_factor.w = 0.5;
+            s.background = Vec4::new(0.0, 0.0, 0.25, 1.0);
+            let b = Bvh::build(&s);
+            (s, b)
+        };
+
+        // BLEND composites the premultiplied surface over the background.
+        let (blend, blend_bvh) = with_material(AlphaMode::Blend);
+        let blended = centre(&blend, &blend_bvh, &settings);
+        assert_eq!(blended.hit, unlit.hit);
+        let material = &blend.materials[m];
+        let binding = material
+            .base_color_texture
+            .as_ref()
+            .expect("a textured wall");
+        let uv = blend
+            .base_color_uv(mesh, unlit.hit.triangle, unlit.hit.barycentric)
+            .unwrap();
+        let texel = blend.textures[binding.texture].nearest(uv, binding.wrap_u, binding.wrap_v);
+        let surface = texel * crate::texture::premultiply(material.base_color_factor);
+        assert!(surface.w > 0.0 && surface.w < 1.0, "{surface}");
+        let want = surface + blend.background * (1.0 - surface.w);
+        assert!(
+            (blended.color - want).abs().max_element() < 1e-6,
+            "{} vs {want}",
+            blended.color
+        );
+        // Over the opaque background the composite is opaque again.
+        assert!((blended.color.w - 1.0).abs() < 1e-6);
+        assert_ne!(blended.color, unlit.color);
+
+        // MASK above the cutoff is opaque and shows the straight colour, the OPAQUE one.
+        let (kept, kept_bvh) = with_material(AlphaMode::Mask { cutoff: 0.25 });
+        let solid = centre(&kept, &kept_bvh, &settings);
+        assert_eq!(solid.hit, unlit.hit);
+        assert_eq!(solid.color.w, 1.0);
+        assert!((solid.color - unlit.color).abs().max_element() < 1e-6);
+        // MASK below the cutoff is a hole: the ray goes on past the hit.
+        let (holed, holed_bvh) = with_material(AlphaMode::Mask { cutoff: 0.75 });
+        let through = centre(&holed, &holed_bvh, &settings);
+        assert!(through.hit.t > unlit.hit.t, "{:?}", through.hit);
+
+        settings.shading = Shading::Lambert;
+        let lit = centre(&scene, &bvh, &settings);
+        assert_eq!(unlit.hit, lit.hit);
+        assert_ne!(unlit.color, lit.color);
+    }
+}

@@ -1,0 +1,94 @@
+//! What a render job is asked for: the image size, the camera, the shading, the passes and
+//! the tiles.
+
+use crate::camera::Camera;
+/// How hits are lit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Shading {
+    /// Base colour as is: what filtering is judged on.
+    #[default]
+    Unlit,
+    /// Lambert with the scene's directional light plus ambient.
+    Lambert,
+}
+/// What a render job should produce.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Image width in pixels (≥ 1).
+    pub width_px: u32,
+    /// Image height in pixels (≥ 1).
+    pub height_px: u32,
+    /// The view.
+    pub camera: Camera,
+    /// Lighting.
+    pub shading: Shading,
+    /// Block sizes of the coarse passes before the full-resolution one, largest first (sizes
+    /// of 0 or 1 are ignored).
+    pub coarse_blocks_px: Vec<u32>,
+    /// Full-resolution samples per pixel (≥ 1): the first through pixel centres, the others
+    /// jittered and averaged.
+    pub samples_per_pixel: u32,
+    /// Seed of the jitter sequence: the same seed gives the same image.
+    pub seed: u64,
+    /// Side of the square tiles handed to worker threads, in blocks of the pass (pixels at
+    /// full resolution), so every tile of every pass traces about the same number of rays
+    /// and cancellation latency stays one such tile.
+    pub tile_blocks: u32,
+}
+
+impl RenderSettings {
+    /// The defaults: coarse passes at 1/8, 1/4 and 1/2, one sample per pixel, tiles 32 blocks
+    /// on a side (32 pixels at full resolution).
+    pub fn new(width_px: u32, height_px: u32, camera: Camera) -> Self {
+        Self {
+            width_px: width_px.max(1),
+            height_px: height_px.max(1),
+            camera,
+            shading: Shading::Unlit,
+            coarse_blocks_px: vec![8, 4, 2],
+            samples_per_pixel: 1,
+            seed: 0,
+            tile_blocks: 32,
+        }
+    }
+
+    /// The passes of a job, in order.
+    pub fn passes(&self) -> Vec<Pass> {
+        let mut out: Vec<Pass> = self
+            .coarse_blocks_px
+            .iter()
+            .filter(|&&b| b > 1)
+            .map(|&b| Pass {
+                block_px: b,
+                sample_index: 0,
+            })
+            .collect();
+        for s in 0..self.samples_per_pixel.max(1) {
+            out.push(Pass {
+                block_px: 1,
+                sample_index: s,
+            });
+        }
+        out
+    }
+}
+/// The side of the region one full-resolution sample's footprint covers: the pixel for a
+/// single sample, 1/√n of it when n samples per pixel are averaged.
+pub fn full_res_region_side_px(samples_per_pixel: u32) -> f32 {
+    1.0 / (samples_per_pixel.max(1) as f32).sqrt()
+}
+/// One pass of a job.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Pass {
+    /// One ray per block of this many pixels squared (1 = full resolution).
+    pub block_px: u32,
+    /// For full-resolution passes, which sample (0 = pixel centres, later ones jittered).
+    pub sample_index: u32,
+}
+
+impl Pass {
+    /// The number of rays this pass traces for an image of the given size.
+    pub fn ray_count(&self, width_px: u32, height_px: u32) -> u64 {
+        width_px.div_ceil(self.block_px) as u64 * height_px.div_ceil(self.block_px) as u64
+    }
+}
