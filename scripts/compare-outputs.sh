@@ -11,7 +11,8 @@
 # a texture of each scene, with gauss-free options and the covers), `integrate` JSON (with and
 # without --trace, every wrap), `export-scene` files and `compare` JSON. Wall-clock figures are
 # not behaviour: the `*_secs` and `rays_per_sec` keys of the stats JSON and the timings in the
-# one-line summaries on stdout are masked before comparing; everything else must be equal.
+# one-line summaries, and `render`'s progress lines, are masked before comparing; everything
+# else must be equal.
 #
 # Prints one line per difference and a summary; exits 0 when all outputs are identical, 1
 # when any differs, 2 on a usage error. `bench` is not run (its outputs are timings and
@@ -34,9 +35,12 @@ filters=(bilinear nearest quadtree trilinear ewa sat closed-form reference)
 cases=0
 differences=0
 
-# Masks what is wall-clock time in a command's stdout and stderr.
+# Masks what is wall-clock time in a command's stdout and stderr: durations, rates, and the
+# progress lines `render` prints while it waits (which passes and percentages a poll sees
+# depends on the machine's speed).
 mask_times() {
-    sed -E 's/[0-9]+(\.[0-9]+)? (s|ms|ns per lookup|M rays\/s)\b/<time> \2/g'
+    sed -E -e '/^render: pass [0-9]+\/[0-9]+ .*%$/d' \
+        -e 's/[0-9]+(\.[0-9]+)? (s|ms|ns per lookup|M rays\/s)\b/<time> \2/g'
 }
 
 # Drops the wall-clock keys of a render stats file, keeping the rest in its order.

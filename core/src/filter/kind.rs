@@ -327,3 +327,44 @@ impl FootprintFilter {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_name_parses_back_to_its_kind_and_names_are_unique() {
+        for &kind in FilterKind::ALL {
+            assert_eq!(FilterKind::from_name(kind.name()), Some(kind));
+            assert_eq!(kind.build().name(), kind.name());
+        }
+        let mut names: Vec<&str> = FilterKind::ALL.iter().map(|k| k.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), FilterKind::ALL.len());
+        assert_eq!(FilterKind::from_name("cells"), None);
+    }
+
+    #[test]
+    fn the_point_kinds_look_up_the_footprint_centre() {
+        let texture = Arc::new(crate::testing::random_texture(16, 8, 3));
+        let prepared = PreparedTexture::new(Arc::clone(&texture));
+        let wrap = WrapMode::Repeat;
+        let mut rng = crate::testing::Lcg::new(11);
+        for _ in 0..200 {
+            let centre = DVec2::new(rng.next_f64() * 3.0 - 1.0, rng.next_f64() * 3.0 - 1.0);
+            let axis_x = DVec2::new(rng.next_f64() * 0.2, rng.next_f64() * 0.05);
+            let axis_y = DVec2::new(rng.next_f64() * 0.05, rng.next_f64() * 0.2);
+            let footprint = Footprint::parallelogram(centre, axis_x, axis_y);
+            let filter = |kind| FootprintFilter::new(kind, FilterOptions::default());
+            let nearest =
+                filter(FilterKind::Nearest).filter_footprint(&prepared, &footprint, wrap, wrap);
+            assert_eq!(nearest.color, texture.nearest(centre, wrap, wrap));
+            assert_eq!(nearest.stats.cells_read, 1);
+            let bilinear =
+                filter(FilterKind::Bilinear).filter_footprint(&prepared, &footprint, wrap, wrap);
+            assert_eq!(bilinear.color, texture.bilinear(centre, wrap, wrap));
+            assert_eq!(bilinear.stats.cells_read, 4);
+        }
+    }
+}
