@@ -26,14 +26,13 @@ use std::time::{Duration, Instant};
 
 use footprint_core::bvh::Bvh;
 use footprint_core::camera::{self, Camera};
-use footprint_core::filter::{Method, PixelFilter, PyramidCache};
+use footprint_core::filter::{FilterKind, FilterStats};
+use footprint_core::filter::{PixelFilter, PyramidCache};
 use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::inspect::{InspectorOverlay, PixelInspection, inspect_pixel, level_window};
 use footprint_core::metrics;
-use footprint_core::render::{
-    FilterKind, FilterStats, JobReport, PixelHit, Progress, RenderSettings, Renderer,
-};
+use footprint_core::render::{JobReport, PixelHit, Progress, RenderSettings, Renderer};
 use footprint_core::scene::Scene;
 
 pub use command::Command;
@@ -486,8 +485,8 @@ pub struct Shimmer {
 fn record_shimmer(
     scene: &LoadedScene,
     render: RenderSettings,
-    filters: [Arc<dyn footprint_core::render::TextureFilter>; 2],
-    reference: Arc<dyn footprint_core::render::TextureFilter>,
+    filters: [Arc<dyn footprint_core::filter::TextureFilter>; 2],
+    reference: Arc<dyn footprint_core::filter::TextureFilter>,
     frames: usize,
     state: &Mutex<Shimmer>,
     stop: &AtomicBool,
@@ -1486,19 +1485,11 @@ impl Viewer {
         if !footprint {
             return kind.name().to_owned();
         }
-        let method = match kind {
-            FilterKind::Quadtree => Some(Method::Quadtree),
-            FilterKind::Sat => Some(Method::Sat),
-            _ => None,
-        };
         let mut d = format!("{} ({}", kind.name(), s.pixel_filter.name());
-        if method.is_some() {
+        if kind.reads_k_and_fragments() {
             d += &format!(", k {}, {}", s.k.name(), s.fragments.name());
         }
-        if matches!(
-            kind,
-            FilterKind::Quadtree | FilterKind::Sat | FilterKind::ClosedForm
-        ) {
+        if kind.integrates_box() {
             d += &format!(", {} texels", s.reconstruction.name());
         }
         d + ")"
@@ -1854,7 +1845,8 @@ pub fn run(options: ViewOptions) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use footprint_core::render::{FilterKind, RenderSettings};
+    use footprint_core::filter::FilterKind;
+    use footprint_core::render::RenderSettings;
 
     /// What the UI's upload does with a frame: a whole new image when the size changes,
     /// otherwise the changed rows copied into the texture it holds.
@@ -1945,22 +1937,22 @@ mod tests {
     /// the job stops between its coarse pass and its first full-resolution tile.
     struct Gate(std::sync::Mutex<bool>, std::sync::Condvar);
 
-    impl footprint_core::render::TextureFilter for Gate {
+    impl footprint_core::filter::TextureFilter for Gate {
         fn name(&self) -> &str {
             "gate"
         }
 
         fn sample(
             &self,
-            r: &footprint_core::render::SampleRequest<'_>,
-        ) -> footprint_core::render::FilterSample {
+            r: &footprint_core::filter::SampleRequest<'_>,
+        ) -> footprint_core::filter::FilterSample {
             if r.region_side_px <= 1.0 {
                 let mut open = self.0.lock().unwrap();
                 while !*open {
                     open = self.1.wait(open).unwrap();
                 }
             }
-            footprint_core::render::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
+            footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
         }
     }
 
