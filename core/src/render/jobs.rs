@@ -582,7 +582,10 @@ fn run_job(
             .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| UVec2::new(tx * tile, ty * tile)))
             .collect();
         let rays_done = AtomicU64::new(0);
-        tiles.par_iter().for_each(|&origin| {
+        // Tiles are handed out in order (top to bottom), not split in halves as an indexed
+        // parallel iterator would: the rows written between two looks then form one narrow
+        // band, which is all a viewer re-encodes and uploads, and the image fills from the top.
+        tiles.into_iter().par_bridge().for_each(|origin| {
             if !current() {
                 return;
             }
