@@ -1301,11 +1301,8 @@ impl Viewer {
     /// The name of each side's filter with its options, for labels and metadata.
     pub fn describe_filter(&self, kind: FilterKind) -> String {
         let s = &self.settings;
-        let footprint = !matches!(
-            kind,
-            FilterKind::Bilinear | FilterKind::Nearest | FilterKind::Reference
-        );
-        if !footprint {
+        // The point filters have no options, and the reference's samples are not described.
+        if kind.point_filter().is_some() || kind == FilterKind::Reference {
             return kind.name().to_owned();
         }
         let mut d = format!("{} ({}", kind.name(), s.pixel_filter.name());

@@ -477,13 +477,14 @@ impl Corners {
 #[inline]
 fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Walk {
     let c = Corners::of(r, k);
+    let piece = Piece { pyramid, r, k, c };
     let (weighted, cells_read, case) = match (c.i_du > k, c.i_dv > k) {
-        (true, true) => walk_single_cell(pyramid, r, k, &c, visitor),
-        (true, false) => walk_column(pyramid, r, k, &c, visitor),
-        (false, true) => walk_row(pyramid, r, k, &c, visitor),
+        (true, true) => piece.single_cell(visitor),
+        (true, false) => piece.column(visitor),
+        (false, true) => piece.row(visitor),
         (false, false) => {
-            let (whole, whole_cells, whole_k) = walk_whole_cells(pyramid, r, k, visitor);
-            let (partial, partial_cells) = walk_partial_cells(pyramid, r, k, &c, whole_k, visitor);
+            let (whole, whole_cells, whole_k) = piece.whole_cells(visitor);
+            let (partial, partial_cells) = piece.partial_cells(whole_k, visitor);
             (whole + partial, whole_cells + partial_cells, Case::General)
         }
     };
@@ -495,215 +496,204 @@ fn walk<V: Visitor>(pyramid: &Pyramid, r: &Rect, k: u32, visitor: &mut V) -> Wal
     }
 }
 
-/// Case 2.1, formula (2): the piece lies inside one level-k cell.
-#[inline]
-fn walk_single_cell<V: Visitor>(
-    pyramid: &Pyramid,
-    r: &Rect,
+/// One in-range, non-empty piece with its corners' cells: what every case of the walk reads.
+struct Piece<'a> {
+    pyramid: &'a Pyramid,
+    r: &'a Rect,
     k: u32,
-    c: &Corners,
-    visitor: &mut V,
-) -> (DVec4, u64, Case) {
-    let color = pyramid.cell(k, c.row_first, c.col_first);
-    let area = r.area();
-    visitor.partial_cell(k, c.row_first, c.col_first, area, color);
-    (color.as_dvec4() * area, 1, Case::SingleCell)
+    c: Corners,
 }
 
-/// Case 2.2, formula (3): one column, rows row_first..=row_last. The first and last rows
-/// carry their covered lengths L_A and L_C, the rows between the whole 2^-k.
-#[inline]
-fn walk_column<V: Visitor>(
-    pyramid: &Pyramid,
-    r: &Rect,
-    k: u32,
-    c: &Corners,
-    visitor: &mut V,
-) -> (DVec4, u64, Case) {
-    let cell = inv_pow2(k);
-    let width = r.width();
-    let mut acc = DVec4::ZERO;
-    for row in c.row_first..=c.row_last {
-        let length = overlap(row, cell, r.v_min, r.v_max);
-        let color = pyramid.cell(k, row, c.col_first);
-        visitor.partial_cell(k, row, c.col_first, width * length, color);
-        acc += color.as_dvec4() * length;
+impl Piece<'_> {
+    /// Case 2.1, formula (2): the piece lies inside one level-k cell.
+    #[inline]
+    fn single_cell<V: Visitor>(&self, visitor: &mut V) -> (DVec4, u64, Case) {
+        let (pyramid, r, k, c) = (self.pyramid, self.r, self.k, &self.c);
+        let color = pyramid.cell(k, c.row_first, c.col_first);
+        let area = r.area();
+        visitor.partial_cell(k, c.row_first, c.col_first, area, color);
+        (color.as_dvec4() * area, 1, Case::SingleCell)
     }
-    let cells_read = (c.row_last - c.row_first + 1) as u64;
-    (acc * width, cells_read, Case::Column)
-}
 
-/// Case 2.3: the same with the axes swapped; the cells of one row are contiguous.
-#[inline]
-fn walk_row<V: Visitor>(
-    pyramid: &Pyramid,
-    r: &Rect,
-    k: u32,
-    c: &Corners,
-    visitor: &mut V,
-) -> (DVec4, u64, Case) {
-    let cell = inv_pow2(k);
-    let height = r.height();
-    let cells = &pyramid.row(k, c.row_first)[c.col_first as usize..=c.col_last as usize];
-    let mut acc = DVec4::ZERO;
-    for (col, color) in (c.col_first..=c.col_last).zip(cells) {
-        let length = overlap(col, cell, r.u_min, r.u_max);
-        visitor.partial_cell(k, c.row_first, col, height * length, *color);
-        acc += color.as_dvec4() * length;
-    }
-    let cells_read = (c.col_last - c.col_first + 1) as u64;
-    (acc * height, cells_read, Case::Row)
-}
-
-/// Step 3.1: whole cells, coarse to fine. Returns their weighted colour, the cells read and
-/// P2(k), the whole level-k cells (inclusive rows and columns), if any.
-///
-/// P2(i) is the rectangle of level-i cells wholly inside the fragment, in the ceil form:
-/// rows ⌈v_min·2^i⌉ … ⌊v_max·2^i⌋ − 1 (and the same for columns), so that sides lying on
-/// cell boundaries count their cells as whole. P1(i) is P2(i−1) seen on level i; level i
-/// reads only the ring P2(i) \ P1(i), row by row.
-///
-/// The walk may start on any level as long as P1 is empty there; it starts on the first
-/// level whose cells are no larger than the fragment's shorter side, because no whole cell
-/// can exist above it. For an unaligned fragment this level is ≥ I + 1, the paper's start;
-/// for an aligned one it can be coarser, which is what makes the whole texture one read.
-#[inline]
-fn walk_whole_cells<V: Visitor>(
-    pyramid: &Pyramid,
-    r: &Rect,
-    k: u32,
-    visitor: &mut V,
-) -> (DVec4, u64, Option<[u32; 4]>) {
-    let mut weighted = DVec4::ZERO;
-    let mut cells_read = 0u64;
-    let min_side = r.width().min(r.height());
-    // ⌈−log₂(min_side)⌉ = M − ⌊log₂(min_side · 2^M)⌋, from the leading zeros of the side in
-    // fixed point (the libm log2 and ceil were a tenth of a short walk).
-    let side_fixed = floor_i64(min_side.min(1.0) * FIXED_ONE) as u64;
-    let start = if side_fixed == 0 {
-        k
-    } else {
-        (FIXED_POINT_BITS as i32 - (63 - side_fixed.leading_zeros() as i32)).clamp(0, k as i32)
-            as u32
-    };
-    // P2 of the previous level, inclusive bounds (row0, row1, col0, col1), if non-empty.
-    let mut previous: Option<[u32; 4]> = None;
-    let mut whole_k: Option<[u32; 4]> = None;
-    for level in start..=k {
-        let scale = pow2(level);
-        let r0 = ceil_i64(r.v_min * scale);
-        let r1 = floor_i64(r.v_max * scale) - 1;
-        let c0 = ceil_i64(r.u_min * scale);
-        let c1 = floor_i64(r.u_max * scale) - 1;
-        if r0 > r1 || c0 > c1 {
-            previous = None;
-            continue;
+    /// Case 2.2, formula (3): one column, rows row_first..=row_last. The first and last rows
+    /// carry their covered lengths L_A and L_C, the rows between the whole 2^-k.
+    #[inline]
+    fn column<V: Visitor>(&self, visitor: &mut V) -> (DVec4, u64, Case) {
+        let (pyramid, r, k, c) = (self.pyramid, self.r, self.k, &self.c);
+        let cell = inv_pow2(k);
+        let width = r.width();
+        let mut acc = DVec4::ZERO;
+        for row in c.row_first..=c.row_last {
+            let length = overlap(row, cell, r.v_min, r.v_max);
+            let color = pyramid.cell(k, row, c.col_first);
+            visitor.partial_cell(k, row, c.col_first, width * length, color);
+            acc += color.as_dvec4() * length;
         }
-        let p2 = [r0 as u32, r1 as u32, c0 as u32, c1 as u32];
-        let cells = pyramid.level(level);
-        let side = 1usize << level;
-        let width = (p2[3] - p2[2] + 1) as u64;
-        let mut level_sum = DVec4::ZERO;
-        // The rows of P2 read at full width: all of them on the first level with whole cells,
-        // afterwards only strips A and C (above and below P1, at most one row each).
-        let full_rows = match previous {
-            None => [p2[0]..p2[1] + 1, 0..0],
-            Some(p) => [p2[0]..2 * p[0], 2 * p[1] + 2..p2[1] + 1],
+        let cells_read = (c.row_last - c.row_first + 1) as u64;
+        (acc * width, cells_read, Case::Column)
+    }
+
+    /// Case 2.3: the same with the axes swapped; the cells of one row are contiguous.
+    #[inline]
+    fn row<V: Visitor>(&self, visitor: &mut V) -> (DVec4, u64, Case) {
+        let (pyramid, r, k, c) = (self.pyramid, self.r, self.k, &self.c);
+        let cell = inv_pow2(k);
+        let height = r.height();
+        let cells = &pyramid.row(k, c.row_first)[c.col_first as usize..=c.col_last as usize];
+        let mut acc = DVec4::ZERO;
+        for (col, color) in (c.col_first..=c.col_last).zip(cells) {
+            let length = overlap(col, cell, r.u_min, r.u_max);
+            visitor.partial_cell(k, c.row_first, col, height * length, *color);
+            acc += color.as_dvec4() * length;
+        }
+        let cells_read = (c.col_last - c.col_first + 1) as u64;
+        (acc * height, cells_read, Case::Row)
+    }
+
+    /// Step 3.1: whole cells, coarse to fine. Returns their weighted colour, the cells read and
+    /// P2(k), the whole level-k cells (inclusive rows and columns), if any.
+    ///
+    /// P2(i) is the rectangle of level-i cells wholly inside the fragment, in the ceil form:
+    /// rows ⌈v_min·2^i⌉ … ⌊v_max·2^i⌋ − 1 (and the same for columns), so that sides lying on
+    /// cell boundaries count their cells as whole. P1(i) is P2(i−1) seen on level i; level i
+    /// reads only the ring P2(i) \ P1(i), row by row.
+    ///
+    /// The walk may start on any level as long as P1 is empty there; it starts on the first
+    /// level whose cells are no larger than the fragment's shorter side, because no whole cell
+    /// can exist above it. For an unaligned fragment this level is ≥ I + 1, the paper's start;
+    /// for an aligned one it can be coarser, which is what makes the whole texture one read.
+    #[inline]
+    fn whole_cells<V: Visitor>(&self, visitor: &mut V) -> (DVec4, u64, Option<[u32; 4]>) {
+        let (pyramid, r, k) = (self.pyramid, self.r, self.k);
+        let mut weighted = DVec4::ZERO;
+        let mut cells_read = 0u64;
+        let min_side = r.width().min(r.height());
+        // ⌈−log₂(min_side)⌉ = M − ⌊log₂(min_side · 2^M)⌋, from the leading zeros of the side in
+        // fixed point (the libm log2 and ceil were a tenth of a short walk).
+        let side_fixed = floor_i64(min_side.min(1.0) * FIXED_ONE) as u64;
+        let start = if side_fixed == 0 {
+            k
+        } else {
+            (FIXED_POINT_BITS as i32 - (63 - side_fixed.leading_zeros() as i32)).clamp(0, k as i32)
+                as u32
         };
-        for rows in full_rows {
-            for row in rows {
-                let start = row as usize * side;
-                let s = sum_cells(&cells[start + p2[2] as usize..=start + p2[3] as usize]);
-                visitor.whole_strip(level, row, p2[2]..p2[3] + 1, s);
-                level_sum += s;
-                cells_read += width;
+        // P2 of the previous level, inclusive bounds (row0, row1, col0, col1), if non-empty.
+        let mut previous: Option<[u32; 4]> = None;
+        let mut whole_k: Option<[u32; 4]> = None;
+        for level in start..=k {
+            let scale = pow2(level);
+            let r0 = ceil_i64(r.v_min * scale);
+            let r1 = floor_i64(r.v_max * scale) - 1;
+            let c0 = ceil_i64(r.u_min * scale);
+            let c1 = floor_i64(r.u_max * scale) - 1;
+            if r0 > r1 || c0 > c1 {
+                previous = None;
+                continue;
             }
-        }
-        if let Some(p) = previous {
-            // Strips D and B, left and right of P1 = the children of P2(i−1). Each is at most
-            // one column wide, since ⌈2x⌉ ≥ 2⌈x⌉ − 1 and ⌊2y⌋ ≤ 2⌊y⌋ + 1, so it is read down
-            // the rows of P1 one cell per row.
-            let p1 = [2 * p[0], 2 * p[1] + 1, 2 * p[2], 2 * p[3] + 1];
-            let left = (p2[2] < p1[2]).then_some(p2[2]);
-            let right = (p2[3] > p1[3]).then_some(p2[3]);
-            for col in left.into_iter().chain(right) {
-                for row in p1[0]..=p1[1] {
-                    let c = cells[row as usize * side + col as usize].as_dvec4();
-                    visitor.whole_strip(level, row, col..col + 1, c);
-                    level_sum += c;
+            let p2 = [r0 as u32, r1 as u32, c0 as u32, c1 as u32];
+            let cells = pyramid.level(level);
+            let side = 1usize << level;
+            let width = (p2[3] - p2[2] + 1) as u64;
+            let mut level_sum = DVec4::ZERO;
+            // The rows of P2 read at full width: all of them on the first level with whole cells,
+            // afterwards only strips A and C (above and below P1, at most one row each).
+            let full_rows = match previous {
+                None => [p2[0]..p2[1] + 1, 0..0],
+                Some(p) => [p2[0]..2 * p[0], 2 * p[1] + 2..p2[1] + 1],
+            };
+            for rows in full_rows {
+                for row in rows {
+                    let start = row as usize * side;
+                    let s = sum_cells(&cells[start + p2[2] as usize..=start + p2[3] as usize]);
+                    visitor.whole_strip(level, row, p2[2]..p2[3] + 1, s);
+                    level_sum += s;
+                    cells_read += width;
                 }
-                cells_read += (p1[1] - p1[0] + 1) as u64;
+            }
+            if let Some(p) = previous {
+                // Strips D and B, left and right of P1 = the children of P2(i−1). Each is at most
+                // one column wide, since ⌈2x⌉ ≥ 2⌈x⌉ − 1 and ⌊2y⌋ ≤ 2⌊y⌋ + 1, so it is read down
+                // the rows of P1 one cell per row.
+                let p1 = [2 * p[0], 2 * p[1] + 1, 2 * p[2], 2 * p[3] + 1];
+                let left = (p2[2] < p1[2]).then_some(p2[2]);
+                let right = (p2[3] > p1[3]).then_some(p2[3]);
+                for col in left.into_iter().chain(right) {
+                    for row in p1[0]..=p1[1] {
+                        let c = cells[row as usize * side + col as usize].as_dvec4();
+                        visitor.whole_strip(level, row, col..col + 1, c);
+                        level_sum += c;
+                    }
+                    cells_read += (p1[1] - p1[0] + 1) as u64;
+                }
+            }
+            // Formula (6): the ring's colour sum times the cell area 2^-2i.
+            weighted += level_sum * cell_area(level);
+            previous = Some(p2);
+            if level == k {
+                whole_k = Some(p2);
             }
         }
-        // Formula (6): the ring's colour sum times the cell area 2^-2i.
-        weighted += level_sum * cell_area(level);
-        previous = Some(p2);
-        if level == k {
-            whole_k = Some(p2);
-        }
+        (weighted, cells_read, whole_k)
     }
-    (weighted, cells_read, whole_k)
-}
 
-/// Step 3.2: partial cells on level k, between P2(k) (`whole_k`) and the fragment's edges
-/// (the four corner cells and four edge strips), each weighted by its overlap area. The
-/// partial rows (at most one above and one below P2(k)) are read across; the partial
-/// columns (at most one left and one right) down the rows of P2(k), where every cell is
-/// whole along v. Returns their weighted colour and the cells read.
-#[inline]
-fn walk_partial_cells<V: Visitor>(
-    pyramid: &Pyramid,
-    r: &Rect,
-    k: u32,
-    c: &Corners,
-    whole_k: Option<[u32; 4]>,
-    visitor: &mut V,
-) -> (DVec4, u64) {
-    let (col_first, col_last) = (c.col_first, c.col_last);
-    let cell = inv_pow2(k);
-    let cells_k = pyramid.level(k);
-    let side_k = 1usize << k;
-    let mut partial = DVec4::ZERO;
-    let mut cells_read = 0u64;
-    let mut partial_row = |row: u32, acc: &mut DVec4, n: &mut u64| {
-        let length_v = overlap(row, cell, r.v_min, r.v_max);
-        let start = row as usize * side_k;
-        let mut row_acc = DVec4::ZERO;
-        for col in col_first..=col_last {
-            let c = cells_k[start + col as usize];
-            let length_u = overlap(col, cell, r.u_min, r.u_max);
-            visitor.partial_cell(k, row, col, length_u * length_v, c);
-            row_acc += c.as_dvec4() * length_u;
-        }
-        *acc += row_acc * length_v;
-        *n += (col_last - col_first + 1) as u64;
-    };
-    match whole_k {
-        None => {
-            for row in c.row_first..=c.row_last {
-                partial_row(row, &mut partial, &mut cells_read);
-            }
-        }
-        Some(w) => {
-            for row in (c.row_first..w[0]).chain(w[1] + 1..c.row_last + 1) {
-                partial_row(row, &mut partial, &mut cells_read);
-            }
-            let left = (col_first < w[2]).then_some(col_first);
-            let right = (col_last > w[3]).then_some(col_last);
-            for col in left.into_iter().chain(right) {
+    /// Step 3.2: partial cells on level k, between P2(k) (`whole_k`) and the fragment's edges
+    /// (the four corner cells and four edge strips), each weighted by its overlap area. The
+    /// partial rows (at most one above and one below P2(k)) are read across; the partial
+    /// columns (at most one left and one right) down the rows of P2(k), where every cell is
+    /// whole along v. Returns their weighted colour and the cells read.
+    #[inline]
+    fn partial_cells<V: Visitor>(
+        &self,
+        whole_k: Option<[u32; 4]>,
+        visitor: &mut V,
+    ) -> (DVec4, u64) {
+        let (pyramid, r, k, c) = (self.pyramid, self.r, self.k, &self.c);
+        let (col_first, col_last) = (c.col_first, c.col_last);
+        let cell = inv_pow2(k);
+        let cells_k = pyramid.level(k);
+        let side_k = 1usize << k;
+        let mut partial = DVec4::ZERO;
+        let mut cells_read = 0u64;
+        let mut partial_row = |row: u32, acc: &mut DVec4, n: &mut u64| {
+            let length_v = overlap(row, cell, r.v_min, r.v_max);
+            let start = row as usize * side_k;
+            let mut row_acc = DVec4::ZERO;
+            for col in col_first..=col_last {
+                let c = cells_k[start + col as usize];
                 let length_u = overlap(col, cell, r.u_min, r.u_max);
-                let mut col_acc = DVec4::ZERO;
-                for row in w[0]..=w[1] {
-                    let c = cells_k[row as usize * side_k + col as usize];
-                    visitor.partial_cell(k, row, col, length_u * cell, c);
-                    col_acc += c.as_dvec4();
+                visitor.partial_cell(k, row, col, length_u * length_v, c);
+                row_acc += c.as_dvec4() * length_u;
+            }
+            *acc += row_acc * length_v;
+            *n += (col_last - col_first + 1) as u64;
+        };
+        match whole_k {
+            None => {
+                for row in c.row_first..=c.row_last {
+                    partial_row(row, &mut partial, &mut cells_read);
                 }
-                partial += col_acc * (length_u * cell);
-                cells_read += (w[1] - w[0] + 1) as u64;
+            }
+            Some(w) => {
+                for row in (c.row_first..w[0]).chain(w[1] + 1..c.row_last + 1) {
+                    partial_row(row, &mut partial, &mut cells_read);
+                }
+                let left = (col_first < w[2]).then_some(col_first);
+                let right = (col_last > w[3]).then_some(col_last);
+                for col in left.into_iter().chain(right) {
+                    let length_u = overlap(col, cell, r.u_min, r.u_max);
+                    let mut col_acc = DVec4::ZERO;
+                    for row in w[0]..=w[1] {
+                        let c = cells_k[row as usize * side_k + col as usize];
+                        visitor.partial_cell(k, row, col, length_u * cell, c);
+                        col_acc += c.as_dvec4();
+                    }
+                    partial += col_acc * (length_u * cell);
+                    cells_read += (w[1] - w[0] + 1) as u64;
+                }
             }
         }
+        (partial, cells_read)
     }
-    (partial, cells_read)
 }
 
 /// What [`integrate_thin`] returns: the weighted colour and the cells read.

@@ -805,7 +805,10 @@ mod tests {
             let coarse = seen.iter().filter(|&&side| near(side, 4.0)).count();
             let fine = seen.iter().filter(|&&side| near(side, want)).count();
             assert!((1..=16).contains(&coarse), "spp {spp}: {coarse} coarse");
-            assert!((1..=256 * spp as usize).contains(&fine), "spp {spp}: {fine} fine");
+            assert!(
+                (1..=256 * spp as usize).contains(&fine),
+                "spp {spp}: {fine} fine"
+            );
             assert_eq!(
                 coarse + fine,
                 seen.len(),
