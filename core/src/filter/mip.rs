@@ -14,6 +14,10 @@ pub const EWA_MAX_ANISOTROPY: f64 = 8.0;
 
 /// GPU-style trilinear mipmapping: level of detail from the footprint's longer axis,
 /// bilinear on the two nearest levels, blended.
+// Both are inlined into the dispatch (`FootprintFilter::filter_footprint_on`), as they were
+// when they stood in one module with it: measured with callgrind, EWA runs 1–2 % fewer
+// instructions so than out of line (docs/benchmarks.md, the restructure).
+#[inline]
 pub(crate) fn trilinear(
     pyramid: &Pyramid,
     f: &Footprint,
@@ -50,6 +54,7 @@ pub(crate) fn trilinear(
 
 /// pbrt-v4's elliptical weighted average over the footprint's ellipse, on the two levels
 /// around the shorter axis's level, blended.
+#[inline]
 pub(crate) fn ewa(
     pyramid: &Pyramid,
     f: &Footprint,
