@@ -302,30 +302,41 @@ impl ViewerApp {
         };
         self.viewer.frame_dirty = false;
         let rows = frame.changed_rows.clone();
-        let set = |slot: &mut Option<TextureHandle>, name: &str, image: &Arc<ColorImage>| {
+        let set = |slot: &mut Option<TextureHandle>,
+                   name: &str,
+                   image: &Arc<ColorImage>,
+                   band: Option<&Arc<ColorImage>>| {
             match slot {
-                // One texture per side, updated in place: only the rows that changed, and a
-                // new texture only when the size does (a coarse pass is uploaded at its
-                // block resolution). A whole `set` would allocate a new GPU texture.
-                Some(t) if t.size() == image.size => {
-                    let rows = rows.clone().unwrap_or(0..image.size[1]);
-                    if !rows.is_empty() {
-                        let w = image.size[0];
-                        let band = ColorImage::new(
-                            [w, rows.len()],
-                            image.pixels[rows.start * w..rows.end * w].to_vec(),
-                        );
-                        t.set_partial([0, rows.start], band, TextureOptions::NEAREST);
+                // One texture per side, updated in place: only the rows that changed (cut by
+                // the presenter), and a new texture only when the size does (a coarse pass is
+                // uploaded at its block resolution). A whole `set` would allocate a new GPU
+                // texture.
+                Some(t) if t.size() == image.size => match (&rows, band) {
+                    (Some(rows), Some(band)) => {
+                        t.set_partial([0, rows.start], Arc::clone(band), TextureOptions::NEAREST)
                     }
-                }
+                    (Some(_), None) => {}
+                    (None, _) => t.set_partial([0, 0], Arc::clone(image), TextureOptions::NEAREST),
+                },
                 Some(t) => t.set(Arc::clone(image), TextureOptions::NEAREST),
                 None => {
                     *slot = Some(ctx.load_texture(name, Arc::clone(image), TextureOptions::NEAREST))
                 }
             }
         };
-        set(&mut self.tex_a, "footprint-a", &frame.a);
-        set(&mut self.tex_b, "footprint-b", &frame.b);
+        let bands = frame.bands.as_ref();
+        set(
+            &mut self.tex_a,
+            "footprint-a",
+            &frame.a,
+            bands.map(|b| &b[0]),
+        );
+        set(
+            &mut self.tex_b,
+            "footprint-b",
+            &frame.b,
+            bands.map(|b| &b[1]),
+        );
         self.uploaded_version = frame.version;
     }
 

@@ -196,6 +196,9 @@ pub struct DisplayFrame {
     /// The image rows that differ from the frame the presenter sent before this one (`None`:
     /// all of them, e.g. after a change of size or block), so the UI uploads only those.
     pub changed_rows: Option<std::ops::Range<usize>>,
+    /// Those rows of `a` and `b` as images of their own, cut by the presenting thread so
+    /// that the UI frame uploads them without copying (`None` when no rows are listed).
+    pub bands: Option<[Arc<egui::ColorImage>; 2]>,
     /// Filter A's image (straight sRGB, opaque but for BLEND over a transparent background),
     /// ready for a texture upload.
     pub a: Arc<egui::ColorImage>,
@@ -315,6 +318,25 @@ impl DisplayFrame {
             }
             _ => None,
         };
+        self.with_bands()
+    }
+
+    /// This frame with `bands` cut from its images for `changed_rows`.
+    fn with_bands(mut self) -> Self {
+        self.bands = self
+            .changed_rows
+            .as_ref()
+            .filter(|r| !r.is_empty())
+            .map(|rows| {
+                let band = |image: &egui::ColorImage| {
+                    let w = image.size[0];
+                    Arc::new(egui::ColorImage::new(
+                        [w, rows.len()],
+                        image.pixels[rows.start * w..rows.end * w].to_vec(),
+                    ))
+                };
+                [band(&self.a), band(&self.b)]
+            });
         self
     }
 }
@@ -450,10 +472,12 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
         size: read.size,
         block_px: read.block_px,
         changed_rows,
+        bands: None,
         a,
         b,
         stats: read.stats,
     }
+    .with_bands()
 }
 
 /// The shimmer mode's recording: frames of a slow dolly with filters A and B, their
@@ -1846,13 +1870,18 @@ mod tests {
     use footprint_core::render::RenderSettings;
 
     /// What the UI's upload does with a frame: a whole new image when the size changes,
-    /// otherwise the changed rows copied into the texture it holds.
+    /// otherwise the presenter's band of changed rows written into the texture it holds.
     fn apply(shown: &mut Option<egui::ColorImage>, frame: &DisplayFrame) {
         match (shown.as_mut(), &frame.changed_rows) {
             (Some(s), Some(rows)) if s.size == frame.a.size => {
                 let w = s.size[0];
-                s.pixels[rows.start * w..rows.end * w]
-                    .copy_from_slice(&frame.a.pixels[rows.start * w..rows.end * w]);
+                match &frame.bands {
+                    Some([band, _]) => {
+                        assert_eq!(band.size, [w, rows.len()]);
+                        s.pixels[rows.start * w..rows.end * w].copy_from_slice(&band.pixels);
+                    }
+                    None => assert!(rows.is_empty(), "rows {rows:?} listed without a band"),
+                }
             }
             _ => *shown = Some(egui::ColorImage::clone(&frame.a)),
         }
