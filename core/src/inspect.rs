@@ -746,6 +746,40 @@ pub fn draw_overlay(
             line(img, to(p[0], p[1]), to(r[0], r[1]), c);
         }
     };
+    // The labels the viewer writes, in the project's own 5×7 font: each fragment's number,
+    // each Gaussian square's weight, and a boundary cell's weight where the cell is wide
+    // enough on the picture to hold it. They go under the outlines drawn next, so that no
+    // label hides the quad.
+    let label_at = |img: &mut image::RgbaImage, (x, y): (f64, f64), text: &str, c: [u8; 3]| {
+        if x.is_finite() && y.is_finite() {
+            draw_label(img, x.floor() as i64, y.floor() as i64, text, c);
+        }
+    };
+    for (i, f) in overlay.fragments.iter().enumerate() {
+        label_at(
+            &mut img,
+            to(f[0], f[1]),
+            &format!("{}", i + 1),
+            [255, 255, 255],
+        );
+    }
+    for g in &overlay.gauss_parts {
+        let corner = g.quad[0];
+        let text = format!("W {:.3}", g.weight);
+        label_at(&mut img, to(corner[0], corner[1]), &text, GAUSS_PART_COLOR);
+    }
+    let label_px = |text: &str| {
+        let glyph = crate::scene::font::GLYPH_WIDTH as f64 + 1.0;
+        (text.chars().count() as f64 * glyph + 1.0) * LABEL_GLYPH_PX
+    };
+    for (_, cell) in overlay.cells.iter().filter(|(_, c)| !c.whole) {
+        let text = format!("{:.2}", cell.weight);
+        let (x0, y0) = to(cell.rect[0], cell.rect[1]);
+        let (x1, _) = to(cell.rect[2], cell.rect[3]);
+        if x1 - x0 >= label_px(&text) + 4.0 {
+            label_at(&mut img, (x0 + 2.0, y0 + 2.0), &text, [255, 255, 255]);
+        }
+    }
     for n in neighbours {
         polygon(&mut img, n, [0, 220, 255]);
     }
@@ -757,6 +791,52 @@ pub fn draw_overlay(
     }
     polygon(&mut img, &overlay.quad, [255, 200, 0]);
     img
+}
+
+/// The side of one font pixel of [`draw_overlay`]'s labels, in picture pixels: 5×7 glyphs
+/// drawn at 2× read at any export scale.
+const LABEL_GLYPH_PX: f64 = 2.0;
+
+/// Writes `text` with its top-left at (`x`, `y`) in the 5×7 font at [`LABEL_GLYPH_PX`], on a
+/// dark box so that it reads over any texture; what falls outside the picture is clipped.
+fn draw_label(img: &mut image::RgbaImage, x: i64, y: i64, text: &str, color: [u8; 3]) {
+    use crate::scene::font::{GLYPH_HEIGHT, GLYPH_WIDTH, glyph};
+    let g = LABEL_GLYPH_PX as i64;
+    let advance = (GLYPH_WIDTH as i64 + 1) * g;
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let mut put = |px: i64, py: i64, c: [u8; 3]| {
+        if px >= 0 && py >= 0 && px < w && py < h {
+            let p = img.get_pixel_mut(px as u32, py as u32);
+            p[0] = c[0];
+            p[1] = c[1];
+            p[2] = c[2];
+        }
+    };
+    let box_w = text.chars().count() as i64 * advance + g;
+    let box_h = (GLYPH_HEIGHT as i64 + 2) * g;
+    for py in y..y + box_h {
+        for px in x..x + box_w {
+            put(px, py, [0, 0, 0]);
+        }
+    }
+    for (i, ch) in text.chars().enumerate() {
+        let rows = glyph(ch);
+        for (row, bits) in rows.iter().enumerate() {
+            for col in 0..GLYPH_WIDTH as i64 {
+                if bits & (1 << (GLYPH_WIDTH as i64 - 1 - col)) != 0 {
+                    for dy in 0..g {
+                        for dx in 0..g {
+                            put(
+                                x + g + i as i64 * advance + col * g + dx,
+                                y + g + row as i64 * g + dy,
+                                color,
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The colour of the cut's rectangles where the bilinear reconstruction widened them (the
@@ -1239,6 +1319,55 @@ mod tests {
         // The quad's outline is drawn (yellow), and the level-k cells' edges in their colour.
         assert!(count([255, 200, 0]) > 4);
         assert!(count(level_color(k)) > 4);
+        // The first fragment's number is written at its corner, as the viewer labels it.
+        let f = o.fragments[0];
+        let x = ((f[0] - rect[0]) / (rect[2] - rect[0]) * img.width() as f64).floor() as i64;
+        let y = ((f[1] - rect[1]) / (rect[3] - rect[1]) * img.height() as f64).floor() as i64;
+        let mut expected =
+            image::RgbaImage::from_pixel(img.width(), img.height(), image::Rgba([9; 4]));
+        draw_label(&mut expected, x, y, "1", [255, 255, 255]);
+        // The quad's outline is drawn over the labels: every label pixel is the label's or
+        // an outline's.
+        let outlines = [[255, 200, 0], INTEGRATED_QUAD_COLOR, GAUSS_PART_COLOR];
+        let mut written = 0;
+        for (px, py, p) in expected.enumerate_pixels() {
+            if p.0[..3] != [9, 9, 9] {
+                let got: [u8; 3] = img.get_pixel(px, py).0[..3].try_into().unwrap();
+                assert!(
+                    got == p.0[..3] || outlines.contains(&got),
+                    "({px}, {py}): {got:?}"
+                );
+                written += (got == p.0[..3]) as usize;
+            }
+        }
+        assert!(
+            written > 0,
+            "the label at ({x}, {y}) falls outside the picture"
+        );
+    }
+
+    #[test]
+    fn a_label_is_its_glyphs_on_a_dark_box() {
+        let mut img = image::RgbaImage::from_pixel(40, 30, image::Rgba([100, 100, 100, 255]));
+        draw_label(&mut img, 3, 4, "1.5", [255, 0, 0]);
+        let lit = img.pixels().filter(|p| p.0[..3] == [255, 0, 0]).count();
+        let bits: u32 = ['1', '.', '5']
+            .iter()
+            .map(|&c| {
+                crate::scene::font::glyph(c)
+                    .iter()
+                    .map(|r| r.count_ones())
+                    .sum::<u32>()
+            })
+            .sum();
+        let g = LABEL_GLYPH_PX as u32;
+        assert_eq!(lit as u32, bits * g * g);
+        // The box is dark where no glyph pixel is: its corner, and nothing outside it.
+        assert_eq!(img.get_pixel(3, 4).0[..3], [0, 0, 0]);
+        assert_eq!(img.get_pixel(2, 4).0[..3], [100, 100, 100]);
+        // A label across the edge is clipped, not a panic.
+        draw_label(&mut img, 35, 27, "123", [255, 0, 0]);
+        draw_label(&mut img, -50, -50, "9", [255, 0, 0]);
     }
 
     #[test]
