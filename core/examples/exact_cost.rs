@@ -3,6 +3,9 @@
 //! few rounds), with the cells read. Isolates the cut/integral from the renderer.
 //!
 //! `cargo run --release -p footprint-core --example exact_cost [WIDTHxHEIGHT] [k…]`
+//!
+//! `EXACT_COST_ONLY=bilinear,exact` runs one reconstruction and fragment mode alone (for a
+//! profiler); the last rows are EWA and bilinear on the same footprints, for scale.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -43,11 +46,31 @@ fn main() {
     println!("{} ground footprints at {w}x{h}", footprints.len());
     println!("| k | reconstruction | fragments | ns/footprint | cells/footprint |");
     println!("|---|---|---|---|---|");
+    let only = std::env::var("EXACT_COST_ONLY").ok();
+    let mut kinds = vec![];
     for lod in &lods {
         for rec in [Reconstruction::Bilinear, Reconstruction::Nearest] {
             for mode in [FragmentMode::CellSlabs, FragmentMode::Exact] {
+                if only
+                    .as_deref()
+                    .is_some_and(|o| o != format!("{},{}", rec.name(), mode.name()))
+                {
+                    continue;
+                }
+                kinds.push((FilterKind::Quadtree, lod.as_str(), rec, mode));
+            }
+        }
+    }
+    if only.is_none() {
+        for kind in [FilterKind::Ewa, FilterKind::Bilinear] {
+            kinds.push((kind, "auto", Reconstruction::Bilinear, FragmentMode::Exact));
+        }
+    }
+    {
+        for &(kind, lod, rec, mode) in &kinds {
+            {
                 let f = FootprintFilter::new(
-                    FilterKind::Quadtree,
+                    kind,
                     FilterOptions {
                         lod: LodChoice::parse(lod).expect("k"),
                         fragments: mode,
@@ -69,7 +92,8 @@ fn main() {
                 }
                 let n = footprints.len() as f64;
                 println!(
-                    "| {lod} | {} | {} | {:.0} | {:.1} |",
+                    "| {} {lod} | {} | {} | {:.0} | {:.1} |",
+                    kind.name(),
                     rec.name(),
                     mode.name(),
                     best * 1e9 / n,

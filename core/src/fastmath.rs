@@ -24,8 +24,10 @@ fn round_magic(x: f64) -> f64 {
 #[inline]
 pub fn floor_f(x: f64) -> f64 {
     if x.abs() < MAGIC_LIMIT {
+        // Branch-free: the comparison is as likely either way in the integrators' cell
+        // loops, where a mispredicted branch cost more than the rest of the floor.
         let r = round_magic(x);
-        if r > x { r - 1.0 } else { r }
+        r - f64::from(u8::from(r > x))
     } else if x.abs() < INTEGER_LIMIT {
         x.floor()
     } else {
@@ -40,7 +42,7 @@ pub fn floor_f(x: f64) -> f64 {
 pub fn ceil_f(x: f64) -> f64 {
     if x.abs() < MAGIC_LIMIT {
         let r = round_magic(x);
-        if r < x { r + 1.0 } else { r }
+        r + f64::from(u8::from(r < x))
     } else if x.abs() < INTEGER_LIMIT {
         x.ceil()
     } else {

@@ -1,40 +1,45 @@
 //! The exact integral of the level-k texture over the footprint quad itself (fragment mode
 //! `exact`, [`crate::footprint::fragments::FragmentMode::Exact`]): ∬_Q T_k, with no excess area.
 //!
-//! The quad (any convex polygon of up to [`MAX_POINTS`] points) is cut along the level-k
-//! cell rows. In each row its section is a convex polygon (the *strip*), and the row's cells
-//! fall into two kinds:
-//! - the **inner span**, the cells the quad covers for the whole row height: for a convex
-//!   polygon, the columns between the larger of the two left ends and the smaller of the two
-//!   right ends of its sections by the row's two lines (the left boundary is a convex
-//!   function of v, so its maximum over the row is at one of the lines, and the right one
-//!   concave). These cells have weight one cell each;
-//! - the **boundary cells** at either end of the row, each weighted by the exact area of its
-//!   overlap with the strip: area(strip ∩ column) = −∮ v du over the strip's edges clipped to
-//!   the column (the column's own vertical sides add nothing to ∮ v du), a few flops per edge
-//!   instead of a Sutherland–Hodgman clip per cell.
+//! The quad (any convex polygon of up to [`MAX_POINTS`] points) is integrated by Green's
+//! theorem per cell: ∬ f = ∮ F dv with F = ∫ f du, every edge cut at the level-k row and
+//! column lines into *pieces*. A piece in column c adds to that cell its own ∫ (u − c) dv and
+//! to every cell left of it in its row a whole cell's width times its Δv (the polygon's
+//! right side runs towards +v, its left side towards −v), so one sweep of a row from right
+//! to left turns the pieces into every cell's exact overlap: no clipping, a few flops per
+//! piece, and the cells no piece touches come out whole. Two paths share this:
 //!
-//! The inner spans of all rows form a staircase region. Short spans are summed straight from
-//! the level-k rows (one contiguous run each, the thin path); where the staircase is wide
-//! and tall, its common rectangle over a block of rows is integrated by the paper's walk
-//! ([`crate::integrate::integrate`], whole cells read on the coarsest level where they are
-//! whole), and what is left on either side is covered the same way on each half of the
-//! block. So the cost stays linear in the perimeter (times the depth of that halving) even
-//! for a fixed fine k, and for the automatic k (a few level-k cells across the footprint) it
-//! is the boundary cells plus a handful of inner ones.
+//! - **Direct** (`integrate_direct`), for a polygon too narrow to hold an inner rectangle
+//!   worth walking (under the automatic k, nearly every footprint): each edge is walked
+//!   once through the grid into per-cell accumulators, then each row is swept, one read
+//!   per cell; the cells no piece touches in a row the polygon crosses whole weigh exactly
+//!   one cell. Few unpredictable branches: this is the hot path of every frame.
+//! - **Rows and the staircase** (`Rows`, `Cover`), for a large polygon (a fixed fine k on
+//!   a large footprint): per row, the same pieces give the **boundary cells** at either end
+//!   (swept, weighted by their overlap) and the **inner span** between the two sides, the
+//!   cells the quad covers for the whole row height. The inner spans of all rows form a
+//!   staircase. Short spans are summed straight from the level-k rows (one contiguous run
+//!   each, the thin path); where the staircase is wide and tall, its common rectangle over
+//!   a block of rows is integrated by the paper's walk ([`crate::integrate::integrate`],
+//!   whole cells read on the coarsest level where they are whole), and what is left on
+//!   either side is covered the same way on each half of the block. So the cost stays
+//!   linear in the perimeter (times the depth of that halving) even for a fixed fine k.
 //!
 //! Rows run across the quad's shorter extent: a tall quad is cut into level-k columns (the
 //! grid is transposed and the reads map back), since every row costs its set-up while the
 //! boundary cells are the same either way.
 //!
-//! [`integrate_quad_bilinear`] runs the same rows on the grid of squares between texel
-//! centres, on each of which the bilinear reconstruction is one polynomial: the exact box
-//! integral of what bilinear lookups (and the `reference` filter) see.
+//! [`integrate_quad_bilinear`] runs the same on the grid of squares between texel centres,
+//! on each of which the bilinear reconstruction is one polynomial: the pieces carry the
+//! moments ∬ s, ∬ t, ∬ s·t as well (two-point Gauss–Legendre, exact for these cubics), each
+//! square gives its four texels their tent weights, and each texel is read once (Direct) or
+//! once per run (Rows). That is the exact box integral of what bilinear lookups (and the
+//! `reference` filter) see.
 //!
 //! Every read goes through the [`Visitor`]: boundary cells as
-//! [`Visitor::partial_cell`] with their overlap area, inner runs as
-//! [`Visitor::whole_strip`] (one per run and wrap period), walked rectangles as the walk
-//! reports them; so a [`crate::integrate::Trace`] lists exactly the pieces whose weighted
+//! [`Visitor::partial_cell`] with their overlap area, whole cells as
+//! [`Visitor::whole_strip`] (Direct: one cell each; Rows: one per run and wrap period),
+//! walked rectangles as the walk reports them; so a [`crate::integrate::Trace`] lists exactly the pieces whose weighted
 //! sum is the result (what the inspector draws). Wrap modes are applied cell by cell (and
 //! by the walk's split for walked rectangles), as [`crate::integrate::integrate_thin`] does.
 
@@ -85,24 +90,41 @@ pub struct QuadIntegral {
 thread_local! {
     /// Per-row inner spans, reused across calls.
     static SPANS: RefCell<Vec<(i64, i64)>> = const { RefCell::new(Vec::new()) };
+    /// The per-column accumulators of a row's boundary windows (see [`Slot`]), reused
+    /// across calls and zeroed again as they are swept.
+    static WINDOW: RefCell<Vec<[f64; SLOTS]>> = const { RefCell::new(Vec::new()) };
 }
 
-/// One row's share of a convex polygon (grid units: level-k cells of side 1), found from
-/// the polygon's edges directly (no clipping of the polygon per row): the edges of the
-/// strip for [`Edges::column_area`] (v local to the row's top line), its u-range, and the
-/// sections by the row's top and bottom lines.
-struct RowGeometry {
-    edges: Edges,
-    u_min: f64,
-    u_max: f64,
-    /// The section by the top line, empty (lo > hi) when the line misses the polygon.
-    top: (f64, f64),
-    /// The section by the bottom line, likewise.
-    bottom: (f64, f64),
+/// What one column of a row's boundary window accumulates from the pieces of edge in it
+/// (Green's theorem, ∬ g = ∮ G dv with G = ∫ g du from the column's left side, edges signed
+/// so that the polygon's right side runs towards +v), in local coordinates s = u − column,
+/// t = v − row:
+struct Slot;
+
+impl Slot {
+    /// Σ Δv: what a whole cell's width adds to every column left of this one.
+    const DV: usize = 0;
+    /// Σ ∫ t dv (bilinear only): likewise for the t-moment.
+    const T_DV: usize = 1;
+    /// Σ ∫ s dv: the overlap's area within this column.
+    const S: usize = 2;
+    /// Σ ∫ s²/2 dv (bilinear only): ∬ s.
+    const SS: usize = 3;
+    /// Σ ∫ s·t dv (bilinear only): ∬ t.
+    const ST: usize = 4;
+    /// Σ ∫ s²·t/2 dv (bilinear only): ∬ s·t.
+    const SST: usize = 5;
+    /// 1 once any piece of edge lies in the column, even one with no Δv: the sums above
+    /// cannot tell (the two sides of a parallelogram crossing one cell cancel in both).
+    const TOUCHED: usize = 6;
+    /// Bilinear: the weight gathered for the texel of this column in the row above.
+    const TEXEL_TOP: usize = 7;
+    /// Bilinear: likewise in the row below.
+    const TEXEL_BOTTOM: usize = 8;
 }
 
-/// No section.
-const NO_SECTION: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
+/// Entries of a [`Slot`] column.
+const SLOTS: usize = 9;
 
 /// A polygon edge a → b with what every row needs of it, computed once per polygon.
 #[derive(Clone, Copy, Default)]
@@ -112,9 +134,9 @@ struct PolyEdge {
     y_lo: f64,
     y_hi: f64,
     /// du/dv (unused for a horizontal edge).
-    dx_dy: f64,
+    du_dv: f64,
     /// dv/du (unused for a vertical edge).
-    dy_dx: f64,
+    dv_du: f64,
 }
 
 impl PolyEdge {
@@ -124,176 +146,90 @@ impl PolyEdge {
             b,
             y_lo: min_f(a.y, b.y),
             y_hi: max_f(a.y, b.y),
-            dx_dy: (b.x - a.x) / (b.y - a.y),
-            dy_dx: (b.y - a.y) / (b.x - a.x),
-        }
-    }
-}
-
-/// Widens an interval (possibly empty) by `x`.
-#[inline]
-fn include(range: &mut (f64, f64), x: f64) {
-    range.0 = min_f(range.0, x);
-    range.1 = max_f(range.1, x);
-}
-
-impl RowGeometry {
-    /// No row yet.
-    fn empty() -> Self {
-        Self {
-            edges: Edges {
-                items: [[0.0; 5]; MAX_POINTS + 1],
-                len: 0,
-            },
-            u_min: f64::INFINITY,
-            u_max: f64::NEG_INFINITY,
-            top: NO_SECTION,
-            bottom: NO_SECTION,
+            du_dv: (b.x - a.x) / (b.y - a.y),
+            dv_du: (b.y - a.y) / (b.x - a.x),
         }
     }
 
-    /// The strip of the polygon `p` (grid units, orientation `sign` = ±1) between the lines
-    /// v = row and v = row + 1, into `self` (one buffer for all rows: no copy, no zeroing
-    /// per row). Its boundary is each polygon edge clipped to the row (with the polygon's
-    /// orientation) plus the polygon's sections along the two lines, traversed as the
-    /// polygon's orientation requires; the top one lies at local v = 0, where −∮ v du has
-    /// nothing to add, so only the bottom one is kept (unless it is itself an edge of the
-    /// polygon, which a convex polygon then has no part below).
-    fn fill(&mut self, p: &[PolyEdge], row: f64, sign: f64) {
-        let g = self;
-        g.edges.len = 0;
-        g.u_min = f64::INFINITY;
-        g.u_max = f64::NEG_INFINITY;
-        g.top = NO_SECTION;
-        g.bottom = NO_SECTION;
-        let (y0, y1) = (row, row + 1.0);
-        let mut bottom_is_edge = false;
-        for e in p {
-            let (a, b) = (e.a, e.b);
-            if e.y_hi < y0 || e.y_lo > y1 {
-                continue;
-            }
-            if a.y == b.y {
-                let v = a.y - row;
-                g.u_min = min_f(g.u_min, min_f(a.x, b.x));
-                g.u_max = max_f(g.u_max, max_f(a.x, b.x));
-                if a.y == y0 {
-                    include(&mut g.top, a.x);
-                    include(&mut g.top, b.x);
-                } else if a.y == y1 {
-                    include(&mut g.bottom, a.x);
-                    include(&mut g.bottom, b.x);
-                    bottom_is_edge |= a.x != b.x;
-                }
-                if a.x != b.x && v != 0.0 {
-                    g.edges.push_line(a.x, b.x, v, 0.0);
-                }
-                continue;
-            }
-            // x on the edge at height y, exact at its ends.
-            let x_at = |y: f64| {
-                if y == a.y {
-                    a.x
-                } else if y == b.y {
-                    b.x
-                } else {
-                    a.x + (y - a.y) * e.dx_dy
-                }
-            };
-            let (ya, yb) = (a.y.clamp(y0, y1), b.y.clamp(y0, y1));
-            let (xa, xb) = (x_at(ya), x_at(yb));
-            g.u_min = min_f(g.u_min, min_f(xa, xb));
-            g.u_max = max_f(g.u_max, max_f(xa, xb));
-            for (x, y) in [(xa, ya), (xb, yb)] {
-                if y == y0 {
-                    include(&mut g.top, x);
-                }
-                if y == y1 {
-                    include(&mut g.bottom, x);
-                }
-            }
-            if xa != xb {
-                let v_left = if xa < xb { ya } else { yb } - row;
-                g.edges.push_line(xa, xb, v_left, e.dy_dx);
-            }
-        }
-        let (lo, hi) = g.bottom;
-        if !bottom_is_edge && hi > lo {
-            // Positive orientation runs along the bottom line towards −u (as a unit square
-            // (0,0) → (1,0) → (1,1) → (0,1) does), negative towards +u.
-            let (from, to) = if sign > 0.0 { (hi, lo) } else { (lo, hi) };
-            g.edges.push_line(from, to, 1.0, 0.0);
-        }
-    }
-}
-
-/// A strip's edges that contribute to −∮ v du, each as [u_left, u_right, v_left, slope,
-/// sign] (sign: −1 for an edge running towards +u, whose −∮ is −∫ du), so a column's area
-/// costs no division.
-struct Edges {
-    items: [[f64; 5]; MAX_POINTS + 1],
-    len: usize,
-}
-
-impl Edges {
-    /// Adds the segment from u = `from` to u = `to` (≠ `from`) of a line of `slope`, at local
-    /// v = `v_left` at its left end.
+    /// u on the edge at height `v` (within its range), exact at its ends.
     #[inline]
-    fn push_line(&mut self, from: f64, to: f64, v_left: f64, slope: f64) {
-        if self.len == self.items.len() {
-            return;
-        }
-        let (l, r, sign) = if from < to {
-            (from, to, -1.0)
+    fn u_at(&self, v: f64) -> f64 {
+        if v == self.a.y {
+            self.a.x
+        } else if v == self.b.y {
+            self.b.x
         } else {
-            (to, from, 1.0)
-        };
-        self.items[self.len] = [l, r, v_left, slope, sign];
-        self.len += 1;
+            self.a.x + (v - self.a.y) * self.du_dv
+        }
     }
 
-    /// −∮ v du over the strip's boundary within the column u ∈ [c0, c1]: the strip's signed
-    /// area there (positive for the orientation of the caller's `sign`). The column's own
-    /// vertical sides add nothing to ∮ v du, so the edges clipped to the column suffice.
+    /// v on the edge at `u` (within its range), exact at its ends.
     #[inline]
-    fn column_area(&self, c0: f64, c1: f64) -> f64 {
-        let mut sum = 0.0;
-        for &[l, r, v, slope, sign] in &self.items[..self.len] {
-            let x0 = max_f(l, c0);
-            let x1 = min_f(r, c1);
-            if x1 > x0 {
-                // (x1 − x0) · (v(x0) + v(x1)), v(x) = v_left + slope · (x − u_left).
-                sum += sign * (x1 - x0) * (2.0 * v + slope * (x0 + x1 - 2.0 * l));
-            }
+    fn v_at(&self, u: f64) -> f64 {
+        if u == self.a.x {
+            self.a.y
+        } else if u == self.b.x {
+            self.b.y
+        } else {
+            self.a.y + (u - self.a.x) * self.dv_du
         }
-        sum * 0.5
     }
+}
 
-    /// The moments ∬ 1, ∬ s, ∬ t, ∬ s·t of the strip within the column u ∈ [c0, c0 + 1]
-    /// (s = u − c0, t = v local to the row), signed as [`Edges::column_area`]: by Green's
-    /// theorem ∬ f = −∮ F du with ∂F/∂t = f (F = t, s·t, t²/2, s·t²/2), each clipped edge
-    /// by two-point Gauss–Legendre, exact for these cubics.
+/// An edge's part inside one row, from (u0, v0) to (u1, v1) in the polygon's order.
+#[derive(Clone, Copy, Default)]
+struct RowPiece {
+    edge: usize,
+    u0: f64,
+    v0: f64,
+    u1: f64,
+    v1: f64,
+    /// The first and last column the part touches.
+    c_first: i64,
+    c_last: i64,
+}
+
+/// The columns of one boundary window of a row: `first..=last` (squares; bilinear adds one
+/// texel column), stored from `offset` in the window buffer.
+#[derive(Clone, Copy)]
+struct Window {
+    first: i64,
+    last: i64,
+    offset: usize,
+}
+
+impl Window {
     #[inline]
-    fn column_moments(&self, c0: f64) -> [f64; 4] {
-        const NODE: f64 = 0.577_350_269_189_625_8; // 1/√3
-        let mut m = [0.0; 4];
-        for &[l, r, v, slope, sign] in &self.items[..self.len] {
-            let x0 = max_f(l, c0);
-            let x1 = min_f(r, c0 + 1.0);
-            if x1 > x0 {
-                let (mid, half) = ((x0 + x1) * 0.5, (x1 - x0) * 0.5);
-                let w = sign * half;
-                for x in [mid - half * NODE, mid + half * NODE] {
-                    let t = v + slope * (x - l);
-                    let s = x - c0;
-                    m[0] += w * t;
-                    m[1] += w * s * t;
-                    m[2] += w * 0.5 * t * t;
-                    m[3] += w * 0.5 * s * t * t;
-                }
-            }
-        }
-        m
+    fn slot(&self, col: i64) -> usize {
+        self.offset + (col - self.first) as usize
+    }
+}
+
+/// Adds a piece of edge (in one column `col` of row `row`, from (x0, y0) to (x1, y1) in
+/// its direction, with the Green's-theorem sign `sign`) to its column's [`Slot`]s.
+#[inline]
+fn add_piece(slot: &mut [f64; SLOTS], col: i64, row: f64, p: [f64; 4], sign: f64, dual: bool) {
+    let [x0, y0, x1, y1] = p;
+    slot[Slot::TOUCHED] = 1.0;
+    let dv = sign * (y1 - y0);
+    if dv == 0.0 {
+        return;
+    }
+    let (s0, s1) = (x0 - col as f64, x1 - col as f64);
+    slot[Slot::DV] += dv;
+    slot[Slot::S] += dv * 0.5 * (s0 + s1);
+    if dual {
+        // Two-point Gauss–Legendre along the piece: exact for these cubics in (s, t).
+        const NODE: f64 = 0.288_675_134_594_812_9; // 1/(2√3)
+        let (t0, t1) = (y0 - row, y1 - row);
+        let (sm, tm, ds, dt) = (0.5 * (s0 + s1), 0.5 * (t0 + t1), s1 - s0, t1 - t0);
+        let (sa, ta) = (sm - NODE * ds, tm - NODE * dt);
+        let (sb, tb) = (sm + NODE * ds, tm + NODE * dt);
+        let half = 0.5 * dv;
+        slot[Slot::T_DV] += dv * tm;
+        slot[Slot::SS] += half * 0.5 * (sa * sa + sb * sb);
+        slot[Slot::ST] += half * (sa * ta + sb * tb);
+        slot[Slot::SST] += half * 0.5 * (sa * sa * ta + sb * sb * tb);
     }
 }
 
@@ -312,7 +248,16 @@ pub fn integrate_quad<V: Visitor>(
     wrap_v: WrapMode,
     visitor: &mut V,
 ) -> Option<QuadIntegral> {
-    integrate_grid(pyramid, polygon, k, false, wrap_u, wrap_v, visitor)
+    integrate_grid(
+        pyramid,
+        polygon,
+        k,
+        false,
+        Path::Auto,
+        wrap_u,
+        wrap_v,
+        visitor,
+    )
 }
 
 /// ∬ over a convex polygon of the *bilinear* reconstruction of the texels (level N,
@@ -339,19 +284,35 @@ pub fn integrate_quad_bilinear<V: Visitor>(
         polygon,
         pyramid.finest_level(),
         true,
+        Path::Auto,
         wrap_u,
         wrap_v,
         visitor,
     )
 }
 
+/// Which way [`integrate_grid`] goes (tests force each, to hold them to each other).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Path {
+    /// Direct for a narrow polygon, rows for a large one.
+    Auto,
+    /// Always direct (when the bounding box is within [`DIRECT_MAX_CELLS`]).
+    #[cfg_attr(not(test), allow(dead_code))]
+    Direct,
+    /// Always rows.
+    #[cfg_attr(not(test), allow(dead_code))]
+    Rows,
+}
+
 /// [`integrate_quad`] (`dual` false: level-k cells) or [`integrate_quad_bilinear`] (`dual`
 /// true, k = N: the squares between texel centres).
+#[allow(clippy::too_many_arguments)]
 fn integrate_grid<V: Visitor>(
     pyramid: &Pyramid,
     polygon: &[DVec2],
     k: u32,
     dual: bool,
+    path: Path,
     wrap_u: WrapMode,
     wrap_v: WrapMode,
     visitor: &mut V,
@@ -409,6 +370,7 @@ fn integrate_grid<V: Visitor>(
     }
     let grid = Grid {
         pyramid,
+        cells: pyramid.level(k),
         k,
         side: 1i64 << k,
         transposed,
@@ -457,110 +419,53 @@ fn integrate_grid<V: Visitor>(
         out.boundary_cells = 1;
         return Some(out);
     }
+    let mut poly = [PolyEdge::default(); MAX_POINTS];
+    for (i, e) in poly.iter_mut().enumerate().take(n) {
+        *e = PolyEdge::new(pts[i], pts[(i + 1) % n]);
+    }
+    let (col0, cols) = {
+        let c0 = floor_f(bb.u_min) as i64;
+        (c0, (ceil_f(bb.u_max) as i64 - c0 + 1) as usize)
+    };
+    let direct = match path {
+        Path::Auto => direct_fits(signed.abs(), rows, cols),
+        Path::Direct => rows * cols <= DIRECT_MAX_CELLS,
+        Path::Rows => false,
+    };
+    if direct {
+        integrate_direct(
+            &grid,
+            &poly[..n],
+            sign,
+            inv_s2,
+            dual,
+            (row0, rows),
+            (col0, cols),
+            (bb.v_min, bb.v_max),
+            visitor,
+            &mut out,
+        );
+        return Some(out);
+    }
+    let rows_ctx = Rows {
+        grid: &grid,
+        poly: &poly[..n],
+        sign,
+        inv_s2,
+        dual,
+        v_min: bb.v_min,
+        v_max: bb.v_max,
+    };
     SPANS.with_borrow_mut(|spans| {
-        spans.clear();
-        let mut boundary = DVec4::ZERO;
-        let mut g = RowGeometry::empty();
-        let mut poly = [PolyEdge::default(); MAX_POINTS];
-        for (i, e) in poly.iter_mut().enumerate().take(n) {
-            *e = PolyEdge::new(pts[i], pts[(i + 1) % n]);
-        }
-        let poly = &poly[..n];
-        // Bilinear boundary runs: per texel column of the run, the weights of the texels in
-        // the rows above and below (zeroed again as they are read).
-        let mut weights = [[0.0f64; 2]; 64];
-        for j in 0..rows {
-            let row = row0 + j as i64;
-            g.fill(poly, row as f64, sign);
-            if g.edges.len == 0 || g.u_max <= g.u_min {
-                spans.push((0, 0));
-                continue;
+        WINDOW.with_borrow_mut(|window| {
+            spans.clear();
+            // One buffer for every row's parts of edges (no zeroing per row).
+            let mut pieces = [RowPiece::default(); MAX_POINTS];
+            for j in 0..rows {
+                let span = rows_ctx.row(row0 + j as i64, window, &mut pieces, visitor, &mut out);
+                spans.push(span);
             }
-            let (c_first, c_end) = (floor_f(g.u_min) as i64, ceil_f(g.u_max) as i64);
-            // The inner span [lo, hi): covered for the whole row height.
-            // (An empty section makes the bounds cross, so no span either.)
-            let (lo, hi) = {
-                let (top, bottom) = (g.top, g.bottom);
-                let lo = max_f(top.0, bottom.0);
-                let hi = min_f(top.1, bottom.1);
-                if hi - lo >= 1.0 {
-                    let (lo, hi) = (ceil_f(lo) as i64, floor_f(hi) as i64);
-                    if hi > lo { (lo, hi) } else { (c_end, c_end) }
-                } else {
-                    (c_end, c_end)
-                }
-            };
-            spans.push((lo, hi));
-            let edges = &g.edges;
-            let left = c_first..lo.min(c_end);
-            let right = hi.max(c_first).max(lo.min(c_end))..c_end;
-            if !dual {
-                for col in left.chain(right) {
-                    let c0 = col as f64;
-                    // Rounding can leave a sliver a hair outside [0, 1] cell.
-                    let a = (edges.column_area(c0, c0 + 1.0) * sign).clamp(0.0, 1.0);
-                    if a > 0.0 {
-                        let (r, c, color) = grid.read(row, col);
-                        visitor.partial_cell(k, r, c, a * inv_s2, color);
-                        boundary += color.as_dvec4() * a;
-                        out.cells_read += 1;
-                        out.boundary_cells += 1;
-                    }
-                }
-                continue;
-            }
-            for run in [left, right] {
-                if run.is_empty() {
-                    continue;
-                }
-                // ∬ of each bilinear patch: its four corner texels by their tent moments (s
-                // along the grid's columns, t along its rows, whichever texture axes they
-                // are). Neighbouring squares share two texels, so the weights are gathered per
-                // texel first and each texel is read once.
-                let (first, len) = (run.start, (run.end - run.start) as usize);
-                let buffered = len < weights.len();
-                for col in run {
-                    let [m0, ms, mt, mst] = edges.column_moments(col as f64).map(|m| m * sign);
-                    if m0 <= 0.0 || m0.is_nan() {
-                        continue;
-                    }
-                    out.boundary_cells += 1;
-                    let tent = [
-                        (0, 0, m0 - ms - mt + mst),
-                        (0, 1, ms - mst),
-                        (1, 0, mt - mst),
-                        (1, 1, mst),
-                    ];
-                    if buffered {
-                        let i = (col - first) as usize;
-                        for (dr, dc, w) in tent {
-                            weights[i + dc as usize][dr as usize] += w;
-                        }
-                        continue;
-                    }
-                    for (dr, dc, w) in tent {
-                        let (r, c, color) = grid.read(row + dr, col + dc);
-                        visitor.partial_cell(k, r, c, w * inv_s2, color);
-                        boundary += color.as_dvec4() * w;
-                        out.cells_read += 1;
-                    }
-                }
-                if buffered {
-                    for (i, w) in weights[..=len].iter_mut().enumerate() {
-                        for (dr, wt) in w.iter_mut().enumerate() {
-                            if *wt != 0.0 {
-                                let (r, c, color) = grid.read(row + dr as i64, first + i as i64);
-                                visitor.partial_cell(k, r, c, *wt * inv_s2, color);
-                                boundary += color.as_dvec4() * *wt;
-                                out.cells_read += 1;
-                                *wt = 0.0;
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        out.weighted += boundary * inv_s2;
+        });
         let ctx = Cover {
             grid: &grid,
             inv_s2,
@@ -571,6 +476,496 @@ fn integrate_grid<V: Visitor>(
         ctx.cover(0, rows, i64::MIN, i64::MAX, visitor, &mut out);
     });
     Some(out)
+}
+
+/// The rows of one polygon: its edges, orientation and grid.
+struct Rows<'a> {
+    grid: &'a Grid<'a>,
+    poly: &'a [PolyEdge],
+    /// The polygon's orientation, ±1.
+    sign: f64,
+    inv_s2: f64,
+    dual: bool,
+    v_min: f64,
+    v_max: f64,
+}
+
+impl Rows<'_> {
+    /// Integrates row `row`'s boundary cells (and, for a row the polygon covers only in
+    /// part of its height, its inner span) into `out`, and returns the inner span
+    /// [lo, hi) of a row it covers for the whole height, for [`Cover`] (else empty).
+    ///
+    /// Each edge's part in the row is cut at the column lines; per column, Green's theorem
+    /// gives the overlap as the pieces' ∫ s dv there plus the Δv of every piece to the
+    /// right (a whole cell's width each), so one sweep from the right end of the row to
+    /// its left gives every boundary cell's exact overlap (or, on the squares between
+    /// texel centres, its four moments) in a few flops per piece, and the columns with no
+    /// piece between the two sides are the inner span.
+    fn row<V: Visitor>(
+        &self,
+        row: i64,
+        window: &mut Vec<[f64; SLOTS]>,
+        pieces: &mut [RowPiece; MAX_POINTS],
+        visitor: &mut V,
+        out: &mut QuadIntegral,
+    ) -> (i64, i64) {
+        let (y0, y1) = (row as f64, row as f64 + 1.0);
+        // The two sides' parts in the row: edges running +v (times the orientation) form
+        // one side, −v the other.
+        let mut count = 0;
+        // Column ranges of the two sides: [0] for the right one, [1] for the left.
+        let mut range = [(i64::MAX, i64::MIN); 2];
+        for (i, e) in self.poly.iter().enumerate() {
+            if e.y_hi <= y0 || e.y_lo >= y1 || e.a.y == e.b.y {
+                continue;
+            }
+            let (va, vb) = (e.a.y.clamp(y0, y1), e.b.y.clamp(y0, y1));
+            let (ua, ub) = (e.u_at(va), e.u_at(vb));
+            // The side: the right one runs towards +v in the polygon's orientation.
+            let right_side = (e.b.y > e.a.y) == (self.sign > 0.0);
+            // A part on a column line (vertical, at an integer u) goes to the column outside
+            // the polygon, where it leaves zero overlap: to the right of the line on the
+            // right side, to its left on the left side; so the inner span reaches the line.
+            let (lo, hi) = if right_side {
+                let lo = floor_f(min_f(ua, ub)) as i64;
+                (lo, (ceil_f(max_f(ua, ub)) as i64 - 1).max(lo))
+            } else {
+                let hi = ceil_f(max_f(ua, ub)) as i64 - 1;
+                (hi.min(floor_f(min_f(ua, ub)) as i64), hi)
+            };
+            let r = &mut range[(!right_side) as usize];
+            *r = (r.0.min(lo), r.1.max(hi));
+            pieces[count] = RowPiece {
+                edge: i,
+                u0: ua,
+                v0: va,
+                u1: ub,
+                v1: vb,
+                c_first: lo,
+                c_last: hi,
+            };
+            count += 1;
+        }
+        if count == 0 {
+            return (0, 0);
+        }
+        let pieces = &pieces[..count];
+        // The windows, right one first: one if the sides' columns meet.
+        // (A side with no piece, possible only by rounding in a sliver, joins the other.)
+        let empty = |r: (i64, i64)| r.0 > r.1;
+        let (right, left) = if empty(range[0]) || empty(range[1]) {
+            (
+                (range[0].0.min(range[1].0), range[0].1.max(range[1].1)),
+                None,
+            )
+        } else if range[0].0 > range[1].1 || range[1].0 > range[0].1 {
+            if range[0].0 > range[1].1 {
+                (range[0], Some(range[1]))
+            } else {
+                (range[1], Some(range[0]))
+            }
+        } else {
+            (
+                (range[0].0.min(range[1].0), range[0].1.max(range[1].1)),
+                None,
+            )
+        };
+        let extra = if self.dual { 1 } else { 0 };
+        let w_right = Window {
+            first: right.0,
+            last: right.1,
+            offset: 0,
+        };
+        let w_left = left.map(|l| Window {
+            first: l.0,
+            last: l.1,
+            offset: (right.1 - right.0 + 1 + extra) as usize,
+        });
+        let needed = w_left.map_or(
+            w_right.offset + (right.1 - right.0 + 1 + extra) as usize,
+            |w| w.offset + (w.last - w.first + 1 + extra) as usize,
+        );
+        if window.len() < needed {
+            window.resize(needed, [0.0; SLOTS]);
+        }
+        for p in pieces {
+            let w = match w_left {
+                Some(l) if p.c_last <= l.last => l,
+                _ => w_right,
+            };
+            let e = &self.poly[p.edge];
+            if p.c_first == p.c_last {
+                let slot = &mut window[w.slot(p.c_first)];
+                add_piece(
+                    slot,
+                    p.c_first,
+                    y0,
+                    [p.u0, p.v0, p.u1, p.v1],
+                    self.sign,
+                    self.dual,
+                );
+                continue;
+            }
+            // Cut at the column lines, in the edge's direction.
+            let forward = p.u1 > p.u0;
+            let (mut x, mut y) = (p.u0, p.v0);
+            let cols = p.c_first..=p.c_last;
+            let mut step = |col: i64, x_next: f64, y_next: f64| {
+                let slot = &mut window[w.slot(col)];
+                add_piece(slot, col, y0, [x, y, x_next, y_next], self.sign, self.dual);
+                x = x_next;
+                y = y_next;
+            };
+            let (v_lo, v_hi) = (min_f(p.v0, p.v1), max_f(p.v0, p.v1));
+            if forward {
+                for col in cols {
+                    if col == p.c_last {
+                        step(col, p.u1, p.v1);
+                    } else {
+                        let xn = (col + 1) as f64;
+                        step(col, xn, e.v_at(xn).clamp(v_lo, v_hi));
+                    }
+                }
+            } else {
+                for col in cols.rev() {
+                    if col == p.c_first {
+                        step(col, p.u1, p.v1);
+                    } else {
+                        let xn = col as f64;
+                        step(col, xn, e.v_at(xn).clamp(v_lo, v_hi));
+                    }
+                }
+            }
+        }
+        // Sweep from the right: (H0, H1) = Σ (Δv, ∫ t dv) of the pieces right of a column.
+        let mut h = (0.0, 0.0);
+        self.sweep(row, w_right, &mut h, &mut window[..], visitor, out);
+        let Some(w_left) = w_left else {
+            return (0, 0);
+        };
+        let (lo, hi) = (w_left.last + 1, w_right.first);
+        let full = self.v_min <= y0 && self.v_max >= y1;
+        let span = if hi <= lo {
+            (0, 0)
+        } else if full {
+            (lo, hi)
+        } else {
+            // A row the polygon covers in part of its height: the inner cells weigh the
+            // part (H0; bilinear: the texel rows above and below H0 − H1 and H1).
+            if self.dual {
+                dual_run(
+                    self.grid,
+                    self.inv_s2,
+                    row,
+                    lo,
+                    hi,
+                    [h.0 - h.1, h.1],
+                    visitor,
+                    out,
+                );
+            } else {
+                // Cell by cell, as partial cells of that weight (a whole strip would tell a
+                // trace its cells are whole); there are two such rows at most.
+                let g = self.grid;
+                let a = h.0.clamp(0.0, 1.0);
+                for col in lo..hi {
+                    let (r, c, color) = g.read(row, col);
+                    visitor.partial_cell(g.k, r, c, a * self.inv_s2, color);
+                    out.weighted += color.as_dvec4() * (a * self.inv_s2);
+                }
+                out.cells_read += (hi - lo) as u64;
+                out.boundary_cells += (hi - lo) as u64;
+            }
+            (0, 0)
+        };
+        self.sweep(row, w_left, &mut h, &mut window[..], visitor, out);
+        span
+    }
+
+    /// Reads window `w` of row `row` from its right end to its left, each cell weighted by
+    /// its overlap (bilinear: each texel by its squares' tent moments), and zeroes it.
+    fn sweep<V: Visitor>(
+        &self,
+        row: i64,
+        w: Window,
+        h: &mut (f64, f64),
+        window: &mut [[f64; SLOTS]],
+        visitor: &mut V,
+        out: &mut QuadIntegral,
+    ) {
+        let g = self.grid;
+        let k = g.k;
+        if !self.dual {
+            for col in (w.first..=w.last).rev() {
+                let slot = &mut window[w.slot(col)];
+                // Rounding can leave a sliver a hair outside [0, 1] cell.
+                let a = (h.0 + slot[Slot::S]).clamp(0.0, 1.0);
+                h.0 += slot[Slot::DV];
+                *slot = [0.0; SLOTS];
+                if a > 0.0 {
+                    let (r, c, color) = g.read(row, col);
+                    visitor.partial_cell(k, r, c, a * self.inv_s2, color);
+                    out.weighted += color.as_dvec4() * (a * self.inv_s2);
+                    out.cells_read += 1;
+                    out.boundary_cells += 1;
+                }
+            }
+            return;
+        }
+        // Square `col` spans texel columns col and col + 1 (slot col + 1 holds the texels of
+        // column col + 1): once square col is done, texel column col + 1 is complete.
+        let mut emit = |texel_col: i64, slot: &mut [f64; SLOTS], out: &mut QuadIntegral| {
+            for (dr, idx) in [(0, Slot::TEXEL_TOP), (1, Slot::TEXEL_BOTTOM)] {
+                let wt = slot[idx];
+                if wt != 0.0 {
+                    let (r, c, color) = g.read(row + dr, texel_col);
+                    visitor.partial_cell(k, r, c, wt * self.inv_s2, color);
+                    out.weighted += color.as_dvec4() * (wt * self.inv_s2);
+                    out.cells_read += 1;
+                }
+            }
+            *slot = [0.0; SLOTS];
+        };
+        for col in (w.first..=w.last).rev() {
+            let i = w.slot(col);
+            let s = window[i];
+            let m0 = h.0 + s[Slot::S];
+            let ms = 0.5 * h.0 + s[Slot::SS];
+            let mt = h.1 + s[Slot::ST];
+            let mst = 0.5 * h.1 + s[Slot::SST];
+            h.0 += s[Slot::DV];
+            h.1 += s[Slot::T_DV];
+            if m0 > 0.0 {
+                out.boundary_cells += 1;
+                window[i][Slot::TEXEL_TOP] += m0 - ms - mt + mst;
+                window[i + 1][Slot::TEXEL_TOP] += ms - mst;
+                window[i][Slot::TEXEL_BOTTOM] += mt - mst;
+                window[i + 1][Slot::TEXEL_BOTTOM] += mst;
+            }
+            emit(col + 1, &mut window[i + 1], out);
+        }
+        let i = w.slot(w.first);
+        emit(w.first, &mut window[i], out);
+    }
+}
+
+/// The most cells (rows × columns of the bounding box) [`integrate_direct`] takes; a larger
+/// polygon goes row by row with its inner staircase walked ([`Rows`], [`Cover`]).
+const DIRECT_MAX_CELLS: usize = 4096;
+
+thread_local! {
+    /// [`integrate_direct`]'s per-cell accumulators (kept zeroed between calls).
+    static DIRECT: RefCell<Direct> = const {
+        RefCell::new(Direct {
+            slots: Vec::new(),
+            texels: Vec::new(),
+            extents: Vec::new(),
+        })
+    };
+}
+
+/// Scratch of [`integrate_direct`].
+struct Direct {
+    /// Per cell of the bounding box (row-major), what the pieces of edge in it add.
+    slots: Vec<[f64; SLOTS]>,
+    /// Bilinear: per texel of the bounding box's rows and columns plus one, its weight.
+    texels: Vec<f64>,
+    /// Per row, the first and last column a piece of edge touches.
+    extents: Vec<(i64, i64)>,
+}
+
+/// The widest polygon (its area over its longer extent, in cells, an upper bound on its
+/// width) [`integrate_direct`] takes: a narrower one cannot hold the inner rectangle of
+/// [`WALK_MIN_CELLS`] a side that [`Cover`] would walk, so reading its cells one by one
+/// costs no more than the rows' set-up (an aligned 16 × 8 rectangle, the widest that still
+/// fits, is walked: its inside is read on coarse levels).
+const DIRECT_MAX_WIDTH: f64 = WALK_MIN_CELLS as f64;
+
+/// Whether [`integrate_direct`] takes this polygon: at most [`DIRECT_MAX_WIDTH`] wide, and a
+/// bounding box of at most [`DIRECT_MAX_CELLS`].
+fn direct_fits(area_cells: f64, rows: usize, cols: usize) -> bool {
+    rows * cols <= DIRECT_MAX_CELLS
+        && area_cells < DIRECT_MAX_WIDTH * rows.max(cols).saturating_sub(1).max(1) as f64
+}
+
+/// ∬ over the polygon `pts` (grid units, orientation `sign`) without rows of spans: every
+/// edge is walked once through the grid, each piece of it (cut at the row and column lines)
+/// adding to its cell what Green's theorem gives (see [`Slot`]); then each row is swept from
+/// right to left, a cell's overlap being its pieces' ∫ s dv plus the Δv of every piece right
+/// of it. Cells no piece touches in a row the polygon crosses whole are whole (weight 1
+/// exactly; reported as one-cell strips). One read per cell (bilinear: per texel), a few
+/// flops per piece, and few unpredictable branches: the common, small footprint's path.
+#[allow(clippy::too_many_arguments)]
+fn integrate_direct<V: Visitor>(
+    grid: &Grid,
+    poly: &[PolyEdge],
+    sign: f64,
+    inv_s2: f64,
+    dual: bool,
+    (row0, rows): (i64, usize),
+    (col0, cols): (i64, usize),
+    (v_min, v_max): (f64, f64),
+    visitor: &mut V,
+    out: &mut QuadIntegral,
+) {
+    DIRECT.with_borrow_mut(|d| {
+        if d.slots.len() < rows * cols {
+            d.slots.resize(rows * cols, [0.0; SLOTS]);
+        }
+        let texel_cols = cols + 1;
+        if dual && d.texels.len() < (rows + 1) * texel_cols {
+            d.texels.resize((rows + 1) * texel_cols, 0.0);
+        }
+        d.extents.clear();
+        d.extents.resize(rows, (i64::MAX, i64::MIN));
+        let (slots, extents) = (&mut d.slots, &mut d.extents);
+        for e in poly {
+            if e.a.y == e.b.y {
+                continue;
+            }
+            // Walk the edge downwards (+v); going up flips its sign.
+            let (p, q, sgn) = if e.a.y < e.b.y {
+                (e.a, e.b, sign)
+            } else {
+                (e.b, e.a, -sign)
+            };
+            let j_first = floor_f(p.y) as i64;
+            let j_end = ceil_f(q.y) as i64;
+            for j in j_first..j_end {
+                let (vt, vb) = (max_f(p.y, j as f64), min_f(q.y, (j + 1) as f64));
+                if vb <= vt {
+                    continue;
+                }
+                let ut = if vt == p.y { p.x } else { e.u_at(vt) };
+                let ub = if vb == q.y { q.x } else { e.u_at(vb) };
+                // Cut along +u; walking the piece the other way flips its sign again.
+                let (x0, y0, x1, y1, s2) = if ut <= ub {
+                    (ut, vt, ub, vb, sgn)
+                } else {
+                    (ub, vb, ut, vt, -sgn)
+                };
+                let c_first = floor_f(x0) as i64;
+                let c_last = (ceil_f(x1) as i64 - 1).max(c_first);
+                let jj = (j - row0) as usize;
+                let ext = &mut extents[jj];
+                *ext = (ext.0.min(c_first), ext.1.max(c_last));
+                let base = jj * cols;
+                let (y_lo, y_hi) = (min_f(y0, y1), max_f(y0, y1));
+                let (mut x, mut y) = (x0, y0);
+                for col in c_first..c_last {
+                    let xn = (col + 1) as f64;
+                    let yn = e.v_at(xn).clamp(y_lo, y_hi);
+                    let slot = &mut slots[base + (col - col0) as usize];
+                    add_piece(slot, col, j as f64, [x, y, xn, yn], s2, dual);
+                    (x, y) = (xn, yn);
+                }
+                let slot = &mut slots[base + (c_last - col0) as usize];
+                add_piece(slot, c_last, j as f64, [x, y, x1, y1], s2, dual);
+            }
+        }
+        let k = grid.k;
+        let mut weighted = DVec4::ZERO;
+        for (jj, &(lo, hi)) in extents.iter().enumerate() {
+            if lo > hi {
+                continue;
+            }
+            let row = row0 + jj as i64;
+            let full = v_min <= row as f64 && v_max >= (row + 1) as f64;
+            let base = jj * cols;
+            let mut h = (0.0, 0.0);
+            let mut whole_cells = false;
+            if !dual {
+                let mut sum = DVec4::ZERO;
+                for col in (lo..=hi).rev() {
+                    let slot = &mut slots[base + (col - col0) as usize];
+                    let touched = slot[Slot::TOUCHED] != 0.0;
+                    let whole = full && !touched;
+                    let a = if whole {
+                        1.0
+                    } else {
+                        // Rounding can leave a sliver a hair outside [0, 1] cell.
+                        (h.0 + slot[Slot::S]).clamp(0.0, 1.0)
+                    };
+                    h.0 += slot[Slot::DV];
+                    *slot = [0.0; SLOTS];
+                    let (r, c, color) = grid.read(row, col);
+                    sum += color.as_dvec4() * a;
+                    out.cells_read += (a > 0.0) as u64;
+                    out.boundary_cells += (touched && a > 0.0) as u64;
+                    whole_cells |= whole;
+                    if V::RECORDS {
+                        if whole && !grid.transposed {
+                            visitor.whole_strip(k, r, c..c + 1, color.as_dvec4());
+                        } else if a > 0.0 {
+                            visitor.partial_cell(k, r, c, a * inv_s2, color);
+                        }
+                    }
+                }
+                weighted += sum;
+            } else {
+                let texels = &mut d.texels;
+                let (top, bottom) = (jj * texel_cols, (jj + 1) * texel_cols);
+                for col in (lo..=hi).rev() {
+                    let slot = &mut slots[base + (col - col0) as usize];
+                    let touched = slot[Slot::TOUCHED] != 0.0;
+                    let [m0, ms, mt, mst] = if full && !touched {
+                        whole_cells = true;
+                        [1.0, 0.5, 0.5, 0.25]
+                    } else {
+                        [
+                            h.0 + slot[Slot::S],
+                            0.5 * h.0 + slot[Slot::SS],
+                            h.1 + slot[Slot::ST],
+                            0.5 * h.1 + slot[Slot::SST],
+                        ]
+                    };
+                    h.0 += slot[Slot::DV];
+                    h.1 += slot[Slot::T_DV];
+                    *slot = [0.0; SLOTS];
+                    if m0 > 0.0 {
+                        out.boundary_cells += touched as u64;
+                        let i = (col - col0) as usize;
+                        texels[top + i] += m0 - ms - mt + mst;
+                        texels[top + i + 1] += ms - mst;
+                        texels[bottom + i] += mt - mst;
+                        texels[bottom + i + 1] += mst;
+                    }
+                }
+            }
+            out.inner_pieces += whole_cells as u64;
+        }
+        if dual {
+            // Each texel row once, over the columns of the rows of squares above and below it.
+            let texels = &mut d.texels;
+            for jr in 0..=rows {
+                let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+                for jj in [jr.wrapping_sub(1), jr] {
+                    if let Some(&(a, b)) = extents.get(jj) {
+                        (lo, hi) = (lo.min(a), hi.max(b + 1));
+                    }
+                }
+                if lo > hi {
+                    continue;
+                }
+                let row = row0 + jr as i64;
+                let base = jr * texel_cols;
+                let mut sum = DVec4::ZERO;
+                for col in lo..=hi {
+                    let t = &mut texels[base + (col - col0) as usize];
+                    let wt = *t;
+                    *t = 0.0;
+                    let (r, c, color) = grid.read(row, col);
+                    sum += color.as_dvec4() * wt;
+                    out.cells_read += (wt != 0.0) as u64;
+                    if V::RECORDS && wt != 0.0 {
+                        visitor.partial_cell(k, r, c, wt * inv_s2, color);
+                    }
+                }
+                weighted += sum;
+            }
+        }
+        out.weighted += weighted * inv_s2;
+    });
 }
 
 /// The moments ∬ 1, ∬ s, ∬ t, ∬ s·t of a polygon in coordinates s, t relative to `origin`
@@ -600,6 +995,8 @@ pub(crate) fn polygon_moments(polygon: &[DVec2], origin: DVec2) -> [f64; 4] {
 /// The level-k grid as the rows see it: possibly transposed, wrapped cell by cell.
 struct Grid<'a> {
     pyramid: &'a Pyramid,
+    /// Level k's cells, row by row.
+    cells: &'a [glam::Vec4],
     k: u32,
     side: i64,
     /// Grid rows are texture columns (and grid columns texture rows).
@@ -614,14 +1011,21 @@ struct Grid<'a> {
 
 impl Grid<'_> {
     /// The texture's (row, column) and colour of grid cell (`row`, `col`), wrapped.
-    #[inline]
+    /// Always inlined: it is the innermost read of every boundary cell, and the caller's
+    /// visitor usually discards the indices.
+    #[inline(always)]
     fn read(&self, row: i64, col: i64) -> (u32, u32, glam::Vec4) {
-        let (a, b) = (
-            wrap_cell(self.wrap_rows, row, self.side),
-            wrap_cell(self.wrap_cols, col, self.side),
-        );
+        let side = self.side as u64;
+        let (a, b) = if ((row as u64) < side) & ((col as u64) < side) {
+            (row as u32, col as u32)
+        } else {
+            (
+                wrap_cell(self.wrap_rows, row, self.side),
+                wrap_cell(self.wrap_cols, col, self.side),
+            )
+        };
         let (r, c) = if self.transposed { (b, a) } else { (a, b) };
-        (r, c, self.pyramid.cell(self.k, r, c))
+        (r, c, self.cells[((r as usize) << self.k) + c as usize])
     }
 
     /// A rectangle given in grid axes (u along grid columns), in texture axes.
@@ -654,6 +1058,7 @@ struct Scaled<'a, V> {
 }
 
 impl<V: Visitor> Visitor for Scaled<'_, V> {
+    const RECORDS: bool = V::RECORDS;
     #[inline]
     fn piece(&mut self, rect: Rect, scale: f64) {
         self.inner.piece(rect, scale * self.scale);
@@ -757,86 +1162,113 @@ impl Cover<'_> {
                 if self.dual {
                     // The squares lo … hi−1 weigh texels lo … hi of the rows above and below
                     // them ¼, ½, …, ½, ¼.
-                    let g = self.grid;
-                    for r in [row, row + 1] {
-                        for col in [lo, hi] {
-                            let (tr, tc, color) = g.read(r, col);
-                            let w = 0.25 * self.inv_s2;
-                            visitor.partial_cell(g.k, tr, tc, w, color);
-                            out.weighted += color.as_dvec4() * w;
-                        }
-                        out.cells_read += 2;
-                        if hi > lo + 1 {
-                            self.run(r, lo + 1, hi, 0.5, visitor, out);
-                        }
-                    }
+                    dual_run(
+                        self.grid,
+                        self.inv_s2,
+                        row,
+                        lo,
+                        hi,
+                        [0.5, 0.5],
+                        visitor,
+                        out,
+                    );
                 } else {
-                    self.run(row, lo, hi, 1.0, visitor, out);
+                    run(self.grid, self.inv_s2, row, lo, hi, 1.0, visitor, out);
                 }
             }
         }
     }
+}
 
-    /// Whole cells [lo, hi) of `row`, summed from level k, one strip per wrap period, each
-    /// counted `weight` times.
-    fn run<V: Visitor>(
-        &self,
-        row: i64,
-        lo: i64,
-        hi: i64,
-        weight: f64,
-        visitor: &mut V,
-        out: &mut QuadIntegral,
-    ) {
-        let g = self.grid;
-        if g.transposed {
-            // A texture column: one read per cell.
-            for col in lo..hi {
-                let (r, c, color) = g.read(row, col);
-                visitor.partial_cell(g.k, r, c, weight * self.inv_s2, color);
-                out.weighted += color.as_dvec4() * (weight * self.inv_s2);
-            }
-            out.cells_read += (hi - lo).max(0) as u64;
-            out.inner_pieces += 1;
-            return;
+/// Whole cells [lo, hi) of `row`, summed from level k, one strip per wrap period, each
+/// counted `weight` times.
+#[allow(clippy::too_many_arguments)]
+fn run<V: Visitor>(
+    g: &Grid,
+    inv_s2: f64,
+    row: i64,
+    lo: i64,
+    hi: i64,
+    weight: f64,
+    visitor: &mut V,
+    out: &mut QuadIntegral,
+) {
+    if g.transposed {
+        // A texture column: one read per cell.
+        for col in lo..hi {
+            let (r, c, color) = g.read(row, col);
+            visitor.partial_cell(g.k, r, c, weight * inv_s2, color);
+            out.weighted += color.as_dvec4() * (weight * inv_s2);
         }
-        let side = g.side;
-        let wrow = wrap_cell(g.wrap_v, row, side);
-        let cells = g.pyramid.row(g.k, wrow);
-        let mut start = lo;
-        while start < hi {
-            let period = start.div_euclid(side);
-            let end = hi.min((period + 1) * side);
-            let count = (end - start) as usize;
-            // The period's cells, as a contiguous range of the level row (mirrored periods
-            // run backwards, which the sum does not see; clamp-to-edge repeats one cell).
-            let (c0, c1, times) = match (g.wrap_u, period) {
-                (_, 0) | (WrapMode::Repeat, _) => {
-                    let c = start - period * side;
-                    (c, c + count as i64, 1.0)
-                }
-                (WrapMode::MirroredRepeat, p) if p.rem_euclid(2) == 0 => {
-                    let c = start - period * side;
-                    (c, c + count as i64, 1.0)
-                }
-                (WrapMode::MirroredRepeat, _) => {
-                    let c = (period + 1) * side - end;
-                    (c, c + count as i64, 1.0)
-                }
-                (WrapMode::ClampToEdge, p) => {
-                    let c = if p < 0 { 0 } else { side - 1 };
-                    (c, c + 1, count as f64)
-                }
-            };
-            let sum = cells[c0 as usize..c1 as usize]
-                .iter()
-                .fold(DVec4::ZERO, |acc, c| acc + c.as_dvec4())
-                * (times * weight);
-            visitor.whole_strip(g.k, wrow, c0 as u32..c1 as u32, sum);
-            out.weighted += sum * self.inv_s2;
-            out.cells_read += (c1 - c0) as u64;
-            out.inner_pieces += 1;
-            start = end;
+        out.cells_read += (hi - lo).max(0) as u64;
+        out.inner_pieces += 1;
+        return;
+    }
+    let side = g.side;
+    let wrow = wrap_cell(g.wrap_v, row, side);
+    let cells = g.pyramid.row(g.k, wrow);
+    let mut start = lo;
+    while start < hi {
+        let period = start.div_euclid(side);
+        let end = hi.min((period + 1) * side);
+        let count = (end - start) as usize;
+        // The period's cells, as a contiguous range of the level row (mirrored periods
+        // run backwards, which the sum does not see; clamp-to-edge repeats one cell).
+        let (c0, c1, times) = match (g.wrap_u, period) {
+            (_, 0) | (WrapMode::Repeat, _) => {
+                let c = start - period * side;
+                (c, c + count as i64, 1.0)
+            }
+            (WrapMode::MirroredRepeat, p) if p.rem_euclid(2) == 0 => {
+                let c = start - period * side;
+                (c, c + count as i64, 1.0)
+            }
+            (WrapMode::MirroredRepeat, _) => {
+                let c = (period + 1) * side - end;
+                (c, c + count as i64, 1.0)
+            }
+            (WrapMode::ClampToEdge, p) => {
+                let c = if p < 0 { 0 } else { side - 1 };
+                (c, c + 1, count as f64)
+            }
+        };
+        let sum = cells[c0 as usize..c1 as usize]
+            .iter()
+            .fold(DVec4::ZERO, |acc, c| acc + c.as_dvec4())
+            * (times * weight);
+        visitor.whole_strip(g.k, wrow, c0 as u32..c1 as u32, sum);
+        out.weighted += sum * inv_s2;
+        out.cells_read += (c1 - c0) as u64;
+        out.inner_pieces += 1;
+        start = end;
+    }
+}
+
+/// Squares lo … hi−1 of the dual grid's row `row` (the squares between texel centres), each
+/// covered with the moments of a strip of the row's height (`weights`: what each square
+/// gives its texels in the row above, two halves, and in the row below): texels lo … hi of
+/// each row weigh ½, 1, …, 1, ½ times the row's weight (for a whole row, ¼ and ½).
+#[allow(clippy::too_many_arguments)]
+fn dual_run<V: Visitor>(
+    g: &Grid,
+    inv_s2: f64,
+    row: i64,
+    lo: i64,
+    hi: i64,
+    weights: [f64; 2],
+    visitor: &mut V,
+    out: &mut QuadIntegral,
+) {
+    for (r, weight) in [(row, weights[0]), (row + 1, weights[1])] {
+        for col in [lo, hi] {
+            let (tr, tc, color) = g.read(r, col);
+            let w = 0.5 * weight * inv_s2;
+            visitor.partial_cell(g.k, tr, tc, w, color);
+            out.weighted += color.as_dvec4() * w;
+        }
+        out.cells_read += 2;
+        if hi > lo + 1 {
+            run(g, inv_s2, r, lo + 1, hi, weight, visitor, out);
         }
     }
 }
@@ -898,6 +1330,75 @@ mod tests {
             assert!((t.weighted_sum() - a.weighted).abs().max_element() < 1e-9);
             assert_eq!(t.cells(), a.cells_read);
         }
+    }
+
+    /// The direct way and the rows' way are the same integral: on random quads (small and
+    /// large, every wrap, both grids) each equals the other to rounding and the oracle.
+    #[test]
+    fn the_direct_and_the_rows_paths_agree_with_each_other_and_the_oracle() {
+        let p = pyramid(6);
+        let mut lcg = crate::testing::Lcg::new(17);
+        let mut range = |lo: f64, hi: f64| lo + (hi - lo) * lcg.next_f64();
+        let mut direct_taken = 0;
+        for case in 0..400 {
+            let c = DVec2::new(range(-1.5, 1.5), range(-1.5, 1.5));
+            let size = if case % 4 == 0 {
+                range(0.2, 0.6)
+            } else {
+                range(0.001, 0.1)
+            };
+            let (a0, aspect) = (range(0.0, 6.3), range(1.0, 12.0));
+            let (d0, d1) = (
+                DVec2::from_angle(a0) * size,
+                DVec2::from_angle(a0 + range(0.8, 2.3)) * size / aspect,
+            );
+            let taper = range(0.6, 1.0);
+            let q = [
+                c - d0 - d1,
+                c + d0 * taper - d1,
+                c + d0 + d1,
+                c - d0 * taper + d1,
+            ];
+            let w = [
+                WrapMode::Repeat,
+                WrapMode::MirroredRepeat,
+                WrapMode::ClampToEdge,
+            ][case % 3];
+            let k = (case % 7) as u32;
+            for dual in [false, true] {
+                let k = if dual { 6 } else { k };
+                let run = |path| integrate_grid(&p, &q, k, dual, path, w, w, &mut NoTrace).unwrap();
+                let (d, r, auto) = (run(Path::Direct), run(Path::Rows), run(Path::Auto));
+                // The rows' walk reads coarser levels, whose f32 means round differently.
+                let tol = 1e-6 * d.area.max(1e-12);
+                assert!(
+                    (d.weighted - r.weighted).abs().max_element() <= tol,
+                    "{q:?} {k} {dual} {w:?}: {d:?} {r:?} {:?}",
+                    crate::filter::closed_form::bilinear_polygon_integral(&p, &q, w, w, 1 << 22)
+                );
+                assert!(auto == d || auto == r);
+                direct_taken += (auto == d && auto != r) as u32;
+                if !dual {
+                    let (o, _) = crate::footprint::fragments::exact_polygon_integral(
+                        &p,
+                        &q,
+                        k,
+                        w,
+                        w,
+                        1 << 22,
+                    )
+                    .unwrap();
+                    assert!((d.weighted - o).abs().max_element() <= 1e-6 * d.area.max(1e-12));
+                }
+                let mut t = Trace::default();
+                let traced = integrate_grid(&p, &q, k, dual, Path::Direct, w, w, &mut t).unwrap();
+                assert_eq!(traced, d, "a traced run is the untraced one, bit for bit");
+                assert_eq!(t.cells(), d.cells_read);
+                let err = (t.weighted_sum() - d.weighted).abs().max_element();
+                assert!(err <= 1e-9 * d.area.max(1e-12));
+            }
+        }
+        assert!(direct_taken > 100, "{direct_taken}");
     }
 
     #[test]

@@ -124,6 +124,10 @@ impl Integral {
 /// Receives what the walk reads. Every method has an empty default, so the no-op visitor
 /// [`NoTrace`] compiles away in the hot path (the walk is generic over the visitor).
 pub trait Visitor {
+    /// Whether the visitor looks at what it is told: one that does not (as [`NoTrace`]) lets
+    /// an integrator skip the bookkeeping of reporting, never the arithmetic (a traced and
+    /// an untraced run give the same result, bit for bit).
+    const RECORDS: bool = true;
     /// A new in-range piece of the fragment starts; its contributions count `scale` times.
     #[inline]
     fn piece(&mut self, _rect: Rect, _scale: f64) {}
@@ -147,7 +151,9 @@ pub trait Visitor {
 /// The visitor that records nothing.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct NoTrace;
-impl Visitor for NoTrace {}
+impl Visitor for NoTrace {
+    const RECORDS: bool = false;
+}
 
 /// A strip of whole cells read on one level.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
