@@ -5,7 +5,8 @@
 //! `cargo run --release -p footprint-core --example exact_cost [WIDTHxHEIGHT] [k…]`
 //!
 //! `EXACT_COST_ONLY=bilinear,exact` runs one reconstruction and fragment mode alone (for a
-//! profiler); the last rows are EWA and bilinear on the same footprints, for scale.
+//! profiler), `EXACT_COST_ONLY=ewa` EWA and bilinear alone; by default the last rows are EWA
+//! and bilinear on the same footprints, for scale.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -61,7 +62,8 @@ fn main() {
             }
         }
     }
-    if only.is_none() {
+    if only.is_none() || only.as_deref() == Some("ewa") {
+        kinds.retain(|_| only.is_none());
         for kind in [FilterKind::Ewa, FilterKind::Bilinear] {
             kinds.push((kind, "auto", Reconstruction::Bilinear, FragmentMode::Exact));
         }

@@ -155,20 +155,37 @@ fn ewa_on_level(
     let mut sum_w = 0.0;
     // Integer counters: beyond 2^53 `x += 1.0` stops advancing, and a float loop over a
     // footprint that far out never ended (found by fuzzing the filters).
+    // Columns inside the texture need no wrap: decided once per ellipse, not per texel (the
+    // per-texel wrap call was a tenth of a frame's instructions). A repeating texture is
+    // shifted by whole periods first, so a tiled floor's ellipses land inside too. Only
+    // forwards (s0 ≥ 0): an integer multiple of the side no larger than the coordinate comes
+    // off it exactly (the result is a multiple of its ulp and no larger), so every weight
+    // is the same to the bit; a shift up from a negative coordinate could round.
+    let (s0, s1, st_x) = match wrap_u {
+        WrapMode::Repeat if s0 >= res && s0 < 1e15 => {
+            let shift = floor_f(s0 / res) * res;
+            (s0 - shift, s1 - shift, st.x - shift)
+        }
+        _ => (s0, s1, st.x),
+    };
+    let st = DVec2::new(st_x, st.y);
+    let cols_inside = s0 >= 0.0 && s1 < res;
     for j in 0..crate::fastmath::float_count(t0, t1) {
         let it = t0 + j as f64;
         let tt = it - st.y;
-        let row = wrap_v.wrap_index(it, side);
+        let row = pyramid.row(level, wrap_v.wrap_index(it, side));
         for i in 0..crate::fastmath::float_count(s0, s1) {
             let is = s0 + i as f64;
             let ss = is - st.x;
             let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
             if r2 < 1.0 {
                 let w = (-2.0 * r2).exp() - cutoff;
-                sum += pyramid
-                    .cell(level, row, wrap_u.wrap_index(is, side))
-                    .as_dvec4()
-                    * w;
+                let col = if cols_inside {
+                    is as usize
+                } else {
+                    wrap_u.wrap_index(is, side) as usize
+                };
+                sum += row[col].as_dvec4() * w;
                 sum_w += w;
                 *cells += 1;
             }
@@ -178,5 +195,90 @@ fn ewa_on_level(
         (sum / sum_w).as_vec4()
     } else {
         bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// pbrt's loop as it was before the period shift and the once-per-ellipse wrap: every
+    /// texel wrapped on its own, the coordinates as given.
+    #[allow(clippy::too_many_arguments)]
+    fn ewa_on_level_per_texel_wrap(
+        pyramid: &Pyramid,
+        level: u32,
+        uv: DVec2,
+        d0: DVec2,
+        d1: DVec2,
+        wrap_u: WrapMode,
+        wrap_v: WrapMode,
+    ) -> Vec4 {
+        let side = 1u32 << level;
+        let res = side as f64;
+        let st = uv * res - 0.5;
+        let (d0, d1) = (d0 * res, d1 * res);
+        let mut a = d0.y * d0.y + d1.y * d1.y + 1.0;
+        let mut b = -2.0 * (d0.x * d0.y + d1.x * d1.y);
+        let mut c = d0.x * d0.x + d1.x * d1.x + 1.0;
+        let inv_f = 1.0 / (a * c - b * b * 0.25);
+        a *= inv_f;
+        b *= inv_f;
+        c *= inv_f;
+        let det = -b * b + 4.0 * a * c;
+        let inv_det = 1.0 / det;
+        let (u_sqrt, v_sqrt) = ((det * c).max(0.0).sqrt(), (a * det).max(0.0).sqrt());
+        let s0 = ceil_f(st.x - 2.0 * inv_det * u_sqrt);
+        let s1 = floor_f(st.x + 2.0 * inv_det * u_sqrt);
+        let t0 = ceil_f(st.y - 2.0 * inv_det * v_sqrt);
+        let t1 = floor_f(st.y + 2.0 * inv_det * v_sqrt);
+        let cutoff = (-2.0f64).exp();
+        let (mut sum, mut sum_w) = (DVec4::ZERO, 0.0);
+        for j in 0..crate::fastmath::float_count(t0, t1) {
+            let it = t0 + j as f64;
+            let tt = it - st.y;
+            let row = wrap_v.wrap_index(it, side);
+            for i in 0..crate::fastmath::float_count(s0, s1) {
+                let is = s0 + i as f64;
+                let ss = is - st.x;
+                let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
+                if r2 < 1.0 {
+                    let w = (-2.0 * r2).exp() - cutoff;
+                    sum += pyramid
+                        .cell(level, row, wrap_u.wrap_index(is, side))
+                        .as_dvec4()
+                        * w;
+                    sum_w += w;
+                }
+            }
+        }
+        (sum / sum_w).as_vec4()
+    }
+
+    /// The shift by whole periods (a tiled floor far from the origin) and the wrap decided
+    /// once per ellipse change no weight: the colour is the per-texel loop's, bit for bit.
+    #[test]
+    fn the_period_shift_changes_no_bit_of_ewa() {
+        let p = Pyramid::build(&crate::testing::random_texture(64, 64, 9));
+        let mut lcg = crate::testing::Lcg::new(3);
+        let mut r = |lo: f64, hi: f64| lo + (hi - lo) * lcg.next_f64();
+        for case in 0..2000 {
+            let uv = DVec2::new(r(-3.0, 900.0), r(-3.0, 40.0));
+            let angle = r(0.0, 6.3);
+            let (major, minor) = (r(0.001, 0.2), r(0.0005, 0.05));
+            let d0 = DVec2::from_angle(angle) * major;
+            let d1 = DVec2::from_angle(angle + 1.5707963267948966) * minor;
+            let level = (case % 7) as u32;
+            for wrap in [
+                WrapMode::Repeat,
+                WrapMode::MirroredRepeat,
+                WrapMode::ClampToEdge,
+            ] {
+                let mut cells = 0;
+                let got = ewa_on_level(&p, level, uv, d0, d1, wrap, wrap, &mut cells);
+                let want = ewa_on_level_per_texel_wrap(&p, level, uv, d0, d1, wrap, wrap);
+                assert_eq!(got.to_array(), want.to_array(), "{uv} {level} {wrap:?}");
+            }
+        }
     }
 }
