@@ -267,7 +267,7 @@ mod tests {
             let angle = r(0.0, 6.3);
             let (major, minor) = (r(0.001, 0.2), r(0.0005, 0.05));
             let d0 = DVec2::from_angle(angle) * major;
-            let d1 = DVec2::from_angle(angle + 1.5707963267948966) * minor;
+            let d1 = DVec2::from_angle(angle + std::f64::consts::FRAC_PI_2) * minor;
             let level = (case % 7) as u32;
             for wrap in [
                 WrapMode::Repeat,
