@@ -9,8 +9,8 @@
 //! (area / longer axis) in level-N texels. With bias 0 the footprint is 1 to 2 level-k cells
 //! across its narrow side; each +1 of bias doubles that (and roughly doubles the reads). A
 //! second bound keeps the longer axis at most [`AUTO_MAX_MAJOR_CELLS`] level-k cells, so a
-//! needle-thin footprint at a grazing angle cannot cost thousands of reads; that bound wins
-//! only beyond an anisotropy of 2^(8 − bias).
+//! needle-thin footprint at a grazing angle cannot cost hundreds of reads; that bound wins
+//! beyond an anisotropy of 2^(5 − bias) (8 under the default bias 2, EWA's own limit).
 //!
 //! **Fixed**: the same k for every pixel (clamped to the texture's N).
 
@@ -31,7 +31,14 @@ pub const DEFAULT_LOD_BIAS: f64 = 2.0;
 pub const DEFAULT_GAUSS_LOD_BIAS: f64 = 1.5;
 
 /// The automatic choice never lets the footprint's longer axis span more level-k cells.
-pub const AUTO_MAX_MAJOR_CELLS: f64 = 256.0;
+///
+/// 32: against the former 256, the four built-in scenes lose at most 0.07 dB of box PSNR
+/// (builtin:room, 44.67 → 44.60; the Gaussian kernel at most 0.01 dB) while a grazing
+/// view's long footprints read far fewer cells (builtin:checker 54.4 → 18.4 per pixel,
+/// builtin:grazing 36.5 → 16.3): along a footprint many cells long the boundary band that a
+/// coarser level blurs is a small part of it. 16 costs 0.1–0.3 dB. See docs/benchmarks.md
+/// ("The longer axis's bound").
+pub const AUTO_MAX_MAJOR_CELLS: f64 = 32.0;
 
 /// How k is chosen (`--k auto|N|bias:B`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -156,8 +163,9 @@ mod tests {
             LodChoice::default().choose(&Footprint::point(DVec2::ZERO), 9),
             9
         );
-        // A needle 1 texel wide and 4096 long: the major bound takes over.
+        // A needle 1 texel wide and 4096 long: the major bound takes over, 4096 texels are
+        // 32 cells of level 12 − 7.
         let needle = Footprint::parallelogram(DVec2::ZERO, DVec2::X, DVec2::Y / 4096.0);
-        assert_eq!(LodChoice::Auto { bias: 0.0 }.choose(&needle, 12), 8);
+        assert_eq!(LodChoice::Auto { bias: 0.0 }.choose(&needle, 12), 5);
     }
 }

@@ -57,7 +57,8 @@ pub const MAX_POINTS: usize = 8;
 
 /// The most level-k rows a quad may span; a taller one is refused (the caller falls back to
 /// a cut), so a fixed fine k on a huge footprint cannot cost millions of rows. The automatic
-/// k keeps every footprint within 256 cells along its longer axis.
+/// k keeps every footprint within [`crate::footprint::lod::AUTO_MAX_MAJOR_CELLS`] cells
+/// along its longer axis.
 pub const MAX_ROWS: u64 = 4096;
 
 /// A block of rows whose common inner rectangle is at least this many cells wide and this
