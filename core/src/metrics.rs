@@ -355,19 +355,34 @@ pub struct FrameStatMeans {
 }
 
 /// The means of `fb`'s per-pixel statistics over its hit pixels (zeros when none hit).
+///
+/// A framebuffer holding a finished coarse pass ([`Framebuffer::block_px`] > 1) is read one
+/// pixel per block, weighted by the pixels the block covers: the same means at 1/block² of
+/// the cost (a viewer computes them under the renderer's lock when a pass finishes).
 pub fn frame_stat_means(fb: &Framebuffer) -> FrameStatMeans {
     let mut sum = [0.0; 3];
     let mut by_level = vec![0.0; crate::filter::LEVEL_SLOTS];
     let mut n = 0u64;
-    for (h, s) in fb.hits().iter().zip(fb.stats()) {
-        if h.is_hit() {
-            sum[0] += s.cells_read as f64;
-            sum[1] += s.k as f64;
-            sum[2] += s.fragments as f64;
-            for (acc, c) in by_level.iter_mut().zip(s.cells_by_level.0) {
-                *acc += c as f64;
+    let (w, h) = (fb.width_px() as usize, fb.height_px() as usize);
+    let b = fb.block_px().max(1) as usize;
+    let (hits, stats) = (fb.hits(), fb.stats());
+    for y in (0..h).step_by(b) {
+        let rows = b.min(h - y);
+        for x in (0..w).step_by(b) {
+            let i = y * w + x;
+            if !hits[i].is_hit() {
+                continue;
             }
-            n += 1;
+            let pixels = rows * b.min(w - x);
+            let weight = pixels as f64;
+            let s = &stats[i];
+            sum[0] += s.cells_read as f64 * weight;
+            sum[1] += s.k as f64 * weight;
+            sum[2] += s.fragments as f64 * weight;
+            for (acc, c) in by_level.iter_mut().zip(s.cells_by_level.0) {
+                *acc += c as f64 * weight;
+            }
+            n += pixels as u64;
         }
     }
     let d = n.max(1) as f64;

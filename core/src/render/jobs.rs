@@ -73,6 +73,56 @@ pub struct JobReport {
     pub error: Option<String>,
 }
 
+/// What a presenting thread has seen of a renderer: the framebuffer version, the job and
+/// its finished passes, with the block size of the pass being rendered
+/// ([`Renderer::wait_for_news`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Seen {
+    /// The framebuffers' version.
+    pub version: u64,
+    /// The job's generation.
+    pub generation: u64,
+    /// Passes of the job that have finished.
+    pub passes_done: usize,
+    /// Block size of the pass being rendered (or the last one, when the job is done).
+    pub block_px: u32,
+    /// The job has ended (finished or cancelled).
+    pub ended: bool,
+}
+
+impl Seen {
+    fn of(st: &State) -> Self {
+        Self {
+            version: st.framebuffers[0].version,
+            generation: st.progress.generation,
+            passes_done: st.progress.passes_done,
+            block_px: st.progress.block_px,
+            ended: st.progress.finished || st.progress.cancelled,
+        }
+    }
+}
+
+/// When the stages of the current job happened (wall clock, for latency measurements: the
+/// viewer's `--measure` reports them relative to the command that started the job).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct JobTimeline {
+    /// The job's generation.
+    pub generation: u64,
+    /// [`Renderer::start_filters`] was called.
+    pub requested: Option<Instant>,
+    /// The job's thread began running it.
+    pub thread_started: Option<Instant>,
+    /// The job before it (cancelled by this one) had stopped: its job thread returned, so
+    /// none of its workers renders a tile any more (`None` when no job was running).
+    pub previous_stopped: Option<Instant>,
+    /// Each pass of the job began (its buffers allocated), in order.
+    pub passes_started: Vec<Instant>,
+    /// The first tile of each pass was written into the framebuffers.
+    pub first_tiles_written: Vec<Instant>,
+    /// Each pass's last tile was written (the pass finished), in order.
+    pub passes_finished: Vec<Instant>,
+}
+
 impl JobReport {
     /// Total primary rays over all finished passes.
     pub fn rays(&self) -> u64 {
@@ -249,6 +299,9 @@ struct State {
     gbuffer: Option<Arc<GBuffer>>,
     progress: Progress,
     report: JobReport,
+    timeline: JobTimeline,
+    /// The generations of the jobs whose threads have not returned yet.
+    running_generations: Vec<u64>,
 }
 
 struct Shared {
@@ -318,6 +371,8 @@ impl Renderer {
                     gbuffer: None,
                     progress: Progress::default(),
                     report: JobReport::default(),
+                    timeline: JobTimeline::default(),
+                    running_generations: Vec::new(),
                 }),
                 changed: Condvar::new(),
             }),
@@ -351,6 +406,7 @@ impl Renderer {
         settings: RenderSettings,
         mut filters: Vec<Arc<dyn TextureFilter>>,
     ) -> u64 {
+        let requested = Instant::now();
         if filters.is_empty() {
             filters.push(FilterKind::Bilinear.build());
         }
@@ -416,8 +472,18 @@ impl Renderer {
                 refiltered: gbuffer.is_some(),
                 ..Default::default()
             };
+            st.timeline = JobTimeline {
+                generation,
+                requested: Some(requested),
+                // No job running: nothing to wait for.
+                previous_stopped: st.running_generations.is_empty().then_some(requested),
+                ..Default::default()
+            };
+            st.running_generations.push(generation);
             gbuffer
         };
+        // A new job is news to a presenting thread waiting on the old one.
+        self.shared.changed.notify_all();
         let shared = Arc::clone(&self.shared);
         let running = RunningJob::start();
         std::thread::spawn(move || {
@@ -435,6 +501,15 @@ impl Renderer {
             match &shared.pool {
                 Some(pool) => pool.install(job),
                 None => job(),
+            }
+            let mut st = shared.lock();
+            st.running_generations.retain(|&g| g != generation);
+            let newest = st.timeline.generation;
+            if newest != generation
+                && st.timeline.previous_stopped.is_none()
+                && st.running_generations.iter().all(|&g| g == newest)
+            {
+                st.timeline.previous_stopped = Some(Instant::now());
             }
         });
         generation
@@ -508,6 +583,34 @@ impl Renderer {
         }
     }
 
+    /// Blocks until something a presenting thread shows has changed since `seen`: the
+    /// framebuffer version exceeds `seen.version`, or the job (generation), its count of
+    /// finished passes or whether it has ended differs; or until `timeout` passes. Returns what holds then. Every
+    /// tile, every finished pass and every new job wakes it at once (no polling), so a
+    /// finished pass is seen the moment its last tile is in.
+    pub fn wait_for_news(&self, seen: Seen, timeout: std::time::Duration) -> Seen {
+        let deadline = Instant::now() + timeout;
+        let mut st = self.shared.lock();
+        loop {
+            let now_seen = Seen::of(&st);
+            let now = Instant::now();
+            if now_seen.version > seen.version
+                || now_seen.generation != seen.generation
+                || now_seen.passes_done != seen.passes_done
+                || now_seen.ended != seen.ended
+                || now >= deadline
+            {
+                return now_seen;
+            }
+            st = self
+                .shared
+                .changed
+                .wait_timeout(st, deadline - now)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
+    }
+
     /// The last complete G-buffer (the centre hits of the last finished full-resolution pass).
     pub fn gbuffer(&self) -> Option<Arc<GBuffer>> {
         self.shared.lock().gbuffer.clone()
@@ -530,6 +633,11 @@ impl Renderer {
     pub fn report(&self) -> JobReport {
         self.shared.lock().report.clone()
     }
+
+    /// When the stages of the current (or last) job happened.
+    pub fn timeline(&self) -> JobTimeline {
+        self.shared.lock().timeline.clone()
+    }
 }
 
 impl Drop for Renderer {
@@ -550,6 +658,12 @@ fn run_job(
     gbuffer: Option<&GBuffer>,
 ) {
     let job_start = Instant::now();
+    {
+        let mut st = shared.lock();
+        if st.timeline.generation == generation {
+            st.timeline.thread_started = Some(job_start);
+        }
+    }
     let (w, h) = (settings.width_px, settings.height_px);
     let total_rays: u64 = passes.iter().map(|p| p.ray_count(w, h)).sum();
     let mut rays_before = 0u64;
@@ -576,6 +690,7 @@ fn run_job(
             }
             st.progress.pass_index = pass_index;
             st.progress.block_px = pass.block_px;
+            st.timeline.passes_started.push(Instant::now());
         }
         let tile = tile_side_px(settings, pass);
         let tiles: Vec<UVec2> = (0..h.div_ceil(tile))
@@ -639,6 +754,9 @@ fn run_job(
                 return;
             }
             write_tile(&mut st, &result, pass);
+            if st.timeline.first_tiles_written.len() == pass_index {
+                st.timeline.first_tiles_written.push(Instant::now());
+            }
             let n = result.layers[0].len() as u64;
             let done = rays_done.fetch_add(n, Ordering::Relaxed) + n;
             st.progress.fraction_done = ((rays_before + done) as f64 / total_rays as f64) as f32;
@@ -663,6 +781,9 @@ fn run_job(
             rays: pass.ray_count(w, h),
         });
         st.progress.passes_done = pass_index + 1;
+        if st.timeline.generation == generation {
+            st.timeline.passes_finished.push(Instant::now());
+        }
         finish_pass_blocks(&mut st, pass);
         if pass.block_px == 1 && pass.sample_index == 0 && gbuffer.is_none() {
             let hits = std::mem::take(&mut st.gbuffer_filling);
@@ -978,6 +1099,44 @@ mod tests {
     }
 
     #[test]
+    fn the_statistics_of_a_coarse_pass_read_per_block_are_the_per_pixel_ones() {
+        // 45 × 21 in blocks of 8: the last column and row of blocks are cut by the border
+        // and weigh less.
+        let (w, h, b) = (45usize, 21usize, 8usize);
+        let mut fb = Framebuffer::new(w as u32, h as u32, Vec4::ZERO);
+        for y in 0..h {
+            for x in 0..w {
+                let (bx, by) = (x / b, y / b);
+                let i = y * w + x;
+                if (bx + by) % 3 != 0 {
+                    fb.hits[i].mesh = 0;
+                }
+                fb.stats[i].cells_read = (7 * bx + 13 * by) as u32;
+                fb.stats[i].k = 0.25 * bx as f32 + by as f32;
+                fb.stats[i].fragments = (bx % 2) as u32;
+                fb.stats[i].cells_by_level =
+                    crate::filter::LevelCells::single((by % 4) as u32, (bx + 1) as u64);
+            }
+        }
+        let per_pixel = crate::metrics::frame_stat_means(&fb);
+        fb.block_px = b as u32;
+        let per_block = crate::metrics::frame_stat_means(&fb);
+        assert_eq!(per_block.hit_pixels, per_pixel.hit_pixels);
+        let close = |a: f64, c: f64| (a - c).abs() <= 1e-12 * c.abs().max(1.0);
+        assert!(close(per_block.cells_read, per_pixel.cells_read));
+        assert!(close(per_block.k, per_pixel.k));
+        assert!(close(per_block.fragments, per_pixel.fragments));
+        for (a, c) in per_block
+            .cells_by_level
+            .iter()
+            .zip(&per_pixel.cells_by_level)
+        {
+            assert!(close(*a, *c), "{a} {c}");
+        }
+        assert!(per_pixel.cells_read > 0.0 && per_pixel.k > 0.0);
+    }
+
+    #[test]
     fn coarse_pass_fills_blocks_completely() {
         let (scene, bvh) = setup("builtin:checker");
         let cam = scene.camera(0, 1.0).unwrap();
@@ -991,6 +1150,8 @@ mod tests {
             gbuffer: None,
             progress: Progress::default(),
             report: JobReport::default(),
+            timeline: JobTimeline::default(),
+            running_generations: Vec::new(),
         };
         let pass = Pass {
             block_px: 8,
@@ -1294,6 +1455,111 @@ mod tests {
         let mut fast = Vec::new();
         fb.write_srgb8(&mut fast);
         assert_eq!(fast, fb.to_srgb8().into_raw());
+    }
+
+    /// Counts its samples; the first one waits for the gate to open, so that the job's
+    /// worker is inside a tile when the test starts the next job.
+    struct StuckFirstSample {
+        calls: AtomicUsize,
+        entered: std::sync::atomic::AtomicBool,
+        open: Mutex<bool>,
+        opened: Condvar,
+    }
+
+    impl TextureFilter for StuckFirstSample {
+        fn name(&self) -> &str {
+            "stuck-first-sample"
+        }
+        fn sample(&self, _: &SampleRequest<'_>) -> FilterSample {
+            if self.calls.fetch_add(1, Ordering::SeqCst) == 0 {
+                self.entered.store(true, Ordering::SeqCst);
+                let mut open = self.open.lock().unwrap();
+                while !*open {
+                    open = self.opened.wait(open).unwrap();
+                }
+            }
+            FilterSample {
+                color: STUCK_COLOR,
+                stats: FilterStats::default(),
+            }
+        }
+    }
+
+    /// The colour of [`StuckFirstSample`], which no texel of the checker has.
+    const STUCK_COLOR: Vec4 = Vec4::new(0.123, 0.456, 0.789, 1.0);
+
+    #[test]
+    fn a_cancelled_job_stops_within_its_tile_and_the_timeline_says_when() {
+        let (scene, bvh) = setup("builtin:checker");
+        let pool = Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap(),
+        );
+        let renderer = Renderer::with_pool(scene.clone(), bvh, Some(pool));
+        // 64 × 64 at full resolution in tiles of 8 × 8: 64 tiles of 64 samples.
+        let mut settings = RenderSettings::new(64, 64, scene.camera(0, 1.0).unwrap());
+        settings.coarse_blocks_px = Vec::new();
+        settings.tile_blocks = 8;
+        let stuck = Arc::new(StuckFirstSample {
+            calls: AtomicUsize::new(0),
+            entered: Default::default(),
+            open: Mutex::new(false),
+            opened: Condvar::new(),
+        });
+        renderer.start(settings.clone(), stuck.clone());
+        let first = renderer.timeline();
+        // Nothing ran before it: nothing to wait for.
+        assert_eq!(first.previous_stopped, first.requested);
+        while !stuck.entered.load(Ordering::SeqCst) {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let g2 = renderer.start(settings, FilterKind::Nearest.build());
+        // The old job's worker is inside its first tile: it has not stopped, and the new
+        // job waits for the pool's only thread.
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let t = renderer.timeline();
+        assert_eq!((t.generation, t.previous_stopped), (g2, None));
+        assert!(t.passes_started.is_empty());
+        *stuck.open.lock().unwrap() = true;
+        stuck.opened.notify_all();
+        let report = renderer.wait();
+        assert!(report.finished && report.generation == g2);
+        // The old job finished the tile it was in (64 samples) and took no other.
+        assert!(
+            stuck.calls.load(Ordering::SeqCst) <= 64,
+            "{:?}",
+            stuck.calls
+        );
+        // Its tile was not written over the new job's pixels.
+        renderer.with_framebuffer(|fb| assert!(fb.colors().iter().all(|&c| c != STUCK_COLOR)));
+        // The old job's thread notes its end after its last tile, maybe after the new job.
+        let waited = Instant::now();
+        while renderer.timeline().previous_stopped.is_none()
+            && waited.elapsed() < std::time::Duration::from_secs(10)
+        {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        let t = renderer.timeline();
+        let requested = t.requested.unwrap();
+        assert!(t.previous_stopped.unwrap() >= requested);
+        let (started, first_tile, finished) = (
+            t.passes_started[0],
+            t.first_tiles_written[0],
+            t.passes_finished[0],
+        );
+        assert!(requested <= t.thread_started.unwrap());
+        assert!(t.thread_started.unwrap() <= started && started <= first_tile);
+        assert!(first_tile <= finished);
+        assert_eq!(
+            (
+                t.passes_started.len(),
+                t.first_tiles_written.len(),
+                t.passes_finished.len()
+            ),
+            (1, 1, 1)
+        );
     }
 
     #[test]

@@ -19,8 +19,8 @@ pub mod shading;
 
 pub use framebuffer::{Framebuffer, NO_HIT, PixelHit, srgb8_from_colors};
 pub use jobs::{
-    GBuffer, GBufferTexel, JobReport, PassStats, Progress, Renderer, render_blocking, running_jobs,
-    started_jobs,
+    GBuffer, GBufferTexel, JobReport, JobTimeline, PassStats, Progress, Renderer, Seen,
+    render_blocking, running_jobs, started_jobs,
 };
 pub use settings::{
     Pass, REFILTER_PREVIEW_BLOCK_PX, RenderSettings, Shading, full_res_region_side_px,
