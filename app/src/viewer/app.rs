@@ -62,6 +62,10 @@ struct Measure {
     refilter_centre_image_secs: Vec<f64>,
     refilter_centre_pass_render_secs: Vec<f64>,
     tracing_frame_secs: Vec<f64>,
+    /// The current step's command: before it was applied, and once `update` returned.
+    step_command: Option<(Instant, Instant)>,
+    /// The stages of each step's first image: camera moves, then k switches.
+    latency: Vec<LatencySample>,
     /// The inspector after a click and the overlay switch, seconds (once measured).
     inspector_secs: Option<(f64, f64)>,
     /// The shimmer playback phase.
@@ -158,6 +162,110 @@ pub struct ViewerApp {
     hovered_cell_now: Option<usize>,
     /// Where the inspector's texture view was drawn last frame (tests snapshot it alone).
     pub texture_view_rect: Option<Rect>,
+    /// The UI frame that uploaded the last job's first image (`--measure`'s stages).
+    first_image_ui: Option<FirstImageUi>,
+    /// When the current UI frame began (`logic`).
+    frame_began: Option<Instant>,
+}
+
+/// The UI frame that uploaded a job's first image, and when it was painted.
+#[derive(Clone, Copy, Debug)]
+struct FirstImageUi {
+    generation: u64,
+    frame_began: Option<Instant>,
+    uploaded: Instant,
+    /// `ui` returned (eframe paints after it).
+    frame_ended: Option<Instant>,
+    /// The next frame began: the paint of this one was done (`--measure` asks for that
+    /// frame at once).
+    painted: Option<Instant>,
+}
+
+/// When each stage between a camera move and its first image on screen happened, for
+/// `--measure` (the `latency_*` keys).
+#[derive(Clone, Debug)]
+struct LatencySample {
+    /// Before the command was applied.
+    command: Instant,
+    /// `Viewer::apply` and `Viewer::update` returned (the job was requested).
+    applied: Instant,
+    /// The renderer's record of the job.
+    timeline: footprint_core::render::JobTimeline,
+    /// The presenter read, copied (lock released), encoded and handed over the frame (the
+    /// first with a pass done).
+    presenter: Option<[Instant; 4]>,
+    /// The UI frame that took it began (`logic`).
+    frame_began: Option<Instant>,
+    /// The UI took it (`Viewer::update`).
+    taken: Instant,
+    /// The UI uploaded it (set / set_partial).
+    uploaded: Option<Instant>,
+    /// The frame that uploaded it ended (`ui` returned; eframe paints after).
+    frame_ended: Option<Instant>,
+    /// The frame that uploaded it was painted (the next frame began).
+    painted: Option<Instant>,
+}
+
+impl LatencySample {
+    /// The stages in order, each in milliseconds after the command (`None`: not reached).
+    fn stages(&self) -> Vec<(&'static str, Option<f64>)> {
+        let ms = |t: Option<Instant>| t.map(|t| t.duration_since(self.command).as_secs_f64() * 1e3);
+        let tl = &self.timeline;
+        let p = self.presenter;
+        vec![
+            ("command_applied", ms(Some(self.applied))),
+            ("job_requested", ms(tl.requested)),
+            ("previous_job_stopped", ms(tl.previous_stopped)),
+            ("job_thread_started", ms(tl.thread_started)),
+            ("first_pass_started", ms(tl.passes_started.first().copied())),
+            (
+                "first_pass_first_tile",
+                ms(tl.first_tiles_written.first().copied()),
+            ),
+            (
+                "first_pass_finished",
+                ms(tl.passes_finished.first().copied()),
+            ),
+            ("presenter_read", ms(p.map(|p| p[0]))),
+            ("presenter_unlocked", ms(p.map(|p| p[1]))),
+            ("presenter_encoded", ms(p.map(|p| p[2]))),
+            ("presenter_handed_over", ms(p.map(|p| p[3]))),
+            ("ui_frame_began", ms(self.frame_began)),
+            ("ui_taken", ms(Some(self.taken))),
+            ("ui_uploaded", ms(self.uploaded)),
+            ("ui_frame_ended", ms(self.frame_ended)),
+            ("ui_painted", ms(self.painted)),
+        ]
+    }
+}
+
+/// The `latency_*` keys of `--measure`: per stage the p50, min and max over `samples`
+/// (milliseconds after the command), and every sample's stages.
+fn latency_report(samples: &[LatencySample]) -> serde_json::Value {
+    let mut p50 = serde_json::Map::new();
+    let mut spread = serde_json::Map::new();
+    if let Some(first) = samples.first() {
+        for (i, (name, _)) in first.stages().into_iter().enumerate() {
+            let v: Vec<f64> = samples.iter().filter_map(|s| s.stages()[i].1).collect();
+            p50.insert(name.into(), serde_json::json!(quantile(&v, 0.5)));
+            spread.insert(
+                name.into(),
+                serde_json::json!([quantile(&v, 0.0), quantile(&v, 1.0), v.len()]),
+            );
+        }
+    }
+    let each: Vec<serde_json::Value> = samples
+        .iter()
+        .map(|s| {
+            serde_json::Value::Object(
+                s.stages()
+                    .into_iter()
+                    .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+                    .collect(),
+            )
+        })
+        .collect();
+    serde_json::json!({ "p50_ms": p50, "min_max_count_ms": spread, "each_ms": each })
 }
 
 impl ViewerApp {
@@ -198,6 +306,8 @@ impl ViewerApp {
             level_scene_rect: Rect::ZERO,
             replay_level: None,
             replay_playing: None,
+            first_image_ui: None,
+            frame_began: None,
             hovered_fragment: None,
             hovered_cell: None,
             hovered_cell_now: None,
@@ -270,6 +380,8 @@ impl ViewerApp {
                 refilter_centre_image_secs: Vec::new(),
                 refilter_centre_pass_render_secs: Vec::new(),
                 tracing_frame_secs: Vec::new(),
+                step_command: None,
+                latency: Vec::new(),
                 inspector_secs: None,
                 shimmer: ShimmerMeasure::default(),
                 outcome: Arc::clone(&outcome),
@@ -338,6 +450,22 @@ impl ViewerApp {
             bands.map(|b| &b[1]),
         );
         self.uploaded_version = frame.version;
+        if frame.generation == self.viewer.job_generation
+            && frame.passes_done >= 1
+            && self.first_image_ui.map(|u| u.generation) != Some(frame.generation)
+        {
+            self.first_image_ui = Some(FirstImageUi {
+                generation: frame.generation,
+                frame_began: self.frame_began,
+                uploaded: Instant::now(),
+                frame_ended: None,
+                painted: None,
+            });
+            if self.measure.is_some() {
+                // The next frame begins when this one is painted.
+                ctx.request_repaint();
+            }
+        }
     }
 
     fn upload_difference(&mut self, ctx: &egui::Context) {
@@ -2381,11 +2509,33 @@ impl ViewerApp {
                     } else {
                         Command::SetK(LodChoice::default())
                     };
+                    let command = Instant::now();
                     self.viewer.apply(c);
                     self.viewer.update();
                     m.step_started = Some(Instant::now());
+                    m.step_command = Some((command, Instant::now()));
                 }
                 Some(t) => {
+                    // The stages of the step's first image, once it is taken.
+                    if m.latency.len() == m.step
+                        && let (Some((command, applied)), Some((presenter, taken)), Some(s)) = (
+                            m.step_command,
+                            self.viewer.first_image_times,
+                            self.viewer.scene.as_ref(),
+                        )
+                    {
+                        m.latency.push(LatencySample {
+                            command,
+                            applied,
+                            timeline: s.renderer.timeline(),
+                            presenter,
+                            taken,
+                            frame_began: None,
+                            uploaded: None,
+                            frame_ended: None,
+                            painted: None,
+                        });
+                    }
                     // The first image of the job (its first pass on screen), once per step.
                     if let Some(first) = self.viewer.first_image_secs {
                         if m.step < moves && m.move_to_first_image_secs.len() == m.step {
@@ -2434,6 +2584,35 @@ impl ViewerApp {
                         })
                     {
                         let secs = t.elapsed().as_secs_f64();
+                        let g = self.viewer.job_generation;
+                        if m.latency.len() == m.step
+                            && let (Some((command, applied)), Some(s)) =
+                                (m.step_command, self.viewer.scene.as_ref())
+                        {
+                            // The first image was the finished job's (taken at its end).
+                            m.latency.push(LatencySample {
+                                command,
+                                applied,
+                                timeline: s.renderer.timeline(),
+                                presenter: self.viewer.first_image_times.and_then(|f| f.0),
+                                taken: self
+                                    .viewer
+                                    .first_image_times
+                                    .map_or_else(Instant::now, |f| f.1),
+                                frame_began: None,
+                                uploaded: None,
+                                frame_ended: None,
+                                painted: None,
+                            });
+                        }
+                        if let Some(sample) = m.latency.get_mut(m.step)
+                            && let Some(u) = self.first_image_ui.filter(|u| u.generation == g)
+                        {
+                            sample.frame_began = u.frame_began;
+                            sample.uploaded = Some(u.uploaded);
+                            sample.frame_ended = u.frame_ended;
+                            sample.painted = u.painted;
+                        }
                         if m.step < moves {
                             if m.move_to_first_image_secs.len() == m.step {
                                 m.move_to_first_image_secs.push(secs);
@@ -2537,6 +2716,8 @@ impl ViewerApp {
             "ui_frame_secs_while_tracing_p95": quantile(&m.tracing_frame_secs, 0.95),
             "ui_frames_while_tracing": m.tracing_frame_secs.len(),
             "gbuffer_bytes_per_pixel": footprint_core::render::GBuffer::BYTES_PER_PIXEL,
+            "latency_camera_move_to_first_image": latency_report(&m.latency[..m.latency.len().min(moves)]),
+            "latency_k_change_to_first_image": latency_report(m.latency.get(moves..).unwrap_or(&[])),
         });
         let result = serde_json::to_string_pretty(&report)
             .map_err(|e| e.to_string())
@@ -2614,6 +2795,13 @@ impl eframe::App for ViewerApp {
     fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
         let start = Instant::now();
         self.frame_start = Some(start);
+        self.frame_began = Some(start);
+        if let Some(u) = &mut self.first_image_ui
+            && u.painted.is_none()
+            && u.frame_ended.is_some()
+        {
+            u.painted = Some(start);
+        }
         let mut commands = Command::from_input(ctx);
         self.viewer.peek_b = !ctx.egui_wants_keyboard_input() && ctx.input(|i| i.key_down(Key::B));
         let dropped: Vec<PathBuf> = ctx.input(|i| {
@@ -2682,6 +2870,11 @@ impl eframe::App for ViewerApp {
         self.upload(&ctx);
         self.save_settings(false);
         self.shown_frames += 1;
+        if let Some(u) = &mut self.first_image_ui
+            && u.frame_ended.is_none()
+        {
+            u.frame_ended = Some(Instant::now());
+        }
         self.frame_secs.push(start.elapsed().as_secs_f64());
         if self.frame_secs.len() > 4096 {
             self.frame_secs.drain(..2048);

@@ -32,7 +32,7 @@ use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::inspect::{InspectorOverlay, PixelInspection, inspect_pixel, level_window};
 use footprint_core::metrics;
-use footprint_core::render::{JobReport, PixelHit, Progress, RenderSettings, Renderer};
+use footprint_core::render::{JobReport, PixelHit, Progress, RenderSettings, Renderer, Seen};
 use footprint_core::scene::Scene;
 
 pub use command::Command;
@@ -146,12 +146,63 @@ fn load_scene(spec: &str) -> Result<LoadedScene, String> {
     }
     Ok(LoadedScene {
         spec: spec.to_owned(),
-        renderer: Arc::new(Renderer::new(Arc::clone(&scene), Arc::clone(&bvh))),
-        reference: Arc::new(Renderer::new(Arc::clone(&scene), bvh)),
+        renderer: Arc::new(new_renderer(Arc::clone(&scene), Arc::clone(&bvh))),
+        reference: Arc::new(new_renderer(Arc::clone(&scene), bvh)),
         scene,
         cache,
         load_secs: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The scheduling priority (nice value, Linux) of the viewer's render threads unless
+/// `FOOTPRINT_RENDER_NICE` (0 to 19) sets another: by default the UI's own.
+///
+/// A lower priority for the tracer lets the window's paint and the presenter run the moment
+/// they are woken, but on this project's 2-core lavapipe machine the paint is the larger
+/// consumer (~35 ms of CPU a frame, 80 % of the process's samples in a profile): at nice 10
+/// a camera move's first image came 78–175 ms after the move instead of 134 ms, while the
+/// tracer, starved by ~8 paints a second, took 9.8–14 s instead of 2.4 s to all 4 samples
+/// (docs/benchmarks.md, "Latency work, session 6"). With a GPU, where a paint costs little
+/// CPU, a positive value is worth trying.
+const RENDER_NICE: i32 = 0;
+
+/// The thread pool every render job of the viewer runs on: one thread per core, at the
+/// scheduling priority [`RENDER_NICE`] (on Linux, within the viewer's own autogroup: it
+/// shifts time between the viewer's threads, not away from other programs). `None` (the
+/// renderer then uses rayon's global pool) when the pool cannot be built.
+fn render_pool() -> Option<Arc<rayon::ThreadPool>> {
+    static POOL: std::sync::OnceLock<Option<Arc<rayon::ThreadPool>>> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| {
+        let nice = std::env::var("FOOTPRINT_RENDER_NICE")
+            .ok()
+            .and_then(|v| v.trim().parse::<i32>().ok())
+            .unwrap_or(RENDER_NICE)
+            .clamp(0, 19);
+        rayon::ThreadPoolBuilder::new()
+            .thread_name(|i| format!("footprint-render-{i}"))
+            .start_handler(move |_| lower_this_threads_priority(nice))
+            .build()
+            .ok()
+            .map(Arc::new)
+    })
+    .clone()
+}
+
+/// Lowers the calling thread's scheduling priority to `nice` (Linux: a thread's own nice
+/// value; elsewhere nothing).
+fn lower_this_threads_priority(nice: i32) {
+    #[cfg(target_os = "linux")]
+    if nice > 0 {
+        // Best effort: a failure leaves the thread at the UI's priority, as before.
+        let _ = rustix::process::setpriority_process(Some(rustix::thread::gettid()), nice);
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = nice;
+}
+
+/// A renderer on the viewer's render pool ([`render_pool`]).
+fn new_renderer(scene: Arc<Scene>, bvh: Arc<Bvh>) -> Renderer {
+    Renderer::with_pool(scene, bvh, render_pool())
 }
 
 /// A scene being loaded off the UI thread.
@@ -207,7 +258,15 @@ pub struct DisplayFrame {
     /// Means of A's and B's per-pixel statistics, recomputed once per finished pass (not
     /// per tile: they cost a pass over the framebuffer under the renderer's lock).
     pub stats: Option<Arc<[metrics::FrameStatMeans; 2]>>,
+    /// When the presenter began reading the framebuffers for it, released the renderer's
+    /// lock, finished encoding it, and handed it to the UI (woken): the latency stages
+    /// `--measure` reports.
+    pub presenter_times: Option<[Instant; 4]>,
 }
+
+/// The shortest time between two frames of tiles the presenter hands the UI while a
+/// full-resolution pass runs (a finished pass goes out at once).
+const TILE_FRAME_INTERVAL: Duration = Duration::from_millis(250);
 
 /// A thread that waits for new framebuffer versions, encodes them and wakes the UI: the UI
 /// frame then only uploads the bytes, and never waits on the tracer.
@@ -226,52 +285,70 @@ impl Presenter {
             std::thread::Builder::new()
                 .name("footprint-presenter".into())
                 .spawn(move || {
-                    let mut shown = 0u64;
+                    // What the presenter has looked at, and the frame it sent last.
+                    let mut seen = Seen::default();
                     let mut last: Option<DisplayFrame> = None;
                     while !stop.load(Ordering::Relaxed) {
-                        let v = renderer.wait_for_version(shown, Duration::from_millis(100));
-                        // A finished pass also counts as news (its statistics), as does the
+                        // Woken by every tile, finished pass and new job (no polling).
+                        let now = renderer.wait_for_news(seen, Duration::from_millis(100));
+                        if !is_news(&seen, &now) {
+                            continue;
+                        }
+                        seen = now;
+                        // A finished pass is news (its image and statistics), as is the
                         // first look.
-                        let progress = renderer.progress();
                         let pass_news = last.as_ref().is_none_or(|l| {
-                            l.generation != progress.generation
-                                || l.passes_done != progress.passes_done
+                            l.generation != now.generation || l.passes_done != now.passes_done
                         });
-                        if v <= shown && !pass_news {
+                        // The tiles of a coarse pass are not shown one by one, nor is a new
+                        // job before its first pass is done: the pass is short (the 1/8 one
+                        // ~30 ms), its finished image goes out at once at its block
+                        // resolution, and until then the old image stays. Encoding and
+                        // uploading its tiles at full resolution (bands of up to 1280 × 256
+                        // per side) kept the presenter and the UI busy when the pass finished,
+                        // which held its image back by 100–200 ms.
+                        let finished_pass = pass_news && now.passes_done > 0;
+                        if now.block_px > 1 && !finished_pass {
                             continue;
                         }
                         let frame = encode_frame(&renderer, last.as_ref());
-                        shown = frame.version;
+                        seen.version = seen.version.max(frame.version);
                         // A job's first image, and each finished pass, go out at once;
-                        // tiles in between at most ten times a second, so that the two
-                        // cores filter rather than encode (an encode of both 1280 × 720
-                        // sides costs a core about 15 ms).
+                        // tiles in between at most [`TILE_FRAME_INTERVAL`] apart: each frame
+                        // the UI takes is a paint of the window, which on lavapipe costs
+                        // the two cores ~35 ms of CPU, taken from the tracer.
                         let pace = last.as_ref().is_some_and(|l| {
                             l.generation == frame.generation && frame.passes_done == l.passes_done
                         });
-                        let news = (frame.generation, frame.passes_done);
                         last = Some(frame.clone());
                         {
                             let mut slot = latest.lock().unwrap_or_else(|e| e.into_inner());
                             // A frame the UI has not taken yet is replaced, so the rows it
                             // changed must be uploaded with this one's.
-                            let frame = match slot.take() {
+                            let mut frame = match slot.take() {
                                 Some(untaken) => frame.after_untaken(&untaken),
                                 None => frame,
                             };
+                            if let Some(t) = &mut frame.presenter_times {
+                                t[3] = Instant::now();
+                            }
                             *slot = Some(frame);
                         }
                         wake();
                         if pace {
-                            // The pause ends early when a pass finishes or a new job starts:
-                            // a pass's finished image must not wait out a pause begun on
-                            // its tiles (it did, adding up to 100 ms to the first image
-                            // after a camera move).
-                            let until = Instant::now() + Duration::from_millis(100);
-                            while Instant::now() < until && !stop.load(Ordering::Relaxed) {
-                                std::thread::sleep(Duration::from_millis(3));
-                                let p = renderer.progress();
-                                if (p.generation, p.passes_done) != news {
+                            // The pause ends at once when a pass finishes, the job ends or a
+                            // new one starts: a pass's finished image must not wait out a
+                            // pause begun on its tiles.
+                            let until = Instant::now() + TILE_FRAME_INTERVAL;
+                            let job = Seen {
+                                version: u64::MAX,
+                                ..seen
+                            };
+                            while !stop.load(Ordering::Relaxed) {
+                                let left = until.saturating_duration_since(Instant::now());
+                                if left.is_zero()
+                                    || is_news(&job, &renderer.wait_for_news(job, left))
+                                {
                                     break;
                                 }
                             }
@@ -321,6 +398,14 @@ impl DisplayFrame {
         self.with_bands()
     }
 
+    /// This frame with its presenter times: read from `started`, the lock released at
+    /// `copied`, encoded now (and handed over now, until the presenter says when).
+    fn timed(mut self, started: Instant, copied: Instant) -> Self {
+        let now = Instant::now();
+        self.presenter_times = Some([started, copied, now, now]);
+        self
+    }
+
     /// This frame with `bands` cut from its images for `changed_rows`.
     fn with_bands(mut self) -> Self {
         self.bands = self
@@ -339,6 +424,14 @@ impl DisplayFrame {
             });
         self
     }
+}
+
+/// Whether `now` differs from `seen` in what [`Renderer::wait_for_news`] wakes for.
+fn is_news(seen: &Seen, now: &Seen) -> bool {
+    now.version > seen.version
+        || now.generation != seen.generation
+        || now.passes_done != seen.passes_done
+        || now.ended != seen.ended
 }
 
 /// Drops `value` on a short-lived thread: freeing a scene's textures must not stall the UI.
@@ -377,6 +470,7 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
         copied: Copied,
         stats: Option<Arc<[metrics::FrameStatMeans; 2]>>,
     }
+    let started = Instant::now();
     let read = renderer.with_framebuffers_and_progress(|fbs, progress| {
         let stats = keep_stats(progress.generation, progress.passes_done).or_else(|| {
             Some(Arc::new([
@@ -424,6 +518,7 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
             stats,
         }
     });
+    let copied = Instant::now();
     let encode = |c: &[Vec4]| -> Vec<egui::Color32> {
         c.iter()
             .map(|&v| {
@@ -476,8 +571,10 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
         a,
         b,
         stats: read.stats,
+        presenter_times: None,
     }
     .with_bands()
+    .timed(started, copied)
 }
 
 /// The shimmer mode's recording: frames of a slow dolly with filters A and B, their
@@ -516,7 +613,7 @@ fn record_shimmer(
     stop: &AtomicBool,
     wake: &(dyn Fn() + Send + Sync),
 ) {
-    let renderer = Renderer::new(Arc::clone(&scene.scene), Arc::clone(scene.renderer.bvh()));
+    let renderer = new_renderer(Arc::clone(&scene.scene), Arc::clone(scene.renderer.bvh()));
     let mut references = Vec::new();
     for camera in metrics::shimmer_path(&render.camera, frames) {
         if stop.load(Ordering::Relaxed) {
@@ -678,6 +775,9 @@ pub struct Viewer {
     /// Seconds from the start of the current job to its full-resolution centre pass taken
     /// for display (the traced or re-filtered image at one sample per pixel), once it was.
     pub centre_image_secs: Option<f64>,
+    /// The current job's first image: the presenter's times of its frame (read, encoded,
+    /// handed over) and when the UI took it.
+    pub first_image_times: Option<(Option<[Instant; 4]>, Instant)>,
     presenter: Option<Presenter>,
     /// The last frame taken from the presenter (or encoded synchronously).
     pub frame: Option<DisplayFrame>,
@@ -791,6 +891,7 @@ impl Viewer {
             job_started: None,
             job_generation: 0,
             first_image_secs: None,
+            first_image_times: None,
             centre_image_secs: None,
             presenter: None,
             frame: None,
@@ -1331,6 +1432,7 @@ impl Viewer {
             && frame.passes_done >= 1
         {
             self.first_image_secs = Some(t.elapsed().as_secs_f64());
+            self.first_image_times = Some((frame.presenter_times, Instant::now()));
         }
         if let (None, Some(t), Some(scene)) =
             (self.centre_image_secs, self.job_started, &self.scene)
@@ -1366,7 +1468,7 @@ impl Viewer {
         if self.force_retrace {
             // A fresh renderer has no G-buffer: the job traces from the coarse passes.
             self.force_retrace = false;
-            let renderer = Arc::new(Renderer::new(
+            let renderer = Arc::new(new_renderer(
                 Arc::clone(&scene.scene),
                 Arc::clone(scene.renderer.bvh()),
             ));
@@ -1382,6 +1484,7 @@ impl Viewer {
         self.job_generation = scene.renderer.start_filters(key.render.clone(), filters);
         self.job_started = Some(Instant::now());
         self.first_image_secs = None;
+        self.first_image_times = None;
         self.centre_image_secs = None;
         self.job = Some(key);
         if self.blocking {
@@ -1980,6 +2083,133 @@ mod tests {
             }
             footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
         }
+    }
+
+    /// A filter whose coarse samples wait at one gate once `free` of them have run, and whose
+    /// full-resolution samples wait at another: the job stops inside its coarse pass with
+    /// some of its tiles written, then before its first full-resolution tile.
+    struct Staged {
+        free: usize,
+        coarse_calls: std::sync::atomic::AtomicUsize,
+        coarse: Gate,
+        fine: Gate,
+    }
+
+    impl Gate {
+        fn new() -> Self {
+            Gate(std::sync::Mutex::new(false), std::sync::Condvar::new())
+        }
+
+        fn wait(&self) {
+            let mut open = self.0.lock().unwrap();
+            while !*open {
+                open = self.1.wait(open).unwrap();
+            }
+        }
+
+        fn open(&self) {
+            *self.0.lock().unwrap() = true;
+            self.1.notify_all();
+        }
+    }
+
+    impl footprint_core::filter::TextureFilter for Staged {
+        fn name(&self) -> &str {
+            "staged"
+        }
+
+        fn sample(
+            &self,
+            r: &footprint_core::filter::SampleRequest<'_>,
+        ) -> footprint_core::filter::FilterSample {
+            if r.region_side_px > 1.0 {
+                if self.coarse_calls.fetch_add(1, Ordering::SeqCst) >= self.free {
+                    self.coarse.wait();
+                }
+            } else {
+                self.fine.wait();
+            }
+            footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
+        }
+    }
+
+    #[test]
+    fn the_presenter_hands_over_a_coarse_pass_once_it_is_done_and_wakes_the_ui() {
+        let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+        let bvh = Arc::new(Bvh::build(&scene));
+        let pool = Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap(),
+        );
+        let renderer = Arc::new(Renderer::with_pool(scene.clone(), bvh, Some(pool)));
+        // The 1/8 pass of 100 × 60: 13 × 8 blocks in tiles of 2 × 2 blocks, 28 tiles; two
+        // of them (8 samples) are written before the gate holds the pass.
+        let mut settings = RenderSettings::new(100, 60, scene.camera(0, 1.5).unwrap());
+        settings.coarse_blocks_px = vec![8];
+        settings.tile_blocks = 2;
+        let staged = Arc::new(Staged {
+            free: 8,
+            coarse_calls: Default::default(),
+            coarse: Gate::new(),
+            fine: Gate::new(),
+        });
+        let version = renderer.version();
+        let generation = renderer.start(settings, staged.clone());
+        let wakes = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let counter = Arc::clone(&wakes);
+        let presenter = Presenter::start(
+            Arc::clone(&renderer),
+            Arc::new(move || {
+                counter.fetch_add(1, Ordering::SeqCst);
+            }),
+        );
+        let waited = Instant::now();
+        while staged.coarse_calls.load(Ordering::SeqCst) <= 8 || renderer.version() <= version {
+            assert!(
+                waited.elapsed() < Duration::from_secs(20),
+                "the pass never started"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        // Tiles of the coarse pass are in, but the pass is not done: nothing is handed over
+        // (the old image stays) and the UI is not woken to paint.
+        std::thread::sleep(Duration::from_millis(150));
+        assert!(presenter.take().is_none());
+        assert_eq!(wakes.load(Ordering::SeqCst), 0);
+        staged.coarse.open();
+        let waited = Instant::now();
+        let frame = loop {
+            if let Some(f) = presenter.take() {
+                break f;
+            }
+            assert!(
+                waited.elapsed() < Duration::from_secs(20),
+                "no frame after the pass"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        // The finished pass, and the UI woken for it. (At its block resolution unless a
+        // full-resolution tile of background, which asks the filter nothing and so passes
+        // the gate, came in first: `a_finished_coarse_pass_is_encoded_at_its_block_resolution`
+        // checks the resolution.)
+        assert_eq!(frame.generation, generation);
+        assert_eq!(frame.passes_done, 1);
+        assert!(
+            [(8, [13, 8]), (1, [100, 60])].contains(&(frame.block_px, frame.a.size)),
+            "{:?}",
+            (frame.block_px, frame.a.size)
+        );
+        while wakes.load(Ordering::SeqCst) == 0 {
+            assert!(
+                waited.elapsed() < Duration::from_secs(20),
+                "the UI was not woken"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        staged.fine.open();
+        renderer.wait();
     }
 
     #[test]
