@@ -179,6 +179,9 @@ struct FirstImageUi {
     /// The next frame began: the paint of this one was done (`--measure` asks for that
     /// frame at once).
     painted: Option<Instant>,
+    /// eframe's time for this frame from its start to the end of its paint, without the
+    /// wait for the display (`IntegrationInfo::cpu_usage`, read in the next frame).
+    eframe_frame_secs: Option<f32>,
 }
 
 /// When each stage between a camera move and its first image on screen happened, for
@@ -204,6 +207,9 @@ struct LatencySample {
     frame_ended: Option<Instant>,
     /// The frame that uploaded it was painted (the next frame began).
     painted: Option<Instant>,
+    /// Its paint ended by eframe's own frame time (the frame's start plus
+    /// `IntegrationInfo::cpu_usage`, which leaves out the wait for the display).
+    paint_done: Option<Instant>,
 }
 
 impl LatencySample {
@@ -234,6 +240,7 @@ impl LatencySample {
             ("ui_taken", ms(Some(self.taken))),
             ("ui_uploaded", ms(self.uploaded)),
             ("ui_frame_ended", ms(self.frame_ended)),
+            ("ui_paint_done", ms(self.paint_done)),
             ("ui_painted", ms(self.painted)),
         ]
     }
@@ -460,6 +467,7 @@ impl ViewerApp {
                 uploaded: Instant::now(),
                 frame_ended: None,
                 painted: None,
+                eframe_frame_secs: None,
             });
             if self.measure.is_some() {
                 // The next frame begins when this one is painted.
@@ -2534,6 +2542,7 @@ impl ViewerApp {
                             uploaded: None,
                             frame_ended: None,
                             painted: None,
+                            paint_done: None,
                         });
                     }
                     // The first image of the job (its first pass on screen), once per step.
@@ -2603,6 +2612,7 @@ impl ViewerApp {
                                 uploaded: None,
                                 frame_ended: None,
                                 painted: None,
+                                paint_done: None,
                             });
                         }
                         if let Some(sample) = m.latency.get_mut(m.step)
@@ -2612,6 +2622,10 @@ impl ViewerApp {
                             sample.uploaded = Some(u.uploaded);
                             sample.frame_ended = u.frame_ended;
                             sample.painted = u.painted;
+                            sample.paint_done = u
+                                .frame_began
+                                .zip(u.eframe_frame_secs)
+                                .map(|(t, secs)| t + Duration::from_secs_f32(secs.max(0.0)));
                         }
                         if m.step < moves {
                             if m.move_to_first_image_secs.len() == m.step {
@@ -2792,7 +2806,7 @@ impl ViewerApp {
 }
 
 impl eframe::App for ViewerApp {
-    fn logic(&mut self, ctx: &egui::Context, _frame: &mut eframe::Frame) {
+    fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
         let start = Instant::now();
         self.frame_start = Some(start);
         self.frame_began = Some(start);
@@ -2801,6 +2815,7 @@ impl eframe::App for ViewerApp {
             && u.frame_ended.is_some()
         {
             u.painted = Some(start);
+            u.eframe_frame_secs = frame.info().cpu_usage;
         }
         let mut commands = Command::from_input(ctx);
         self.viewer.peek_b = !ctx.egui_wants_keyboard_input() && ctx.input(|i| i.key_down(Key::B));
