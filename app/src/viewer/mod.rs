@@ -291,7 +291,7 @@ impl Presenter {
                     while !stop.load(Ordering::Relaxed) {
                         // Woken by every tile, finished pass and new job (no polling).
                         let now = renderer.wait_for_news(seen, Duration::from_millis(100));
-                        if !is_news(&seen, &now) {
+                        if !now.is_news_since(&seen) {
                             continue;
                         }
                         seen = now;
@@ -347,7 +347,7 @@ impl Presenter {
                             while !stop.load(Ordering::Relaxed) {
                                 let left = until.saturating_duration_since(Instant::now());
                                 if left.is_zero()
-                                    || is_news(&job, &renderer.wait_for_news(job, left))
+                                    || renderer.wait_for_news(job, left).is_news_since(&job)
                                 {
                                     break;
                                 }
@@ -424,14 +424,6 @@ impl DisplayFrame {
             });
         self
     }
-}
-
-/// Whether `now` differs from `seen` in what [`Renderer::wait_for_news`] wakes for.
-fn is_news(seen: &Seen, now: &Seen) -> bool {
-    now.version > seen.version
-        || now.generation != seen.generation
-        || now.passes_done != seen.passes_done
-        || now.ended != seen.ended
 }
 
 /// Drops `value` on a short-lived thread: freeing a scene's textures must not stall the UI.
@@ -1990,20 +1982,24 @@ mod tests {
         }
     }
 
+    /// builtin:checker and a renderer on a pool of one thread (tiles in a fixed order).
+    fn checker_on_one_thread() -> (Arc<Scene>, Renderer) {
+        let scene = Arc::new(Scene::load("builtin:checker").unwrap());
+        let bvh = Arc::new(Bvh::build(&scene));
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let renderer = Renderer::with_pool(scene.clone(), bvh, Some(Arc::new(pool)));
+        (scene, renderer)
+    }
+
     #[test]
     fn partial_frames_rebuild_the_whole_image() {
         // The presenter's frames, some of them never taken (the UI was busy), applied the
         // way the UI uploads them: the texture ends equal to a whole encode of the finished
         // image, and every frame's rows outside its changed range equal the last frame's.
-        let scene = Arc::new(Scene::load("builtin:checker").unwrap());
-        let bvh = Arc::new(Bvh::build(&scene));
-        let pool = Arc::new(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .build()
-                .unwrap(),
-        );
-        let renderer = Renderer::with_pool(scene.clone(), bvh, Some(pool));
+        let (scene, renderer) = checker_on_one_thread();
         let camera = scene.camera(0, 1.5).unwrap();
         let mut settings = RenderSettings::new(96, 64, camera);
         settings.tile_blocks = 4;
@@ -2135,15 +2131,8 @@ mod tests {
 
     #[test]
     fn the_presenter_hands_over_a_coarse_pass_once_it_is_done_and_wakes_the_ui() {
-        let scene = Arc::new(Scene::load("builtin:checker").unwrap());
-        let bvh = Arc::new(Bvh::build(&scene));
-        let pool = Arc::new(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .build()
-                .unwrap(),
-        );
-        let renderer = Arc::new(Renderer::with_pool(scene.clone(), bvh, Some(pool)));
+        let (scene, renderer) = checker_on_one_thread();
+        let renderer = Arc::new(renderer);
         // The 1/8 pass of 100 × 60: 13 × 8 blocks in tiles of 2 × 2 blocks, 28 tiles; two
         // of them (8 samples) are written before the gate holds the pass.
         let mut settings = RenderSettings::new(100, 60, scene.camera(0, 1.5).unwrap());

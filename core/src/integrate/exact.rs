@@ -206,6 +206,29 @@ impl Window {
     }
 }
 
+/// Cuts the part of edge `e` from (x0, y0) to (x1, y1), x0 ≤ x1, inside one row, at the
+/// column lines between columns `c_first` and `c_last`, and calls `f(col, [x, y, x', y'])`
+/// for each piece in +u order (the ends exact, the crossings on the edge's line, kept
+/// within the part's v-range). The one cutting of [`Rows`] and [`integrate_direct`].
+#[inline(always)]
+fn for_each_column_piece(
+    e: &PolyEdge,
+    [x0, y0, x1, y1]: [f64; 4],
+    c_first: i64,
+    c_last: i64,
+    mut f: impl FnMut(i64, [f64; 4]),
+) {
+    let (y_lo, y_hi) = (min_f(y0, y1), max_f(y0, y1));
+    let (mut x, mut y) = (x0, y0);
+    for col in c_first..c_last {
+        let xn = (col + 1) as f64;
+        let yn = e.v_at(xn).clamp(y_lo, y_hi);
+        f(col, [x, y, xn, yn]);
+        (x, y) = (xn, yn);
+    }
+    f(c_last, [x, y, x1, y1]);
+}
+
 /// Adds a piece of edge (in one column `col` of row `row`, from (x0, y0) to (x1, y1) in
 /// its direction, with the Green's-theorem sign `sign`) to its column's [`Slot`]s.
 #[inline]
@@ -594,49 +617,16 @@ impl Rows<'_> {
                 Some(l) if p.c_last <= l.last => l,
                 _ => w_right,
             };
-            let e = &self.poly[p.edge];
-            if p.c_first == p.c_last {
-                let slot = &mut window[w.slot(p.c_first)];
-                add_piece(
-                    slot,
-                    p.c_first,
-                    y0,
-                    [p.u0, p.v0, p.u1, p.v1],
-                    self.sign,
-                    self.dual,
-                );
-                continue;
-            }
-            // Cut at the column lines, in the edge's direction.
-            let forward = p.u1 > p.u0;
-            let (mut x, mut y) = (p.u0, p.v0);
-            let cols = p.c_first..=p.c_last;
-            let mut step = |col: i64, x_next: f64, y_next: f64| {
-                let slot = &mut window[w.slot(col)];
-                add_piece(slot, col, y0, [x, y, x_next, y_next], self.sign, self.dual);
-                x = x_next;
-                y = y_next;
-            };
-            let (v_lo, v_hi) = (min_f(p.v0, p.v1), max_f(p.v0, p.v1));
-            if forward {
-                for col in cols {
-                    if col == p.c_last {
-                        step(col, p.u1, p.v1);
-                    } else {
-                        let xn = (col + 1) as f64;
-                        step(col, xn, e.v_at(xn).clamp(v_lo, v_hi));
-                    }
-                }
+            // Cut along +u; walking the part the other way flips its sign.
+            let (piece, sign) = if p.u0 <= p.u1 {
+                ([p.u0, p.v0, p.u1, p.v1], self.sign)
             } else {
-                for col in cols.rev() {
-                    if col == p.c_first {
-                        step(col, p.u1, p.v1);
-                    } else {
-                        let xn = col as f64;
-                        step(col, xn, e.v_at(xn).clamp(v_lo, v_hi));
-                    }
-                }
-            }
+                ([p.u1, p.v1, p.u0, p.v0], -self.sign)
+            };
+            let e = &self.poly[p.edge];
+            for_each_column_piece(e, piece, p.c_first, p.c_last, |col, q| {
+                add_piece(&mut window[w.slot(col)], col, y0, q, sign, self.dual);
+            });
         }
         // Sweep from the right: (H0, H1) = Σ (Δv, ∫ t dv) of the pieces right of a column.
         let mut h = (0.0, 0.0);
@@ -851,17 +841,10 @@ fn integrate_direct<V: Visitor>(
                 let ext = &mut extents[jj];
                 *ext = (ext.0.min(c_first), ext.1.max(c_last));
                 let base = jj * cols;
-                let (y_lo, y_hi) = (min_f(y0, y1), max_f(y0, y1));
-                let (mut x, mut y) = (x0, y0);
-                for col in c_first..c_last {
-                    let xn = (col + 1) as f64;
-                    let yn = e.v_at(xn).clamp(y_lo, y_hi);
+                for_each_column_piece(e, [x0, y0, x1, y1], c_first, c_last, |col, q| {
                     let slot = &mut slots[base + (col - col0) as usize];
-                    add_piece(slot, col, j as f64, [x, y, xn, yn], s2, dual);
-                    (x, y) = (xn, yn);
-                }
-                let slot = &mut slots[base + (c_last - col0) as usize];
-                add_piece(slot, c_last, j as f64, [x, y, x1, y1], s2, dual);
+                    add_piece(slot, col, j as f64, q, s2, dual);
+                });
             }
         }
         let k = grid.k;

@@ -91,6 +91,15 @@ pub struct Seen {
 }
 
 impl Seen {
+    /// Whether `self` (seen now) differs from `before` in what a presenter shows: a newer
+    /// framebuffer version, another job, another count of finished passes, or the end.
+    pub fn is_news_since(&self, before: &Seen) -> bool {
+        self.version > before.version
+            || self.generation != before.generation
+            || self.passes_done != before.passes_done
+            || self.ended != before.ended
+    }
+
     fn of(st: &State) -> Self {
         Self {
             version: st.framebuffers[0].version,
@@ -563,43 +572,19 @@ impl Renderer {
         self.shared.lock().framebuffers[0].version
     }
 
-    /// Blocks until the framebuffer version exceeds `version`, the job ends, or `timeout`
-    /// passes; returns the version then. For a presenting thread that must not spin.
-    pub fn wait_for_version(&self, version: u64, timeout: std::time::Duration) -> u64 {
-        let deadline = Instant::now() + timeout;
-        let mut st = self.shared.lock();
-        loop {
-            let v = st.framebuffers[0].version;
-            let now = Instant::now();
-            if v > version || now >= deadline {
-                return v;
-            }
-            st = self
-                .shared
-                .changed
-                .wait_timeout(st, deadline - now)
-                .unwrap_or_else(|e| e.into_inner())
-                .0;
-        }
-    }
-
     /// Blocks until something a presenting thread shows has changed since `seen`: the
     /// framebuffer version exceeds `seen.version`, or the job (generation), its count of
-    /// finished passes or whether it has ended differs; or until `timeout` passes. Returns what holds then. Every
-    /// tile, every finished pass and every new job wakes it at once (no polling), so a
-    /// finished pass is seen the moment its last tile is in.
+    /// finished passes or whether it has ended differs ([`Seen::is_news_since`]); or until
+    /// `timeout` passes. Returns what holds then. Every tile, every finished pass and every
+    /// new job wakes it at once (no polling), so a finished pass is seen the moment its last
+    /// tile is in.
     pub fn wait_for_news(&self, seen: Seen, timeout: std::time::Duration) -> Seen {
         let deadline = Instant::now() + timeout;
         let mut st = self.shared.lock();
         loop {
             let now_seen = Seen::of(&st);
             let now = Instant::now();
-            if now_seen.version > seen.version
-                || now_seen.generation != seen.generation
-                || now_seen.passes_done != seen.passes_done
-                || now_seen.ended != seen.ended
-                || now >= deadline
-            {
+            if now_seen.is_news_since(&seen) || now >= deadline {
                 return now_seen;
             }
             st = self
