@@ -19,8 +19,7 @@ use footprint_core::camera::Camera;
 use footprint_core::filter::FilterKind;
 use footprint_core::filter::{FilterOptions, PixelFilter};
 use footprint_core::metrics::{flip_rgb8, psnr_rgb8};
-use footprint_core::render::{Framebuffer, RenderSettings, render_blocking};
-use footprint_core::scene::Scene;
+use footprint_core::render::{Framebuffer, RenderSettings, Renderer};
 
 use crate::cli::args::{Size, parse_size_flag};
 
@@ -94,8 +93,7 @@ struct Row {
 }
 
 struct Prepared {
-    scene: Arc<Scene>,
-    bvh: Arc<Bvh>,
+    renderer: Renderer,
     camera: Camera,
 }
 
@@ -113,12 +111,14 @@ fn render(
     kind: FilterKind,
     options: &FilterOptions,
 ) -> (Framebuffer, f64) {
-    let (fb, report) = render_blocking(
-        p.scene.clone(),
-        p.bvh.clone(),
-        settings(camera, size),
-        kind.build_with(options),
-    );
+    // One renderer per scene, as in the viewer: a frame reuses the buffers of the one before
+    // instead of paying fresh pages for them, and forgetting the G-buffer makes every frame a
+    // full trace (with a G-buffer of the same camera and size it would only re-filter).
+    p.renderer.forget_gbuffer();
+    p.renderer
+        .start(settings(camera, size), kind.build_with(options));
+    let report = p.renderer.wait();
+    let fb = p.renderer.with_framebuffer(Clone::clone);
     (fb, report.elapsed_secs)
 }
 
@@ -218,7 +218,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let camera = scene
             .camera(0, size.0 as f32 / size.1 as f32)
             .with_context(|| format!("scene {spec} has no camera"))?;
-        let p = Prepared { scene, bvh, camera };
+        let p = Prepared {
+            renderer: Renderer::new(scene, bvh),
+            camera,
+        };
         eprintln!("bench: {spec}: box and Gaussian references…");
         let refs = references.map(|o| {
             render(&p, &p.camera, size, FilterKind::Reference, &o)

@@ -306,6 +306,13 @@ struct State {
     gbuffer_filling: Vec<GBufferTexel>,
     /// The last complete G-buffer (from this job or an earlier one).
     gbuffer: Option<Arc<GBuffer>>,
+    /// Full-resolution sums of an earlier job, kept for the next job of the same size to
+    /// overwrite: a fresh 15 MB buffer per filter costs its page faults (about 15 ms at
+    /// 1280 × 720 here) on every camera move.
+    spare_accumulated: Vec<Vec<Vec4>>,
+    /// The hits of an earlier G-buffer nobody holds any more, or of a cancelled job's
+    /// filling, kept for the same reason: the next traced pass overwrites every pixel.
+    spare_gbuffer_hits: Vec<GBufferTexel>,
     progress: Progress,
     report: JobReport,
     timeline: JobTimeline,
@@ -378,6 +385,8 @@ impl Renderer {
                     accumulated: Vec::new(),
                     gbuffer_filling: Vec::new(),
                     gbuffer: None,
+                    spare_accumulated: Vec::new(),
+                    spare_gbuffer_hits: Vec::new(),
                     progress: Progress::default(),
                     report: JobReport::default(),
                     timeline: JobTimeline::default(),
@@ -461,10 +470,11 @@ impl Renderer {
                 fb.version = version + fresh as u64;
             }
             // The full-resolution sums and the G-buffer being filled (~50 MB at 1280 × 720)
-            // are allocated by the job when its first full-resolution pass begins: here they
+            // are set up by the job when its first full-resolution pass begins: here they
             // would cost the caller, the viewer's UI thread, tens of milliseconds per move.
-            st.accumulated = Vec::new();
-            st.gbuffer_filling = Vec::new();
+            // The running job's buffers become the spares that the new job overwrites (the
+            // old job writes no tile once its generation is stale: `write_tile` is guarded).
+            st.keep_spares();
             st.progress = Progress {
                 generation,
                 pass_index: 0,
@@ -601,6 +611,16 @@ impl Renderer {
         self.shared.lock().gbuffer.clone()
     }
 
+    /// Forgets the G-buffer, so that the next job traces again even where its camera and size
+    /// match; its memory is kept for that job to fill. `footprint bench` calls this before each
+    /// timed frame, so that every frame it times is a full trace on a warm renderer, as a
+    /// viewer's camera move is.
+    pub fn forget_gbuffer(&self) {
+        let mut st = self.shared.lock();
+        let gbuffer = st.gbuffer.take();
+        st.keep_gbuffer_as_spare(gbuffer);
+    }
+
     /// Blocks until the current job finishes or is cancelled, and returns its report.
     pub fn wait(&self) -> JobReport {
         let mut st = self.shared.lock();
@@ -656,17 +676,34 @@ fn run_job(
     for (pass_index, &pass) in passes.iter().enumerate() {
         let pass_start = Instant::now();
         let full_res_buffers = (pass.block_px == 1 && pass.sample_index == 0).then(|| {
-            let n = w as usize * h as usize;
-            let filling = if gbuffer.is_none() {
-                vec![None; n]
-            } else {
-                Vec::new()
+            let (spare_accumulated, spare_hits) = {
+                let mut st = shared.lock();
+                (
+                    std::mem::take(&mut st.spare_accumulated),
+                    std::mem::take(&mut st.spare_gbuffer_hits),
+                )
             };
-            (vec![vec![Vec4::ZERO; n]; filters.len()], filling)
+            full_res_buffers(
+                w as usize * h as usize,
+                filters.len(),
+                gbuffer.is_none(),
+                spare_accumulated,
+                spare_hits,
+            )
         });
         {
             let mut st = shared.lock();
             if st.progress.generation != generation {
+                // A newer job has started: what this one took goes back to the spares for
+                // that job, unless it has found others meanwhile.
+                if let Some((accumulated, filling)) = full_res_buffers {
+                    if st.spare_accumulated.is_empty() {
+                        st.spare_accumulated = accumulated;
+                    }
+                    if st.spare_gbuffer_hits.is_empty() {
+                        st.spare_gbuffer_hits = filling;
+                    }
+                }
                 return;
             }
             if let Some((accumulated, filling)) = full_res_buffers {
@@ -772,12 +809,13 @@ fn run_job(
         finish_pass_blocks(&mut st, pass);
         if pass.block_px == 1 && pass.sample_index == 0 && gbuffer.is_none() {
             let hits = std::mem::take(&mut st.gbuffer_filling);
-            st.gbuffer = Some(Arc::new(GBuffer {
+            let replaced = st.gbuffer.replace(Arc::new(GBuffer {
                 camera: settings.camera.clone(),
                 width_px: w,
                 height_px: h,
                 hits,
             }));
+            st.keep_gbuffer_as_spare(replaced);
         }
         drop(st);
         shared.changed.notify_all();
@@ -798,6 +836,53 @@ fn run_job(
 fn finish_pass_blocks(st: &mut State, pass: Pass) {
     for fb in &mut st.framebuffers {
         fb.block_px = pass.block_px;
+    }
+}
+
+/// The buffers of a job's first full-resolution pass: the running sums of each filter and,
+/// when the pass traces (`fills_gbuffer`), the G-buffer it fills. Spares of the right size are
+/// reused as they are, without clearing: a pass at sample 0 writes every pixel of both before
+/// anything reads them (`write_tile`), and a cancelled pass publishes nothing.
+fn full_res_buffers(
+    pixels: usize,
+    filter_count: usize,
+    fills_gbuffer: bool,
+    mut spare_accumulated: Vec<Vec<Vec4>>,
+    spare_hits: Vec<GBufferTexel>,
+) -> (Vec<Vec<Vec4>>, Vec<GBufferTexel>) {
+    spare_accumulated.retain(|a| a.len() == pixels);
+    spare_accumulated.truncate(filter_count);
+    while spare_accumulated.len() < filter_count {
+        spare_accumulated.push(vec![Vec4::ZERO; pixels]);
+    }
+    let filling = match fills_gbuffer {
+        false => Vec::new(),
+        true if spare_hits.len() == pixels => spare_hits,
+        true => vec![None; pixels],
+    };
+    (spare_accumulated, filling)
+}
+
+impl State {
+    /// Moves the current job's full-resolution buffers to the spares (an empty buffer never
+    /// replaces a spare).
+    fn keep_spares(&mut self) {
+        let accumulated = std::mem::take(&mut self.accumulated);
+        if !accumulated.is_empty() {
+            self.spare_accumulated = accumulated;
+        }
+        let filling = std::mem::take(&mut self.gbuffer_filling);
+        if !filling.is_empty() {
+            self.spare_gbuffer_hits = filling;
+        }
+    }
+
+    /// Keeps a G-buffer that has been replaced or forgotten as the spare hits, if nobody else
+    /// holds it (a viewer may still re-filter from its own copy of the `Arc`).
+    fn keep_gbuffer_as_spare(&mut self, gbuffer: Option<Arc<GBuffer>>) {
+        if let Some(old) = gbuffer.and_then(|g| Arc::try_unwrap(g).ok()) {
+            self.spare_gbuffer_hits = old.hits;
+        }
     }
 }
 
@@ -841,7 +926,7 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
                 } else {
                     let inv_n = 1.0 / (pass.sample_index as f32 + 1.0);
                     for (i, s) in range.zip(samples) {
-                        accumulated[i] += s.color;
+                        accumulated[i] = s.color;
                         fb.color[i] = accumulated[i] * inv_n;
                     }
                 }
@@ -1133,6 +1218,8 @@ mod tests {
             accumulated: vec![vec![Vec4::ZERO; 40 * 24]],
             gbuffer_filling: vec![None; 40 * 24],
             gbuffer: None,
+            spare_accumulated: Vec::new(),
+            spare_gbuffer_hits: Vec::new(),
             progress: Progress::default(),
             report: JobReport::default(),
             timeline: JobTimeline::default(),
@@ -1279,6 +1366,83 @@ mod tests {
 
     fn same_pixels(a: &Framebuffer, b: &Framebuffer) -> bool {
         a.colors() == b.colors() && a.hits() == b.hits() && a.stats() == b.stats()
+    }
+
+    /// Regression test for reusing an earlier job's buffers without clearing them: every
+    /// job on one renderer, whatever ran before it (more samples, other filters, another
+    /// size, a job cancelled in its full-resolution pass), equals a fresh renderer's image and
+    /// G-buffer bit for bit.
+    #[test]
+    fn a_renderer_reusing_its_buffers_renders_what_a_fresh_one_does() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 2.0).unwrap();
+        let settings = |w: u32, h: u32, spp: u32| {
+            let mut s = RenderSettings::new(w, h, cam.clone().with_aspect(w as f32 / h as f32));
+            s.tile_blocks = 16;
+            s.samples_per_pixel = spp;
+            s
+        };
+        // (settings, filters, cancelled in its full-resolution pass)
+        type Job = (RenderSettings, Vec<Arc<dyn TextureFilter>>, bool);
+        let jobs: Vec<Job> = vec![
+            (
+                settings(96, 48, 3),
+                vec![FilterKind::Quadtree.build()],
+                false,
+            ),
+            (
+                settings(96, 48, 2),
+                vec![FilterKind::Nearest.build(), FilterKind::Ewa.build()],
+                false,
+            ),
+            // Cancelled while its full-resolution pass runs; the next job of its size reuses
+            // what it half filled.
+            (
+                settings(96, 48, 1),
+                vec![FilterKind::ClosedForm.build()],
+                true,
+            ),
+            (
+                settings(96, 48, 1),
+                vec![FilterKind::Bilinear.build()],
+                false,
+            ),
+            (
+                settings(64, 40, 2),
+                vec![FilterKind::Trilinear.build()],
+                false,
+            ),
+            (settings(96, 48, 1), vec![FilterKind::Sat.build()], false),
+        ];
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        for (i, (settings, filters, cancel)) in jobs.into_iter().enumerate() {
+            renderer.forget_gbuffer();
+            renderer.start_filters(settings.clone(), filters.clone());
+            if cancel {
+                while renderer.with_framebuffers_and_progress(|_, p| p.block_px != 1) {
+                    std::thread::yield_now();
+                }
+                renderer.cancel();
+                renderer.wait();
+                continue;
+            }
+            let report = renderer.wait();
+            assert!(report.finished && !report.refiltered, "job {i}");
+            let reused = renderer.with_framebuffers(<[Framebuffer]>::to_vec);
+            let fresh = Renderer::new(scene.clone(), bvh.clone());
+            fresh.start_filters(settings.clone(), filters.clone());
+            assert!(fresh.wait().finished);
+            let expected = fresh.with_framebuffers(<[Framebuffer]>::to_vec);
+            assert_eq!(reused.len(), expected.len());
+            for (a, b) in reused.iter().zip(&expected) {
+                assert!(same_pixels(a, b), "job {i}: the image differs");
+            }
+            assert_eq!(
+                renderer.gbuffer().unwrap().hits,
+                fresh.gbuffer().unwrap().hits,
+                "job {i}: the G-buffer differs"
+            );
+        }
     }
 
     #[test]
