@@ -1089,8 +1089,8 @@ impl ViewerApp {
         self.viewer.panel_px = [rect.width() * ppp, rect.height() * ppp];
         let response = ui.allocate_rect(rect, Sense::click_and_drag());
         let painter = ui.painter_at(rect);
-        painter.rect_filled(rect, 0.0, Color32::from_gray(24));
         let Some(frame) = &self.viewer.frame else {
+            painter.rect_filled(rect, 0.0, VIEWPORT_BACKGROUND);
             painter.text(
                 rect.center(),
                 Align2::CENTER_CENTER,
@@ -1112,6 +1112,13 @@ impl ViewerApp {
         };
         let centre = rect.center() + to_egui(self.viewer.view.offset);
         let image_rect = Rect::from_center_size(centre, img * points_per_px);
+        // The background only where the image is not: on lavapipe every layer painted over
+        // the whole viewport is a full-window pass of the fragment shader, and a paint is most
+        // of a frame's time there. Under the image the window's clear colour is the same grey
+        // (`clear_color`), for images with transparent pixels.
+        for bar in outside(rect, image_rect) {
+            painter.rect_filled(bar, 0.0, VIEWPORT_BACKGROUND);
+        }
         let compare = if self.viewer.peek_b {
             CompareMode::OnlyB
         } else {
@@ -2806,6 +2813,10 @@ impl ViewerApp {
 }
 
 impl eframe::App for ViewerApp {
+    fn clear_color(&self, _visuals: &egui::Visuals) -> [f32; 4] {
+        VIEWPORT_BACKGROUND.to_normalized_gamma_f32()
+    }
+
     fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
         let start = Instant::now();
         self.frame_start = Some(start);
@@ -2901,6 +2912,33 @@ impl eframe::App for ViewerApp {
     }
 }
 
+/// The viewport's background, around the image and under its transparent pixels.
+const VIEWPORT_BACKGROUND: Color32 = Color32::from_gray(24);
+
+/// The parts of `rect` that `inner` does not cover: at most four bars (above, below, left and
+/// right of `inner`'s rows), none empty.
+fn outside(rect: Rect, inner: Rect) -> Vec<Rect> {
+    let inner = inner.intersect(rect);
+    if !inner.is_positive() {
+        return vec![rect];
+    }
+    [
+        Rect::from_min_max(rect.min, Pos2::new(rect.max.x, inner.min.y)),
+        Rect::from_min_max(Pos2::new(rect.min.x, inner.max.y), rect.max),
+        Rect::from_min_max(
+            Pos2::new(rect.min.x, inner.min.y),
+            Pos2::new(inner.min.x, inner.max.y),
+        ),
+        Rect::from_min_max(
+            Pos2::new(inner.max.x, inner.min.y),
+            Pos2::new(rect.max.x, inner.max.y),
+        ),
+    ]
+    .into_iter()
+    .filter(|r| r.is_positive())
+    .collect()
+}
+
 fn icon() -> Option<egui::IconData> {
     let img = image::load_from_memory(ICON_PNG).ok()?.to_rgba8();
     Some(egui::IconData {
@@ -2947,5 +2985,42 @@ pub fn run_native(options: ViewOptions) -> anyhow::Result<()> {
         }
     } else {
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bars around the image and the image's visible part tile the viewport: no gap
+    /// (which would show the clear colour's seam) and no overlap (a second layer to paint).
+    #[test]
+    fn the_background_bars_and_the_image_tile_the_viewport() {
+        let rect = Rect::from_min_max(Pos2::new(10.0, 20.0), Pos2::new(310.0, 220.0));
+        let cases = [
+            Rect::from_min_max(Pos2::new(60.0, 20.0), Pos2::new(260.0, 220.0)),
+            Rect::from_min_max(Pos2::new(10.0, 70.0), Pos2::new(310.0, 170.0)),
+            Rect::from_min_max(Pos2::new(-50.0, -30.0), Pos2::new(100.0, 90.0)),
+            Rect::from_min_max(Pos2::new(0.0, 0.0), Pos2::new(400.0, 400.0)),
+            Rect::from_min_max(Pos2::new(500.0, 500.0), Pos2::new(600.0, 600.0)),
+        ];
+        for inner in cases {
+            let bars = outside(rect, inner);
+            let visible = inner.intersect(rect);
+            let visible_area = if visible.is_positive() {
+                visible.area()
+            } else {
+                0.0
+            };
+            let total: f32 = bars.iter().map(|b| b.area()).sum::<f32>() + visible_area;
+            assert!((total - rect.area()).abs() < 1e-3, "{inner:?}: {total}");
+            for (i, a) in bars.iter().enumerate() {
+                assert!(rect.contains_rect(*a));
+                assert!(!a.intersects(visible) || a.intersect(visible).area() == 0.0);
+                for b in &bars[i + 1..] {
+                    assert!(a.intersect(*b).area() <= 0.0, "{a:?} and {b:?} overlap");
+                }
+            }
+        }
     }
 }

@@ -247,28 +247,32 @@ fn render_tile(
             } else {
                 Vec2::splat(b as f32 * 0.5)
             };
+            let mut sample_px = region + offset;
             let (ray, hit) = match gbuffer {
                 Some(g) => {
                     // The pixel nearest the block's centre (the pixel itself at full
-                    // resolution), with the centre ray its hit was traced along.
+                    // resolution), with the centre ray its hit was traced along. A preview
+                    // block filters that pixel's own footprint, not the block's: it shows
+                    // the value the full pass will give that pixel, at 1/b² of its cost
+                    // whatever the filter (a block's footprint at a fixed fine k covers b²
+                    // times the cells, and took a k switch's preview from 6 to 60–90 ms).
                     let px = (x + b / 2).min(settings.width_px - 1);
                     let py = (y + b / 2).min(settings.height_px - 1);
-                    let ray = rays.ray(px as f32 + 0.5, py as f32 + 0.5);
+                    sample_px = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
+                    let ray = rays.ray(sample_px.x, sample_px.y);
                     (ray, g.hits[py as usize * g.width_px as usize + px as usize])
                 }
                 None => {
-                    let sample_px = region + offset;
                     let ray = rays.ray(sample_px.x, sample_px.y);
                     (ray, bvh.closest_hit(scene, &ray))
                 }
             };
-            let sample_px = region + offset;
             if centre_pass && gbuffer.is_none() {
                 centre_hits.push(hit);
             }
             // At full resolution the footprint is centred on the ray; with n samples per
             // pixel each stands for 1/n of the pixel, so its region is 1/√n pixels wide.
-            let (region_origin, region_side) = if b == 1 {
+            let (region_origin, region_side) = if b == 1 || gbuffer.is_some() {
                 let side = full_res_region_side_px(settings.samples_per_pixel);
                 (sample_px - Vec2::splat(side * 0.5), side)
             } else {
@@ -926,7 +930,7 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
                 } else {
                     let inv_n = 1.0 / (pass.sample_index as f32 + 1.0);
                     for (i, s) in range.zip(samples) {
-                        accumulated[i] = s.color;
+                        accumulated[i] += s.color;
                         fb.color[i] = accumulated[i] * inv_n;
                     }
                 }
@@ -1339,6 +1343,60 @@ mod tests {
                 assert_eq!(s.color, scene.background);
             }
         }
+    }
+
+    /// Regression test for a preview block filtering the block's footprint (16 times the
+    /// cells at a fixed fine k): each block shows, bit for bit, the value its centre pixel
+    /// gets in the full-resolution pass.
+    #[test]
+    fn a_refilter_preview_block_shows_its_centre_pixels_final_value() {
+        use crate::filter::FilterOptions;
+        use crate::footprint::lod::LodChoice;
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let mut settings = RenderSettings::new(96, 48, cam);
+        settings.tile_blocks = 16;
+        let fixed = FilterOptions {
+            lod: LodChoice::Fixed(6),
+            ..FilterOptions::default()
+        };
+        let filters = vec![
+            FilterKind::Quadtree.build_with(&fixed),
+            FilterKind::Ewa.build(),
+        ];
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start_filters(settings.clone(), filters.clone());
+        assert!(renderer.wait().finished);
+        let full = renderer.with_framebuffers(<[Framebuffer]>::to_vec);
+        let gbuffer = renderer.gbuffer().unwrap();
+        let b = REFILTER_PREVIEW_BLOCK_PX;
+        let pass = Pass {
+            block_px: b,
+            sample_index: 0,
+        };
+        let t = render_tile(
+            &scene,
+            &bvh,
+            &settings,
+            &filters,
+            pass,
+            UVec2::ZERO,
+            Some(&gbuffer),
+        );
+        let blocks_x = t.size.x.div_ceil(b);
+        let mut hits = 0;
+        for (layer, fb) in t.layers.iter().zip(&full) {
+            for (i, sample) in layer.iter().enumerate() {
+                let (bx, by) = (i as u32 % blocks_x, i as u32 / blocks_x);
+                let px = (bx * b + b / 2).min(settings.width_px - 1);
+                let py = (by * b + b / 2).min(settings.height_px - 1);
+                let at = (py * settings.width_px + px) as usize;
+                assert_eq!(sample.color, fb.colors()[at], "block ({bx}, {by})");
+                assert_eq!(sample.stats, fb.stats()[at], "block ({bx}, {by})");
+                hits += sample.hit.is_hit() as u32;
+            }
+        }
+        assert!(hits > 20, "the ground is seen: {hits} hits");
     }
 
     /// The filters the G-buffer tests switch between, with non-default options so that the
