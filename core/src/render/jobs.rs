@@ -1294,6 +1294,29 @@ mod tests {
         assert_eq!(fb.rows_changed_since(version), Some(8..16));
     }
 
+    /// The first tile of a re-filter's preview pass, read from `gbuffer`.
+    fn preview_tile(
+        scene: &Scene,
+        bvh: &Bvh,
+        settings: &RenderSettings,
+        filters: &[Arc<dyn TextureFilter>],
+        gbuffer: &GBuffer,
+    ) -> TileResult {
+        let pass = Pass {
+            block_px: REFILTER_PREVIEW_BLOCK_PX,
+            sample_index: 0,
+        };
+        render_tile(
+            scene,
+            bvh,
+            settings,
+            filters,
+            pass,
+            UVec2::ZERO,
+            Some(gbuffer),
+        )
+    }
+
     #[test]
     fn a_refilter_preview_reads_the_gbuffer_not_the_scene() {
         // A G-buffer that says every pixel missed, for a camera that sees the ground: the
@@ -1319,19 +1342,7 @@ mod tests {
             hits,
         };
         let filters = vec![FilterKind::Nearest.build()];
-        let pass = Pass {
-            block_px: REFILTER_PREVIEW_BLOCK_PX,
-            sample_index: 0,
-        };
-        let t = render_tile(
-            &scene,
-            &bvh,
-            &settings,
-            &filters,
-            pass,
-            UVec2::ZERO,
-            Some(&gbuffer),
-        );
+        let t = preview_tile(&scene, &bvh, &settings, &filters, &gbuffer);
         assert_eq!(t.layers[0].len(), 16);
         for (i, s) in t.layers[0].iter().enumerate() {
             // Block (1, 2) is centred on pixel (6, 10).
@@ -1370,19 +1381,7 @@ mod tests {
         let full = renderer.with_framebuffers(<[Framebuffer]>::to_vec);
         let gbuffer = renderer.gbuffer().unwrap();
         let b = REFILTER_PREVIEW_BLOCK_PX;
-        let pass = Pass {
-            block_px: b,
-            sample_index: 0,
-        };
-        let t = render_tile(
-            &scene,
-            &bvh,
-            &settings,
-            &filters,
-            pass,
-            UVec2::ZERO,
-            Some(&gbuffer),
-        );
+        let t = preview_tile(&scene, &bvh, &settings, &filters, &gbuffer);
         let blocks_x = t.size.x.div_ceil(b);
         let mut hits = 0;
         for (layer, fb) in t.layers.iter().zip(&full) {
