@@ -105,19 +105,19 @@ struct Slot;
 impl Slot {
     /// Σ Δv: what a whole cell's width adds to every column left of this one.
     const DV: usize = 0;
-    /// Σ ∫ t dv (bilinear only): likewise for the t-moment.
-    const T_DV: usize = 1;
     /// Σ ∫ s dv: the overlap's area within this column.
-    const S: usize = 2;
-    /// Σ ∫ s²/2 dv (bilinear only): ∬ s.
-    const SS: usize = 3;
-    /// Σ ∫ s·t dv (bilinear only): ∬ t.
-    const ST: usize = 4;
-    /// Σ ∫ s²·t/2 dv (bilinear only): ∬ s·t.
-    const SST: usize = 5;
+    const S: usize = 1;
     /// 1 once any piece of edge lies in the column, even one with no Δv: the sums above
     /// cannot tell (the two sides of a parallelogram crossing one cell cancel in both).
-    const TOUCHED: usize = 6;
+    const TOUCHED: usize = 2;
+    /// Σ ∫ t dv (bilinear only): likewise for the t-moment.
+    const T_DV: usize = 3;
+    /// Σ ∫ s²/2 dv (bilinear only): ∬ s.
+    const SS: usize = 4;
+    /// Σ ∫ s·t dv (bilinear only): ∬ t.
+    const ST: usize = 5;
+    /// Σ ∫ s²·t/2 dv (bilinear only): ∬ s·t.
+    const SST: usize = 6;
     /// Bilinear: the weight gathered for the texel of this column in the row above.
     const TEXEL_TOP: usize = 7;
     /// Bilinear: likewise in the row below.
@@ -126,6 +126,11 @@ impl Slot {
 
 /// Entries of a [`Slot`] column.
 const SLOTS: usize = 9;
+
+/// Entries of a [`Slot`] cell of [`integrate_direct`] on level-k cells: only `DV`, `S` and
+/// `TOUCHED` (padded to 32 bytes). Zeroing and sweeping 72-byte slots of which three entries
+/// are used cost the box path its share of the bilinear path's memory traffic.
+const BOX_SLOTS: usize = 4;
 
 /// A polygon edge a → b with what every row needs of it, computed once per polygon.
 #[derive(Clone, Copy, Default)]
@@ -232,7 +237,14 @@ fn for_each_column_piece(
 /// Adds a piece of edge (in one column `col` of row `row`, from (x0, y0) to (x1, y1) in
 /// its direction, with the Green's-theorem sign `sign`) to its column's [`Slot`]s.
 #[inline]
-fn add_piece(slot: &mut [f64; SLOTS], col: i64, row: f64, p: [f64; 4], sign: f64, dual: bool) {
+fn add_piece<const W: usize>(
+    slot: &mut [f64; W],
+    col: i64,
+    row: f64,
+    p: [f64; 4],
+    sign: f64,
+    dual: bool,
+) {
     let [x0, y0, x1, y1] = p;
     slot[Slot::TOUCHED] = 1.0;
     let dv = sign * (y1 - y0);
@@ -749,6 +761,7 @@ thread_local! {
     static DIRECT: RefCell<Direct> = const {
         RefCell::new(Direct {
             slots: Vec::new(),
+            box_slots: Vec::new(),
             texels: Vec::new(),
             extents: Vec::new(),
         })
@@ -757,8 +770,11 @@ thread_local! {
 
 /// Scratch of [`integrate_direct`].
 struct Direct {
-    /// Per cell of the bounding box (row-major), what the pieces of edge in it add.
+    /// Per square of the bounding box (row-major), what the pieces of edge in it add
+    /// (bilinear).
     slots: Vec<[f64; SLOTS]>,
+    /// The same per level-k cell (box), three entries of each used.
+    box_slots: Vec<[f64; BOX_SLOTS]>,
     /// Bilinear: per texel of the bounding box's rows and columns plus one, its weight.
     texels: Vec<f64>,
     /// Per row, the first and last column a piece of edge touches.
@@ -800,53 +816,36 @@ fn integrate_direct<V: Visitor>(
     out: &mut QuadIntegral,
 ) {
     DIRECT.with_borrow_mut(|d| {
-        if d.slots.len() < rows * cols {
-            d.slots.resize(rows * cols, [0.0; SLOTS]);
-        }
         let texel_cols = cols + 1;
         if dual && d.texels.len() < (rows + 1) * texel_cols {
             d.texels.resize((rows + 1) * texel_cols, 0.0);
         }
         d.extents.clear();
         d.extents.resize(rows, (i64::MAX, i64::MIN));
-        let (slots, extents) = (&mut d.slots, &mut d.extents);
-        for e in poly {
-            if e.a.y == e.b.y {
-                continue;
+        if dual {
+            if d.slots.len() < rows * cols {
+                d.slots.resize(rows * cols, [0.0; SLOTS]);
             }
-            // Walk the edge downwards (+v); going up flips its sign.
-            let (p, q, sgn) = if e.a.y < e.b.y {
-                (e.a, e.b, sign)
-            } else {
-                (e.b, e.a, -sign)
-            };
-            let j_first = floor_f(p.y) as i64;
-            let j_end = ceil_f(q.y) as i64;
-            for j in j_first..j_end {
-                let (vt, vb) = (max_f(p.y, j as f64), min_f(q.y, (j + 1) as f64));
-                if vb <= vt {
-                    continue;
-                }
-                let ut = if vt == p.y { p.x } else { e.u_at(vt) };
-                let ub = if vb == q.y { q.x } else { e.u_at(vb) };
-                // Cut along +u; walking the piece the other way flips its sign again.
-                let (x0, y0, x1, y1, s2) = if ut <= ub {
-                    (ut, vt, ub, vb, sgn)
-                } else {
-                    (ub, vb, ut, vt, -sgn)
-                };
-                let c_first = floor_f(x0) as i64;
-                let c_last = (ceil_f(x1) as i64 - 1).max(c_first);
-                let jj = (j - row0) as usize;
-                let ext = &mut extents[jj];
-                *ext = (ext.0.min(c_first), ext.1.max(c_last));
-                let base = jj * cols;
-                for_each_column_piece(e, [x0, y0, x1, y1], c_first, c_last, |col, q| {
-                    let slot = &mut slots[base + (col - col0) as usize];
-                    add_piece(slot, col, j as f64, q, s2, dual);
-                });
+            walk_edges::<SLOTS, true>(poly, sign, row0, (col0, cols), &mut d.slots, &mut d.extents);
+        } else {
+            if d.box_slots.len() < rows * cols {
+                d.box_slots.resize(rows * cols, [0.0; BOX_SLOTS]);
             }
+            walk_edges::<BOX_SLOTS, false>(
+                poly,
+                sign,
+                row0,
+                (col0, cols),
+                &mut d.box_slots,
+                &mut d.extents,
+            );
         }
+        let Direct {
+            slots,
+            box_slots,
+            texels,
+            extents,
+        } = d;
         let k = grid.k;
         let mut weighted = DVec4::ZERO;
         for (jj, &(lo, hi)) in extents.iter().enumerate() {
@@ -861,7 +860,7 @@ fn integrate_direct<V: Visitor>(
             if !dual {
                 let mut sum = DVec4::ZERO;
                 for col in (lo..=hi).rev() {
-                    let slot = &mut slots[base + (col - col0) as usize];
+                    let slot = &mut box_slots[base + (col - col0) as usize];
                     let touched = slot[Slot::TOUCHED] != 0.0;
                     let whole = full && !touched;
                     let a = if whole {
@@ -871,7 +870,7 @@ fn integrate_direct<V: Visitor>(
                         (h.0 + slot[Slot::S]).clamp(0.0, 1.0)
                     };
                     h.0 += slot[Slot::DV];
-                    *slot = [0.0; SLOTS];
+                    *slot = [0.0; BOX_SLOTS];
                     let (r, c, color) = grid.read(row, col);
                     sum += color.as_dvec4() * a;
                     out.cells_read += (a > 0.0) as u64;
@@ -887,7 +886,6 @@ fn integrate_direct<V: Visitor>(
                 }
                 weighted += sum;
             } else {
-                let texels = &mut d.texels;
                 let (top, bottom) = (jj * texel_cols, (jj + 1) * texel_cols);
                 for col in (lo..=hi).rev() {
                     let slot = &mut slots[base + (col - col0) as usize];
@@ -920,7 +918,6 @@ fn integrate_direct<V: Visitor>(
         }
         if dual {
             // Each texel row once, over the columns of the rows of squares above and below it.
-            let texels = &mut d.texels;
             for jr in 0..=rows {
                 let (mut lo, mut hi) = (i64::MAX, i64::MIN);
                 for jj in [jr.wrapping_sub(1), jr] {
@@ -950,6 +947,57 @@ fn integrate_direct<V: Visitor>(
         }
         out.weighted += weighted * inv_s2;
     });
+}
+
+/// [`integrate_direct`]'s walk of every edge through the grid: each piece (cut at the row
+/// and column lines) added to its cell's slots, and each row's first and last touched column
+/// in `extents`. `W` is the slots' width, [`SLOTS`] for the bilinear squares (`DUAL`) and
+/// [`BOX_SLOTS`] for level-k cells.
+fn walk_edges<const W: usize, const DUAL: bool>(
+    poly: &[PolyEdge],
+    sign: f64,
+    row0: i64,
+    (col0, cols): (i64, usize),
+    slots: &mut [[f64; W]],
+    extents: &mut [(i64, i64)],
+) {
+    for e in poly {
+        if e.a.y == e.b.y {
+            continue;
+        }
+        // Walk the edge downwards (+v); going up flips its sign.
+        let (p, q, sgn) = if e.a.y < e.b.y {
+            (e.a, e.b, sign)
+        } else {
+            (e.b, e.a, -sign)
+        };
+        let j_first = floor_f(p.y) as i64;
+        let j_end = ceil_f(q.y) as i64;
+        for j in j_first..j_end {
+            let (vt, vb) = (max_f(p.y, j as f64), min_f(q.y, (j + 1) as f64));
+            if vb <= vt {
+                continue;
+            }
+            let ut = if vt == p.y { p.x } else { e.u_at(vt) };
+            let ub = if vb == q.y { q.x } else { e.u_at(vb) };
+            // Cut along +u; walking the piece the other way flips its sign again.
+            let (x0, y0, x1, y1, s2) = if ut <= ub {
+                (ut, vt, ub, vb, sgn)
+            } else {
+                (ub, vb, ut, vt, -sgn)
+            };
+            let c_first = floor_f(x0) as i64;
+            let c_last = (ceil_f(x1) as i64 - 1).max(c_first);
+            let jj = (j - row0) as usize;
+            let ext = &mut extents[jj];
+            *ext = (ext.0.min(c_first), ext.1.max(c_last));
+            let base = jj * cols;
+            for_each_column_piece(e, [x0, y0, x1, y1], c_first, c_last, |col, q| {
+                let slot = &mut slots[base + (col - col0) as usize];
+                add_piece(slot, col, j as f64, q, s2, DUAL);
+            });
+        }
+    }
 }
 
 /// The moments ∬ 1, ∬ s, ∬ t, ∬ s·t of a polygon in coordinates s, t relative to `origin`
