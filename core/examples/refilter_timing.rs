@@ -2,7 +2,8 @@
 //! job with filters A and B traced once, then re-filtered from the kept G-buffer with
 //! another k, side by side with a fresh trace of the same filters. Prints seconds per pass.
 //!
-//! `cargo run --release -p footprint-core --example refilter_timing [SCENE]`
+//! `cargo run --release -p footprint-core --example refilter_timing [SCENE] [WIDTHxHEIGHT]`
+//! (default 1280x720; a small size for callgrind)
 
 use std::sync::Arc;
 
@@ -24,7 +25,14 @@ fn main() {
         let _ = cache.get(t);
     }
     let camera = scene.camera(0, 16.0 / 9.0).unwrap();
-    let settings = RenderSettings::new(1280, 720, camera);
+    let (w, h) = std::env::args()
+        .nth(2)
+        .and_then(|s| {
+            let (a, b) = s.split_once('x')?;
+            Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?))
+        })
+        .unwrap_or((1280, 720));
+    let settings = RenderSettings::new(w, h, camera.with_aspect(w as f32 / h as f32));
     let renderer = Renderer::new(scene.clone(), bvh.clone());
     let filters = |options: &FilterOptions, b: FilterKind| {
         vec![
