@@ -213,6 +213,27 @@ struct LatencySample {
 }
 
 impl LatencySample {
+    /// A step's sample once the UI took its first image (the UI frame's stages follow).
+    fn taken(
+        (command, applied): (Instant, Instant),
+        timeline: footprint_core::render::JobTimeline,
+        presenter: Option<[Instant; 4]>,
+        taken: Instant,
+    ) -> Self {
+        Self {
+            command,
+            applied,
+            timeline,
+            presenter,
+            taken,
+            frame_began: None,
+            uploaded: None,
+            frame_ended: None,
+            painted: None,
+            paint_done: None,
+        }
+    }
+
     /// The stages in order, each in milliseconds after the command (`None`: not reached).
     fn stages(&self) -> Vec<(&'static str, Option<f64>)> {
         let ms = |t: Option<Instant>| t.map(|t| t.duration_since(self.command).as_secs_f64() * 1e3);
@@ -2539,18 +2560,12 @@ impl ViewerApp {
                             self.viewer.scene.as_ref(),
                         )
                     {
-                        m.latency.push(LatencySample {
-                            command,
-                            applied,
-                            timeline: s.renderer.timeline(),
+                        m.latency.push(LatencySample::taken(
+                            (command, applied),
+                            s.renderer.timeline(),
                             presenter,
                             taken,
-                            frame_began: None,
-                            uploaded: None,
-                            frame_ended: None,
-                            painted: None,
-                            paint_done: None,
-                        });
+                        ));
                     }
                     // The first image of the job (its first pass on screen), once per step.
                     if let Some(first) = self.viewer.first_image_secs {
@@ -2606,21 +2621,13 @@ impl ViewerApp {
                                 (m.step_command, self.viewer.scene.as_ref())
                         {
                             // The first image was the finished job's (taken at its end).
-                            m.latency.push(LatencySample {
-                                command,
-                                applied,
-                                timeline: s.renderer.timeline(),
-                                presenter: self.viewer.first_image_times.and_then(|f| f.0),
-                                taken: self
-                                    .viewer
-                                    .first_image_times
-                                    .map_or_else(Instant::now, |f| f.1),
-                                frame_began: None,
-                                uploaded: None,
-                                frame_ended: None,
-                                painted: None,
-                                paint_done: None,
-                            });
+                            let first = self.viewer.first_image_times;
+                            m.latency.push(LatencySample::taken(
+                                (command, applied),
+                                s.renderer.timeline(),
+                                first.and_then(|f| f.0),
+                                first.map_or_else(Instant::now, |f| f.1),
+                            ));
                         }
                         if let Some(sample) = m.latency.get_mut(m.step)
                             && let Some(u) = self.first_image_ui.filter(|u| u.generation == g)

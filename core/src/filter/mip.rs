@@ -114,6 +114,51 @@ pub(crate) fn ewa(
     }
 }
 
+/// The ellipse of [`ewa_on_level`] on one level, in texel coordinates: its centre `st`, the
+/// quadratic form a·s² + b·s·t + c·t² (< 1 inside) and the texel bounds `s0..=s1`,
+/// `t0..=t1` of its bounding box.
+struct Ellipse {
+    st: DVec2,
+    a: f64,
+    b: f64,
+    c: f64,
+    s0: f64,
+    s1: f64,
+    t0: f64,
+    t1: f64,
+}
+
+impl Ellipse {
+    /// pbrt-v4's set-up: the axes `d0`, `d1` (unit uv) on `level`, plus one texel of
+    /// reconstruction filter.
+    #[inline]
+    fn on_level(level: u32, uv: DVec2, d0: DVec2, d1: DVec2) -> Self {
+        let res = (1u32 << level) as f64;
+        let st = uv * res - 0.5;
+        let (d0, d1) = (d0 * res, d1 * res);
+        let mut a = d0.y * d0.y + d1.y * d1.y + 1.0;
+        let mut b = -2.0 * (d0.x * d0.y + d1.x * d1.y);
+        let mut c = d0.x * d0.x + d1.x * d1.x + 1.0;
+        let inv_f = 1.0 / (a * c - b * b * 0.25);
+        a *= inv_f;
+        b *= inv_f;
+        c *= inv_f;
+        let det = -b * b + 4.0 * a * c;
+        let inv_det = 1.0 / det;
+        let (u_sqrt, v_sqrt) = ((det * c).max(0.0).sqrt(), (a * det).max(0.0).sqrt());
+        Self {
+            st,
+            a,
+            b,
+            c,
+            s0: ceil_f(st.x - 2.0 * inv_det * u_sqrt),
+            s1: floor_f(st.x + 2.0 * inv_det * u_sqrt),
+            t0: ceil_f(st.y - 2.0 * inv_det * v_sqrt),
+            t1: floor_f(st.y + 2.0 * inv_det * v_sqrt),
+        }
+    }
+}
+
 /// pbrt-v4's `MIPMap::EWA` on one level: the ellipse of the axes `d0`, `d1` (plus one texel
 /// of reconstruction filter), a truncated Gaussian exp(−2r²) − exp(−2) over the texels inside.
 #[allow(clippy::too_many_arguments)]
@@ -129,22 +174,16 @@ fn ewa_on_level(
 ) -> Vec4 {
     let side = 1u32 << level;
     let res = side as f64;
-    let st = uv * res - 0.5;
-    let (d0, d1) = (d0 * res, d1 * res);
-    let mut a = d0.y * d0.y + d1.y * d1.y + 1.0;
-    let mut b = -2.0 * (d0.x * d0.y + d1.x * d1.y);
-    let mut c = d0.x * d0.x + d1.x * d1.x + 1.0;
-    let inv_f = 1.0 / (a * c - b * b * 0.25);
-    a *= inv_f;
-    b *= inv_f;
-    c *= inv_f;
-    let det = -b * b + 4.0 * a * c;
-    let inv_det = 1.0 / det;
-    let (u_sqrt, v_sqrt) = ((det * c).max(0.0).sqrt(), (a * det).max(0.0).sqrt());
-    let s0 = ceil_f(st.x - 2.0 * inv_det * u_sqrt);
-    let s1 = floor_f(st.x + 2.0 * inv_det * u_sqrt);
-    let t0 = ceil_f(st.y - 2.0 * inv_det * v_sqrt);
-    let t1 = floor_f(st.y + 2.0 * inv_det * v_sqrt);
+    let Ellipse {
+        st,
+        a,
+        b,
+        c,
+        s0,
+        s1,
+        t0,
+        t1,
+    } = Ellipse::on_level(level, uv, d0, d1);
     if !(s0.is_finite() && s1.is_finite() && t0.is_finite() && t1.is_finite())
         || (s1 - s0 + 1.0) * (t1 - t0 + 1.0) > 1e6
     {
@@ -215,23 +254,17 @@ mod tests {
         wrap_v: WrapMode,
     ) -> Vec4 {
         let side = 1u32 << level;
-        let res = side as f64;
-        let st = uv * res - 0.5;
-        let (d0, d1) = (d0 * res, d1 * res);
-        let mut a = d0.y * d0.y + d1.y * d1.y + 1.0;
-        let mut b = -2.0 * (d0.x * d0.y + d1.x * d1.y);
-        let mut c = d0.x * d0.x + d1.x * d1.x + 1.0;
-        let inv_f = 1.0 / (a * c - b * b * 0.25);
-        a *= inv_f;
-        b *= inv_f;
-        c *= inv_f;
-        let det = -b * b + 4.0 * a * c;
-        let inv_det = 1.0 / det;
-        let (u_sqrt, v_sqrt) = ((det * c).max(0.0).sqrt(), (a * det).max(0.0).sqrt());
-        let s0 = ceil_f(st.x - 2.0 * inv_det * u_sqrt);
-        let s1 = floor_f(st.x + 2.0 * inv_det * u_sqrt);
-        let t0 = ceil_f(st.y - 2.0 * inv_det * v_sqrt);
-        let t1 = floor_f(st.y + 2.0 * inv_det * v_sqrt);
+        // The same ellipse: only the loop over its texels is the old one.
+        let Ellipse {
+            st,
+            a,
+            b,
+            c,
+            s0,
+            s1,
+            t0,
+            t1,
+        } = Ellipse::on_level(level, uv, d0, d1);
         let cutoff = (-2.0f64).exp();
         let (mut sum, mut sum_w) = (DVec4::ZERO, 0.0);
         for j in 0..crate::fastmath::float_count(t0, t1) {

@@ -160,25 +160,26 @@ impl PolyEdge {
     /// u on the edge at height `v` (within its range), exact at its ends.
     #[inline]
     fn u_at(&self, v: f64) -> f64 {
-        if v == self.a.y {
-            self.a.x
-        } else if v == self.b.y {
-            self.b.x
-        } else {
-            self.a.x + (v - self.a.y) * self.du_dv
-        }
+        along(v, (self.a.y, self.a.x), (self.b.y, self.b.x), self.du_dv)
     }
 
     /// v on the edge at `u` (within its range), exact at its ends.
     #[inline]
     fn v_at(&self, u: f64) -> f64 {
-        if u == self.a.x {
-            self.a.y
-        } else if u == self.b.x {
-            self.b.y
-        } else {
-            self.a.y + (u - self.a.x) * self.dv_du
-        }
+        along(u, (self.a.x, self.a.y), (self.b.x, self.b.y), self.dv_du)
+    }
+}
+
+/// The coordinate at `x` on the line through (x0, y0) and (x1, y1) of slope `dy_dx`: the end's
+/// own coordinate at either end (no rounding there), else from the first end.
+#[inline]
+fn along(x: f64, (x0, y0): (f64, f64), (x1, y1): (f64, f64), dy_dx: f64) -> f64 {
+    if x == x0 {
+        y0
+    } else if x == x1 {
+        y1
+    } else {
+        y0 + (x - x0) * dy_dx
     }
 }
 
@@ -232,6 +233,25 @@ fn for_each_column_piece(
         (x, y) = (xn, yn);
     }
     f(c_last, [x, y, x1, y1]);
+}
+
+/// A bilinear square's four moments ∬ 1, ∬ s, ∬ t, ∬ s·t from its slot and the sweep's
+/// (H0, H1) = Σ (Δv, ∫ t dv) of the pieces right of it (each a whole square's width).
+#[inline(always)]
+fn square_moments(h: (f64, f64), slot: &[f64; SLOTS]) -> [f64; 4] {
+    [
+        h.0 + slot[Slot::S],
+        0.5 * h.0 + slot[Slot::SS],
+        h.1 + slot[Slot::ST],
+        0.5 * h.1 + slot[Slot::SST],
+    ]
+}
+
+/// What a square with moments (∬ 1, ∬ s, ∬ t, ∬ s·t) gives its four texels under the tent
+/// weights: top-left, top-right, bottom-left, bottom-right.
+#[inline(always)]
+fn tent_weights([m0, ms, mt, mst]: [f64; 4]) -> [f64; 4] {
+    [m0 - ms - mt + mst, ms - mst, mt - mst, mst]
 }
 
 /// Adds a piece of edge (in one column `col` of row `row`, from (x0, y0) to (x1, y1) in
@@ -440,12 +460,13 @@ fn integrate_grid<V: Visitor>(
             out.boundary_cells = 1;
             return Some(out);
         }
-        let [m0, ms, mt, mst] = polygon_moments(pts, DVec2::new(c0, row0 as f64)).map(|m| m * sign);
+        let moments = polygon_moments(pts, DVec2::new(c0, row0 as f64)).map(|m| m * sign);
+        let [top_left, top_right, bottom_left, bottom_right] = tent_weights(moments);
         for (dr, dc, w) in [
-            (0, 0, m0 - ms - mt + mst),
-            (0, 1, ms - mst),
-            (1, 0, mt - mst),
-            (1, 1, mst),
+            (0, 0, top_left),
+            (0, 1, top_right),
+            (1, 0, bottom_left),
+            (1, 1, bottom_right),
         ] {
             let (r, c, color) = grid.read(row + dr, col + dc);
             visitor.partial_cell(k, r, c, w * inv_s2, color);
@@ -732,18 +753,16 @@ impl Rows<'_> {
         for col in (w.first..=w.last).rev() {
             let i = w.slot(col);
             let s = window[i];
-            let m0 = h.0 + s[Slot::S];
-            let ms = 0.5 * h.0 + s[Slot::SS];
-            let mt = h.1 + s[Slot::ST];
-            let mst = 0.5 * h.1 + s[Slot::SST];
+            let moments = square_moments(*h, &s);
             h.0 += s[Slot::DV];
             h.1 += s[Slot::T_DV];
-            if m0 > 0.0 {
+            if moments[0] > 0.0 {
                 out.boundary_cells += 1;
-                window[i][Slot::TEXEL_TOP] += m0 - ms - mt + mst;
-                window[i + 1][Slot::TEXEL_TOP] += ms - mst;
-                window[i][Slot::TEXEL_BOTTOM] += mt - mst;
-                window[i + 1][Slot::TEXEL_BOTTOM] += mst;
+                let [top_left, top_right, bottom_left, bottom_right] = tent_weights(moments);
+                window[i][Slot::TEXEL_TOP] += top_left;
+                window[i + 1][Slot::TEXEL_TOP] += top_right;
+                window[i][Slot::TEXEL_BOTTOM] += bottom_left;
+                window[i + 1][Slot::TEXEL_BOTTOM] += bottom_right;
             }
             emit(col + 1, &mut window[i + 1], out);
         }
@@ -890,27 +909,24 @@ fn integrate_direct<V: Visitor>(
                 for col in (lo..=hi).rev() {
                     let slot = &mut slots[base + (col - col0) as usize];
                     let touched = slot[Slot::TOUCHED] != 0.0;
-                    let [m0, ms, mt, mst] = if full && !touched {
+                    let moments = if full && !touched {
                         whole_cells = true;
                         [1.0, 0.5, 0.5, 0.25]
                     } else {
-                        [
-                            h.0 + slot[Slot::S],
-                            0.5 * h.0 + slot[Slot::SS],
-                            h.1 + slot[Slot::ST],
-                            0.5 * h.1 + slot[Slot::SST],
-                        ]
+                        square_moments(h, slot)
                     };
                     h.0 += slot[Slot::DV];
                     h.1 += slot[Slot::T_DV];
                     *slot = [0.0; SLOTS];
-                    if m0 > 0.0 {
+                    if moments[0] > 0.0 {
                         out.boundary_cells += touched as u64;
                         let i = (col - col0) as usize;
-                        texels[top + i] += m0 - ms - mt + mst;
-                        texels[top + i + 1] += ms - mst;
-                        texels[bottom + i] += mt - mst;
-                        texels[bottom + i + 1] += mst;
+                        let [top_left, top_right, bottom_left, bottom_right] =
+                            tent_weights(moments);
+                        texels[top + i] += top_left;
+                        texels[top + i + 1] += top_right;
+                        texels[bottom + i] += bottom_left;
+                        texels[bottom + i + 1] += bottom_right;
                     }
                 }
             }

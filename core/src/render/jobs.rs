@@ -699,14 +699,9 @@ fn run_job(
             let mut st = shared.lock();
             if st.progress.generation != generation {
                 // A newer job has started: what this one took goes back to the spares for
-                // that job, unless it has found others meanwhile.
+                // that job.
                 if let Some((accumulated, filling)) = full_res_buffers {
-                    if st.spare_accumulated.is_empty() {
-                        st.spare_accumulated = accumulated;
-                    }
-                    if st.spare_gbuffer_hits.is_empty() {
-                        st.spare_gbuffer_hits = filling;
-                    }
+                    st.offer_spares(accumulated, filling);
                 }
                 return;
             }
@@ -868,24 +863,30 @@ fn full_res_buffers(
 }
 
 impl State {
-    /// Moves the current job's full-resolution buffers to the spares (an empty buffer never
-    /// replaces a spare).
-    fn keep_spares(&mut self) {
-        let accumulated = std::mem::take(&mut self.accumulated);
-        if !accumulated.is_empty() {
+    /// Keeps buffers for the next job to overwrite: each fills its spare if that is empty (a
+    /// job takes both spares when its full-resolution pass begins, so a spare is empty
+    /// whenever a job has buffers to give back), and is dropped otherwise.
+    fn offer_spares(&mut self, accumulated: Vec<Vec<Vec4>>, hits: Vec<GBufferTexel>) {
+        if self.spare_accumulated.is_empty() {
             self.spare_accumulated = accumulated;
         }
-        let filling = std::mem::take(&mut self.gbuffer_filling);
-        if !filling.is_empty() {
-            self.spare_gbuffer_hits = filling;
+        if self.spare_gbuffer_hits.is_empty() {
+            self.spare_gbuffer_hits = hits;
         }
+    }
+
+    /// Moves the current job's full-resolution buffers to the spares.
+    fn keep_spares(&mut self) {
+        let accumulated = std::mem::take(&mut self.accumulated);
+        let filling = std::mem::take(&mut self.gbuffer_filling);
+        self.offer_spares(accumulated, filling);
     }
 
     /// Keeps a G-buffer that has been replaced or forgotten as the spare hits, if nobody else
     /// holds it (a viewer may still re-filter from its own copy of the `Arc`).
     fn keep_gbuffer_as_spare(&mut self, gbuffer: Option<Arc<GBuffer>>) {
         if let Some(old) = gbuffer.and_then(|g| Arc::try_unwrap(g).ok()) {
-            self.spare_gbuffer_hits = old.hits;
+            self.offer_spares(Vec::new(), old.hits);
         }
     }
 }
