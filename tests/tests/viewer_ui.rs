@@ -15,7 +15,7 @@ use footprint_app::viewer::{Command, CompareMode, FixedDialogs, RenderSize, View
 use footprint_core::bvh::Bvh;
 use footprint_core::filter::FilterKind;
 use footprint_core::footprint::lod::LodChoice;
-use footprint_core::render::{RenderSettings, render_blocking};
+use footprint_core::render::{PassPart, PixelRect, RenderSettings, render_blocking};
 use footprint_core::scene::Scene;
 
 const RENDER: [u32; 2] = [320, 180];
@@ -99,9 +99,68 @@ fn choosing_a_filter_in_the_menu_refilters_without_tracing() {
     let (progress, report) = app.viewer.progress().unwrap();
     assert!(progress.finished);
     assert!(report.refiltered, "a filter change must not trace again");
-    // A coarse preview and the centre pass, both read from the G-buffer.
-    assert_eq!(report.passes.len(), 2);
+    // A coarse preview and the centre pass, both read from the G-buffer; the centre pass in
+    // two parts, the pixels on screen (A left of the split, B right of it) first.
+    let parts: Vec<_> = report.passes.iter().map(|p| p.pass.part).collect();
+    assert_eq!(parts, [PassPart::Whole, PassPart::Shown, PassPart::Rest]);
     let fresh = fresh_render(app, FilterKind::Ewa.build());
+    assert_eq!(side_a(app).colors(), fresh.colors());
+}
+
+#[test]
+fn a_refilter_renders_the_pixels_on_screen_first() {
+    let mut h = harness();
+    let (w, h_px) = (RENDER[0], RENDER[1]);
+    let whole = PixelRect::whole(w, h_px);
+    let columns = |x0, x1| PixelRect { x0, x1, ..whole };
+    // Fitted, split in the middle: A's left half and B's right half.
+    let app = h.state();
+    assert_eq!(app.viewer.visible_px, Some(whole));
+    assert_eq!(
+        app.viewer.shown_regions(w, h_px),
+        [columns(0, 160), columns(160, w)]
+    );
+    // The split at a quarter, then A alone, B alone, the difference.
+    let cases = [
+        (CompareMode::Split, [columns(0, 80), columns(80, w)]),
+        (CompareMode::OnlyA, [whole, PixelRect::default()]),
+        (CompareMode::OnlyB, [PixelRect::default(), whole]),
+        (CompareMode::Difference, [whole, whole]),
+    ];
+    for (mode, want) in cases {
+        h.state_mut().viewer.apply(Command::SetSplit(0.25));
+        h.state_mut().viewer.apply(Command::SetCompare(mode));
+        h.run_steps(2);
+        assert_eq!(h.state().viewer.shown_regions(w, h_px), want, "{mode:?}");
+    }
+    // Zoomed in far (A alone), only the middle of the image is on screen, and a k switch
+    // re-filters it before the rest.
+    h.state_mut()
+        .viewer
+        .apply(Command::SetCompare(CompareMode::OnlyA));
+    for _ in 0..4 {
+        h.state_mut().viewer.apply(Command::ZoomIn);
+    }
+    h.run_steps(3);
+    let visible = h.state().viewer.visible_px.expect("the image is drawn");
+    assert!(visible.area() * 4 < whole.area(), "{visible:?}");
+    assert!(visible.contains(w / 2, h_px / 2) && !visible.contains(0, 0));
+    h.state_mut()
+        .viewer
+        .apply(Command::SetK(LodChoice::Fixed(4)));
+    h.run_steps(3);
+    let app = h.state();
+    let (progress, report) = app.viewer.progress().unwrap();
+    assert!(progress.finished && report.refiltered);
+    let shown = &report.passes[1];
+    assert_eq!(shown.pass.part, PassPart::Shown);
+    // A's visible pixels, B none: the shown part is half of the visible area in samples per
+    // filter.
+    assert_eq!(shown.rays, visible.area().div_ceil(2));
+    let fresh = fresh_render(
+        app,
+        FilterKind::Quadtree.build_with(&app.viewer.settings.filter_options()),
+    );
     assert_eq!(side_a(app).colors(), fresh.colors());
 }
 

@@ -15,7 +15,7 @@ use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::glam;
 use footprint_core::inspect::InspectorOverlay;
-use footprint_core::render::Shading;
+use footprint_core::render::{PassPart, PixelRect, Shading};
 
 use super::command::{Command, GESTURES};
 use super::settings::{CompareMode, RenderSize, ViewerSettings, settings_path};
@@ -60,6 +60,9 @@ struct Measure {
     /// Per step: the job's full-resolution centre pass on screen, and that pass's own time.
     move_to_centre_image_secs: Vec<f64>,
     refilter_centre_image_secs: Vec<f64>,
+    /// After each k switch: the pixels on screen re-filtered (seconds), and that part's pass.
+    refilter_shown_image_secs: Vec<f64>,
+    refilter_shown_pass_render_secs: Vec<f64>,
     refilter_centre_pass_render_secs: Vec<f64>,
     tracing_frame_secs: Vec<f64>,
     /// The current step's command: before it was applied, and once `update` returned.
@@ -406,6 +409,8 @@ impl ViewerApp {
                 refilter_pass_render_secs: Vec::new(),
                 move_to_centre_image_secs: Vec::new(),
                 refilter_centre_image_secs: Vec::new(),
+                refilter_shown_image_secs: Vec::new(),
+                refilter_shown_pass_render_secs: Vec::new(),
                 refilter_centre_pass_render_secs: Vec::new(),
                 tracing_frame_secs: Vec::new(),
                 step_command: None,
@@ -1042,7 +1047,7 @@ impl ViewerApp {
                 let spp = report
                     .passes
                     .iter()
-                    .filter(|x| x.pass.block_px == 1)
+                    .filter(|x| x.pass.block_px == 1 && x.pass.part != PassPart::Rest)
                     .count();
                 let rays: u64 = report.passes.iter().map(|x| x.rays).sum();
                 let secs: f64 = report.passes.iter().map(|x| x.elapsed_secs).sum();
@@ -1133,6 +1138,19 @@ impl ViewerApp {
         };
         let centre = rect.center() + to_egui(self.viewer.view.offset);
         let image_rect = Rect::from_center_size(centre, img * points_per_px);
+        // What of the image is on screen, in rendered pixels (a re-filter does it first).
+        let on_screen = rect.intersect(image_rect);
+        self.viewer.visible_px = Some(if on_screen.is_positive() {
+            let px = |p: f32, lo: f32, n: f32| ((p - lo) / points_per_px).clamp(0.0, n);
+            PixelRect {
+                x0: px(on_screen.left(), image_rect.left(), img.x).floor() as u32,
+                y0: px(on_screen.top(), image_rect.top(), img.y).floor() as u32,
+                x1: px(on_screen.right(), image_rect.left(), img.x).ceil() as u32,
+                y1: px(on_screen.bottom(), image_rect.top(), img.y).ceil() as u32,
+            }
+        } else {
+            PixelRect::default()
+        });
         // The background only where the image is not: on lavapipe every layer painted over
         // the whole viewport is a full-window pass of the fragment shader, and a paint is most
         // of a frame's time there. Under the image the window's clear colour is the same grey
@@ -2585,6 +2603,21 @@ impl ViewerApp {
                             }
                         }
                     }
+                    // A k switch's pixels on screen re-filtered, once per step.
+                    if m.step >= moves
+                        && m.refilter_shown_image_secs.len() == m.step - moves
+                        && let Some(c) = self.viewer.shown_image_secs
+                    {
+                        m.refilter_shown_image_secs.push(c);
+                        if let Some((_, r)) = self.viewer.progress()
+                            && let Some(p) = r
+                                .passes
+                                .iter()
+                                .find(|p| p.pass.block_px == 1 && p.pass.sample_index == 0)
+                        {
+                            m.refilter_shown_pass_render_secs.push(p.elapsed_secs);
+                        }
+                    }
                     // The full-resolution centre pass on screen, once per step.
                     let centre_done = if m.step < moves {
                         m.move_to_centre_image_secs.len() > m.step
@@ -2596,13 +2629,14 @@ impl ViewerApp {
                             m.move_to_centre_image_secs.push(c);
                         } else {
                             m.refilter_centre_image_secs.push(c);
-                            if let Some((_, r)) = self.viewer.progress()
-                                && let Some(p) = r
+                            // Both parts of a split centre pass.
+                            if let Some((_, r)) = self.viewer.progress() {
+                                let centre = r
                                     .passes
                                     .iter()
-                                    .find(|p| p.pass.block_px == 1 && p.pass.sample_index == 0)
-                            {
-                                m.refilter_centre_pass_render_secs.push(p.elapsed_secs);
+                                    .filter(|p| p.pass.block_px == 1 && p.pass.sample_index == 0);
+                                m.refilter_centre_pass_render_secs
+                                    .push(centre.map(|p| p.elapsed_secs).sum());
                             }
                         }
                     }
@@ -2740,6 +2774,15 @@ impl ViewerApp {
             "refilter_k_change_to_centre_pass_image_secs_p50": quantile(&m.refilter_centre_image_secs, 0.5),
             "refilter_k_change_to_centre_pass_image_secs_max": quantile(&m.refilter_centre_image_secs, 1.0),
             "refilter_centre_pass_render_secs_p50": quantile(&m.refilter_centre_pass_render_secs, 0.5),
+            "refilter_k_change_to_shown_image_secs_p50": quantile(&m.refilter_shown_image_secs, 0.5),
+            "refilter_k_change_to_shown_image_secs_max": quantile(&m.refilter_shown_image_secs, 1.0),
+            "refilter_shown_pass_render_secs_p50": quantile(&m.refilter_shown_pass_render_secs, 0.5),
+            // Every k switch in order (they alternate k 6 and auto), for the two k apart.
+            "refilter_k_values": (0..switches)
+                .map(|i| if (moves + i).is_multiple_of(2) { "6" } else { "auto" })
+                .collect::<Vec<_>>(),
+            "refilter_k_change_to_shown_image_secs_each": &m.refilter_shown_image_secs,
+            "refilter_k_change_to_centre_pass_image_secs_each": &m.refilter_centre_image_secs,
             "ui_frame_secs_while_tracing_p50": quantile(&m.tracing_frame_secs, 0.5),
             "ui_frame_secs_while_tracing_p95": quantile(&m.tracing_frame_secs, 0.95),
             "ui_frames_while_tracing": m.tracing_frame_secs.len(),

@@ -32,7 +32,9 @@ use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::inspect::{InspectorOverlay, PixelInspection, inspect_pixel, level_window};
 use footprint_core::metrics;
-use footprint_core::render::{JobReport, PixelHit, Progress, RenderSettings, Renderer, Seen};
+use footprint_core::render::{
+    JobReport, PassPart, PixelHit, PixelRect, Progress, RenderSettings, Renderer, Seen,
+};
 use footprint_core::scene::Scene;
 
 pub use command::Command;
@@ -757,6 +759,9 @@ pub struct Viewer {
     pub notice: Option<String>,
     /// The panel size in physical pixels, from the last frame.
     pub panel_px: [f32; 2],
+    /// The rendered pixels the viewport showed in the last frame (`None`: all of them, or no
+    /// image yet): a re-filter renders what is on screen first.
+    pub visible_px: Option<PixelRect>,
     job: Option<JobKey>,
     /// When the current job started.
     pub job_started: Option<Instant>,
@@ -767,6 +772,10 @@ pub struct Viewer {
     /// Seconds from the start of the current job to its full-resolution centre pass taken
     /// for display (the traced or re-filtered image at one sample per pixel), once it was.
     pub centre_image_secs: Option<f64>,
+    /// Seconds from the start of the current job to the pixels on screen at full resolution
+    /// taken for display: the centre pass, or of a re-filter told what is shown its
+    /// [`PassPart::Shown`](footprint_core::render::PassPart::Shown) part.
+    pub shown_image_secs: Option<f64>,
     /// The current job's first image: the presenter's times of its frame (read, encoded,
     /// handed over) and when the UI took it.
     pub first_image_times: Option<(Option<[Instant; 4]>, Instant)>,
@@ -879,12 +888,14 @@ impl Viewer {
             error: None,
             notice: None,
             panel_px: [1280.0, 720.0],
+            visible_px: None,
             job: None,
             job_started: None,
             job_generation: 0,
             first_image_secs: None,
             first_image_times: None,
             centre_image_secs: None,
+            shown_image_secs: None,
             presenter: None,
             frame: None,
             frame_dirty: false,
@@ -1426,19 +1437,28 @@ impl Viewer {
             self.first_image_secs = Some(t.elapsed().as_secs_f64());
             self.first_image_times = Some((frame.presenter_times, Instant::now()));
         }
-        if let (None, Some(t), Some(scene)) =
-            (self.centre_image_secs, self.job_started, &self.scene)
+        if let (Some(t), Some(scene)) = (self.job_started, &self.scene)
             && frame.generation == self.job_generation
+            && (self.centre_image_secs.is_none() || self.shown_image_secs.is_none())
         {
             let report = scene.renderer.report();
-            let centre = report
-                .passes
-                .iter()
-                .position(|p| p.pass.block_px == 1 && p.pass.sample_index == 0);
-            if report.generation == frame.generation
-                && centre.is_some_and(|i| frame.passes_done > i)
-            {
-                self.centre_image_secs = Some(t.elapsed().as_secs_f64());
+            // The centre pass's shown part (or the whole pass), then all of it.
+            let centre = |whole_only: bool| {
+                report.passes.iter().position(|p| {
+                    p.pass.block_px == 1
+                        && p.pass.sample_index == 0
+                        && !(whole_only && p.pass.part == PassPart::Shown)
+                })
+            };
+            let done = |i: Option<usize>| {
+                report.generation == frame.generation && i.is_some_and(|i| frame.passes_done > i)
+            };
+            let now = t.elapsed().as_secs_f64();
+            if self.shown_image_secs.is_none() && done(centre(false)) {
+                self.shown_image_secs = Some(now);
+            }
+            if self.centre_image_secs.is_none() && done(centre(true)) {
+                self.centre_image_secs = Some(now);
             }
         }
         self.frame = Some(frame);
@@ -1473,11 +1493,16 @@ impl Viewer {
             .iter()
             .map(|f| f.build_shared(&key.options, &scene.cache))
             .collect();
-        self.job_generation = scene.renderer.start_filters(key.render.clone(), filters);
+        let shown = self.shown_regions(key.render.width_px, key.render.height_px);
+        self.job_generation =
+            scene
+                .renderer
+                .start_filters_showing(key.render.clone(), filters, &shown);
         self.job_started = Some(Instant::now());
         self.first_image_secs = None;
         self.first_image_times = None;
         self.centre_image_secs = None;
+        self.shown_image_secs = None;
         self.job = Some(key);
         if self.blocking {
             scene.renderer.wait();
@@ -1488,6 +1513,26 @@ impl Viewer {
                 Arc::clone(&scene.renderer),
                 Arc::clone(&self.wake),
             ));
+        }
+    }
+
+    /// The pixels of A's and of B's image that the viewport shows, for a `width_px` ×
+    /// `height_px` render: the visible part of the image, cut at the split line in a split
+    /// compare (the column under the line counted on both sides), all of it for the side
+    /// shown alone or in a difference, none for the side not shown.
+    pub fn shown_regions(&self, width_px: u32, height_px: u32) -> [PixelRect; 2] {
+        let whole = PixelRect::whole(width_px, height_px);
+        let visible = self.visible_px.map_or(whole, |v| v.intersect(whole));
+        let split_px = self.settings.split.clamp(0.0, 1.0) * width_px as f32;
+        let columns = |x0: u32, x1: u32| visible.intersect(PixelRect { x0, x1, ..whole });
+        match self.settings.compare {
+            CompareMode::Split => [
+                columns(0, split_px.ceil() as u32),
+                columns(split_px.floor() as u32, width_px),
+            ],
+            CompareMode::OnlyA => [visible, PixelRect::default()],
+            CompareMode::OnlyB => [PixelRect::default(), visible],
+            CompareMode::Difference => [visible, visible],
         }
     }
 
@@ -1678,7 +1723,10 @@ impl Viewer {
             )
         });
         let spp = self.progress().map_or(0, |(_, r)| {
-            r.passes.iter().filter(|p| p.pass.block_px == 1).count()
+            r.passes
+                .iter()
+                .filter(|p| p.pass.block_px == 1 && p.pass.part != PassPart::Rest)
+                .count()
         });
         vec![
             (

@@ -10,10 +10,10 @@ use rayon::prelude::*;
 
 use crate::bvh::Bvh;
 use crate::camera::Camera;
-use crate::filter::{FilterKind, TextureFilter};
-use crate::render::framebuffer::Framebuffer;
+use crate::filter::{FilterKind, FilterStats, TextureFilter};
+use crate::render::framebuffer::{Framebuffer, PixelHit};
 use crate::render::settings::{
-    Pass, REFILTER_PREVIEW_BLOCK_PX, RenderSettings, full_res_region_side_px,
+    Pass, PassPart, PixelRect, REFILTER_PREVIEW_BLOCK_PX, RenderSettings, full_res_region_side_px,
 };
 use crate::render::shading::{ShadedSample, shade_hit};
 use crate::scene::{Hit, Scene};
@@ -207,7 +207,10 @@ struct TileResult {
 }
 
 /// Renders one tile of `pass` with every filter of the job. With `gbuffer`, the
-/// full-resolution centre pass reads its hits from it instead of tracing.
+/// full-resolution centre pass reads its hits from it instead of tracing. Filter `i` renders
+/// the pixels that `pass.part` gives it with `shown[i]`; the others hold [`not_rendered`],
+/// which `write_tile` skips by the same rule.
+#[allow(clippy::too_many_arguments)]
 fn render_tile(
     scene: &Scene,
     bvh: &Bvh,
@@ -216,6 +219,7 @@ fn render_tile(
     pass: Pass,
     origin: UVec2,
     gbuffer: Option<&GBuffer>,
+    shown: &[PixelRect],
 ) -> TileResult {
     let side_px = tile_side_px(settings, pass);
     let size = UVec2::new(
@@ -278,7 +282,11 @@ fn render_tile(
             } else {
                 (region, b as f32)
             };
-            for (layer, filter) in layers.iter_mut().zip(filters) {
+            for ((layer, filter), &shown) in layers.iter_mut().zip(filters).zip(shown) {
+                if !pass.part.renders(shown, x, y) {
+                    layer.push(not_rendered());
+                    continue;
+                }
                 layer.push(shade_hit(
                     scene,
                     bvh,
@@ -298,6 +306,16 @@ fn render_tile(
         size,
         layers,
         centre_hits,
+    }
+}
+
+/// What a layer of a [`PassPart::Shown`] or [`PassPart::Rest`] tile holds for a pixel that
+/// part does not render for that filter (never written to a framebuffer).
+fn not_rendered() -> ShadedSample {
+    ShadedSample {
+        color: Vec4::ZERO,
+        hit: PixelHit::MISS,
+        stats: FilterStats::default(),
     }
 }
 
@@ -426,12 +444,32 @@ impl Renderer {
     pub fn start_filters(
         &self,
         settings: RenderSettings,
+        filters: Vec<Arc<dyn TextureFilter>>,
+    ) -> u64 {
+        self.start_filters_showing(settings, filters, &[])
+    }
+
+    /// [`Renderer::start_filters`], told which pixels of each filter's image are on screen
+    /// (`shown[i]` for filter `i`; a missing entry means the whole image). A re-filtering job
+    /// then splits its centre pass into a [`PassPart::Shown`] pass and a [`PassPart::Rest`]
+    /// one, so the shown pixels are complete at their own cost: for a split compare half of
+    /// each filter's pixels, for a zoomed view a fraction. The finished job's images are
+    /// those of [`Renderer::start_filters`], bit for bit. A traced job ignores `shown` (its
+    /// rays serve every filter).
+    pub fn start_filters_showing(
+        &self,
+        settings: RenderSettings,
         mut filters: Vec<Arc<dyn TextureFilter>>,
+        shown: &[PixelRect],
     ) -> u64 {
         let requested = Instant::now();
         if filters.is_empty() {
             filters.push(FilterKind::Bilinear.build());
         }
+        let whole = PixelRect::whole(settings.width_px, settings.height_px);
+        let shown: Vec<PixelRect> = (0..filters.len())
+            .map(|i| shown.get(i).map_or(whole, |r| r.intersect(whole)))
+            .collect();
         let generation = self.shared.generation.fetch_add(1, Ordering::SeqCst) + 1;
         let mut passes = settings.passes();
         let gbuffer = {
@@ -449,6 +487,20 @@ impl Renderer {
                         Pass {
                             block_px: REFILTER_PREVIEW_BLOCK_PX,
                             sample_index: 0,
+                            part: PassPart::Whole,
+                        },
+                    );
+                }
+                // What is on screen first, when that is not everything.
+                if shown.iter().any(|&r| r != whole)
+                    && let Some(i) = passes.iter().position(Pass::is_centre)
+                {
+                    passes[i].part = PassPart::Shown;
+                    passes.insert(
+                        i + 1,
+                        Pass {
+                            part: PassPart::Rest,
+                            ..passes[i]
                         },
                     );
                 }
@@ -519,6 +571,7 @@ impl Renderer {
                     &filters,
                     &passes,
                     gbuffer.as_deref(),
+                    &shown,
                 )
             };
             match &shared.pool {
@@ -658,6 +711,20 @@ impl Drop for Renderer {
 
 use crate::texture::panic_message;
 
+/// The rays (samples per filter) `pass` takes: a part's share of the whole pass, in pixels
+/// rendered per filter on average.
+fn pass_rays(pass: Pass, w: u32, h: u32, shown: &[PixelRect]) -> u64 {
+    let whole = pass.ray_count(w, h);
+    let n = shown.len().max(1) as u64;
+    let shown_rays = shown.iter().map(PixelRect::area).sum::<u64>().div_ceil(n);
+    match pass.part {
+        PassPart::Whole => whole,
+        PassPart::Shown => shown_rays,
+        PassPart::Rest => whole - shown_rays.min(whole),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn run_job(
     shared: &Shared,
     generation: u64,
@@ -665,6 +732,7 @@ fn run_job(
     filters: &[Arc<dyn TextureFilter>],
     passes: &[Pass],
     gbuffer: Option<&GBuffer>,
+    shown: &[PixelRect],
 ) {
     let job_start = Instant::now();
     {
@@ -674,12 +742,12 @@ fn run_job(
         }
     }
     let (w, h) = (settings.width_px, settings.height_px);
-    let total_rays: u64 = passes.iter().map(|p| p.ray_count(w, h)).sum();
+    let total_rays: u64 = passes.iter().map(|&p| pass_rays(p, w, h, shown)).sum();
     let mut rays_before = 0u64;
     let current = || shared.generation.load(Ordering::SeqCst) == generation;
     for (pass_index, &pass) in passes.iter().enumerate() {
         let pass_start = Instant::now();
-        let full_res_buffers = (pass.block_px == 1 && pass.sample_index == 0).then(|| {
+        let full_res_buffers = pass.is_centre().then(|| {
             let (spare_accumulated, spare_hits) = {
                 let mut st = shared.lock();
                 (
@@ -714,8 +782,18 @@ fn run_job(
             st.timeline.passes_started.push(Instant::now());
         }
         let tile = tile_side_px(settings, pass);
+        // A part's tiles are those with a pixel it renders for some filter.
         let tiles: Vec<UVec2> = (0..h.div_ceil(tile))
             .flat_map(|ty| (0..w.div_ceil(tile)).map(move |tx| UVec2::new(tx * tile, ty * tile)))
+            .filter(|o| {
+                let t = PixelRect {
+                    x0: o.x,
+                    y0: o.y,
+                    x1: (o.x + tile).min(w),
+                    y1: (o.y + tile).min(h),
+                };
+                shown.iter().any(|&r| pass.part.renders_any(r, t))
+            })
             .collect();
         let rays_done = AtomicU64::new(0);
         // Tiles are handed out in order (top to bottom), not split in halves as an indexed
@@ -736,6 +814,7 @@ fn run_job(
                     pass,
                     origin,
                     gbuffer,
+                    shown,
                 )
             }));
             let result = match result {
@@ -774,7 +853,7 @@ fn run_job(
             if !current() {
                 return;
             }
-            write_tile(&mut st, &result, pass);
+            write_tile(&mut st, &result, pass, shown);
             if st.timeline.first_tiles_written.len() == pass_index {
                 st.timeline.first_tiles_written.push(Instant::now());
             }
@@ -794,12 +873,12 @@ fn run_job(
             shared.changed.notify_all();
             return;
         }
-        rays_before += pass.ray_count(w, h);
+        rays_before += pass_rays(pass, w, h, shown);
         let mut st = shared.lock();
         st.report.passes.push(PassStats {
             pass,
             elapsed_secs: pass_start.elapsed().as_secs_f64(),
-            rays: pass.ray_count(w, h),
+            rays: pass_rays(pass, w, h, shown),
         });
         st.progress.passes_done = pass_index + 1;
         if st.timeline.generation == generation {
@@ -891,7 +970,7 @@ impl State {
     }
 }
 
-fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
+fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]) {
     let State {
         framebuffers,
         accumulated,
@@ -909,7 +988,12 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
                 .copy_from_slice(&tile.centre_hits[y * tile_w..(y + 1) * tile_w]);
         }
     }
-    for ((fb, accumulated), layer) in framebuffers.iter_mut().zip(accumulated).zip(&tile.layers) {
+    for (((fb, accumulated), layer), &shown) in framebuffers
+        .iter_mut()
+        .zip(accumulated)
+        .zip(&tile.layers)
+        .zip(shown)
+    {
         // This runs under the framebuffer lock, so it works row by row with slice fills: a
         // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's
         // time.
@@ -919,7 +1003,19 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass) {
             if b == 1 {
                 let samples = &layer[first_sample..first_sample + tile_w];
                 let range = row..row + tile_w;
-                if pass.sample_index == 0 {
+                let y_px = tile.origin.y + y as u32;
+                if pass.part != PassPart::Whole {
+                    // A part writes only the pixels it rendered for this filter (the
+                    // centre pass of a re-filter, so sample 0).
+                    for ((i, s), x_px) in range.zip(samples).zip(tile.origin.x..) {
+                        if pass.part.renders(shown, x_px, y_px) {
+                            accumulated[i] = s.color;
+                            fb.color[i] = s.color;
+                            fb.hits[i] = s.hit;
+                            fb.stats[i] = s.stats;
+                        }
+                    }
+                } else if pass.sample_index == 0 {
                     for (i, s) in range.zip(samples) {
                         accumulated[i] = s.color;
                         fb.color[i] = s.color;
@@ -1082,7 +1178,8 @@ mod tests {
         assert_eq!(
             Pass {
                 block_px: 4,
-                sample_index: 0
+                sample_index: 0,
+                part: PassPart::Whole,
             }
             .ray_count(10, 9),
             9
@@ -1233,6 +1330,7 @@ mod tests {
         let pass = Pass {
             block_px: 8,
             sample_index: 0,
+            part: PassPart::Whole,
         };
         // Tiles are 4 blocks of 8 pixels wide: two cover the 40-pixel width, the second
         // clipped to one block.
@@ -1246,11 +1344,12 @@ mod tests {
                 pass,
                 UVec2::new(tx * 32, 0),
                 None,
+                &everything(&settings, filters.len()),
             );
             assert_eq!(t.size, UVec2::new(if tx == 0 { 32 } else { 8 }, 24));
             // Coarse passes do not fill the G-buffer.
             assert!(t.centre_hits.is_empty());
-            write_tile(&mut st, &t, pass);
+            write_tile(&mut st, &t, pass, &everything(&settings, filters.len()));
         }
         let fb = &st.framebuffers[0];
         for y in 0..24 {
@@ -1278,6 +1377,7 @@ mod tests {
         let finer = Pass {
             block_px: 4,
             sample_index: 0,
+            part: PassPart::Whole,
         };
         settings.tile_blocks = 2;
         let t = render_tile(
@@ -1288,8 +1388,9 @@ mod tests {
             finer,
             UVec2::new(8, 8),
             None,
+            &everything(&settings, filters.len()),
         );
-        write_tile(&mut st, &t, finer);
+        write_tile(&mut st, &t, finer, &everything(&settings, filters.len()));
         let fb = &st.framebuffers[0];
         assert_eq!(fb.block_px(), 4);
         assert_eq!(fb.rows_changed_since(version), Some(8..16));
@@ -1306,6 +1407,7 @@ mod tests {
         let pass = Pass {
             block_px: REFILTER_PREVIEW_BLOCK_PX,
             sample_index: 0,
+            part: PassPart::Whole,
         };
         render_tile(
             scene,
@@ -1315,7 +1417,13 @@ mod tests {
             pass,
             UVec2::ZERO,
             Some(gbuffer),
+            &everything(settings, filters.len()),
         )
+    }
+
+    /// Every pixel shown, for each of `filters` filters.
+    fn everything(settings: &RenderSettings, filters: usize) -> Vec<PixelRect> {
+        vec![PixelRect::whole(settings.width_px, settings.height_px); filters]
     }
 
     #[test]
@@ -1567,6 +1675,216 @@ mod tests {
             assert!(moved.finished && !moved.refiltered);
             assert_eq!(moved.passes.len(), 4);
         }
+    }
+
+    /// A state for `filters` framebuffers of `w` × `h`, every pixel `fill`, for tests that
+    /// write tiles by hand.
+    fn test_state(w: u32, h: u32, filters: usize, fill: Vec4) -> State {
+        let n = (w * h) as usize;
+        State {
+            framebuffers: vec![Framebuffer::new(w, h, fill); filters],
+            accumulated: vec![vec![fill; n]; filters],
+            gbuffer_filling: Vec::new(),
+            gbuffer: None,
+            spare_accumulated: Vec::new(),
+            spare_gbuffer_hits: Vec::new(),
+            progress: Progress::default(),
+            report: JobReport::default(),
+            timeline: JobTimeline::default(),
+            running_generations: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_shown_part_renders_and_writes_only_each_filters_shown_pixels() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 2.0).unwrap();
+        let (w, h) = (48u32, 32u32);
+        let mut settings = RenderSettings::new(w, h, cam);
+        settings.tile_blocks = 16;
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start(settings.clone(), FilterKind::Bilinear.build());
+        renderer.wait();
+        let gbuffer = renderer.gbuffer().unwrap();
+        let filters = vec![FilterKind::Quadtree.build(), FilterKind::Ewa.build()];
+        // A shows its left 20 columns, B a box inside the rest: each tile below straddles
+        // an edge of both.
+        let shown = [
+            PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: 20,
+                y1: 32,
+            },
+            PixelRect {
+                x0: 20,
+                y0: 5,
+                x1: 44,
+                y1: 27,
+            },
+        ];
+        let sentinel = Vec4::new(9.0, 9.0, 9.0, 9.0);
+        let centre = |part| Pass {
+            block_px: 1,
+            sample_index: 0,
+            part,
+        };
+        let mut parts = test_state(w, h, 2, sentinel);
+        let mut whole = test_state(w, h, 2, sentinel);
+        let tiles = [UVec2::new(0, 0), UVec2::new(16, 0), UVec2::new(32, 16)];
+        for origin in tiles {
+            let t = render_tile(
+                &scene,
+                &bvh,
+                &settings,
+                &filters,
+                centre(PassPart::Shown),
+                origin,
+                Some(&gbuffer),
+                &shown,
+            );
+            // Nothing outside a filter's shown pixels is shaded for it.
+            for (i, r) in shown.iter().enumerate() {
+                for (n, sample) in t.layers[i].iter().enumerate() {
+                    let (x, y) = (origin.x + n as u32 % 16, origin.y + n as u32 / 16);
+                    assert_eq!(
+                        r.contains(x, y),
+                        *sample != not_rendered(),
+                        "filter {i} ({x}, {y})"
+                    );
+                }
+            }
+            write_tile(&mut parts, &t, centre(PassPart::Shown), &shown);
+            let all = render_tile(
+                &scene,
+                &bvh,
+                &settings,
+                &filters,
+                centre(PassPart::Whole),
+                origin,
+                Some(&gbuffer),
+                &shown,
+            );
+            write_tile(&mut whole, &all, centre(PassPart::Whole), &shown);
+            let in_tile = |x: u32, y: u32| {
+                (origin.x..origin.x + 16).contains(&x) && (origin.y..origin.y + 16).contains(&y)
+            };
+            for (i, r) in shown.iter().enumerate() {
+                for y in 0..h {
+                    for x in 0..w {
+                        let (got, want) = (
+                            parts.framebuffers[i].color(x, y),
+                            whole.framebuffers[i].color(x, y),
+                        );
+                        if r.contains(x, y) && in_tile(x, y) {
+                            assert_eq!(got, want, "filter {i} ({x}, {y}) is shown");
+                        } else if in_tile(x, y) {
+                            assert_eq!(got, sentinel, "filter {i} ({x}, {y}) is not shown");
+                        }
+                    }
+                }
+            }
+            // The rest completes the tile: every pixel as the whole pass wrote it.
+            let t = render_tile(
+                &scene,
+                &bvh,
+                &settings,
+                &filters,
+                centre(PassPart::Rest),
+                origin,
+                Some(&gbuffer),
+                &shown,
+            );
+            write_tile(&mut parts, &t, centre(PassPart::Rest), &shown);
+        }
+        for i in 0..2 {
+            assert!(
+                same_pixels(&parts.framebuffers[i], &whole.framebuffers[i]),
+                "filter {i}"
+            );
+            assert_eq!(parts.accumulated[i], whole.accumulated[i], "filter {i}");
+        }
+        // Which tiles a part has work in.
+        let tile = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 16,
+            y1: 16,
+        };
+        assert!(PassPart::Shown.renders_any(shown[0], tile));
+        assert!(!PassPart::Rest.renders_any(shown[0], tile));
+        assert!(!PassPart::Shown.renders_any(shown[1], tile));
+        assert!(PassPart::Rest.renders_any(shown[1], tile));
+    }
+
+    #[test]
+    fn a_refilter_told_what_is_shown_renders_it_first_and_ends_as_a_whole_one() {
+        let (scene, bvh) = setup("builtin:room");
+        let cam = scene.camera(0, 2.0).unwrap();
+        let (w, h) = (96u32, 48u32);
+        let mut settings = RenderSettings::new(w, h, cam);
+        settings.tile_blocks = 16;
+        settings.samples_per_pixel = 2;
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start(settings.clone(), FilterKind::Bilinear.build());
+        renderer.wait();
+        let filters = vec![FilterKind::Quadtree.build(), FilterKind::Trilinear.build()];
+        // A split compare at column 40, B's side zoomed into rows 8..40.
+        let shown = [
+            PixelRect {
+                x0: 0,
+                y0: 0,
+                x1: 40,
+                y1: 48,
+            },
+            PixelRect {
+                x0: 40,
+                y0: 8,
+                x1: 200,
+                y1: 40,
+            },
+        ];
+        renderer.start_filters_showing(settings.clone(), filters.clone(), &shown);
+        let report = renderer.wait();
+        assert!(report.finished && report.refiltered);
+        let parts: Vec<(u32, u32, PassPart)> = report
+            .passes
+            .iter()
+            .map(|p| (p.pass.block_px, p.pass.sample_index, p.pass.part))
+            .collect();
+        assert_eq!(
+            parts,
+            [
+                (REFILTER_PREVIEW_BLOCK_PX, 0, PassPart::Whole),
+                (1, 0, PassPart::Shown),
+                (1, 0, PassPart::Rest),
+                (1, 1, PassPart::Whole),
+            ]
+        );
+        // B's rectangle is clipped to the image (56 columns); the two parts share the pass.
+        let shown_rays = (40 * 48 + 56 * 32u64).div_ceil(2);
+        assert_eq!(report.passes[1].rays, shown_rays);
+        assert_eq!(report.passes[2].rays, 96 * 48 - shown_rays);
+        let got = renderer.with_framebuffers(<[Framebuffer]>::to_vec);
+        let fresh = Renderer::new(scene.clone(), bvh.clone());
+        fresh.start_filters(settings.clone(), filters.clone());
+        assert!(fresh.wait().finished);
+        let expected = fresh.with_framebuffers(<[Framebuffer]>::to_vec);
+        for (i, (a, b)) in got.iter().zip(&expected).enumerate() {
+            assert!(same_pixels(a, b), "filter {i} differs from a fresh render");
+        }
+        // Everything shown, or a traced job: one whole centre pass, as before.
+        renderer.start_filters_showing(
+            settings.clone(),
+            filters.clone(),
+            &everything(&settings, 2),
+        );
+        assert_eq!(renderer.wait().passes.len(), 3);
+        renderer.forget_gbuffer();
+        renderer.start_filters_showing(settings.clone(), filters, &shown);
+        let traced = renderer.wait();
+        assert!(!traced.refiltered);
+        assert!(traced.passes.iter().all(|p| p.pass.part == PassPart::Whole));
     }
 
     #[test]

@@ -23,6 +23,7 @@ pub use jobs::{
     render_blocking, running_jobs, started_jobs,
 };
 pub use settings::{
-    Pass, REFILTER_PREVIEW_BLOCK_PX, RenderSettings, Shading, full_res_region_side_px,
+    Pass, PassPart, PixelRect, REFILTER_PREVIEW_BLOCK_PX, RenderSettings, Shading,
+    full_res_region_side_px,
 };
 pub use shading::{ShadedSample, shade_sample};
