@@ -402,18 +402,7 @@ impl Renderer {
                 bvh,
                 pool,
                 generation: AtomicU64::new(0),
-                state: Mutex::new(State {
-                    framebuffers: vec![Framebuffer::new(1, 1, background)],
-                    accumulated: Vec::new(),
-                    gbuffer_filling: Vec::new(),
-                    gbuffer: None,
-                    spare_accumulated: Vec::new(),
-                    spare_gbuffer_hits: Vec::new(),
-                    progress: Progress::default(),
-                    report: JobReport::default(),
-                    timeline: JobTimeline::default(),
-                    running_generations: Vec::new(),
-                }),
+                state: Mutex::new(State::new(vec![Framebuffer::new(1, 1, background)])),
                 changed: Condvar::new(),
             }),
         }
@@ -942,6 +931,22 @@ fn full_res_buffers(
 }
 
 impl State {
+    /// No job yet: these framebuffers, no buffers, no G-buffer.
+    fn new(framebuffers: Vec<Framebuffer>) -> Self {
+        State {
+            framebuffers,
+            accumulated: Vec::new(),
+            gbuffer_filling: Vec::new(),
+            gbuffer: None,
+            spare_accumulated: Vec::new(),
+            spare_gbuffer_hits: Vec::new(),
+            progress: Progress::default(),
+            report: JobReport::default(),
+            timeline: JobTimeline::default(),
+            running_generations: Vec::new(),
+        }
+    }
+
     /// Keeps buffers for the next job to overwrite: each fills its spare if that is empty (a
     /// job takes both spares when its full-resolution pass begins, so a spare is empty
     /// whenever a job has buffers to give back), and is dropped otherwise.
@@ -1315,18 +1320,8 @@ mod tests {
         let mut settings = RenderSettings::new(40, 24, cam);
         settings.coarse_blocks_px = vec![8];
         let filters = vec![FilterKind::Nearest.build()];
-        let mut st = State {
-            framebuffers: vec![Framebuffer::new(40, 24, Vec4::ZERO)],
-            accumulated: vec![vec![Vec4::ZERO; 40 * 24]],
-            gbuffer_filling: vec![None; 40 * 24],
-            gbuffer: None,
-            spare_accumulated: Vec::new(),
-            spare_gbuffer_hits: Vec::new(),
-            progress: Progress::default(),
-            report: JobReport::default(),
-            timeline: JobTimeline::default(),
-            running_generations: Vec::new(),
-        };
+        let mut st = test_state(40, 24, 1, Vec4::ZERO);
+        st.gbuffer_filling = vec![None; 40 * 24];
         let pass = Pass {
             block_px: 8,
             sample_index: 0,
@@ -1680,19 +1675,9 @@ mod tests {
     /// A state for `filters` framebuffers of `w` × `h`, every pixel `fill`, for tests that
     /// write tiles by hand.
     fn test_state(w: u32, h: u32, filters: usize, fill: Vec4) -> State {
-        let n = (w * h) as usize;
-        State {
-            framebuffers: vec![Framebuffer::new(w, h, fill); filters],
-            accumulated: vec![vec![fill; n]; filters],
-            gbuffer_filling: Vec::new(),
-            gbuffer: None,
-            spare_accumulated: Vec::new(),
-            spare_gbuffer_hits: Vec::new(),
-            progress: Progress::default(),
-            report: JobReport::default(),
-            timeline: JobTimeline::default(),
-            running_generations: Vec::new(),
-        }
+        let mut st = State::new(vec![Framebuffer::new(w, h, fill); filters]);
+        st.accumulated = vec![vec![fill; (w * h) as usize]; filters];
+        st
     }
 
     #[test]
@@ -1729,20 +1714,24 @@ mod tests {
             sample_index: 0,
             part,
         };
-        let mut parts = test_state(w, h, 2, sentinel);
-        let mut whole = test_state(w, h, 2, sentinel);
-        let tiles = [UVec2::new(0, 0), UVec2::new(16, 0), UVec2::new(32, 16)];
-        for origin in tiles {
-            let t = render_tile(
+        let tile = |part, origin| {
+            let pass = centre(part);
+            render_tile(
                 &scene,
                 &bvh,
                 &settings,
                 &filters,
-                centre(PassPart::Shown),
+                pass,
                 origin,
                 Some(&gbuffer),
                 &shown,
-            );
+            )
+        };
+        let mut parts = test_state(w, h, 2, sentinel);
+        let mut whole = test_state(w, h, 2, sentinel);
+        let tiles = [UVec2::new(0, 0), UVec2::new(16, 0), UVec2::new(32, 16)];
+        for origin in tiles {
+            let t = tile(PassPart::Shown, origin);
             // Nothing outside a filter's shown pixels is shaded for it.
             for (i, r) in shown.iter().enumerate() {
                 for (n, sample) in t.layers[i].iter().enumerate() {
@@ -1755,16 +1744,7 @@ mod tests {
                 }
             }
             write_tile(&mut parts, &t, centre(PassPart::Shown), &shown);
-            let all = render_tile(
-                &scene,
-                &bvh,
-                &settings,
-                &filters,
-                centre(PassPart::Whole),
-                origin,
-                Some(&gbuffer),
-                &shown,
-            );
+            let all = tile(PassPart::Whole, origin);
             write_tile(&mut whole, &all, centre(PassPart::Whole), &shown);
             let in_tile = |x: u32, y: u32| {
                 (origin.x..origin.x + 16).contains(&x) && (origin.y..origin.y + 16).contains(&y)
@@ -1785,16 +1765,7 @@ mod tests {
                 }
             }
             // The rest completes the tile: every pixel as the whole pass wrote it.
-            let t = render_tile(
-                &scene,
-                &bvh,
-                &settings,
-                &filters,
-                centre(PassPart::Rest),
-                origin,
-                Some(&gbuffer),
-                &shown,
-            );
+            let t = tile(PassPart::Rest, origin);
             write_tile(&mut parts, &t, centre(PassPart::Rest), &shown);
         }
         for i in 0..2 {
