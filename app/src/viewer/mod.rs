@@ -310,7 +310,12 @@ impl Presenter {
                         // per side) kept the presenter and the UI busy when the pass finished,
                         // which held its image back by 100–200 ms.
                         let finished_pass = pass_news && now.passes_done > 0;
-                        if now.block_px > 1 && !finished_pass {
+                        // Nor are the tiles of a re-filter's two parts: the shown part is
+                        // short and its image goes out when it is done (the preview stays
+                        // until then), and the rest changes only pixels not on screen. Each
+                        // frame is a paint, which on lavapipe takes the cores from the
+                        // re-filter.
+                        if (now.block_px > 1 || now.part != PassPart::Whole) && !finished_pass {
                             continue;
                         }
                         let frame = encode_frame(&renderer, last.as_ref());
@@ -2246,6 +2251,100 @@ mod tests {
             std::thread::sleep(Duration::from_millis(1));
         }
         staged.fine.open();
+        renderer.wait();
+    }
+
+    /// A filter that answers its first `free` calls and then waits for its gate.
+    struct Counted {
+        free: usize,
+        calls: std::sync::atomic::AtomicUsize,
+        gate: Gate,
+    }
+
+    impl footprint_core::filter::TextureFilter for Counted {
+        fn name(&self) -> &str {
+            "counted"
+        }
+
+        fn sample(
+            &self,
+            r: &footprint_core::filter::SampleRequest<'_>,
+        ) -> footprint_core::filter::FilterSample {
+            if self.calls.fetch_add(1, Ordering::SeqCst) >= self.free {
+                self.gate.wait();
+            }
+            footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
+        }
+    }
+
+    #[test]
+    fn the_presenter_hands_over_a_refilters_parts_only_when_each_is_done() {
+        let (scene, renderer) = checker_on_one_thread();
+        let renderer = Arc::new(renderer);
+        let (w, h) = (100u32, 60u32);
+        let mut settings = RenderSettings::new(w, h, scene.camera(0, 1.5).unwrap());
+        settings.coarse_blocks_px = vec![8];
+        settings.tile_blocks = 2;
+        renderer.start(settings.clone(), FilterKind::Bilinear.build());
+        renderer.wait();
+        let gbuffer = renderer.gbuffer().expect("a traced job keeps its hits");
+        // The preview asks the filter once per block whose centre pixel hit; then two tiles
+        // (2 × 2 pixels each) of the shown part pass before the gate holds it.
+        let b = footprint_core::render::REFILTER_PREVIEW_BLOCK_PX;
+        let preview_calls = (0..h.div_ceil(b))
+            .flat_map(|by| (0..w.div_ceil(b)).map(move |bx| (bx, by)))
+            .filter(|&(bx, by)| {
+                let (px, py) = ((bx * b + b / 2).min(w - 1), (by * b + b / 2).min(h - 1));
+                gbuffer.hits[(py * w + px) as usize].is_some()
+            })
+            .count();
+        drop(gbuffer);
+        let counted = Arc::new(Counted {
+            free: preview_calls + 8,
+            calls: Default::default(),
+            gate: Gate::new(),
+        });
+        let shown = [PixelRect {
+            x1: 50,
+            ..PixelRect::whole(w, h)
+        }];
+        let generation = renderer.start_filters_showing(settings, vec![counted.clone()], &shown);
+        let presenter = Presenter::start(Arc::clone(&renderer), Arc::new(|| {}));
+        let next_frame = |what: &str| {
+            let waited = Instant::now();
+            loop {
+                if let Some(f) = presenter.take() {
+                    break f;
+                }
+                assert!(
+                    waited.elapsed() < Duration::from_secs(20),
+                    "no frame: {what}"
+                );
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        };
+        // The preview, finished.
+        let preview = next_frame("the preview");
+        assert_eq!((preview.generation, preview.passes_done), (generation, 1));
+        // The shown part has tiles in but is not done: longer than the presenter's pause
+        // between tile frames passes with nothing handed over.
+        let waited = Instant::now();
+        while counted.calls.load(Ordering::SeqCst) <= preview_calls + 8 {
+            assert!(
+                waited.elapsed() < Duration::from_secs(20),
+                "the shown part never began"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        std::thread::sleep(TILE_FRAME_INTERVAL * 2);
+        assert!(
+            presenter.take().is_none(),
+            "a tile frame of the shown part went out"
+        );
+        counted.gate.open();
+        let frame = next_frame("the shown part");
+        assert_eq!(frame.generation, generation);
+        assert!(frame.passes_done >= 2, "{}", frame.passes_done);
         renderer.wait();
     }
 

@@ -41,6 +41,9 @@ pub struct Progress {
     /// Passes of the job that have finished (the first complete image is after one).
     #[serde(default)]
     pub passes_done: usize,
+    /// Which pixels the pass being rendered renders.
+    #[serde(default)]
+    pub part: PassPart,
 }
 
 /// Timing of one finished pass.
@@ -86,6 +89,8 @@ pub struct Seen {
     pub passes_done: usize,
     /// Block size of the pass being rendered (or the last one, when the job is done).
     pub block_px: u32,
+    /// Which pixels that pass renders.
+    pub part: PassPart,
     /// The job has ended (finished or cancelled).
     pub ended: bool,
 }
@@ -106,6 +111,7 @@ impl Seen {
             generation: st.progress.generation,
             passes_done: st.progress.passes_done,
             block_px: st.progress.block_px,
+            part: st.progress.part,
             ended: st.progress.finished || st.progress.cancelled,
         }
     }
@@ -525,6 +531,7 @@ impl Renderer {
                 pass_index: 0,
                 pass_count: passes.len(),
                 block_px: passes.first().map_or(1, |p| p.block_px),
+                part: passes.first().map_or(PassPart::Whole, |p| p.part),
                 fraction_done: 0.0,
                 finished: false,
                 cancelled: false,
@@ -768,6 +775,7 @@ fn run_job(
             }
             st.progress.pass_index = pass_index;
             st.progress.block_px = pass.block_px;
+            st.progress.part = pass.part;
             st.timeline.passes_started.push(Instant::now());
         }
         let tile = tile_side_px(settings, pass);
