@@ -796,7 +796,7 @@ fn run_job(
         // Tiles are handed out in order (top to bottom), not split in halves as an indexed
         // parallel iterator would: the rows written between two looks then form one narrow
         // band, which is all a viewer re-encodes and uploads, and the image fills from the top.
-        tiles.into_iter().par_bridge().for_each(|origin| {
+        let render_one = |origin: UVec2| {
             if !current() {
                 return;
             }
@@ -859,7 +859,14 @@ fn run_job(
             st.progress.fraction_done = ((rays_before + done) as f64 / total_rays as f64) as f32;
             drop(st);
             shared.changed.notify_all();
-        });
+        };
+        if pass.part == PassPart::Rest {
+            // The pixels not on screen, on one worker: the other core is left to the
+            // presenter and the UI, which are taking the shown part's image to the screen.
+            tiles.into_iter().for_each(render_one);
+        } else {
+            tiles.into_iter().par_bridge().for_each(render_one);
+        }
         if !current() {
             let mut st = shared.lock();
             if st.progress.generation == generation {
