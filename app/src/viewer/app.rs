@@ -2610,10 +2610,7 @@ impl ViewerApp {
                     {
                         m.refilter_shown_image_secs.push(c);
                         if let Some((_, r)) = self.viewer.progress()
-                            && let Some(p) = r
-                                .passes
-                                .iter()
-                                .find(|p| p.pass.block_px == 1 && p.pass.sample_index == 0)
+                            && let Some(p) = r.passes.iter().find(|p| p.pass.is_centre_ray())
                         {
                             m.refilter_shown_pass_render_secs.push(p.elapsed_secs);
                         }
@@ -2631,10 +2628,7 @@ impl ViewerApp {
                             m.refilter_centre_image_secs.push(c);
                             // Both parts of a split centre pass.
                             if let Some((_, r)) = self.viewer.progress() {
-                                let centre = r
-                                    .passes
-                                    .iter()
-                                    .filter(|p| p.pass.block_px == 1 && p.pass.sample_index == 0);
+                                let centre = r.passes.iter().filter(|p| p.pass.is_centre_ray());
                                 m.refilter_centre_pass_render_secs
                                     .push(centre.map(|p| p.elapsed_secs).sum());
                             }

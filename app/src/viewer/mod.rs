@@ -1450,9 +1450,7 @@ impl Viewer {
             // The centre pass's shown part (or the whole pass), then all of it.
             let centre = |whole_only: bool| {
                 report.passes.iter().position(|p| {
-                    p.pass.block_px == 1
-                        && p.pass.sample_index == 0
-                        && !(whole_only && p.pass.part == PassPart::Shown)
+                    p.pass.is_centre_ray() && !(whole_only && p.pass.part == PassPart::Shown)
                 })
             };
             let done = |i: Option<usize>| {

@@ -237,7 +237,7 @@ fn render_tile(
     let count = (blocks.x * blocks.y) as usize;
     let mut layers: Vec<Vec<ShadedSample>> =
         filters.iter().map(|_| Vec::with_capacity(count)).collect();
-    let centre_pass = b == 1 && pass.sample_index == 0;
+    let centre_pass = pass.is_centre_ray();
     // A re-filtering job reads its centre pass and its coarse preview from the G-buffer;
     // jittered samples are always traced.
     let gbuffer = gbuffer.filter(|_| pass.sample_index == 0);
@@ -877,19 +877,20 @@ fn run_job(
             shared.changed.notify_all();
             return;
         }
-        rays_before += pass_rays(pass, w, h, shown);
+        let rays = pass_rays(pass, w, h, shown);
+        rays_before += rays;
         let mut st = shared.lock();
         st.report.passes.push(PassStats {
             pass,
             elapsed_secs: pass_start.elapsed().as_secs_f64(),
-            rays: pass_rays(pass, w, h, shown),
+            rays,
         });
         st.progress.passes_done = pass_index + 1;
         if st.timeline.generation == generation {
             st.timeline.passes_finished.push(Instant::now());
         }
         finish_pass_blocks(&mut st, pass);
-        if pass.block_px == 1 && pass.sample_index == 0 && gbuffer.is_none() {
+        if pass.is_centre() && gbuffer.is_none() {
             let hits = std::mem::take(&mut st.gbuffer_filling);
             let replaced = st.gbuffer.replace(Arc::new(GBuffer {
                 camera: settings.camera.clone(),
@@ -1023,20 +1024,14 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
             if b == 1 {
                 let samples = &layer[first_sample..first_sample + tile_w];
                 let range = row..row + tile_w;
-                let y_px = tile.origin.y + y as u32;
-                if pass.part != PassPart::Whole {
-                    // A part writes only the pixels it rendered for this filter (the
-                    // centre pass of a re-filter, so sample 0).
+                if pass.sample_index == 0 {
+                    // A part of a split centre pass writes only the pixels it rendered for
+                    // this filter (the same rule as `render_tile`; a whole pass writes all).
+                    let y_px = tile.origin.y + y as u32;
                     for ((i, s), x_px) in range.zip(samples).zip(tile.origin.x..) {
-                        if pass.part.renders(shown, x_px, y_px) {
-                            accumulated[i] = s.color;
-                            fb.color[i] = s.color;
-                            fb.hits[i] = s.hit;
-                            fb.stats[i] = s.stats;
+                        if !pass.part.renders(shown, x_px, y_px) {
+                            continue;
                         }
-                    }
-                } else if pass.sample_index == 0 {
-                    for (i, s) in range.zip(samples) {
                         accumulated[i] = s.color;
                         fb.color[i] = s.color;
                         // Hits and stats describe the pixel-centre sample, which the

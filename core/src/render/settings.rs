@@ -102,10 +102,16 @@ impl Pass {
         width_px.div_ceil(self.block_px) as u64 * height_px.div_ceil(self.block_px) as u64
     }
 
-    /// Whether this is a job's full-resolution pass through the pixel centres (or the first
-    /// of its two parts), the one that fills the G-buffer or reads it.
+    /// Whether this pass casts the full-resolution rays through the pixel centres: the
+    /// centre pass, or either of its two parts.
+    pub fn is_centre_ray(&self) -> bool {
+        self.block_px == 1 && self.sample_index == 0
+    }
+
+    /// Whether this is a job's centre pass (or the first of its two parts), the one that
+    /// fills the G-buffer or reads it.
     pub fn is_centre(&self) -> bool {
-        self.block_px == 1 && self.sample_index == 0 && self.part != PassPart::Rest
+        self.is_centre_ray() && self.part != PassPart::Rest
     }
 }
 
