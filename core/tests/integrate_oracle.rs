@@ -108,6 +108,136 @@ fn input() -> impl Strategy<Value = Input> {
         })
 }
 
+/// Pyramids shared by the cases of one run, by (width, height, seed).
+type Pyramids = std::cell::RefCell<HashMap<(u32, u32, u64), std::rc::Rc<Pyramid>>>;
+
+/// One case of [`walk_matches_brute_force_and_sat_and_reaches_every_case`]: the walk against
+/// the brute force and the summed-area table, counting the walk's cases in `seen_cell`.
+fn check_case(
+    inp: Input,
+    pyramids: &Pyramids,
+    seen_cell: &std::cell::RefCell<&mut HashMap<&'static str, u32>>,
+) -> Result<(), TestCaseError> {
+    // Reuse a handful of large pyramids so 600 cases stay quick.
+    let key = if inp.w * inp.h > 90_000 {
+        (inp.w % 3 + 1022, inp.h % 2 + 700, 0)
+    } else {
+        (inp.w, inp.h, inp.seed % 4)
+    };
+    let pyramid = pyramids
+        .borrow_mut()
+        .entry(key)
+        .or_insert_with(|| std::rc::Rc::new(Pyramid::build(&random_texture(key.0, key.1, key.2))))
+        .clone();
+    let pyramid = &*pyramid;
+    let n = pyramid.finest_level();
+    let k = ((inp.k_frac * (n as f64 + 0.999)) as u32).min(n);
+    let mut kinds = inp.kinds;
+    // Keep brute force affordable: huge fragments only at small k.
+    if k > 6 {
+        if kinds.0 == 5 {
+            kinds.0 = 4;
+        }
+        if kinds.1 == 5 {
+            kinds.1 = 4;
+        }
+    }
+    if k > 9 {
+        if kinds.0 == 4 {
+            kinds.0 = 0;
+        }
+        if kinds.1 == 4 {
+            kinds.1 = 0;
+        }
+    }
+    let (u0, u1) = axis(
+        kinds.0,
+        k,
+        inp.coords.0,
+        inp.coords.1,
+        inp.ints.0,
+        inp.ints.1,
+    );
+    let (v0, v1) = axis(
+        kinds.1,
+        k,
+        inp.coords.2,
+        inp.coords.3,
+        inp.ints.2,
+        inp.ints.3,
+    );
+    let rect = Rect::new(u0, v0, u1, v1);
+    let (wu, wv) = (WRAPS[inp.wraps.0], WRAPS[inp.wraps.1]);
+    let mut trace = Trace::default();
+    let got = integrate(pyramid, rect, k, wu, wv, &mut trace).unwrap();
+    let plain = integrate(pyramid, rect, k, wu, wv, &mut NoTrace).unwrap();
+    prop_assert_eq!(got, plain, "tracing changed the result");
+    let want = integrate_brute_force(pyramid, rect, k, wu, wv).unwrap();
+    let err = rel_err(got.weighted, want);
+    prop_assert!(
+        err <= 1e-5,
+        "rect {:?} k {} wraps {:?}/{:?}: {} vs brute {} (rel {})",
+        rect,
+        k,
+        wu,
+        wv,
+        got.weighted,
+        want,
+        err
+    );
+    // The trace's weighted sum is the result, and it lists every cell read.
+    prop_assert!(rel_err(trace.weighted_sum(), got.weighted) <= 1e-9);
+    prop_assert_eq!(trace.cells(), got.cells_read);
+    // The paper's bound on memory reads: 3 × perimeter in level-k cells + 4 per piece.
+    let bound = pieces_perimeter(&trace, k) * 3.0 + 4.0 * got.pieces as f64;
+    prop_assert!(
+        got.cells_read as f64 <= bound,
+        "{} cells read > bound {} for {:?} at k {}",
+        got.cells_read,
+        bound,
+        rect,
+        k
+    );
+    // The summed-area table of the same level agrees.
+    if k <= 10 {
+        let sat = Sat::new(pyramid, k);
+        let s = sat.integrate(rect, wu, wv).unwrap();
+        // The table's corner values are O(1), so f64 cancellation costs ~1e-16 absolute per
+        // piece: fragments under ~1e-11 in area are below what a summed-area table can
+        // resolve. The wrap split multiplies a piece by its count of periods (repeat,
+        // mirror) or, beyond a clamped edge, by its length in edge cells, and its rounding
+        // with it: a fragment 1e-9 tall and 300 wide, clamped at k 5, is one edge cell
+        // 9,600 times over.
+        let extent = |len: f64, wrap: WrapMode| {
+            1.0 + len
+                * match wrap {
+                    WrapMode::ClampToEdge => (1u64 << k) as f64,
+                    _ => 1.0,
+                }
+        };
+        let repeats = extent(rect.width(), wu) * extent(rect.height(), wv);
+        let abs = (s.weighted - want).abs().max_element();
+        prop_assert!(
+            abs <= 1e-5 * want.abs().max_element() + 1e-13 * (1.0 + rect.area()) * repeats,
+            "sat {} vs brute {} for {:?} at k {} wraps {:?}/{:?}",
+            s.weighted,
+            want,
+            rect,
+            k,
+            wu,
+            wv
+        );
+    }
+    for p in &trace.pieces {
+        // Per piece, count which case it reached.
+        let c = integrate(pyramid, p.rect, k, wu, wv, &mut NoTrace)
+            .unwrap()
+            .case;
+        *seen_cell.borrow_mut().entry(c.label()).or_default() += 1;
+    }
+    Ok(())
+}
+
 #[test]
 fn walk_matches_brute_force_and_sat_and_reaches_every_case() {
     // ORACLE_CASES raises the count for a long local search (CI runs the default).
@@ -120,117 +250,11 @@ fn walk_matches_brute_force_and_sat_and_reaches_every_case() {
         failure_persistence: None,
         ..Config::default()
     });
-    let pyramids: std::cell::RefCell<HashMap<(u32, u32, u64), std::rc::Rc<Pyramid>>> =
-        Default::default();
+    let pyramids = Pyramids::default();
     let mut seen: HashMap<&'static str, u32> = HashMap::new();
     let seen_cell = std::cell::RefCell::new(&mut seen);
     runner
-        .run(&input(), |inp| {
-            // Reuse a handful of large pyramids so 600 cases stay quick.
-            let key = if inp.w * inp.h > 90_000 {
-                (inp.w % 3 + 1022, inp.h % 2 + 700, 0)
-            } else {
-                (inp.w, inp.h, inp.seed % 4)
-            };
-            let pyramid = pyramids
-                .borrow_mut()
-                .entry(key)
-                .or_insert_with(|| {
-                    std::rc::Rc::new(Pyramid::build(&random_texture(key.0, key.1, key.2)))
-                })
-                .clone();
-            let pyramid = &*pyramid;
-            let n = pyramid.finest_level();
-            let k = ((inp.k_frac * (n as f64 + 0.999)) as u32).min(n);
-            let mut kinds = inp.kinds;
-            // Keep brute force affordable: huge fragments only at small k.
-            if k > 6 {
-                if kinds.0 == 5 {
-                    kinds.0 = 4;
-                }
-                if kinds.1 == 5 {
-                    kinds.1 = 4;
-                }
-            }
-            if k > 9 {
-                if kinds.0 == 4 {
-                    kinds.0 = 0;
-                }
-                if kinds.1 == 4 {
-                    kinds.1 = 0;
-                }
-            }
-            let (u0, u1) = axis(
-                kinds.0,
-                k,
-                inp.coords.0,
-                inp.coords.1,
-                inp.ints.0,
-                inp.ints.1,
-            );
-            let (v0, v1) = axis(
-                kinds.1,
-                k,
-                inp.coords.2,
-                inp.coords.3,
-                inp.ints.2,
-                inp.ints.3,
-            );
-            let rect = Rect::new(u0, v0, u1, v1);
-            let (wu, wv) = (WRAPS[inp.wraps.0], WRAPS[inp.wraps.1]);
-            let mut trace = Trace::default();
-            let got = integrate(pyramid, rect, k, wu, wv, &mut trace).unwrap();
-            let plain = integrate(pyramid, rect, k, wu, wv, &mut NoTrace).unwrap();
-            prop_assert_eq!(got, plain, "tracing changed the result");
-            let want = integrate_brute_force(pyramid, rect, k, wu, wv).unwrap();
-            let err = rel_err(got.weighted, want);
-            prop_assert!(
-                err <= 1e-5,
-                "rect {:?} k {} wraps {:?}/{:?}: {} vs brute {} (rel {})",
-                rect,
-                k,
-                wu,
-                wv,
-                got.weighted,
-                want,
-                err
-            );
-            // The trace's weighted sum is the result, and it lists every cell read.
-            prop_assert!(rel_err(trace.weighted_sum(), got.weighted) <= 1e-9);
-            prop_assert_eq!(trace.cells(), got.cells_read);
-            // The paper's bound on memory reads: 3 × perimeter in level-k cells + 4 per piece.
-            let bound = pieces_perimeter(&trace, k) * 3.0 + 4.0 * got.pieces as f64;
-            prop_assert!(
-                got.cells_read as f64 <= bound,
-                "{} cells read > bound {} for {:?} at k {}",
-                got.cells_read,
-                bound,
-                rect,
-                k
-            );
-            // The summed-area table of the same level agrees.
-            if k <= 10 {
-                let sat = Sat::new(pyramid, k);
-                let s = sat.integrate(rect, wu, wv).unwrap();
-                // The table's corner values are O(1), so f64 cancellation costs ~1e-16 absolute:
-                // fragments under ~1e-11 in area are below what a summed-area table can resolve.
-                let abs = (s.weighted - want).abs().max_element();
-                prop_assert!(
-                    abs <= 1e-5 * want.abs().max_element() + 1e-13 * (1.0 + rect.area()),
-                    "sat {} vs brute {}",
-                    s.weighted,
-                    want
-                );
-            }
-            for p in &trace.pieces {
-                // Per piece, count which case it reached.
-                let c = integrate(pyramid, p.rect, k, wu, wv, &mut NoTrace)
-                    .unwrap()
-                    .case;
-                *seen_cell.borrow_mut().entry(c.label()).or_default() += 1;
-            }
-            Ok(())
-        })
+        .run(&input(), |inp| check_case(inp, &pyramids, &seen_cell))
         .unwrap();
     for case in ["2.1", "2.2", "2.3", "3"] {
         assert!(
@@ -238,6 +262,32 @@ fn walk_matches_brute_force_and_sat_and_reaches_every_case() {
             "case {case} never reached: {seen:?}"
         );
     }
+}
+
+/// Found by the random search above about once in eight runs of 600 cases: the table's
+/// f64 rounding on a fragment 1e-9 tall, clamped over ~300 periods, is multiplied by the
+/// clamp's 9,600 edge cells and exceeded a tolerance that counted only the area.
+#[test]
+fn sat_over_a_clamped_edge_hundreds_of_periods_long_is_within_its_rounding() {
+    let pyramids = Pyramids::default();
+    let mut seen = HashMap::new();
+    let seen_cell = std::cell::RefCell::new(&mut seen);
+    let inp = Input {
+        w: 26,
+        h: 37,
+        seed: 556_039_636_658_669_567,
+        k_frac: 0.857_340_109_550_466_1,
+        kinds: (5, 1),
+        coords: (
+            0.566_106_269_083_248_8,
+            0.802_673_821_266_703_8,
+            0.837_466_734_387_764_5,
+            0.0,
+        ),
+        ints: (0, 0, 0, 0),
+        wraps: (2, 0),
+    };
+    check_case(inp, &pyramids, &seen_cell).unwrap();
 }
 
 /// Σ over the trace's pieces of their perimeters in level-k cells.

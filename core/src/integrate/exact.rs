@@ -1022,8 +1022,10 @@ fn walk_edges<const W: usize, const DUAL: bool>(
 pub(crate) fn polygon_moments(polygon: &[DVec2], origin: DVec2) -> [f64; 4] {
     let o = polygon[0];
     let mut m = [0.0; 4];
-    for i in 0..polygon.len() {
-        let (p, q) = (polygon[i] - o, polygon[(i + 1) % polygon.len()] - o);
+    // About the first point the two edges at it add nothing (one of their ends is the
+    // origin), so the sum runs over the others, and without a modulo per point.
+    for pair in polygon[1..].windows(2) {
+        let (p, q) = (pair[0] - o, pair[1] - o);
         let cross = p.x * q.y - q.x * p.y;
         m[0] += cross;
         m[1] += (p.x + q.x) * cross;
