@@ -76,6 +76,18 @@ struct Measure {
     outcome: Arc<Mutex<Option<Result<(), String>>>>,
 }
 
+impl Measure {
+    /// During the k switches the script paints only what a user would see painted: no
+    /// frame asked for at once to time a paint, and a keep-alive frame once a second, not
+    /// ten times. On lavapipe every paint takes both cores for ~100 ms; the script's own
+    /// frames delayed the re-filtered pixels on screen by 70–120 ms (docs/benchmarks.md,
+    /// session 9). The frames that matter still come at once: the presenter wakes the UI
+    /// for every finished pass.
+    fn quiet(&self) -> bool {
+        (MEASURE_MOVES..MEASURE_MOVES + MEASURE_SWITCHES).contains(&self.step)
+    }
+}
+
 /// The shimmer playback in the timing script: the recording is made, then played for
 /// [`SHIMMER_PLAY_SECS`] while the UI frames and the recorded frames shown are counted.
 #[derive(Default)]
@@ -185,6 +197,8 @@ struct FirstImageUi {
     /// eframe's time for this frame from its start to the end of its paint, without the
     /// wait for the display (`IntegrationInfo::cpu_usage`, read in the next frame).
     eframe_frame_secs: Option<f32>,
+    /// The next frame was asked for at once, so its start times this one's paint.
+    time_paint: bool,
 }
 
 /// When each stage between a camera move and its first image on screen happened, for
@@ -494,10 +508,16 @@ impl ViewerApp {
                 frame_ended: None,
                 painted: None,
                 eframe_frame_secs: None,
+                time_paint: false,
             });
-            if self.measure.is_some() {
-                // The next frame begins when this one is painted.
+            // The next frame begins when this one is painted: the script asks for it at
+            // once, to time the paint, but not after a k switch (see `Measure::quiet`).
+            let time_paint = self.measure.as_ref().is_some_and(|m| !m.quiet());
+            if time_paint {
                 ctx.request_repaint();
+            }
+            if let Some(u) = &mut self.first_image_ui {
+                u.time_paint = time_paint;
             }
         }
     }
@@ -2532,7 +2552,11 @@ impl ViewerApp {
             return;
         };
         // Frames come when the presenter has news; this only keeps the script moving.
-        ctx.request_repaint_after(Duration::from_millis(100));
+        ctx.request_repaint_after(if m.quiet() {
+            Duration::from_secs(1)
+        } else {
+            Duration::from_millis(100)
+        });
         let Some((progress, _)) = self.viewer.progress() else {
             return;
         };
@@ -2866,6 +2890,7 @@ impl eframe::App for ViewerApp {
         self.frame_start = Some(start);
         self.frame_began = Some(start);
         if let Some(u) = &mut self.first_image_ui
+            && u.time_paint
             && u.painted.is_none()
             && u.frame_ended.is_some()
         {
