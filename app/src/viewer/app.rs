@@ -501,6 +501,9 @@ impl ViewerApp {
             && frame.passes_done >= 1
             && self.first_image_ui.map(|u| u.generation) != Some(frame.generation)
         {
+            // The next frame begins when this one is painted: the script asks for it at
+            // once, to time the paint, but not after a k switch (see `Measure::quiet`).
+            let time_paint = self.measure.as_ref().is_some_and(|m| !m.quiet());
             self.first_image_ui = Some(FirstImageUi {
                 generation: frame.generation,
                 frame_began: self.frame_began,
@@ -508,16 +511,10 @@ impl ViewerApp {
                 frame_ended: None,
                 painted: None,
                 eframe_frame_secs: None,
-                time_paint: false,
+                time_paint,
             });
-            // The next frame begins when this one is painted: the script asks for it at
-            // once, to time the paint, but not after a k switch (see `Measure::quiet`).
-            let time_paint = self.measure.as_ref().is_some_and(|m| !m.quiet());
             if time_paint {
                 ctx.request_repaint();
-            }
-            if let Some(u) = &mut self.first_image_ui {
-                u.time_paint = time_paint;
             }
         }
     }
