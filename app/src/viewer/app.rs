@@ -15,7 +15,7 @@ use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::glam;
 use footprint_core::inspect::InspectorOverlay;
-use footprint_core::render::{PassPart, PixelRect, Shading};
+use footprint_core::render::{PixelRect, Shading};
 
 use super::command::{Command, GESTURES};
 use super::settings::{CompareMode, RenderSize, ViewerSettings, settings_path};
@@ -1061,11 +1061,7 @@ impl ViewerApp {
                 ui.separator();
             }
             if let Some((p, report)) = self.viewer.progress() {
-                let spp = report
-                    .passes
-                    .iter()
-                    .filter(|x| x.pass.block_px == 1 && x.pass.part != PassPart::Rest)
-                    .count();
+                let spp = report.samples_per_pixel_done();
                 let rays: u64 = report.passes.iter().map(|x| x.rays).sum();
                 let secs: f64 = report.passes.iter().map(|x| x.elapsed_secs).sum();
                 let rate = if secs > 0.0 {

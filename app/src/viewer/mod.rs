@@ -1725,12 +1725,9 @@ impl Viewer {
                 c.vertical_fov_rad
             )
         });
-        let spp = self.progress().map_or(0, |(_, r)| {
-            r.passes
-                .iter()
-                .filter(|p| p.pass.block_px == 1 && p.pass.part != PassPart::Rest)
-                .count()
-        });
+        let spp = self
+            .progress()
+            .map_or(0, |(_, r)| r.samples_per_pixel_done());
         vec![
             (
                 "Software".into(),

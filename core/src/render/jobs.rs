@@ -143,6 +143,15 @@ impl JobReport {
     pub fn rays(&self) -> u64 {
         self.passes.iter().map(|p| p.rays).sum()
     }
+
+    /// Samples per pixel the finished passes added: one per full-resolution pass, a split
+    /// centre pass's two parts counting once (the rest part completes the shown one).
+    pub fn samples_per_pixel_done(&self) -> usize {
+        self.passes
+            .iter()
+            .filter(|p| p.pass.block_px == 1 && p.pass.part != PassPart::Rest)
+            .count()
+    }
 }
 /// The geometry of one full-resolution pixel-centre sample, kept so that a change of filter
 /// re-shades the image without tracing it again: the closest hit of the centre ray (or
@@ -1682,6 +1691,15 @@ mod tests {
         }
     }
 
+    /// A renderer that has traced one bilinear job of `settings`, so that its G-buffer
+    /// matches them and the next job of that camera and size re-filters.
+    fn traced(scene: &Arc<Scene>, bvh: &Arc<Bvh>, settings: &RenderSettings) -> Renderer {
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        renderer.start(settings.clone(), FilterKind::Bilinear.build());
+        renderer.wait();
+        renderer
+    }
+
     /// A state for `filters` framebuffers of `w` × `h`, every pixel `fill`, for tests that
     /// write tiles by hand.
     fn test_state(w: u32, h: u32, filters: usize, fill: Vec4) -> State {
@@ -1697,9 +1715,7 @@ mod tests {
         let (w, h) = (48u32, 32u32);
         let mut settings = RenderSettings::new(w, h, cam);
         settings.tile_blocks = 16;
-        let renderer = Renderer::new(scene.clone(), bvh.clone());
-        renderer.start(settings.clone(), FilterKind::Bilinear.build());
-        renderer.wait();
+        let renderer = traced(&scene, &bvh, &settings);
         let gbuffer = renderer.gbuffer().unwrap();
         let filters = vec![FilterKind::Quadtree.build(), FilterKind::Ewa.build()];
         // A shows its left 20 columns, B a box inside the rest: each tile below straddles
@@ -1806,9 +1822,7 @@ mod tests {
         let mut settings = RenderSettings::new(w, h, cam);
         settings.tile_blocks = 16;
         settings.samples_per_pixel = 2;
-        let renderer = Renderer::new(scene.clone(), bvh.clone());
-        renderer.start(settings.clone(), FilterKind::Bilinear.build());
-        renderer.wait();
+        let renderer = traced(&scene, &bvh, &settings);
         let filters = vec![FilterKind::Quadtree.build(), FilterKind::Trilinear.build()];
         // A split compare at column 40, B's side zoomed into rows 8..40.
         let shown = [
@@ -1875,9 +1889,7 @@ mod tests {
         let mut settings = RenderSettings::new(48, 32, cam);
         settings.samples_per_pixel = 3;
         settings.seed = 5;
-        let renderer = Renderer::new(scene.clone(), bvh.clone());
-        renderer.start(settings.clone(), FilterKind::Bilinear.build());
-        renderer.wait();
+        let renderer = traced(&scene, &bvh, &settings);
         let quadtree = FilterKind::Quadtree.build();
         renderer.start(settings.clone(), quadtree.clone());
         let report = renderer.wait();
