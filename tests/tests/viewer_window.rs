@@ -74,12 +74,15 @@ fn start_xvfb() -> Option<Xvfb> {
     Some(Xvfb { child, display })
 }
 
-#[test]
-fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
-    let Some(x) = start_xvfb() else {
-        return;
-    };
-    let dir = scratch_dir("viewer-window");
+/// Runs `footprint view builtin:checker --size SIZE --screenshot … --after-passes N` on the
+/// display and returns the shot and its path.
+fn screenshot(
+    x: &Xvfb,
+    name: &str,
+    size: &str,
+    after_passes: &str,
+) -> (image::RgbaImage, std::path::PathBuf) {
+    let dir = scratch_dir(name);
     let shot = dir.join("window.png");
     let runtime = dir.join("xdg");
     std::fs::create_dir_all(&runtime).unwrap();
@@ -93,11 +96,11 @@ fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
             "view",
             "builtin:checker",
             "--size",
-            "480x270",
+            size,
             "--screenshot",
             shot.to_str().unwrap(),
             "--after-passes",
-            "4",
+            after_passes,
         ])
         .env("DISPLAY", &x.display)
         .env("XDG_RUNTIME_DIR", &runtime)
@@ -118,8 +121,12 @@ fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
         "{:?}",
         img.dimensions()
     );
-    // Not blank: the window holds the checkerboard's near-black and near-white texels and the
-    // UI's greys; count them over the whole window.
+    (img, shot)
+}
+
+/// Asserts the window holds the checkerboard's near-black and near-white texels and the
+/// UI's greys, counted over the whole window: not blank, and not one colour over the image.
+fn assert_holds_the_checker(img: &image::RgbaImage, what: &str) {
     let (mut dark, mut bright) = (0usize, 0usize);
     let mut distinct = std::collections::HashSet::new();
     for p in img.pixels() {
@@ -133,15 +140,44 @@ fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
         distinct.insert([p[0] / 8, p[1] / 8, p[2] / 8]);
     }
     let n = (img.width() * img.height()) as usize;
-    assert!(bright > n / 50, "only {bright} bright pixels of {n}");
-    assert!(dark > n / 50, "only {dark} dark pixels of {n}");
-    assert!(distinct.len() > 50, "only {} colours", distinct.len());
+    assert!(
+        bright > n / 50,
+        "{what}: only {bright} bright pixels of {n}"
+    );
+    assert!(dark > n / 50, "{what}: only {dark} dark pixels of {n}");
+    assert!(
+        distinct.len() > 50,
+        "{what}: only {} colours",
+        distinct.len()
+    );
+}
+
+#[test]
+fn view_screenshot_in_a_real_window_holds_the_rendered_image() {
+    let Some(x) = start_xvfb() else {
+        return;
+    };
+    let (img, shot) = screenshot(&x, "viewer-window", "480x270", "4");
+    assert_holds_the_checker(&img, "after 4 passes");
     // The metadata says what the window showed.
     let text = footprint_app::viewer::export::read_png_text(&shot).unwrap();
     assert!(
         text.iter()
             .any(|(k, v)| k == "footprint:scene" && v == "builtin:checker")
     );
+}
+
+/// The bug: no coarse pass wrote its tiles (they were zipped with the running sums, which a
+/// job sets up only at its full-resolution pass), so the image after the first passes was
+/// the background alone: uniform sky over the whole image. The shot after one pass must
+/// show the scene.
+#[test]
+fn view_screenshot_after_the_first_coarse_pass_shows_the_scene_not_the_background() {
+    let Some(x) = start_xvfb() else {
+        return;
+    };
+    let (img, _) = screenshot(&x, "viewer-window-coarse", "960x540", "1");
+    assert_holds_the_checker(&img, "after 1 pass");
 }
 
 #[test]

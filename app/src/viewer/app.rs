@@ -2501,13 +2501,9 @@ impl ViewerApp {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         }
-        let Some((progress, report)) = self.viewer.progress() else {
+        let Some((progress, _)) = self.viewer.progress() else {
             ctx.request_repaint_after(Duration::from_millis(50));
             return;
-        };
-        let enough = match job.after_passes {
-            Some(n) => report.passes.len() >= n || progress.finished,
-            None => progress.finished,
         };
         let renderer_version = self
             .viewer
@@ -2515,14 +2511,20 @@ impl ViewerApp {
             .as_ref()
             .map_or(0, |s| s.renderer.version());
         // The image on screen must be the one the passes made: uploaded, and drawn at least
-        // once since.
-        let current = enough
-            && self.uploaded_version == renderer_version
-            && self
-                .viewer
-                .frame
-                .as_ref()
-                .is_some_and(|f| f.version == renderer_version);
+        // once since. After N passes that is a frame of this job with N passes in (the job
+        // goes on writing tiles meanwhile, so the renderer's version is no test); after the
+        // whole job, the last version.
+        let frame = self
+            .viewer
+            .frame
+            .as_ref()
+            .filter(|f| f.generation == self.viewer.job_generation);
+        let enough = match (job.after_passes, frame) {
+            (_, None) => false,
+            (Some(n), Some(f)) if f.passes_done >= n => true,
+            (_, Some(f)) => progress.finished && f.version == renderer_version,
+        };
+        let current = enough && frame.is_some_and(|f| f.version == self.uploaded_version);
         if current && self.shown_frames > 2 {
             job.requested = true;
             let slot = Arc::clone(&job.image);

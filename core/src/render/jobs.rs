@@ -1018,11 +1018,14 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
                 .copy_from_slice(&tile.centre_hits[y * tile_w..(y + 1) * tile_w]);
         }
     }
-    for (((fb, accumulated), layer), &shown) in framebuffers
+    // Not zipped with `accumulated`: a job's coarse passes run before its first
+    // full-resolution pass sets those sums up, and a zip with the empty list wrote none of
+    // their tiles (the viewer showed the previous image at block resolution instead).
+    for (filter, ((fb, layer), &shown)) in framebuffers
         .iter_mut()
-        .zip(accumulated)
         .zip(&tile.layers)
         .zip(shown)
+        .enumerate()
     {
         // This runs under the framebuffer lock, so it works row by row with slice fills: a
         // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's
@@ -1031,6 +1034,7 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
             let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
             let first_sample = (y / b) * blocks_x;
             if b == 1 {
+                let accumulated = &mut accumulated[filter];
                 let samples = &layer[first_sample..first_sample + tile_w];
                 let range = row..row + tile_w;
                 if pass.sample_index == 0 {
@@ -1973,6 +1977,143 @@ mod tests {
         let mut fast = Vec::new();
         fb.write_srgb8(&mut fast);
         assert_eq!(fast, fb.to_srgb8().into_raw());
+    }
+
+    /// Answers [`HELD_COLOR`], and holds the first sample of a job's full-resolution centre
+    /// pass until the gate opens, so that a test can look at the framebuffer a job's coarse
+    /// passes left. A traced coarse sample stands for a block wider than a pixel; a
+    /// re-filter's preview filters the centre pixel of each 4 × 4 block (offset 2, 2), so
+    /// the first request for another pixel is the centre pass's.
+    struct HeldAtTheCentrePass {
+        entered: std::sync::atomic::AtomicBool,
+        open: Mutex<bool>,
+        opened: Condvar,
+    }
+
+    impl HeldAtTheCentrePass {
+        fn new() -> Arc<Self> {
+            Arc::new(Self {
+                entered: Default::default(),
+                open: Mutex::new(false),
+                opened: Condvar::new(),
+            })
+        }
+
+        /// Waits until a sample of the centre pass is being held.
+        fn wait_entered(&self) {
+            let waited = Instant::now();
+            while !self.entered.load(Ordering::SeqCst) {
+                assert!(
+                    waited.elapsed().as_secs() < 30,
+                    "the centre pass never began"
+                );
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+
+        /// Lets every held and later sample through, and re-arms the hold for the next job.
+        fn release(&self) {
+            *self.open.lock().unwrap() = true;
+            self.opened.notify_all();
+        }
+
+        fn rearm(&self) {
+            *self.open.lock().unwrap() = false;
+            self.entered.store(false, Ordering::SeqCst);
+        }
+    }
+
+    impl TextureFilter for HeldAtTheCentrePass {
+        fn name(&self) -> &str {
+            "held-at-the-centre-pass"
+        }
+        fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+            let px = r.region_origin_px.as_uvec2();
+            let preview_pixel = px.x % REFILTER_PREVIEW_BLOCK_PX == REFILTER_PREVIEW_BLOCK_PX / 2
+                && px.y % REFILTER_PREVIEW_BLOCK_PX == REFILTER_PREVIEW_BLOCK_PX / 2;
+            if r.region_side_px <= 1.0 && !preview_pixel {
+                self.entered.store(true, Ordering::SeqCst);
+                let mut open = self.open.lock().unwrap();
+                while !*open {
+                    open = self.opened.wait(open).unwrap();
+                }
+            }
+            FilterSample {
+                color: HELD_COLOR,
+                stats: FilterStats::default(),
+            }
+        }
+    }
+
+    /// The colour of [`HeldAtTheCentrePass`], which no texel of the checker has.
+    const HELD_COLOR: Vec4 = Vec4::new(0.25, 0.5, 0.75, 1.0);
+
+    /// The bug: a job's coarse passes ran before its full-resolution pass set up the running
+    /// sums, and `write_tile` zipped the framebuffers with those (still empty) sums, so no
+    /// coarse tile was written. The viewer showed the previous image at block resolution
+    /// after every camera move and as every re-filter's preview, and its "first image"
+    /// timings timed that stale image.
+    #[test]
+    fn coarse_passes_and_the_refilter_preview_write_their_blocks_before_the_centre_pass() {
+        let (scene, bvh) = setup("builtin:checker");
+        // One worker: a pass's tiles all finish before the next pass begins.
+        let pool = Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap(),
+        );
+        let renderer = Renderer::with_pool(scene.clone(), bvh, Some(pool));
+        let (w, h) = (64u32, 40u32);
+        let mut settings = RenderSettings::new(w, h, scene.camera(0, 1.6).unwrap());
+        settings.coarse_blocks_px = vec![8, 4];
+        settings.tile_blocks = 4;
+        let held = HeldAtTheCentrePass::new();
+        // What the coarse passes must have written: every pixel whose block's sample hit the
+        // textured ground holds the filter's colour, and no pixel holds it otherwise.
+        let check = |what: &str, block_px: u32| {
+            renderer.with_framebuffer(|fb| {
+                let held_pixels = fb.colors().iter().filter(|&&c| c == HELD_COLOR).count();
+                assert!(
+                    held_pixels > (w * h / 4) as usize,
+                    "{what}: {held_pixels} of {} pixels hold the coarse passes' colour",
+                    w * h
+                );
+                // The centre pass's tiles of sky ask the filter nothing and may be in
+                // already (so the framebuffer need not claim its blocks); they are one colour.
+                for y in 0..h {
+                    for x in 0..w {
+                        let corner = (x / block_px * block_px, y / block_px * block_px);
+                        assert_eq!(
+                            fb.color(x, y),
+                            fb.color(corner.0, corner.1),
+                            "{what}: ({x}, {y}) is not one block of {block_px}"
+                        );
+                    }
+                }
+            })
+        };
+        // A fresh renderer's first job, and a job after a camera move (the first job's
+        // buffers are spares by then): both traced, 1/8 then 1/4.
+        for (job, dolly) in [("first job", 1.6f32), ("after a move", 1.7)] {
+            settings.camera = scene.camera(0, dolly).unwrap();
+            held.rearm();
+            renderer.start(settings.clone(), held.clone());
+            held.wait_entered();
+            check(job, 4);
+            held.release();
+            assert!(renderer.wait().finished, "{job}");
+        }
+        // A re-filter from the G-buffer: its preview pass, 4 × 4 blocks. The framebuffer
+        // holds the held colour already, so first re-filter with bilinear.
+        renderer.start(settings.clone(), FilterKind::Bilinear.build());
+        assert!(renderer.wait().finished);
+        held.rearm();
+        renderer.start(settings.clone(), held.clone());
+        held.wait_entered();
+        check("re-filter preview", REFILTER_PREVIEW_BLOCK_PX);
+        held.release();
+        assert!(renderer.wait().finished);
     }
 
     /// Counts its samples; the first one waits for the gate to open, so that the job's
