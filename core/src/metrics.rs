@@ -93,9 +93,7 @@ impl Aov {
 /// counts), so a legend can be printed.
 pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
     let values: Vec<Option<f64>> = fb
-        .hits()
-        .iter()
-        .zip(fb.stats())
+        .pixel_hits_and_stats()
         .map(|(h, s): (&PixelHit, &FilterStats)| h.is_hit().then(|| aov.value(s)))
         .collect();
     let (lo, hi) = values
@@ -253,9 +251,7 @@ pub fn difference_ramp(t: f32) -> [u8; 3] {
 /// pixel hit.
 pub fn aov_histogram(fb: &Framebuffer, aov: Aov, bins: usize) -> Vec<(f64, u64)> {
     let values: Vec<f64> = fb
-        .hits()
-        .iter()
-        .zip(fb.stats())
+        .pixel_hits_and_stats()
         .filter(|(h, _)| h.is_hit())
         .map(|(_, s)| aov.value(s))
         .collect();
@@ -364,7 +360,9 @@ pub fn frame_stat_means(fb: &Framebuffer) -> FrameStatMeans {
     let mut by_level = vec![0.0; crate::filter::LEVEL_SLOTS];
     let mut n = 0u64;
     let (w, h) = (fb.width_px() as usize, fb.height_px() as usize);
-    let b = fb.block_px().max(1) as usize;
+    // One value per block while the hits and statistics are stored per block (a finished
+    // coarse pass), each weighed by its pixels.
+    let b = fb.stats_block_px().max(1) as usize;
     let (hits, stats) = (fb.hits(), fb.stats());
     for y in (0..h).step_by(b) {
         let rows = b.min(h - y);

@@ -124,9 +124,7 @@ fn render(
 
 fn mean_cells(fb: &Framebuffer) -> f64 {
     let hits: Vec<f64> = fb
-        .hits()
-        .iter()
-        .zip(fb.stats())
+        .pixel_hits_and_stats()
         .filter(|(h, _)| h.is_hit())
         .map(|(_, s)| s.cells_read as f64)
         .collect();
@@ -283,9 +281,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             if v.kind == FilterKind::ClosedForm {
                 // The closed form reports no fragments; a pixel with fragments fell back.
                 let (hit, fell_back) =
-                    fb.hits()
-                        .iter()
-                        .zip(fb.stats())
+                    fb.pixel_hits_and_stats()
                         .fold((0u64, 0u64), |(h, f), (hit, s)| {
                             let is_hit = hit.is_hit() as u64;
                             (h + is_hit, f + is_hit * (s.fragments > 0) as u64)

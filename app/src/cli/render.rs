@@ -223,9 +223,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     // The closed form reports no fragments; a pixel with fragments took the fallback.
     let fallback_pixels = (args.filter == FilterKind::ClosedForm).then(|| {
         renderer.with_framebuffer(|fb| {
-            fb.hits()
-                .iter()
-                .zip(fb.stats())
+            fb.pixel_hits_and_stats()
                 .filter(|(h, s)| h.is_hit() && s.fragments > 0)
                 .count() as u64
         })

@@ -57,6 +57,13 @@ pub struct Framebuffer {
     /// image is that of a finished coarse pass): a viewer may show it at 1/`block_px` of the
     /// size.
     pub(super) block_px: u32,
+    /// The hits and statistics are stored per pixel only at the top-left pixel of each
+    /// aligned square of this many pixels (a coarse pass writes its blocks' colours per
+    /// pixel but their hits and statistics once per block: 84 bytes a pixel were ~10 ms per
+    /// coarse pass and filter at 1280 × 720). [`Framebuffer::hit`] and
+    /// [`Framebuffer::stat`] look there; a job's first full-resolution pass expands them
+    /// back to every pixel before its first tile ([`Framebuffer::expand_stat_blocks`]).
+    pub(super) stats_block_px: u32,
 }
 
 impl Framebuffer {
@@ -72,6 +79,7 @@ impl Framebuffer {
             stats: vec![FilterStats::default(); n],
             row_versions: vec![0; height_px as usize],
             block_px: 1,
+            stats_block_px: 1,
         }
     }
 
@@ -80,6 +88,51 @@ impl Framebuffer {
     /// [`Framebuffer::block_colors`] gives the image at that resolution.
     pub fn block_px(&self) -> u32 {
         self.block_px
+    }
+
+    /// The side of the aligned squares whose top-left pixel holds the hit and statistics of
+    /// every pixel of the square: a finished coarse pass's block size until the job's
+    /// full-resolution pass begins, else 1 (then [`Framebuffer::hits`] and
+    /// [`Framebuffer::stats`] hold every pixel's own).
+    pub fn stats_block_px(&self) -> u32 {
+        self.stats_block_px
+    }
+
+    /// Copies each block's hit and statistics (at its top-left pixel) to every pixel of the
+    /// block, so that they are stored per pixel again; nothing when they are.
+    pub(super) fn expand_stat_blocks(&mut self) {
+        let b = self.stats_block_px.max(1) as usize;
+        self.stats_block_px = 1;
+        if b == 1 {
+            return;
+        }
+        let w = self.width_px as usize;
+        for y in 0..self.height_px as usize {
+            let source_row = y / b * b * w;
+            let row = y * w;
+            for x in 0..w {
+                let from = source_row + x / b * b;
+                self.hits[row + x] = self.hits[from];
+                self.stats[row + x] = self.stats[from];
+            }
+        }
+    }
+
+    /// Every pixel's hit and statistics, row-major from the top (each block's own while
+    /// they are stored per block, see [`Framebuffer::stats_block_px`]).
+    pub fn pixel_hits_and_stats(&self) -> impl Iterator<Item = (&PixelHit, &FilterStats)> + '_ {
+        let b = self.stats_block_px.max(1);
+        (0..self.height_px).flat_map(move |y| {
+            (0..self.width_px).map(move |x| {
+                let i = self.stat_index(x, y, b);
+                (&self.hits[i], &self.stats[i])
+            })
+        })
+    }
+
+    #[inline]
+    fn stat_index(&self, x: u32, y: u32, b: u32) -> usize {
+        self.index(x / b * b, y / b * b)
     }
 
     /// The rows changed after `version` (written by a tile at a later version), as one range
@@ -133,12 +186,15 @@ impl Framebuffer {
         &self.color
     }
 
-    /// All pixel hits, row-major from the top.
+    /// All pixel hits as stored, row-major from the top: every pixel's own when
+    /// [`Framebuffer::stats_block_px`] is 1, else only the blocks' top-left pixels hold one
+    /// ([`Framebuffer::pixel_hits_and_stats`] resolves that).
     pub fn hits(&self) -> &[PixelHit] {
         &self.hits
     }
 
-    /// All filter statistics, row-major from the top.
+    /// All filter statistics as stored, row-major from the top (per block like
+    /// [`Framebuffer::hits`]).
     pub fn stats(&self) -> &[FilterStats] {
         &self.stats
     }
@@ -153,14 +209,15 @@ impl Framebuffer {
         self.color[self.index(x, y)]
     }
 
-    /// The hit of pixel (`x`, `y`).
+    /// The hit of pixel (`x`, `y`) (its block's, while they are stored per block).
     pub fn hit(&self, x: u32, y: u32) -> PixelHit {
-        self.hits[self.index(x, y)]
+        self.hits[self.stat_index(x, y, self.stats_block_px.max(1))]
     }
 
-    /// The filter statistics of pixel (`x`, `y`).
+    /// The filter statistics of pixel (`x`, `y`) (its block's, while they are stored per
+    /// block).
     pub fn stat(&self, x: u32, y: u32) -> FilterStats {
-        self.stats[self.index(x, y)]
+        self.stats[self.stat_index(x, y, self.stats_block_px.max(1))]
     }
 
     /// The image as straight-alpha sRGB bytes, row-major RGBA, written into `out` (resized

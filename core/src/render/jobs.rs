@@ -781,6 +781,12 @@ fn run_job(
             if let Some((accumulated, filling)) = full_res_buffers {
                 st.accumulated = accumulated;
                 st.gbuffer_filling = filling;
+                // The coarse passes stored their hits and statistics per block; the tiles of
+                // this pass write them per pixel, and the pixels not yet reached must then
+                // still read their block's.
+                for fb in &mut st.framebuffers {
+                    fb.expand_stat_blocks();
+                }
             }
             st.progress.pass_index = pass_index;
             st.progress.block_px = pass.block_px;
@@ -928,6 +934,9 @@ fn run_job(
 fn finish_pass_blocks(st: &mut State, pass: Pass) {
     for fb in &mut st.framebuffers {
         fb.block_px = pass.block_px;
+        if pass.block_px > 1 {
+            fb.stats_block_px = pass.block_px;
+        }
     }
 }
 
@@ -1066,8 +1075,12 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
                 {
                     let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
                     fb.color[range.clone()].fill(s.color);
-                    fb.hits[range.clone()].fill(s.hit);
-                    fb.stats[range].fill(s.stats);
+                    // The hit and statistics once per block, at its top-left pixel
+                    // (`Framebuffer::stats_block_px`).
+                    if y % b == 0 {
+                        fb.hits[range.start] = s.hit;
+                        fb.stats[range.start] = s.stats;
+                    }
                 }
             }
         }
@@ -1380,7 +1393,26 @@ mod tests {
         assert_eq!(fb.block_px(), 1);
         finish_pass_blocks(&mut st, pass);
         let fb = &st.framebuffers[0];
-        assert_eq!(fb.block_px(), 8);
+        assert_eq!((fb.block_px(), fb.stats_block_px()), (8, 8));
+        for y in 0..24 {
+            for x in 0..40 {
+                assert_eq!(fb.hit(x, y), fb.hit(x / 8 * 8, y / 8 * 8), "({x}, {y})");
+                assert_eq!(fb.stat(x, y), fb.stat(x / 8 * 8, y / 8 * 8), "({x}, {y})");
+            }
+        }
+        // Expanded, every pixel stores its block's hit and statistics itself.
+        let mut expanded = fb.clone();
+        expanded.expand_stat_blocks();
+        assert_eq!(expanded.stats_block_px(), 1);
+        let resolved: Vec<_> = fb.pixel_hits_and_stats().map(|(h, s)| (*h, *s)).collect();
+        let stored: Vec<_> = expanded
+            .hits()
+            .iter()
+            .zip(expanded.stats())
+            .map(|(h, s)| (*h, *s))
+            .collect();
+        assert_eq!(resolved, stored);
+        assert!(resolved.iter().any(|(h, _)| h.is_hit()));
         let (bw, bh, blocks) = fb.block_colors();
         assert_eq!((bw, bh), (5, 3));
         for by in 0..3 {
@@ -2081,6 +2113,13 @@ mod tests {
                 );
                 // The centre pass's tiles of sky ask the filter nothing and may be in
                 // already (so the framebuffer need not claim its blocks); they are one colour.
+                // The pass expanded the hits and statistics to every pixel before them.
+                assert_eq!(fb.stats_block_px(), 1, "{what}");
+                let hit_pixels = fb
+                    .pixel_hits_and_stats()
+                    .filter(|(h, _)| h.is_hit())
+                    .count();
+                assert!(hit_pixels >= held_pixels, "{what}: {hit_pixels} hits");
                 for y in 0..h {
                     for x in 0..w {
                         let corner = (x / block_px * block_px, y / block_px * block_px);
@@ -2089,6 +2128,10 @@ mod tests {
                             fb.color(corner.0, corner.1),
                             "{what}: ({x}, {y}) is not one block of {block_px}"
                         );
+                        // The hits and statistics are kept once per block, and every pixel
+                        // reads its block's.
+                        assert_eq!(fb.hit(x, y), fb.hit(corner.0, corner.1), "{what}");
+                        assert_eq!(fb.stat(x, y), fb.stat(corner.0, corner.1), "{what}");
                     }
                 }
             })
