@@ -106,14 +106,20 @@ impl Framebuffer {
         if b == 1 {
             return;
         }
-        let w = self.width_px as usize;
-        for y in 0..self.height_px as usize {
-            let source_row = y / b * b * w;
-            let row = y * w;
-            for x in 0..w {
-                let from = source_row + x / b * b;
-                self.hits[row + x] = self.hits[from];
-                self.stats[row + x] = self.stats[from];
+        // Row by row with slice fills and copies: the expansion runs under the renderer's
+        // lock, over 68 bytes a pixel.
+        let (w, h) = (self.width_px as usize, self.height_px as usize);
+        for top in (0..h).step_by(b) {
+            let row = top * w..(top + 1) * w;
+            for x in (0..w).step_by(b) {
+                let block = row.start + x..row.start + (x + b).min(w);
+                let (hit, stats) = (self.hits[block.start], self.stats[block.start]);
+                self.hits[block.clone()].fill(hit);
+                self.stats[block].fill(stats);
+            }
+            for y in top + 1..(top + b).min(h) {
+                self.hits.copy_within(row.clone(), y * w);
+                self.stats.copy_within(row.clone(), y * w);
             }
         }
     }
