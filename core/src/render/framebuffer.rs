@@ -53,9 +53,8 @@ pub struct Framebuffer {
     /// The version at which each row last changed, so that a viewer re-encodes and uploads
     /// only the rows a tile wrote since its last look.
     pub(super) row_versions: Vec<u64>,
-    /// Every aligned square of this many pixels holds one colour, hit and statistic (the
-    /// image is that of a finished coarse pass): a viewer may show it at 1/`block_px` of the
-    /// size.
+    /// Every aligned square of this many pixels holds one colour (the image is that of a
+    /// finished coarse pass): a viewer may show it at 1/`block_px` of the size.
     pub(super) block_px: u32,
     /// The hits and statistics are stored per pixel only at the top-left pixel of each
     /// aligned square of this many pixels (a coarse pass writes its blocks' colours per
@@ -83,7 +82,7 @@ impl Framebuffer {
         }
     }
 
-    /// The side of the aligned squares of pixels that each hold one value: the block size of
+    /// The side of the aligned squares of pixels that each hold one colour: the block size of
     /// the finished coarse pass the image shows, 1 once any full-resolution tile is in.
     /// [`Framebuffer::block_colors`] gives the image at that resolution.
     pub fn block_px(&self) -> u32 {
