@@ -168,13 +168,16 @@ fn main() -> anyhow::Result<()> {
         let elapsed = start.elapsed().as_secs_f64();
         if elapsed >= next_sample {
             let (rss, _) = rss_mib();
+            // A sample every 5 s for the memory check, a line every 30 s.
+            if samples.len() % 6 == 0 {
+                println!(
+                    "t {elapsed:6.1} s  rss {rss:7.1} MiB  jobs started {}  running {}  commands {commands}",
+                    started_jobs() - jobs_start,
+                    running_jobs()
+                );
+            }
             samples.push((elapsed, rss, running_jobs()));
-            println!(
-                "t {elapsed:6.1} s  rss {rss:7.1} MiB  jobs started {}  running {}  commands {commands}",
-                started_jobs() - jobs_start,
-                running_jobs()
-            );
-            next_sample += 30.0;
+            next_sample += 5.0;
         }
     }
     // Drain: let the last job finish, then no job thread may be left over.
@@ -199,10 +202,14 @@ fn main() -> anyhow::Result<()> {
         start.elapsed().as_secs_f64(),
         drain.elapsed().as_secs_f64()
     );
-    // Memory is flat when the second half's highest resident size is within a margin of the
+    // Memory is flat when the second half's median resident size is within a margin of the
     // first half's: loading different scenes moves it, growth without bound does not stop.
-    // The first minute is warm-up (every scene's first load, the allocator's arenas), so the
-    // halves are taken after it, and only when there are enough samples to compare.
+    // Medians, not maxima: the largest sample model, loaded at one sample's moment, made a
+    // 240 s run's second-half maximum 490–590 MiB against 365–395 in the first half (old and
+    // new code alike; with two malloc arenas 88–205 MiB throughout) while the medians stayed
+    // flat (350 and 377 MiB). The first minute is
+    // warm-up (every scene's first load, the allocator's arenas), so the halves are taken
+    // after it, and only when there are enough samples to compare.
     let settled: Vec<f64> = samples
         .iter()
         .filter(|s| s.0 >= 60.0)
@@ -211,9 +218,16 @@ fn main() -> anyhow::Result<()> {
     anyhow::ensure!(left == 0, "{left} render jobs never ended");
     if settled.len() >= 4 {
         let half = settled.len() / 2;
-        let first = settled[..half].iter().copied().fold(0.0, f64::max);
-        let second = settled[half..].iter().copied().fold(0.0, f64::max);
-        println!("rss max after warm-up: first half {first:.1} MiB, second half {second:.1} MiB");
+        let median = |xs: &[f64]| {
+            let mut v = xs.to_vec();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let first = median(&settled[..half]);
+        let second = median(&settled[half..]);
+        println!(
+            "rss median after warm-up: first half {first:.1} MiB, second half {second:.1} MiB"
+        );
         anyhow::ensure!(
             second <= first * 1.25 + 64.0,
             "memory grew: {first:.1} MiB in the first half, {second:.1} MiB in the second"
