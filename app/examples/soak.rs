@@ -169,7 +169,7 @@ fn main() -> anyhow::Result<()> {
         if elapsed >= next_sample {
             let (rss, _) = rss_mib();
             // A sample every 5 s for the memory check, a line every 30 s.
-            if samples.len() % 6 == 0 {
+            if samples.len().is_multiple_of(6) {
                 println!(
                     "t {elapsed:6.1} s  rss {rss:7.1} MiB  jobs started {}  running {}  commands {commands}",
                     started_jobs() - jobs_start,
