@@ -2011,49 +2011,74 @@ mod tests {
         assert_eq!(fast, fb.to_srgb8().into_raw());
     }
 
-    /// Answers [`HELD_COLOR`], and holds the first sample of a job's full-resolution centre
-    /// pass until the gate opens, so that a test can look at the framebuffer a job's coarse
-    /// passes left. A traced coarse sample stands for a block wider than a pixel; a
-    /// re-filter's preview filters the centre pixel of each 4 × 4 block (offset 2, 2), so
-    /// the first request for another pixel is the centre pass's.
-    struct HeldAtTheCentrePass {
+    /// Where a test filter holds a worker inside a tile until the test lets it go.
+    struct Gate {
         entered: std::sync::atomic::AtomicBool,
         open: Mutex<bool>,
         opened: Condvar,
     }
 
-    impl HeldAtTheCentrePass {
-        fn new() -> Arc<Self> {
-            Arc::new(Self {
+    impl Gate {
+        fn new() -> Self {
+            Self {
                 entered: Default::default(),
                 open: Mutex::new(false),
                 opened: Condvar::new(),
-            })
+            }
         }
 
-        /// Waits until a sample of the centre pass is being held.
+        /// Notes that a worker is here, and waits until the gate opens.
+        fn hold(&self) {
+            self.entered.store(true, Ordering::SeqCst);
+            let mut open = self.open.lock().unwrap();
+            while !*open {
+                open = self.opened.wait(open).unwrap();
+            }
+        }
+
+        /// Waits until a worker is held.
         fn wait_entered(&self) {
             let waited = Instant::now();
             while !self.entered.load(Ordering::SeqCst) {
                 assert!(
                     waited.elapsed().as_secs() < 30,
-                    "the centre pass never began"
+                    "no worker reached the gate"
                 );
                 std::thread::sleep(std::time::Duration::from_millis(1));
             }
         }
 
-        /// Lets every held and later sample through, and re-arms the hold for the next job.
+        /// Lets every held and later worker through.
         fn release(&self) {
             *self.open.lock().unwrap() = true;
             self.opened.notify_all();
         }
 
+        /// Closes the gate again for the next job.
         fn rearm(&self) {
             *self.open.lock().unwrap() = false;
             self.entered.store(false, Ordering::SeqCst);
         }
     }
+
+    /// A renderer whose pool has one worker: a pass's tiles all finish before the next pass
+    /// begins, and a held tile holds the whole job.
+    fn one_worker_renderer(scene: &Arc<Scene>, bvh: Arc<Bvh>) -> Renderer {
+        let pool = Arc::new(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap(),
+        );
+        Renderer::with_pool(scene.clone(), bvh, Some(pool))
+    }
+
+    /// Answers [`HELD_COLOR`], and holds the first sample of a job's full-resolution centre
+    /// pass at its gate, so that a test can look at the framebuffer a job's coarse passes
+    /// left. A traced coarse sample stands for a block wider than a pixel; a re-filter's
+    /// preview filters the centre pixel of each 4 × 4 block (offset 2, 2), so the first
+    /// request for another pixel is the centre pass's.
+    struct HeldAtTheCentrePass(Gate);
 
     impl TextureFilter for HeldAtTheCentrePass {
         fn name(&self) -> &str {
@@ -2064,11 +2089,7 @@ mod tests {
             let preview_pixel = px.x % REFILTER_PREVIEW_BLOCK_PX == REFILTER_PREVIEW_BLOCK_PX / 2
                 && px.y % REFILTER_PREVIEW_BLOCK_PX == REFILTER_PREVIEW_BLOCK_PX / 2;
             if r.region_side_px <= 1.0 && !preview_pixel {
-                self.entered.store(true, Ordering::SeqCst);
-                let mut open = self.open.lock().unwrap();
-                while !*open {
-                    open = self.opened.wait(open).unwrap();
-                }
+                self.0.hold();
             }
             FilterSample {
                 color: HELD_COLOR,
@@ -2088,19 +2109,12 @@ mod tests {
     #[test]
     fn coarse_passes_and_the_refilter_preview_write_their_blocks_before_the_centre_pass() {
         let (scene, bvh) = setup("builtin:checker");
-        // One worker: a pass's tiles all finish before the next pass begins.
-        let pool = Arc::new(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .build()
-                .unwrap(),
-        );
-        let renderer = Renderer::with_pool(scene.clone(), bvh, Some(pool));
+        let renderer = one_worker_renderer(&scene, bvh);
         let (w, h) = (64u32, 40u32);
         let mut settings = RenderSettings::new(w, h, scene.camera(0, 1.6).unwrap());
         settings.coarse_blocks_px = vec![8, 4];
         settings.tile_blocks = 4;
-        let held = HeldAtTheCentrePass::new();
+        let held = Arc::new(HeldAtTheCentrePass(Gate::new()));
         // What the coarse passes must have written: every pixel whose block's sample hit the
         // textured ground holds the filter's colour, and no pixel holds it otherwise.
         let check = |what: &str, block_px: u32| {
@@ -2140,22 +2154,22 @@ mod tests {
         // buffers are spares by then): both traced, 1/8 then 1/4.
         for (job, dolly) in [("first job", 1.6f32), ("after a move", 1.7)] {
             settings.camera = scene.camera(0, dolly).unwrap();
-            held.rearm();
+            held.0.rearm();
             renderer.start(settings.clone(), held.clone());
-            held.wait_entered();
+            held.0.wait_entered();
             check(job, 4);
-            held.release();
+            held.0.release();
             assert!(renderer.wait().finished, "{job}");
         }
         // A re-filter from the G-buffer: its preview pass, 4 × 4 blocks. The framebuffer
         // holds the held colour already, so first re-filter with bilinear.
         renderer.start(settings.clone(), FilterKind::Bilinear.build());
         assert!(renderer.wait().finished);
-        held.rearm();
+        held.0.rearm();
         renderer.start(settings.clone(), held.clone());
-        held.wait_entered();
+        held.0.wait_entered();
         check("re-filter preview", REFILTER_PREVIEW_BLOCK_PX);
-        held.release();
+        held.0.release();
         assert!(renderer.wait().finished);
     }
 
@@ -2163,9 +2177,7 @@ mod tests {
     /// worker is inside a tile when the test starts the next job.
     struct StuckFirstSample {
         calls: AtomicUsize,
-        entered: std::sync::atomic::AtomicBool,
-        open: Mutex<bool>,
-        opened: Condvar,
+        gate: Gate,
     }
 
     impl TextureFilter for StuckFirstSample {
@@ -2174,11 +2186,7 @@ mod tests {
         }
         fn sample(&self, _: &SampleRequest<'_>) -> FilterSample {
             if self.calls.fetch_add(1, Ordering::SeqCst) == 0 {
-                self.entered.store(true, Ordering::SeqCst);
-                let mut open = self.open.lock().unwrap();
-                while !*open {
-                    open = self.opened.wait(open).unwrap();
-                }
+                self.gate.hold();
             }
             FilterSample {
                 color: STUCK_COLOR,
@@ -2193,30 +2201,20 @@ mod tests {
     #[test]
     fn a_cancelled_job_stops_within_its_tile_and_the_timeline_says_when() {
         let (scene, bvh) = setup("builtin:checker");
-        let pool = Arc::new(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .build()
-                .unwrap(),
-        );
-        let renderer = Renderer::with_pool(scene.clone(), bvh, Some(pool));
+        let renderer = one_worker_renderer(&scene, bvh);
         // 64 × 64 at full resolution in tiles of 8 × 8: 64 tiles of 64 samples.
         let mut settings = RenderSettings::new(64, 64, scene.camera(0, 1.0).unwrap());
         settings.coarse_blocks_px = Vec::new();
         settings.tile_blocks = 8;
         let stuck = Arc::new(StuckFirstSample {
             calls: AtomicUsize::new(0),
-            entered: Default::default(),
-            open: Mutex::new(false),
-            opened: Condvar::new(),
+            gate: Gate::new(),
         });
         renderer.start(settings.clone(), stuck.clone());
         let first = renderer.timeline();
         // Nothing ran before it: nothing to wait for.
         assert_eq!(first.previous_stopped, first.requested);
-        while !stuck.entered.load(Ordering::SeqCst) {
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
+        stuck.gate.wait_entered();
         let g2 = renderer.start(settings, FilterKind::Nearest.build());
         // The old job's worker is inside its first tile: it has not stopped, and the new
         // job waits for the pool's only thread.
@@ -2224,8 +2222,7 @@ mod tests {
         let t = renderer.timeline();
         assert_eq!((t.generation, t.previous_stopped), (g2, None));
         assert!(t.passes_started.is_empty());
-        *stuck.open.lock().unwrap() = true;
-        stuck.opened.notify_all();
+        stuck.gate.release();
         let report = renderer.wait();
         assert!(report.finished && report.generation == g2);
         // The old job finished the tile it was in (64 samples) and took no other.
