@@ -126,11 +126,16 @@ impl Framebuffer {
     /// Every pixel's hit and statistics, row-major from the top (each block's own while
     /// they are stored per block, see [`Framebuffer::stats_block_px`]).
     pub fn pixel_hits_and_stats(&self) -> impl Iterator<Item = (&PixelHit, &FilterStats)> + '_ {
-        let b = self.stats_block_px.max(1);
-        (0..self.height_px).flat_map(move |y| {
-            (0..self.width_px).map(move |x| {
-                let i = self.stat_index(x, y, b);
-                (&self.hits[i], &self.stats[i])
+        // A division per row, and per pixel only while stored per block: the heat map runs
+        // this over every pixel on the UI thread.
+        let b = self.stats_block_px.max(1) as usize;
+        let w = self.width_px as usize;
+        (0..self.height_px as usize).flat_map(move |y| {
+            let row = y / b * b * w;
+            let (hits, stats) = (&self.hits[row..row + w], &self.stats[row..row + w]);
+            (0..w).map(move |x| {
+                let i = if b == 1 { x } else { x / b * b };
+                (&hits[i], &stats[i])
             })
         })
     }
