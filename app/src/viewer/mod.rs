@@ -2238,6 +2238,15 @@ mod tests {
             "{:?}",
             (frame.block_px, frame.a.size)
         );
+        // And it holds the pass's pixels, not the background (the coarse passes once wrote
+        // no tile: `coarse_passes_and_the_refilter_preview_write_their_blocks_before_the_centre_pass`).
+        let green = footprint_core::texture::encode_srgb8(Vec4::new(0.0, 0.5, 0.0, 1.0))[1];
+        let shaded = frame.a.pixels.iter().filter(|c| c.g() == green).count();
+        assert!(
+            shaded * 4 > frame.a.pixels.len(),
+            "{shaded} of {} pixels are the filter's",
+            frame.a.pixels.len()
+        );
         while wakes.load(Ordering::SeqCst) == 0 {
             assert!(
                 waited.elapsed() < Duration::from_secs(20),
