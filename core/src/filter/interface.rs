@@ -197,6 +197,15 @@ pub trait TextureFilter: Send + Sync {
 
     /// Filters `request.texture` for one hit.
     fn sample(&self, request: &SampleRequest<'_>) -> FilterSample;
+
+    /// What decides this filter's samples, as text: two filters with the same identity give
+    /// the same sample for every request on the same scene. A renderer keeps the finished
+    /// image of a filter whose identity and render settings are unchanged instead of
+    /// filtering it again (a k switch need not redo bilinear, nor a change of filter B the
+    /// quadtree on side A). `None`, the default: unknown, never kept.
+    fn identity(&self) -> Option<String> {
+        None
+    }
 }
 
 /// The footprint of a render request: the pixel's (or block's) corner rays on the hit

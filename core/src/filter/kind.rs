@@ -316,6 +316,15 @@ impl TextureFilter for FootprintFilter {
         self.kind.name()
     }
 
+    fn identity(&self) -> Option<String> {
+        Some(if self.kind.point_filter().is_some() {
+            // The point filters read none of the options (nor the footprint).
+            self.kind.name().to_owned()
+        } else {
+            format!("{}:{:?}", self.kind.name(), self.options)
+        })
+    }
+
     fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
         if let Some(point) = self.kind.point_filter() {
             return point.sample(r);

@@ -235,6 +235,7 @@ fn render_tile(
     origin: UVec2,
     gbuffer: Option<&GBuffer>,
     shown: &[PixelRect],
+    keep: &[bool],
 ) -> TileResult {
     let side_px = tile_side_px(settings, pass);
     let size = UVec2::new(
@@ -297,8 +298,10 @@ fn render_tile(
             } else {
                 (region, b as f32)
             };
-            for ((layer, filter), &shown) in layers.iter_mut().zip(filters).zip(shown) {
-                if !pass.part.renders(shown, x, y) {
+            for (i, ((layer, filter), &shown)) in
+                layers.iter_mut().zip(filters).zip(shown).enumerate()
+            {
+                if keep.get(i).copied().unwrap_or(false) || !pass.part.renders(shown, x, y) {
                     layer.push(not_rendered());
                     continue;
                 }
@@ -355,6 +358,10 @@ struct State {
     timeline: JobTimeline,
     /// The generations of the jobs whose threads have not returned yet.
     running_generations: Vec<u64>,
+    /// Per framebuffer, the render settings and filter identity its image is the finished
+    /// render of (`None` while a job is changing it, or after a cancelled one): a new job
+    /// with the same keeps that image instead of filtering it again.
+    complete: Vec<Option<(RenderSettings, String)>>,
 }
 
 struct Shared {
@@ -474,9 +481,10 @@ impl Renderer {
         let shown: Vec<PixelRect> = (0..filters.len())
             .map(|i| shown.get(i).map_or(whole, |r| r.intersect(whole)))
             .collect();
+        let identities: Vec<Option<String>> = filters.iter().map(|f| f.identity()).collect();
         let generation = self.shared.generation.fetch_add(1, Ordering::SeqCst) + 1;
         let mut passes = settings.passes();
-        let gbuffer = {
+        let (gbuffer, keep) = {
             let mut st = self.shared.lock();
             let gbuffer = st.gbuffer.clone().filter(|g| g.matches(&settings));
             if gbuffer.is_some() {
@@ -512,6 +520,33 @@ impl Renderer {
             let (w, h) = (settings.width_px, settings.height_px);
             let version = st.framebuffers.iter().map(|f| f.version).max().unwrap_or(0);
             let background = self.shared.scene.background;
+            // A framebuffer holding the finished render of the same filter under the same
+            // settings is kept as it is: this job renders the others. (During a coarse pass
+            // or preview a kept image is shown at that pass's block size like the others,
+            // its hits and statistics untouched.) When every one would be kept, all are
+            // rendered, as a job that changes nothing is asked for.
+            let same_layout = st.framebuffers.len() == filters.len();
+            let mut keep: Vec<bool> = filters
+                .iter()
+                .zip(&identities)
+                .enumerate()
+                .map(|(i, (_, id))| {
+                    same_layout
+                        && matches!(
+                            (st.complete.get(i), id),
+                            (Some(Some((s, done))), Some(id)) if *s == settings && done == id
+                        )
+                })
+                .collect();
+            if keep.iter().all(|&k| k) {
+                keep.fill(false);
+            }
+            st.complete.resize(filters.len(), None);
+            for (complete, &kept) in st.complete.iter_mut().zip(&keep) {
+                if !kept {
+                    *complete = None;
+                }
+            }
             // A new job keeps the old pixels (and their version) until its first tile
             // arrives, so a viewer shows no blank frame; a new size or filter count starts
             // from the background, which is a new version. All framebuffers of a job share
@@ -560,7 +595,7 @@ impl Renderer {
                 ..Default::default()
             };
             st.running_generations.push(generation);
-            gbuffer
+            (gbuffer, keep)
         };
         // A new job is news to a presenting thread waiting on the old one.
         self.shared.changed.notify_all();
@@ -577,6 +612,7 @@ impl Renderer {
                     &passes,
                     gbuffer.as_deref(),
                     &shown,
+                    (&keep, &identities),
                 )
             };
             match &shared.pool {
@@ -738,6 +774,7 @@ fn run_job(
     passes: &[Pass],
     gbuffer: Option<&GBuffer>,
     shown: &[PixelRect],
+    (keep, identities): (&[bool], &[Option<String>]),
 ) {
     let job_start = Instant::now();
     {
@@ -804,7 +841,10 @@ fn run_job(
                     x1: (o.x + tile).min(w),
                     y1: (o.y + tile).min(h),
                 };
-                shown.iter().any(|&r| pass.part.renders_any(r, t))
+                shown
+                    .iter()
+                    .zip(keep)
+                    .any(|(&r, &kept)| !kept && pass.part.renders_any(r, t))
             })
             .collect();
         let rays_done = AtomicU64::new(0);
@@ -827,6 +867,7 @@ fn run_job(
                     origin,
                     gbuffer,
                     shown,
+                    keep,
                 )
             }));
             let result = match result {
@@ -865,7 +906,7 @@ fn run_job(
             if !current() {
                 return;
             }
-            write_tile(&mut st, &result, pass, shown);
+            write_tile(&mut st, &result, pass, shown, keep);
             if st.timeline.first_tiles_written.len() == pass_index {
                 st.timeline.first_tiles_written.push(Instant::now());
             }
@@ -904,7 +945,7 @@ fn run_job(
         if st.timeline.generation == generation {
             st.timeline.passes_finished.push(Instant::now());
         }
-        finish_pass_blocks(&mut st, pass);
+        finish_pass_blocks(&mut st, pass, keep);
         if pass.is_centre() && gbuffer.is_none() {
             let hits = std::mem::take(&mut st.gbuffer_filling);
             let replaced = st.gbuffer.replace(Arc::new(GBuffer {
@@ -920,6 +961,11 @@ fn run_job(
     }
     let mut st = shared.lock();
     if st.progress.generation == generation && current() {
+        // Every image of the job is now the finished render of its filter.
+        st.complete = identities
+            .iter()
+            .map(|id| id.clone().map(|id| (settings.clone(), id)))
+            .collect();
         st.progress.finished = true;
         st.progress.fraction_done = 1.0;
         st.report.finished = true;
@@ -931,10 +977,11 @@ fn run_job(
 
 /// Marks a finished pass's block size on every framebuffer: all its tiles are in, so every
 /// aligned block of that size holds one value again.
-fn finish_pass_blocks(st: &mut State, pass: Pass) {
-    for fb in &mut st.framebuffers {
+fn finish_pass_blocks(st: &mut State, pass: Pass, keep: &[bool]) {
+    for (i, fb) in st.framebuffers.iter_mut().enumerate() {
         fb.block_px = pass.block_px;
-        if pass.block_px > 1 {
+        // A kept image's hits and statistics stay per pixel: the pass wrote none of its.
+        if pass.block_px > 1 && !keep.get(i).copied().unwrap_or(false) {
             fb.stats_block_px = pass.block_px;
         }
     }
@@ -978,6 +1025,7 @@ impl State {
             report: JobReport::default(),
             timeline: JobTimeline::default(),
             running_generations: Vec::new(),
+            complete: Vec::new(),
         }
     }
 
@@ -1009,7 +1057,7 @@ impl State {
     }
 }
 
-fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]) {
+fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect], keep: &[bool]) {
     let State {
         framebuffers,
         accumulated,
@@ -1038,8 +1086,9 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
     {
         // This runs under the framebuffer lock, so it works row by row with slice fills: a
         // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's
-        // time.
-        for y in 0..tile.size.y as usize {
+        // time. A kept image is not written, but its version moves with the others'.
+        let kept = keep.get(filter).copied().unwrap_or(false);
+        for y in (0..tile.size.y as usize).filter(|_| !kept) {
             let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
             let first_sample = (y / b) * blocks_x;
             if b == 1 {
@@ -1376,11 +1425,18 @@ mod tests {
                 UVec2::new(tx * 32, 0),
                 None,
                 &everything(&settings, filters.len()),
+                &[],
             );
             assert_eq!(t.size, UVec2::new(if tx == 0 { 32 } else { 8 }, 24));
             // Coarse passes do not fill the G-buffer.
             assert!(t.centre_hits.is_empty());
-            write_tile(&mut st, &t, pass, &everything(&settings, filters.len()));
+            write_tile(
+                &mut st,
+                &t,
+                pass,
+                &everything(&settings, filters.len()),
+                &[],
+            );
         }
         let fb = &st.framebuffers[0];
         for y in 0..24 {
@@ -1391,7 +1447,7 @@ mod tests {
         }
         // Until the pass is marked finished the framebuffer does not claim its blocks.
         assert_eq!(fb.block_px(), 1);
-        finish_pass_blocks(&mut st, pass);
+        finish_pass_blocks(&mut st, pass, &[]);
         let fb = &st.framebuffers[0];
         assert_eq!((fb.block_px(), fb.stats_block_px()), (8, 8));
         for y in 0..24 {
@@ -1439,8 +1495,15 @@ mod tests {
             UVec2::new(8, 8),
             None,
             &everything(&settings, filters.len()),
+            &[],
         );
-        write_tile(&mut st, &t, finer, &everything(&settings, filters.len()));
+        write_tile(
+            &mut st,
+            &t,
+            finer,
+            &everything(&settings, filters.len()),
+            &[],
+        );
         let fb = &st.framebuffers[0];
         assert_eq!(fb.block_px(), 4);
         assert_eq!(fb.rows_changed_since(version), Some(8..16));
@@ -1468,6 +1531,7 @@ mod tests {
             UVec2::ZERO,
             Some(gbuffer),
             &everything(settings, filters.len()),
+            &[],
         )
     }
 
@@ -1787,6 +1851,7 @@ mod tests {
                 origin,
                 Some(&gbuffer),
                 &shown,
+                &[],
             )
         };
         let mut parts = test_state(w, h, 2, sentinel);
@@ -1805,9 +1870,9 @@ mod tests {
                     );
                 }
             }
-            write_tile(&mut parts, &t, centre(PassPart::Shown), &shown);
+            write_tile(&mut parts, &t, centre(PassPart::Shown), &shown, &[]);
             let all = tile(PassPart::Whole, origin);
-            write_tile(&mut whole, &all, centre(PassPart::Whole), &shown);
+            write_tile(&mut whole, &all, centre(PassPart::Whole), &shown, &[]);
             let in_tile = |x: u32, y: u32| {
                 (origin.x..origin.x + 16).contains(&x) && (origin.y..origin.y + 16).contains(&y)
             };
@@ -1828,7 +1893,7 @@ mod tests {
             }
             // The rest completes the tile: every pixel as the whole pass wrote it.
             let t = tile(PassPart::Rest, origin);
-            write_tile(&mut parts, &t, centre(PassPart::Rest), &shown);
+            write_tile(&mut parts, &t, centre(PassPart::Rest), &shown, &[]);
         }
         for i in 0..2 {
             assert!(
@@ -2009,6 +2074,147 @@ mod tests {
         let mut fast = Vec::new();
         fb.write_srgb8(&mut fast);
         assert_eq!(fast, fb.to_srgb8().into_raw());
+    }
+
+    /// Counts its samples; answers, and is identified, as `inner`.
+    struct Counting {
+        inner: Arc<dyn TextureFilter>,
+        calls: AtomicUsize,
+    }
+
+    impl Counting {
+        fn new(inner: Arc<dyn TextureFilter>) -> Arc<Self> {
+            Arc::new(Self {
+                inner,
+                calls: AtomicUsize::new(0),
+            })
+        }
+
+        /// The samples counted since the last look.
+        fn take(&self) -> usize {
+            self.calls.swap(0, Ordering::SeqCst)
+        }
+    }
+
+    impl TextureFilter for Counting {
+        fn name(&self) -> &str {
+            "counting"
+        }
+        fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
+            self.calls.fetch_add(1, Ordering::SeqCst);
+            self.inner.sample(r)
+        }
+        fn identity(&self) -> Option<String> {
+            self.inner.identity()
+        }
+    }
+
+    #[test]
+    fn a_refilter_keeps_the_finished_image_of_an_unchanged_filter_and_equals_a_fresh_render() {
+        use crate::filter::FilterOptions;
+        use crate::footprint::lod::LodChoice;
+        let (scene, bvh) = setup("builtin:checker");
+        let mut settings = RenderSettings::new(48, 32, scene.camera(0, 1.5).unwrap());
+        settings.samples_per_pixel = 2;
+        settings.tile_blocks = 8;
+        let quadtree = |lod| {
+            FilterKind::Quadtree.build_with(&FilterOptions {
+                lod,
+                ..FilterOptions::default()
+            })
+        };
+        let fixed = LodChoice::Fixed(4);
+        let renderer = Renderer::new(scene.clone(), bvh.clone());
+        let (a, b) = (
+            Counting::new(quadtree(LodChoice::default())),
+            Counting::new(FilterKind::Bilinear.build()),
+        );
+        renderer.start_filters(settings.clone(), vec![a.clone(), b.clone()]);
+        assert!(renderer.wait().finished);
+        assert!(a.take() > 0 && b.take() > 0);
+        // k changes: bilinear does not read it, so B's finished image is kept, unsampled.
+        let a = Counting::new(quadtree(fixed));
+        renderer.start_filters(settings.clone(), vec![a.clone(), b.clone()]);
+        assert!(renderer.wait().finished);
+        assert!(a.take() > 0);
+        assert_eq!(b.take(), 0, "the kept image was filtered again");
+        // Filter B changes: A's image is kept.
+        let b = Counting::new(FilterKind::Ewa.build());
+        renderer.start_filters(settings.clone(), vec![a.clone(), b.clone()]);
+        assert!(renderer.wait().finished);
+        assert_eq!(a.take(), 0, "the kept image was filtered again");
+        assert!(b.take() > 0);
+        // Both images equal a fresh renderer's, bit for bit.
+        let fresh = Renderer::new(scene.clone(), bvh.clone());
+        fresh.start_filters(
+            settings.clone(),
+            vec![quadtree(fixed), FilterKind::Ewa.build()],
+        );
+        assert!(fresh.wait().finished);
+        let same = |x: &Framebuffer, y: &Framebuffer| {
+            x.colors() == y.colors() && x.hits() == y.hits() && x.stats() == y.stats()
+        };
+        renderer.with_framebuffers(|kept| {
+            fresh.with_framebuffers(|new| {
+                assert!(same(&kept[0], &new[0]), "A");
+                assert!(same(&kept[1], &new[1]), "B");
+            })
+        });
+        // Other render settings keep nothing.
+        let mut other = settings.clone();
+        other.samples_per_pixel = 1;
+        renderer.start_filters(other, vec![a.clone(), b.clone()]);
+        assert!(renderer.wait().finished);
+        assert!(a.take() > 0 && b.take() > 0);
+    }
+
+    #[test]
+    fn a_cancelled_jobs_images_are_not_kept() {
+        let (scene, bvh) = setup("builtin:checker");
+        let renderer = one_worker_renderer(&scene, bvh);
+        let mut settings = RenderSettings::new(48, 32, scene.camera(0, 1.5).unwrap());
+        settings.coarse_blocks_px = Vec::new();
+        settings.tile_blocks = 8;
+        let b = Counting::new(FilterKind::Bilinear.build());
+        renderer.start_filters(
+            settings.clone(),
+            vec![FilterKind::Nearest.build(), b.clone()],
+        );
+        assert!(renderer.wait().finished);
+        // A job that changes A is cancelled inside its first tile: B was kept by it, so
+        // the next job keeps B still.
+        let stuck = Arc::new(StuckFirstSample {
+            calls: AtomicUsize::new(0),
+            gate: Gate::new(),
+        });
+        b.take();
+        renderer.start_filters(settings.clone(), vec![stuck.clone(), b.clone()]);
+        stuck.gate.wait_entered();
+        renderer.start_filters(
+            settings.clone(),
+            vec![FilterKind::Quadtree.build(), b.clone()],
+        );
+        stuck.gate.release();
+        assert!(renderer.wait().finished);
+        assert_eq!(b.take(), 0);
+        // A job that changes B is cancelled: B's image is half done, so it is rendered
+        // again even though the next job asks for the filter it held before.
+        let stuck_b = Arc::new(StuckFirstSample {
+            calls: AtomicUsize::new(0),
+            gate: Gate::new(),
+        });
+        renderer.start_filters(
+            settings.clone(),
+            vec![FilterKind::Quadtree.build(), stuck_b.clone()],
+        );
+        stuck_b.gate.wait_entered();
+        renderer.start_filters(
+            settings.clone(),
+            vec![FilterKind::Quadtree.build(), b.clone()],
+        );
+        stuck_b.gate.release();
+        assert!(renderer.wait().finished);
+        assert!(b.take() > 0, "a half-done image was kept");
     }
 
     /// Where a test filter holds a worker inside a tile until the test lets it go.
