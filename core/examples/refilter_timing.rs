@@ -1,8 +1,9 @@
 //! Times what the viewer does after a k or filter change, without a window: a 1280 × 720
-//! job with filters A and B traced once, then re-filtered from the kept G-buffer with
-//! another k, side by side with a fresh trace of the same filters; then the same re-filter
-//! told what a split compare at the middle shows (A left, B right), whose pixels on screen
-//! are done after its `shown` pass. Prints seconds per pass.
+//! job with filters A (quadtree) and B (bilinear) traced once, then re-filtered from the
+//! kept G-buffer with another k (B, which reads no k, keeps its image), then with B changed
+//! to nearest (A keeps its image), then with k switched back, told what a split compare at
+//! the middle shows (A left, B right), whose pixels on screen are done after its `shown`
+//! pass. Prints milliseconds per pass.
 //!
 //! `cargo run --release -p footprint-core --example refilter_timing [SCENE] [WIDTHxHEIGHT]`
 //! (default 1280x720; a small size for callgrind)
@@ -52,14 +53,15 @@ fn main() {
         renderer.forget_gbuffer();
         renderer.start_filters(settings.clone(), filters(&auto, FilterKind::Bilinear));
         let traced = renderer.wait();
-        let opts = if round % 2 == 0 { &fixed } else { &auto };
-        renderer.start_filters(settings.clone(), filters(opts, FilterKind::Bilinear));
+        // What the viewer's k switch does: A re-filtered, B (bilinear reads no k) kept.
+        renderer.start_filters(settings.clone(), filters(&fixed, FilterKind::Bilinear));
         let refiltered = renderer.wait();
         assert!(refiltered.refiltered);
-        // The re-filter of quadtree alone (B = nearest, the cheapest second filter).
-        renderer.start_filters(settings.clone(), filters(opts, FilterKind::Nearest));
+        // A change of filter B: B re-filtered, A (the same quadtree) kept.
+        renderer.start_filters(settings.clone(), filters(&fixed, FilterKind::Nearest));
         let alone = renderer.wait();
-        // The viewer's default compare: A shows the left half, B the right one.
+        // A k switch back, told what the viewer's default compare shows: A the left half,
+        // B the right one (B kept again).
         let shown = [
             PixelRect::whole(w / 2, h),
             PixelRect {
@@ -69,7 +71,7 @@ fn main() {
         ];
         renderer.start_filters_showing(
             settings.clone(),
-            filters(opts, FilterKind::Bilinear),
+            filters(&auto, FilterKind::Nearest),
             &shown,
         );
         let split = renderer.wait();
@@ -93,8 +95,17 @@ fn main() {
         };
         println!("round {round}");
         println!("  traced (quadtree + bilinear): {}", secs(&traced));
-        println!("  re-filtered (quadtree + bilinear): {}", secs(&refiltered));
-        println!("  re-filtered (quadtree + nearest): {}", secs(&alone));
-        println!("  re-filtered, split compare shown first: {}", secs(&split));
+        println!(
+            "  k switch (quadtree re-filtered, bilinear kept): {}",
+            secs(&refiltered)
+        );
+        println!(
+            "  B to nearest (nearest re-filtered, quadtree kept): {}",
+            secs(&alone)
+        );
+        println!(
+            "  k switch, split compare shown first (nearest kept): {}",
+            secs(&split)
+        );
     }
 }

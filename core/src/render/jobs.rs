@@ -710,11 +710,14 @@ impl Renderer {
     }
 
     /// Forgets the G-buffer, so that the next job traces again even where its camera and size
-    /// match; its memory is kept for that job to fill. `footprint bench` calls this before each
+    /// match, and the finished images, so that it renders every filter; the G-buffer's memory
+    /// is kept for that job to fill. `footprint bench` calls this before each
     /// timed frame, so that every frame it times is a full trace on a warm renderer, as a
     /// viewer's camera move is.
     pub fn forget_gbuffer(&self) {
         let mut st = self.shared.lock();
+        // Nor does it keep a finished image: it renders every filter again.
+        st.complete.clear();
         let gbuffer = st.gbuffer.take();
         st.keep_gbuffer_as_spare(gbuffer);
     }
@@ -2163,6 +2166,15 @@ mod tests {
         // Other render settings keep nothing.
         let mut other = settings.clone();
         other.samples_per_pixel = 1;
+        renderer.start_filters(other.clone(), vec![a.clone(), b.clone()]);
+        assert!(renderer.wait().finished);
+        assert!(a.take() > 0 && b.take() > 0);
+        // Nor does a job after `forget_gbuffer` (`footprint bench` times full renders so).
+        let bilinear = Counting::new(FilterKind::Bilinear.build());
+        renderer.start_filters(other.clone(), vec![a.clone(), bilinear.clone()]);
+        assert!(renderer.wait().finished);
+        assert_eq!(a.take(), 0);
+        renderer.forget_gbuffer();
         renderer.start_filters(other, vec![a.clone(), b.clone()]);
         assert!(renderer.wait().finished);
         assert!(a.take() > 0 && b.take() > 0);
