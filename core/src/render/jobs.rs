@@ -301,7 +301,7 @@ fn render_tile(
             for (i, ((layer, filter), &shown)) in
                 layers.iter_mut().zip(filters).zip(shown).enumerate()
             {
-                if keep.get(i).copied().unwrap_or(false) || !pass.part.renders(shown, x, y) {
+                if is_kept(keep, i) || !pass.part.renders(shown, x, y) {
                     layer.push(not_rendered());
                     continue;
                 }
@@ -358,10 +358,11 @@ struct State {
     timeline: JobTimeline,
     /// The generations of the jobs whose threads have not returned yet.
     running_generations: Vec<u64>,
-    /// Per framebuffer, the render settings and filter identity its image is the finished
-    /// render of (`None` while a job is changing it, or after a cancelled one): a new job
-    /// with the same keeps that image instead of filtering it again.
-    complete: Vec<Option<(RenderSettings, String)>>,
+    /// The render settings of the last job, and per framebuffer the identity of the filter
+    /// whose finished render it holds under them (`None` while a job is changing it, or
+    /// after a cancelled one): a new job with the same keeps that image instead of
+    /// filtering it again.
+    complete: Option<(RenderSettings, Vec<Option<String>>)>,
 }
 
 struct Shared {
@@ -525,28 +526,24 @@ impl Renderer {
             // or preview a kept image is shown at that pass's block size like the others,
             // its hits and statistics untouched.) When every one would be kept, all are
             // rendered, as a job that changes nothing is asked for.
-            let same_layout = st.framebuffers.len() == filters.len();
-            let mut keep: Vec<bool> = filters
-                .iter()
-                .zip(&identities)
-                .enumerate()
-                .map(|(i, (_, id))| {
-                    same_layout
-                        && matches!(
-                            (st.complete.get(i), id),
-                            (Some(Some((s, done))), Some(id)) if *s == settings && done == id
-                        )
-                })
-                .collect();
+            let mut keep: Vec<bool> = match &st.complete {
+                Some((s, done)) if *s == settings && done.len() == filters.len() => done
+                    .iter()
+                    .zip(&identities)
+                    .map(|(done, id)| done.is_some() && done == id)
+                    .collect(),
+                _ => vec![false; filters.len()],
+            };
             if keep.iter().all(|&k| k) {
                 keep.fill(false);
             }
-            st.complete.resize(filters.len(), None);
-            for (complete, &kept) in st.complete.iter_mut().zip(&keep) {
-                if !kept {
-                    *complete = None;
-                }
-            }
+            // Until this job finishes, only the kept images are finished renders.
+            let finished = identities
+                .iter()
+                .zip(&keep)
+                .map(|(id, &kept)| id.clone().filter(|_| kept))
+                .collect();
+            st.complete = Some((settings.clone(), finished));
             // A new job keeps the old pixels (and their version) until its first tile
             // arrives, so a viewer shows no blank frame; a new size or filter count starts
             // from the background, which is a new version. All framebuffers of a job share
@@ -717,7 +714,7 @@ impl Renderer {
     pub fn forget_gbuffer(&self) {
         let mut st = self.shared.lock();
         // Nor does it keep a finished image: it renders every filter again.
-        st.complete.clear();
+        st.complete = None;
         let gbuffer = st.gbuffer.take();
         st.keep_gbuffer_as_spare(gbuffer);
     }
@@ -965,10 +962,7 @@ fn run_job(
     let mut st = shared.lock();
     if st.progress.generation == generation && current() {
         // Every image of the job is now the finished render of its filter.
-        st.complete = identities
-            .iter()
-            .map(|id| id.clone().map(|id| (settings.clone(), id)))
-            .collect();
+        st.complete = Some((settings.clone(), identities.to_vec()));
         st.progress.finished = true;
         st.progress.fraction_done = 1.0;
         st.report.finished = true;
@@ -978,13 +972,19 @@ fn run_job(
     shared.changed.notify_all();
 }
 
+/// Whether filter `i` of a job keeps its image (`keep` may be shorter than the filters:
+/// the rest are rendered).
+fn is_kept(keep: &[bool], i: usize) -> bool {
+    keep.get(i).copied().unwrap_or(false)
+}
+
 /// Marks a finished pass's block size on every framebuffer: all its tiles are in, so every
 /// aligned block of that size holds one value again.
 fn finish_pass_blocks(st: &mut State, pass: Pass, keep: &[bool]) {
     for (i, fb) in st.framebuffers.iter_mut().enumerate() {
         fb.block_px = pass.block_px;
         // A kept image's hits and statistics stay per pixel: the pass wrote none of its.
-        if pass.block_px > 1 && !keep.get(i).copied().unwrap_or(false) {
+        if pass.block_px > 1 && !is_kept(keep, i) {
             fb.stats_block_px = pass.block_px;
         }
     }
@@ -1028,7 +1028,7 @@ impl State {
             report: JobReport::default(),
             timeline: JobTimeline::default(),
             running_generations: Vec::new(),
-            complete: Vec::new(),
+            complete: None,
         }
     }
 
@@ -1090,7 +1090,7 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
         // This runs under the framebuffer lock, so it works row by row with slice fills: a
         // pixel-by-pixel copy of a 1/8 pass into a 1280×720 image took most of the pass's
         // time. A kept image is not written, but its version moves with the others'.
-        let kept = keep.get(filter).copied().unwrap_or(false);
+        let kept = is_kept(keep, filter);
         for y in (0..tile.size.y as usize).filter(|_| !kept) {
             let row = (tile.origin.y as usize + y) * width + tile.origin.x as usize;
             let first_sample = (y / b) * blocks_x;
@@ -2195,10 +2195,7 @@ mod tests {
         assert!(renderer.wait().finished);
         // A job that changes A is cancelled inside its first tile: B was kept by it, so
         // the next job keeps B still.
-        let stuck = Arc::new(StuckFirstSample {
-            calls: AtomicUsize::new(0),
-            gate: Gate::new(),
-        });
+        let stuck = StuckFirstSample::new();
         b.take();
         renderer.start_filters(settings.clone(), vec![stuck.clone(), b.clone()]);
         stuck.gate.wait_entered();
@@ -2211,10 +2208,7 @@ mod tests {
         assert_eq!(b.take(), 0);
         // A job that changes B is cancelled: B's image is half done, so it is rendered
         // again even though the next job asks for the filter it held before.
-        let stuck_b = Arc::new(StuckFirstSample {
-            calls: AtomicUsize::new(0),
-            gate: Gate::new(),
-        });
+        let stuck_b = StuckFirstSample::new();
         renderer.start_filters(
             settings.clone(),
             vec![FilterKind::Quadtree.build(), stuck_b.clone()],
@@ -2413,6 +2407,15 @@ mod tests {
         }
     }
 
+    impl StuckFirstSample {
+        fn new() -> Arc<Self> {
+            Arc::new(Self {
+                calls: AtomicUsize::new(0),
+                gate: Gate::new(),
+            })
+        }
+    }
+
     /// The colour of [`StuckFirstSample`], which no texel of the checker has.
     const STUCK_COLOR: Vec4 = Vec4::new(0.123, 0.456, 0.789, 1.0);
 
@@ -2424,10 +2427,7 @@ mod tests {
         let mut settings = RenderSettings::new(64, 64, scene.camera(0, 1.0).unwrap());
         settings.coarse_blocks_px = Vec::new();
         settings.tile_blocks = 8;
-        let stuck = Arc::new(StuckFirstSample {
-            calls: AtomicUsize::new(0),
-            gate: Gate::new(),
-        });
+        let stuck = StuckFirstSample::new();
         renderer.start(settings.clone(), stuck.clone());
         let first = renderer.timeline();
         // Nothing ran before it: nothing to wait for.
