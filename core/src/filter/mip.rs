@@ -159,8 +159,32 @@ impl Ellipse {
     }
 }
 
+/// Entries of [`EWA_WEIGHTS`], as in pbrt-v4 (`MIPFilterLUTSize`).
+const EWA_WEIGHTS_LEN: usize = 128;
+
+/// pbrt-v4's EWA weights: the truncated Gaussian exp(−2r²) − exp(−2) tabulated at r² = i / 127
+/// (its `MIPFilterLUT`, computed here from pbrt's formula). pbrt reads the weight of a texel
+/// from this table rather than calling `exp`: an `exp` per texel was 0.64 G of the 1.10 G
+/// instructions EWA took on builtin:sweep at 1280 × 720, a baseline slower than the one it
+/// names (docs/benchmarks.md, session 11).
+static EWA_WEIGHTS: std::sync::LazyLock<[f64; EWA_WEIGHTS_LEN]> = std::sync::LazyLock::new(|| {
+    let last = (EWA_WEIGHTS_LEN - 1) as f64;
+    std::array::from_fn(|i| (-2.0 * i as f64 / last).exp() - (-2.0f64).exp())
+});
+
+/// The weight of a texel at squared ellipse radius `r2` (< 1 inside) from `weights`
+/// ([`EWA_WEIGHTS`]): entry ⌊r2 · 128⌋, pbrt's index (whose table spans r² = 0…1 over
+/// entries 0…127, so r2 is read a hair past its own entry: pbrt's choice, kept).
+#[inline]
+fn ewa_weight(weights: &[f64; EWA_WEIGHTS_LEN], r2: f64) -> f64 {
+    // The saturating conversion maps a rounding-negative r2 (a hair below 0) and NaN to 0.
+    let i = ((r2 * EWA_WEIGHTS_LEN as f64) as i32).clamp(0, EWA_WEIGHTS_LEN as i32 - 1);
+    weights[i as usize]
+}
+
 /// pbrt-v4's `MIPMap::EWA` on one level: the ellipse of the axes `d0`, `d1` (plus one texel
-/// of reconstruction filter), a truncated Gaussian exp(−2r²) − exp(−2) over the texels inside.
+/// of reconstruction filter), the tabulated truncated Gaussian ([`EWA_WEIGHTS`]) over the
+/// texels inside.
 #[allow(clippy::too_many_arguments)]
 fn ewa_on_level(
     pyramid: &Pyramid,
@@ -189,7 +213,7 @@ fn ewa_on_level(
     {
         return bilinear_on_level(pyramid, level, uv, wrap_u, wrap_v);
     }
-    let cutoff = (-2.0f64).exp();
+    let weights = &*EWA_WEIGHTS;
     let mut sum = DVec4::ZERO;
     let mut sum_w = 0.0;
     // Integer counters: beyond 2^53 `x += 1.0` stops advancing, and a float loop over a
@@ -218,7 +242,7 @@ fn ewa_on_level(
             let ss = is - st.x;
             let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
             if r2 < 1.0 {
-                let w = (-2.0 * r2).exp() - cutoff;
+                let w = ewa_weight(weights, r2);
                 let col = if cols_inside {
                     is as usize
                 } else {
@@ -265,7 +289,6 @@ mod tests {
             t0,
             t1,
         } = Ellipse::on_level(level, uv, d0, d1);
-        let cutoff = (-2.0f64).exp();
         let (mut sum, mut sum_w) = (DVec4::ZERO, 0.0);
         for j in 0..crate::fastmath::float_count(t0, t1) {
             let it = t0 + j as f64;
@@ -276,7 +299,7 @@ mod tests {
                 let ss = is - st.x;
                 let r2 = a * ss * ss + b * ss * tt + c * tt * tt;
                 if r2 < 1.0 {
-                    let w = (-2.0 * r2).exp() - cutoff;
+                    let w = ewa_weight(&EWA_WEIGHTS, r2);
                     sum += pyramid
                         .cell(level, row, wrap_u.wrap_index(is, side))
                         .as_dvec4()
@@ -286,6 +309,30 @@ mod tests {
             }
         }
         (sum / sum_w).as_vec4()
+    }
+
+    /// The table is pbrt-v4's: its first entries and its last, as pbrt lists them (to their
+    /// f32 digits), and the index rule's ends.
+    #[test]
+    fn ewa_weights_are_pbrts_table() {
+        let w = &*EWA_WEIGHTS;
+        for (i, pbrt) in [(0, 0.864_664_733), (1, 0.849_040_031), (2, 0.833_659_53)] {
+            assert!(
+                (w[i] - pbrt).abs() < 1e-7,
+                "entry {i}: {} against {pbrt}",
+                w[i]
+            );
+        }
+        assert!(
+            w[127].abs() < 1e-15,
+            "the last entry is the cutoff: {}",
+            w[127]
+        );
+        assert_eq!(ewa_weight(w, 0.0), w[0]);
+        assert_eq!(ewa_weight(w, -1e-17), w[0]);
+        assert_eq!(ewa_weight(w, 0.999_999), w[127]);
+        assert_eq!(ewa_weight(w, 1.5 / 128.0), w[1]);
+        assert_eq!(ewa_weight(w, f64::NAN), w[0]);
     }
 
     /// The shift by whole periods (a tiled floor far from the origin) and the wrap decided
