@@ -341,8 +341,13 @@ pub struct FrameStatMeans {
     pub hit_pixels: u64,
     /// Mean cells read per pixel.
     pub cells_read: f64,
-    /// Mean final level k.
+    /// Mean final level k (0 for the pixels of no level, see [`FilterStats::level`]).
     pub k: f64,
+    /// Hit pixels whose filter read a pyramid level ([`FilterStats::level`]): none for the
+    /// point filters and the reference, whose `k` is then no level at all. Not in the
+    /// render stats JSON, whose keys stay as they are.
+    #[serde(skip)]
+    pub level_pixels: u64,
     /// Mean fragment count.
     pub fragments: f64,
     /// Mean cells read on each pyramid level (index = level, [`crate::filter::LEVEL_SLOTS`]
@@ -359,6 +364,7 @@ pub fn frame_stat_means(fb: &Framebuffer) -> FrameStatMeans {
     let mut sum = [0.0; 3];
     let mut by_level = vec![0.0; crate::filter::LEVEL_SLOTS];
     let mut n = 0u64;
+    let mut level_pixels = 0u64;
     let (w, h) = (fb.width_px() as usize, fb.height_px() as usize);
     // One value per block while the hits and statistics are stored per block (a finished
     // coarse pass), each weighed by its pixels.
@@ -381,11 +387,17 @@ pub fn frame_stat_means(fb: &Framebuffer) -> FrameStatMeans {
                 *acc += c as f64 * weight;
             }
             n += pixels as u64;
+            level_pixels += if s.level().is_some() {
+                pixels as u64
+            } else {
+                0
+            };
         }
     }
     let d = n.max(1) as f64;
     FrameStatMeans {
         hit_pixels: n,
+        level_pixels,
         cells_read: sum[0] / d,
         k: sum[1] / d,
         fragments: sum[2] / d,

@@ -111,3 +111,47 @@ fn trilinear_and_ewa_read_two_adjacent_levels() {
         assert_eq!(levels[1], levels[0] + 1);
     }
 }
+
+/// `FilterStats::level`: every footprint filter reports the level it read (a footprint
+/// larger than the texture reads level 0, the 1 × 1 root, and says so), the point filters
+/// read none, and neither do statistics with no cells. The viewer prints "–" for a filter
+/// of no level instead of passing its k = 0 off as the root.
+#[test]
+fn a_level_is_reported_only_by_the_filters_that_read_one() {
+    use footprint_core::filter::FilterStats;
+    let p = prepared();
+    let small = footprint(0.3, 0.6, 0.4, 0.02, 2.0);
+    for kind in [
+        FilterKind::Quadtree,
+        FilterKind::Sat,
+        FilterKind::Trilinear,
+        FilterKind::Ewa,
+        FilterKind::ClosedForm,
+    ] {
+        let filter = FootprintFilter::new(kind, FilterOptions::default());
+        let s = filter.filter_footprint(&p, &small, WrapMode::Repeat, WrapMode::Repeat);
+        assert_eq!(s.stats.level(), Some(s.stats.k), "{kind:?}: {:?}", s.stats);
+        assert!(
+            s.stats.k > 0.0,
+            "{kind:?} on a small footprint: {:?}",
+            s.stats
+        );
+    }
+    for kind in [FilterKind::Nearest, FilterKind::Bilinear] {
+        let filter = FootprintFilter::new(kind, FilterOptions::default());
+        let s = filter.filter_footprint(&p, &small, WrapMode::Repeat, WrapMode::Repeat);
+        assert_eq!(s.stats.level(), None, "{kind:?}: {:?}", s.stats);
+        assert!(
+            s.stats.cells_read > 0,
+            "{kind:?} read its texels: {:?}",
+            s.stats
+        );
+    }
+    let whole = footprint(0.5, 0.5, 0.0, 3.0, 1.0);
+    let quadtree = FootprintFilter::new(FilterKind::Quadtree, FilterOptions::default());
+    let s = quadtree.filter_footprint(&p, &whole, WrapMode::Repeat, WrapMode::Repeat);
+    assert_eq!(s.stats.level(), Some(0.0), "{:?}", s.stats);
+    assert_eq!(FilterStats::default().level(), None);
+    assert_eq!(FilterStats::texels(4).level(), None);
+    assert_eq!(FilterStats::on_level(0, 1).level(), Some(0.0));
+}

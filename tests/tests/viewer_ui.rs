@@ -940,3 +940,45 @@ fn hovering_a_boundary_cell_marks_its_table_row_and_the_reverse() {
     let marked = h.state().hovered_cell().expect("a row is hovered");
     assert_eq!(o.cells[marked].1.weight, cell.weight);
 }
+
+/// A label's text as accesskit holds it (its value, else its label).
+fn node_text(node: &egui_kittest::Node<'_>) -> String {
+    use egui_kittest::kittest::NodeT;
+    let n = node.accesskit_node();
+    n.value()
+        .or_else(|| n.label())
+        .unwrap_or_else(|| panic!("no text: {node:?}"))
+}
+
+/// The status bar over B (bilinear, which reads the texture itself) prints its k as "–",
+/// not as 0.00 (level 0 is the 1 × 1 root); over A (quadtree) it prints the level read.
+#[test]
+fn the_status_bar_prints_no_level_for_a_point_filter() {
+    let mut h = harness();
+    let viewport = h.state().viewport_rect.expect("laid out");
+    // The grazing checker plane, a quarter of the viewport right (B) and left (A) of the
+    // centre, where the split line is.
+    let below = viewport.center().y + viewport.height() * 0.2;
+    h.hover_at(Pos2::new(
+        viewport.center().x + viewport.width() * 0.25,
+        below,
+    ));
+    h.run_steps(2);
+    let b = h.get_by_label_contains("  sRGB ");
+    let text = node_text(&b);
+    assert!(text.starts_with("B ("), "{text}");
+    assert!(text.contains("  k –  "), "{text}");
+    h.hover_at(Pos2::new(
+        viewport.center().x - viewport.width() * 0.25,
+        below,
+    ));
+    h.run_steps(2);
+    let a = h.get_by_label_contains("  sRGB ");
+    let text = node_text(&a);
+    assert!(text.starts_with("A ("), "{text}");
+    let k = text.split("  k ").nth(1).and_then(|t| t.split("  ").next());
+    let level: f32 = k
+        .and_then(|k| k.parse().ok())
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(level > 0.0, "{text}");
+}

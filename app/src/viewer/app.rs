@@ -902,8 +902,14 @@ impl ViewerApp {
                     ui.label("B");
                     ui.end_row();
                     ui.label("mean k");
-                    ui.label(format!("{:.2}", a.k));
-                    ui.label(format!("{:.2}", b.k));
+                    for side in [a, b] {
+                        // A point filter's or the reference's k is no level: say so.
+                        ui.label(if side.level_pixels > 0 {
+                            format!("{:.2}", side.k)
+                        } else {
+                            "–".to_owned()
+                        });
+                    }
                     ui.end_row();
                     ui.label("fragments / px");
                     ui.label(format!("{:.2}", a.fragments));
@@ -1101,8 +1107,12 @@ impl ViewerApp {
                 );
                 if hit.is_hit() {
                     t += &format!(
-                        "  k {:.2}  fragments {}  cells {}  uv {:.4}, {:.4}",
-                        st.k, st.fragments, st.cells_read, hit.uv.x, hit.uv.y
+                        "  k {}  fragments {}  cells {}  uv {:.4}, {:.4}",
+                        level_text(&st),
+                        st.fragments,
+                        st.cells_read,
+                        hit.uv.x,
+                        hit.uv.y
                     );
                     if let Some(footprint_core::metrics::Aov::CellsOnLevel(l)) =
                         self.viewer.settings.overlay
@@ -1868,8 +1878,11 @@ impl ViewerApp {
         }
         if let Some(st) = &i.stats {
             ui.label(format!(
-                "filter {}: k {:.2}, {} fragments, {} cells read",
-                i.filter, st.k, st.fragments, st.cells_read
+                "filter {}: k {}, {} fragments, {} cells read",
+                i.filter,
+                level_text(st),
+                st.fragments,
+                st.cells_read
             ));
         }
     }
@@ -3010,6 +3023,15 @@ fn icon() -> Option<egui::IconData> {
         height: img.height(),
         rgba: img.into_raw(),
     })
+}
+
+/// A pixel's final level k as the status bar and the inspector print it: "–" for a filter
+/// that read no pyramid level (a point filter, the reference), which `k` = 0 would pass off
+/// as the 1 × 1 root.
+fn level_text(stats: &footprint_core::filter::FilterStats) -> String {
+    stats
+        .level()
+        .map_or_else(|| "–".to_owned(), |k| format!("{k:.2}"))
 }
 
 /// Opens the window and runs until it closes. With `--screenshot`, returns the outcome of

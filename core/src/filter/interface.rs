@@ -63,6 +63,16 @@ impl FilterStats {
     }
 }
 
+impl FilterStats {
+    /// The pyramid level the filter read, `None` when it read no pyramid cell: a lookup of
+    /// the texture itself (`nearest`, `bilinear`, the `reference`), an untextured hit or a
+    /// miss. `k` alone cannot tell those from level 0, the 1 × 1 root, which a footprint
+    /// filter reads for a footprint covering the whole texture.
+    pub fn level(&self) -> Option<f32> {
+        (self.cells_by_level.total() > 0).then_some(self.k)
+    }
+}
+
 /// `x` as a `u32`, `u32::MAX` if it does not fit.
 fn saturate_u32(x: u64) -> u32 {
     x.min(u32::MAX as u64) as u32
