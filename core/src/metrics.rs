@@ -76,25 +76,31 @@ impl Aov {
         matches!(self, Aov::Cells | Aov::CellsOnLevel(_))
     }
 
-    /// The statistic's value for one pixel (log₂(1 + cells) for the cell counts).
-    pub fn value(self, stats: &FilterStats) -> f64 {
+    /// The statistic's value for one pixel (log₂(1 + cells) for the cell counts); `None`
+    /// for the k of a pixel whose filter read no pyramid level ([`FilterStats::level`]: a
+    /// point filter, the reference), whose `k` of 0 is not the 1 × 1 root.
+    pub fn value(self, stats: &FilterStats) -> Option<f64> {
         match self {
-            Aov::K => stats.k as f64,
-            Aov::Fragments => stats.fragments as f64,
-            Aov::Cells => (1.0 + stats.cells_read as f64).log2(),
-            Aov::CellsOnLevel(level) => (1.0 + stats.cells_by_level.on(level as u32) as f64).log2(),
+            Aov::K => stats.level().map(f64::from),
+            Aov::Fragments => Some(stats.fragments as f64),
+            Aov::Cells => Some((1.0 + stats.cells_read as f64).log2()),
+            Aov::CellsOnLevel(level) => {
+                Some((1.0 + stats.cells_by_level.on(level as u32) as f64).log2())
+            }
         }
     }
 }
 
 /// A heat map of one statistic: pixels that hit geometry are coloured from dark blue (the
-/// image's smallest value) through green to yellow (its largest); misses are black. Returns
-/// the image and the (min, max) of the values mapped (before the log for cells: the raw
-/// counts), so a legend can be printed.
-pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
+/// image's smallest value) through green to yellow (its largest); misses, and pixels with
+/// no value ([`Aov::value`]: the k of a filter of no level), are black. Returns the image
+/// and the (min, max) of the values mapped (before the log for cells: the raw counts), so a
+/// legend can be printed; `None` when no pixel has a value (nothing hit, or the k of a
+/// filter of no level).
+pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, Option<(f64, f64)>) {
     let values: Vec<Option<f64>> = fb
         .pixel_hits_and_stats()
-        .map(|(h, s): (&PixelHit, &FilterStats)| h.is_hit().then(|| aov.value(s)))
+        .map(|(h, s): (&PixelHit, &FilterStats)| h.is_hit().then(|| aov.value(s)).flatten())
         .collect();
     let (lo, hi) = values
         .iter()
@@ -114,11 +120,7 @@ pub fn heat_map(fb: &Framebuffer, aov: Aov) -> (image::RgbaImage, (f64, f64)) {
         };
     }
     let raw = |v: f64| if aov.is_log() { v.exp2() - 1.0 } else { v };
-    let range = if lo <= hi {
-        (raw(lo), raw(hi))
-    } else {
-        (0.0, 0.0)
-    };
+    let range = (lo <= hi).then(|| (raw(lo), raw(hi)));
     (img, range)
 }
 
@@ -248,12 +250,12 @@ pub fn difference_ramp(t: f32) -> [u8; 3] {
 /// A histogram of one statistic over the pixels that hit geometry: `bins` equal bins between
 /// the smallest and the largest value (of the mapped value: log₂(1 + count) for the cell
 /// counts, as the heat map), each as (bin centre in raw units, pixel count). Empty when no
-/// pixel hit.
+/// pixel hit, or none has a value ([`Aov::value`]).
 pub fn aov_histogram(fb: &Framebuffer, aov: Aov, bins: usize) -> Vec<(f64, u64)> {
     let values: Vec<f64> = fb
         .pixel_hits_and_stats()
         .filter(|(h, _)| h.is_hit())
-        .map(|(_, s)| aov.value(s))
+        .filter_map(|(_, s)| aov.value(s))
         .collect();
     let bins = bins.max(1);
     let (lo, hi) = values
@@ -483,11 +485,16 @@ mod tests {
 
     #[test]
     fn the_histogram_counts_every_hit_pixel_once() {
-        let mut fb = Framebuffer::new(3, 1, glam::Vec4::ZERO);
+        // Two hits on levels 0 and 4, a miss, and a hit of a point filter (no level, so
+        // no k: not counted).
+        let mut fb = Framebuffer::new(4, 1, glam::Vec4::ZERO);
         let (hits, stats) = fb.pixels_mut_for_tests();
         for (i, (h, s)) in hits.iter_mut().zip(stats.iter_mut()).enumerate() {
-            h.mesh = if i < 2 { 0 } else { crate::render::NO_HIT };
-            s.k = i as f32 * 4.0;
+            h.mesh = if i == 2 { crate::render::NO_HIT } else { 0 };
+            *s = match i {
+                3 => FilterStats::texels(4),
+                _ => FilterStats::on_level(i as u32 * 4, 1),
+            };
         }
         let h = aov_histogram(&fb, Aov::K, 4);
         assert_eq!(h.len(), 4);
@@ -600,9 +607,11 @@ mod tests {
             cells_read: 7,
             cells_by_level: crate::filter::LevelCells::single(5, 3),
         };
-        assert_eq!(Aov::Cells.value(&s), 3.0);
-        assert_eq!(Aov::CellsOnLevel(5).value(&s), 2.0);
-        assert_eq!(Aov::CellsOnLevel(4).value(&s), 0.0);
+        assert_eq!(Aov::Cells.value(&s), Some(3.0));
+        assert_eq!(Aov::CellsOnLevel(5).value(&s), Some(2.0));
+        assert_eq!(Aov::CellsOnLevel(4).value(&s), Some(0.0));
+        assert_eq!(Aov::K.value(&s), Some(3.0));
+        assert_eq!(Aov::K.value(&FilterStats::texels(4)), None);
     }
 
     #[test]

@@ -170,3 +170,35 @@ fn compare_to_reports_psnr_against_another_filter() {
     assert!(psnr > 15.0 && psnr < 80.0, "{s}");
     assert!(s["compare"]["flip"].as_f64().unwrap() > 0.0);
 }
+
+/// A point filter reads no pyramid level, so its k heat map has no value anywhere: all
+/// black, and stderr says so, instead of painting its k of 0 (the 1 × 1 root) over the
+/// ground. Its cells heat map still has values (its four texels).
+#[test]
+fn a_k_heat_map_of_bilinear_is_black_and_says_it_has_no_value() {
+    let dir = scratch_dir("filters-render-point-k");
+    for (aov, black) in [("k", true), ("cells", false)] {
+        let heat = dir.join(format!("bilinear-{aov}.png"));
+        let out = run(&[
+            "render",
+            "--size",
+            "64x36",
+            "--filter",
+            "bilinear",
+            "--aov",
+            aov,
+            "-o",
+            heat.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{stderr}");
+        let img = image::open(&heat).unwrap().to_rgba8();
+        let all_black = img.pixels().all(|p| p.0 == [0, 0, 0, 255]);
+        assert_eq!(all_black, black, "{aov}: {stderr}");
+        assert_eq!(
+            stderr.contains("no pixel has a value"),
+            black,
+            "{aov}: {stderr}"
+        );
+    }
+}

@@ -982,3 +982,26 @@ fn the_status_bar_prints_no_level_for_a_point_filter() {
         .unwrap_or_else(|| panic!("{text}"));
     assert!(level > 0.0, "{text}");
 }
+
+/// With bilinear as A, the k heat map has no value (bilinear reads no pyramid level): the
+/// legend says so instead of a range of 0 … 0, and the map is black.
+#[test]
+fn a_k_heat_map_of_a_point_filter_says_it_has_no_value() {
+    use footprint_core::metrics::Aov;
+    let mut h = harness_with(
+        ViewerSettings {
+            filter_a: footprint_core::filter::FilterKind::Bilinear,
+            ..settings()
+        },
+        FixedDialogs::default(),
+    );
+    h.state_mut()
+        .viewer
+        .apply(Command::SetOverlay(Some(Aov::K)));
+    h.run_steps(3);
+    let heat = h.state().viewer.heat.clone().expect("a heat map");
+    assert_eq!(heat.range, None);
+    assert!(heat.histogram.is_empty());
+    assert!(heat.image.pixels().all(|p| p.0 == [0, 0, 0, 255]));
+    h.get_by_label_contains("no pixel of A has a value");
+}

@@ -82,7 +82,8 @@ pub struct Args {
     /// Write a heat map of a per-pixel filter statistic instead of colour: k (the final
     /// level), fragments, cells (cells read, log scale) or cells:L (pyramid cells read on
     /// level L, log scale). Dark blue is the image's smallest value, yellow its largest;
-    /// misses are black.
+    /// misses are black, and so is the k of a filter that reads no pyramid level (nearest,
+    /// bilinear, reference: no k at all).
     #[arg(long, value_name = "k|fragments|cells|cells:L", value_parser = parse_aov)]
     aov: Option<Aov>,
     /// Also render the same view with this filter (typically reference) and report the
@@ -209,11 +210,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let (image, means) = renderer.with_framebuffer(|fb| {
         let image = match args.aov {
             Some(aov) => {
-                let (img, (lo, hi)) = heat_map(fb, aov);
-                eprintln!(
-                    "footprint: heat map of {}: {lo} (dark blue) to {hi} (yellow)",
-                    aov.name()
-                );
+                let (img, range) = heat_map(fb, aov);
+                match range {
+                    Some((lo, hi)) => eprintln!(
+                        "footprint: heat map of {}: {lo} (dark blue) to {hi} (yellow)",
+                        aov.name()
+                    ),
+                    None => eprintln!(
+                        "footprint: heat map of {}: no pixel has a value, all black (a filter \
+                         that reads no pyramid level has no k)",
+                        aov.name()
+                    ),
+                }
                 img
             }
             None => fb.to_srgb8(),

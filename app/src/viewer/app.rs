@@ -1013,12 +1013,16 @@ impl ViewerApp {
             );
         }
         let log = matches!(h.aov, Aov::Cells | Aov::CellsOnLevel(_));
-        ui.label(format!(
-            "{:.2} … {:.2}{} (misses black)",
-            h.range.0,
-            h.range.1,
-            if log { ", log scale" } else { "" }
-        ));
+        ui.label(match h.range {
+            Some((lo, hi)) => format!(
+                "{lo:.2} … {hi:.2}{} (misses black)",
+                if log { ", log scale" } else { "" }
+            ),
+            // A point filter or the reference as A: its pixels have no level, so no k.
+            None => "no pixel of A has a value: all black (a filter that reads no pyramid \
+                     level has no k)"
+                .to_owned(),
+        });
         let bars: Vec<egui_plot::Bar> = h
             .histogram
             .iter()

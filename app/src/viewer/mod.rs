@@ -869,8 +869,9 @@ pub struct HeatMap {
     pub version: u64,
     /// The coloured image (misses black).
     pub image: image::RgbaImage,
-    /// The smallest and largest value, raw units.
-    pub range: (f64, f64),
+    /// The smallest and largest value, raw units; `None` when no pixel has a value (the k
+    /// of a filter that reads no pyramid level).
+    pub range: Option<(f64, f64)>,
     /// 32 bins: (centre, pixels).
     pub histogram: Vec<(f64, u64)>,
 }
@@ -1979,12 +1980,15 @@ impl Viewer {
         let mut text = self.metadata(false);
         for (k, v) in &mut text {
             if k == "footprint:image" {
-                *v = format!(
-                    "heat map of {} (filter A), {} to {}",
-                    heat.aov.name(),
-                    heat.range.0,
-                    heat.range.1
-                );
+                *v = match heat.range {
+                    Some((lo, hi)) => {
+                        format!("heat map of {} (filter A), {lo} to {hi}", heat.aov.name())
+                    }
+                    None => format!(
+                        "heat map of {} (filter A): no pixel has a value",
+                        heat.aov.name()
+                    ),
+                };
             }
         }
         match export::write_png(&path, &heat.image, &text) {
