@@ -61,9 +61,7 @@ impl FilterStats {
             cells_by_level,
         }
     }
-}
 
-impl FilterStats {
     /// The pyramid level the filter read, `None` when it read no pyramid cell: a lookup of
     /// the texture itself (`nearest`, `bilinear`, the `reference`), an untextured hit or a
     /// miss. `k` alone cannot tell those from level 0, the 1 × 1 root, which a footprint
