@@ -33,10 +33,28 @@ fn settings() -> ViewerSettings {
 }
 
 fn harness_with(settings: ViewerSettings, dialogs: FixedDialogs) -> Harness<'static, ViewerApp> {
+    harness_drawing(settings, dialogs, true)
+}
+
+/// The viewer as `footprint view` runs it: its image drawn by the image pipeline on the
+/// harness's wgpu device (`pipeline`), or by egui's image mesh.
+fn harness_drawing(
+    settings: ViewerSettings,
+    dialogs: FixedDialogs,
+    pipeline: bool,
+) -> Harness<'static, ViewerApp> {
     let mut h = Harness::builder()
         .with_size(egui::vec2(1100.0, 720.0))
         .wgpu()
-        .build_eframe(move |cc| ViewerApp::new(&cc.egui_ctx, settings, Box::new(dialogs), true));
+        .build_eframe(move |cc| {
+            ViewerApp::new(&cc.egui_ctx, settings, Box::new(dialogs), true).with_image_pipeline(
+                if pipeline {
+                    cc.wgpu_render_state.as_ref()
+                } else {
+                    None
+                },
+            )
+        });
     h.run_steps(3);
     h
 }
@@ -371,6 +389,119 @@ fn the_help_window_lists_every_shortcut_from_the_commands() {
             "the help window does not list {}",
             c.name()
         );
+    }
+}
+
+#[test]
+fn the_image_pipeline_shows_the_same_pixels_as_egui_s_image_mesh() {
+    // Each view, whether it maps texels to whole screen pixels (then no edge can round
+    // either way and the images must be equal), and how to get there.
+    type View = fn(&mut ViewerApp);
+    let views: [(&str, bool, View); 5] = [
+        ("fitted, split at 0.3", false, |app| {
+            app.viewer.apply(Command::SetSplit(0.3))
+        }),
+        ("A alone, zoomed 8x past the viewport", true, |app| {
+            app.viewer.apply(Command::SetCompare(CompareMode::OnlyA));
+            app.viewer.view = footprint_app::viewer::ImageView {
+                zoom: Some(8.0),
+                offset: footprint_core::glam::Vec2::new(300.0, -120.0),
+            };
+        }),
+        ("split, zoomed 3x, panned left", true, |app| {
+            app.viewer.view = footprint_app::viewer::ImageView {
+                zoom: Some(3.0),
+                offset: footprint_core::glam::Vec2::new(-250.0, 40.0),
+            };
+        }),
+        ("B alone, 1:1", true, |app| {
+            app.viewer.apply(Command::SetCompare(CompareMode::OnlyB));
+            app.viewer.apply(Command::ZoomOneToOne);
+        }),
+        ("the difference", false, |app| {
+            app.viewer
+                .apply(Command::SetCompare(CompareMode::Difference))
+        }),
+    ];
+    for (name, whole_pixels, view) in views {
+        let mut shots = Vec::new();
+        for pipeline in [true, false] {
+            let mut h = harness_drawing(settings(), FixedDialogs::default(), pipeline);
+            view(h.state_mut());
+            h.run_steps(3);
+            let app = h.state();
+            // The pipeline drew this frame's image, or the comparison would be of egui's
+            // mesh with itself.
+            assert_eq!(
+                app.image_draws_by_pipeline > 0,
+                pipeline,
+                "{name}: pipeline {pipeline}"
+            );
+            let viewport = app.viewport_rect.expect("laid out");
+            let ppp = h.ctx.pixels_per_point();
+            shots.push((h.render().expect("rendered"), viewport, ppp));
+        }
+        let (a, viewport, ppp) = &shots[0];
+        let b = &shots[1].0;
+        // The viewport only: the status bar shows rays per second.
+        let (x0, y0) = (
+            (viewport.left() * ppp) as u32,
+            (viewport.top() * ppp) as u32,
+        );
+        let (x1, y1) = (
+            ((viewport.right() * ppp) as u32).min(a.width()),
+            ((viewport.bottom() * ppp) as u32).min(a.height()),
+        );
+        // Where a pixel centre lies within rounding of a texel edge, the two paths may pick
+        // either texel (egui's mesh interpolates its own uv): such an edge moves by one
+        // screen pixel (both edges at a texel's corner). So every pixel must equal the other
+        // image's pixel there or at one of its 8 neighbours, and only edge pixels may differ.
+        let (mut differ, mut moved_more) = (0, 0);
+        let mut first = None;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = a.get_pixel(x, y);
+                if p == b.get_pixel(x, y) {
+                    continue;
+                }
+                differ += 1;
+                let around = [
+                    (-1, -1),
+                    (0, -1),
+                    (1, -1),
+                    (-1, 0),
+                    (1, 0),
+                    (-1, 1),
+                    (0, 1),
+                    (1, 1),
+                ];
+                let near = around.iter().any(|(dx, dy)| {
+                    let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                    nx >= x0 as i64
+                        && ny >= y0 as i64
+                        && nx < x1 as i64
+                        && ny < y1 as i64
+                        && b.get_pixel(nx as u32, ny as u32) == p
+                });
+                if !near {
+                    moved_more += 1;
+                    first.get_or_insert((x, y, *p, *b.get_pixel(x, y)));
+                }
+            }
+        }
+        let total = (x1 - x0) * (y1 - y0);
+        println!("{name}: {differ} of {total} viewport pixels differ, {moved_more} not at an edge");
+        if moved_more > 0 || differ * 100 > total || (whole_pixels && differ > 0) {
+            let dir = scratch("viewer-image-pipeline");
+            a.save(dir.join("pipeline.png")).unwrap();
+            b.save(dir.join("mesh.png")).unwrap();
+            panic!(
+                "{name}: {differ} of {total} viewport pixels differ, {moved_more} by more than \
+                 a texel edge moved one pixel, the first (x, y, pipeline, mesh) {first:?}; \
+                 both images in {}",
+                dir.display()
+            );
+        }
     }
 }
 

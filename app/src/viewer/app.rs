@@ -18,6 +18,7 @@ use footprint_core::inspect::InspectorOverlay;
 use footprint_core::render::{PixelRect, Shading};
 
 use super::command::{Command, GESTURES};
+use super::image_paint::{self, ImageDraw, ImageSlot};
 use super::settings::{CompareMode, RenderSize, ViewerSettings, settings_path};
 use super::{FileDialogs, FixedDialogs, NativeDialogs, ViewOptions, Viewer};
 
@@ -133,6 +134,15 @@ pub struct ViewerApp {
     tex_a: Option<TextureHandle>,
     tex_b: Option<TextureHandle>,
     tex_diff: Option<TextureHandle>,
+    /// The wgpu device egui paints with, when the viewport image is drawn by
+    /// [`image_paint`] (`None`: by egui's image mesh, as without wgpu).
+    render_state: Option<eframe::egui_wgpu::RenderState>,
+    /// Per [`ImageSlot`]: its egui texture was allocated in this frame, so egui creates the
+    /// wgpu texture only when it paints the frame, and this frame draws it with egui's mesh.
+    allocated_now: [bool; 3],
+    /// How many of the last frame's image draws went through the image pipeline (tests
+    /// check that it, not egui's mesh, drew what they compare).
+    pub image_draws_by_pipeline: usize,
     diff_for: Option<(u64, u32)>,
     uploaded_version: u64,
     shown_frames: u64,
@@ -329,6 +339,9 @@ impl ViewerApp {
             tex_a: None,
             tex_b: None,
             tex_diff: None,
+            render_state: None,
+            allocated_now: [false; 3],
+            image_draws_by_pipeline: 0,
             diff_for: None,
             uploaded_version: 0,
             shown_frames: 0,
@@ -398,7 +411,15 @@ impl ViewerApp {
             } else {
                 Box::new(NativeDialogs)
             };
-        let mut app = Self::new(&cc.egui_ctx, settings, dialogs, false);
+        // `FOOTPRINT_IMAGE_BY_MESH=1` draws the image with egui's mesh, as before the
+        // pipeline: for measuring the one against the other in the same build.
+        let by_mesh = std::env::var_os("FOOTPRINT_IMAGE_BY_MESH").is_some_and(|v| v == "1");
+        let mut app =
+            Self::new(&cc.egui_ctx, settings, dialogs, false).with_image_pipeline(if by_mesh {
+                None
+            } else {
+                cc.wgpu_render_state.as_ref()
+            });
         if let Some(p) = options.inspect {
             app.viewer.apply(Command::Inspect(p));
         }
@@ -447,6 +468,25 @@ impl ViewerApp {
         app
     }
 
+    /// Draws the viewport's image with [`image_paint`]'s pipeline on `render_state` (the
+    /// device egui paints with) instead of egui's image mesh: the same pixels, without a
+    /// blended layer over the viewport (see that module). `None` keeps egui's mesh.
+    pub fn with_image_pipeline(
+        mut self,
+        render_state: Option<&eframe::egui_wgpu::RenderState>,
+    ) -> Self {
+        if let Some(rs) = render_state {
+            image_paint::install(rs);
+        }
+        self.render_state = render_state.cloned();
+        self
+    }
+
+    /// Whether the viewport's image is drawn by [`image_paint`]'s pipeline.
+    pub fn draws_image_by_pipeline(&self) -> bool {
+        self.render_state.is_some()
+    }
+
     /// The texture of side A, once an image arrived.
     pub fn texture_a(&self) -> Option<&TextureHandle> {
         self.tex_a.as_ref()
@@ -461,37 +501,52 @@ impl ViewerApp {
         };
         self.viewer.frame_dirty = false;
         let rows = frame.changed_rows.clone();
+        let full = [frame.size[0] as usize, frame.size[1] as usize];
         let set = |slot: &mut Option<TextureHandle>,
+                   allocated_now: &mut bool,
                    name: &str,
                    image: &Arc<ColorImage>,
                    band: Option<&Arc<ColorImage>>| {
-            match slot {
-                // One texture per side, updated in place: only the rows that changed (cut by
-                // the presenter), and a new texture only when the size does (a coarse pass is
-                // uploaded at its block resolution). A whole `set` would allocate a new GPU
-                // texture.
-                Some(t) if t.size() == image.size => match (&rows, band) {
-                    (Some(rows), Some(band)) => {
-                        t.set_partial([0, rows.start], Arc::clone(band), TextureOptions::NEAREST)
-                    }
-                    (Some(_), None) => {}
-                    (None, _) => t.set_partial([0, 0], Arc::clone(image), TextureOptions::NEAREST),
-                },
-                Some(t) => t.set(Arc::clone(image), TextureOptions::NEAREST),
-                None => {
-                    *slot = Some(ctx.load_texture(name, Arc::clone(image), TextureOptions::NEAREST))
+            // One texture per side at the render size, updated in place: only the rows that
+            // changed (cut by the presenter). A coarse pass's image (at its block
+            // resolution) goes into the top-left corner, and the viewport shows that part.
+            // A new texture only when the render size changes: a whole `set` allocates a
+            // new GPU texture, and one created in a frame can be drawn by the image
+            // pipeline only from the next.
+            let fits = |t: &TextureHandle| t.size() == full;
+            if !slot.as_ref().is_some_and(fits) {
+                let blank = ColorImage::filled(full, Color32::TRANSPARENT);
+                match slot {
+                    Some(t) => t.set(blank, TextureOptions::NEAREST),
+                    None => *slot = Some(ctx.load_texture(name, blank, TextureOptions::NEAREST)),
                 }
+                *allocated_now = true;
+                if let Some(t) = slot {
+                    t.set_partial([0, 0], Arc::clone(image), TextureOptions::NEAREST);
+                }
+                return;
+            }
+            let Some(t) = slot else { return };
+            match (&rows, band) {
+                (Some(rows), Some(band)) => {
+                    t.set_partial([0, rows.start], Arc::clone(band), TextureOptions::NEAREST)
+                }
+                (Some(_), None) => {}
+                (None, _) => t.set_partial([0, 0], Arc::clone(image), TextureOptions::NEAREST),
             }
         };
         let bands = frame.bands.as_ref();
+        let [now_a, now_b, _] = &mut self.allocated_now;
         set(
             &mut self.tex_a,
+            now_a,
             "footprint-a",
             &frame.a,
             bands.map(|b| &b[0]),
         );
         set(
             &mut self.tex_b,
+            now_b,
             "footprint-b",
             &frame.b,
             bands.map(|b| &b[1]),
@@ -539,14 +594,23 @@ impl ViewerApp {
         {
             return;
         }
-        // At the images' own size: a coarse pass's are at its block resolution.
+        // At the images' own size (a coarse pass's are at its block resolution), into the
+        // top-left corner of a texture of the render size, as the sides' images.
         let image = ColorImage::from_rgba_unmultiplied(frame.a.size, &out);
-        match &mut self.tex_diff {
-            Some(t) => t.set(image, TextureOptions::NEAREST),
-            None => {
-                self.tex_diff =
-                    Some(ctx.load_texture("footprint-diff", image, TextureOptions::NEAREST))
+        let full = [frame.size[0] as usize, frame.size[1] as usize];
+        if self.tex_diff.as_ref().is_none_or(|t| t.size() != full) {
+            let blank = ColorImage::filled(full, Color32::TRANSPARENT);
+            match &mut self.tex_diff {
+                Some(t) => t.set(blank, TextureOptions::NEAREST),
+                None => {
+                    self.tex_diff =
+                        Some(ctx.load_texture("footprint-diff", blank, TextureOptions::NEAREST))
+                }
             }
+            self.allocated_now[ImageSlot::Difference as usize] = true;
+        }
+        if let Some(t) = &mut self.tex_diff {
+            t.set_partial([0, 0], image, TextureOptions::NEAREST);
         }
         self.diff_for = Some(key);
     }
@@ -1178,28 +1242,26 @@ impl ViewerApp {
         } else {
             PixelRect::default()
         });
-        // The background only where the image is not: on lavapipe every layer painted over
-        // the whole viewport is a full-window pass of the fragment shader, and a paint is most
-        // of a frame's time there. Under the image the window's clear colour is the same grey
-        // (`clear_color`), for images with transparent pixels.
-        for bar in outside(rect, image_rect) {
-            painter.rect_filled(bar, 0.0, VIEWPORT_BACKGROUND);
-        }
         let compare = if self.viewer.peek_b {
             CompareMode::OnlyB
         } else {
             self.viewer.settings.compare
         };
-        // A coarse pass's image holds whole blocks, the last ones reaching past the image's
-        // edge: show only the part that covers the image.
-        let block = frame.block_px.max(1);
-        let covered = |n: u32| n as f32 / (n.div_ceil(block) * block) as f32;
-        let (u_max, v_max) = (covered(frame.size[0]), covered(frame.size[1]));
+        // The images sit in the top-left corner of textures of the render size, at one
+        // texel per block (a coarse pass's image holds whole blocks, the last ones reaching
+        // past the image's edge): the part covering the image is 1 / block of the texture
+        // each way.
+        let block = frame.block_px.max(1) as f32;
+        let (u_max, v_max) = (1.0 / block, 1.0 / block);
         let uv = |x0: f32, x1: f32| {
             Rect::from_min_max(Pos2::new(x0 * u_max, 0.0), Pos2::new(x1 * u_max, v_max))
         };
         let split = self.viewer.settings.split;
         let split_x = image_rect.left() + split * image_rect.width();
+        // What to draw: per image, where its uv rectangle lands and the part of the viewport
+        // it answers for (with the pipeline, its background too).
+        let split_at = split_x.clamp(rect.left(), rect.right());
+        let mut draws: Vec<(ImageSlot, &TextureHandle, Rect, Rect, Rect)> = Vec::new();
         match compare {
             CompareMode::Split => {
                 if let (Some(a), Some(b)) = (&self.tex_a, &self.tex_b) {
@@ -1207,33 +1269,90 @@ impl ViewerApp {
                         Rect::from_min_max(image_rect.min, Pos2::new(split_x, image_rect.bottom()));
                     let right =
                         Rect::from_min_max(Pos2::new(split_x, image_rect.top()), image_rect.max);
-                    painter.image(a.id(), left, uv(0.0, split), Color32::WHITE);
-                    painter.image(b.id(), right, uv(split, 1.0), Color32::WHITE);
-                    painter.line_segment(
-                        [
-                            Pos2::new(split_x, image_rect.top().max(rect.top())),
-                            Pos2::new(split_x, image_rect.bottom().min(rect.bottom())),
-                        ],
-                        Stroke::new(2.0, Color32::WHITE),
-                    );
+                    let left_region =
+                        Rect::from_min_max(rect.min, Pos2::new(split_at, rect.bottom()));
+                    let right_region =
+                        Rect::from_min_max(Pos2::new(split_at, rect.top()), rect.max);
+                    draws.push((ImageSlot::A, a, left, uv(0.0, split), left_region));
+                    draws.push((ImageSlot::B, b, right, uv(split, 1.0), right_region));
                 }
             }
             CompareMode::OnlyA | CompareMode::OnlyB => {
-                let t = if compare == CompareMode::OnlyA {
-                    &self.tex_a
+                let (slot, t) = if compare == CompareMode::OnlyA {
+                    (ImageSlot::A, &self.tex_a)
                 } else {
-                    &self.tex_b
+                    (ImageSlot::B, &self.tex_b)
                 };
                 if let Some(t) = t {
-                    painter.image(t.id(), image_rect, uv(0.0, 1.0), Color32::WHITE);
+                    draws.push((slot, t, image_rect, uv(0.0, 1.0), rect));
                 }
             }
             CompareMode::Difference => {
                 if let Some(t) = &self.tex_diff {
-                    painter.image(t.id(), image_rect, uv(0.0, 1.0), Color32::WHITE);
+                    draws.push((ImageSlot::Difference, t, image_rect, uv(0.0, 1.0), rect));
                 }
             }
         }
+        // The image pipeline once egui holds every texture drawn; egui's mesh in a frame
+        // that allocated one of them (egui creates it when it paints that frame), and
+        // without wgpu.
+        let textures: Option<Vec<_>> = match &self.render_state {
+            Some(rs) if !draws.is_empty() => draws
+                .iter()
+                .map(|(slot, t, ..)| {
+                    if self.allocated_now[*slot as usize] {
+                        None
+                    } else {
+                        image_paint::egui_texture(rs, t.id())
+                    }
+                })
+                .collect(),
+            _ => None,
+        };
+        self.image_draws_by_pipeline = 0;
+        if let Some(textures) = textures {
+            // Each side's region of the viewport, background included, in one draw without
+            // blending: no layer of egui's under or over the image (see `image_paint`).
+            for ((slot, _, at, uv, region), texture) in draws.iter().zip(textures) {
+                if region.is_positive() {
+                    self.image_draws_by_pipeline += 1;
+                    painter.add(eframe::egui_wgpu::Callback::new_paint_callback(
+                        *region,
+                        ImageDraw {
+                            slot: *slot,
+                            texture,
+                            rect: *at,
+                            uv: *uv,
+                            region: *region,
+                            background: VIEWPORT_BACKGROUND,
+                        },
+                    ));
+                }
+            }
+        } else {
+            // The background only where the image is not: on lavapipe every layer painted
+            // over the whole viewport is a full-window pass of the fragment shader. Under the
+            // image the window's clear colour is the same grey (`clear_color`), for images
+            // with transparent pixels.
+            for bar in outside(rect, image_rect) {
+                painter.rect_filled(bar, 0.0, VIEWPORT_BACKGROUND);
+            }
+            for (_, t, at, uv, _) in &draws {
+                painter.image(t.id(), *at, *uv, Color32::WHITE);
+            }
+        }
+        if compare == CompareMode::Split && !draws.is_empty() {
+            painter.line_segment(
+                [
+                    Pos2::new(split_x, image_rect.top().max(rect.top())),
+                    Pos2::new(split_x, image_rect.bottom().min(rect.bottom())),
+                ],
+                Stroke::new(2.0, Color32::WHITE),
+            );
+        }
+        // egui creates this frame's new textures when it paints it: from the next frame
+        // the pipeline finds them.
+        self.allocated_now = [false; 3];
         // The heat map of A's statistics over the image.
         if let (Some(h), Some(aov)) = (&self.viewer.heat, self.viewer.settings.overlay) {
             let current = self

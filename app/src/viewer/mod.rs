@@ -16,6 +16,7 @@
 pub mod app;
 pub mod command;
 pub mod export;
+pub mod image_paint;
 pub mod settings;
 
 use std::path::{Path, PathBuf};
