@@ -3069,15 +3069,45 @@ impl eframe::App for ViewerApp {
         // The frame's CPU time counts from the start of `logic`, which runs just before.
         let start = self.frame_start.take().unwrap_or_else(Instant::now);
         let mut out = Vec::new();
-        egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui, &mut out));
-        let status = egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        // With the image pipeline, the panels' background is one draw of it under
+        // everything (no blend), and the panels leave their own fills out: each is a
+        // blended layer of egui's, which on lavapipe costs ~40 ns a pixel per paint.
+        let background = self
+            .render_state
+            .as_ref()
+            .and_then(|rs| image_paint::background(rs, ui.max_rect(), ui.visuals().panel_fill));
+        let panel_frame = if let Some(draw) = background {
+            ui.painter()
+                .add(eframe::egui_wgpu::Callback::new_paint_callback(
+                    ui.max_rect(),
+                    draw,
+                ));
+            egui::Frame::side_top_panel(ui.style()).fill(Color32::TRANSPARENT)
+        } else {
+            egui::Frame::side_top_panel(ui.style())
+        };
+        egui::Panel::top("menu")
+            .frame(panel_frame)
+            .show(ui, |ui| self.menu_bar(ui, &mut out));
+        let status = egui::Panel::bottom("status")
+            .frame(panel_frame)
+            .show(ui, |ui| self.status_bar(ui));
         self.status_rect = Some(status.response.rect);
         if self.viewer.settings.panels.controls {
             egui::Panel::left("controls")
+                .frame(panel_frame)
                 .resizable(true)
                 .default_size(260.0)
                 .show(ui, |ui| {
-                    egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui, &mut out));
+                    // The scroll area fades its edges into the colour of the frames around
+                    // it, read from the ui stack: name the panel's colour there, since the
+                    // panel's frame itself paints none.
+                    let fill = ui.visuals().panel_fill;
+                    let stack = egui::UiStackInfo::new(egui::UiKind::Frame)
+                        .with_frame(egui::Frame::NONE.fill(fill));
+                    ui.scope_builder(egui::UiBuilder::new().ui_stack_info(stack), |ui| {
+                        egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui, &mut out));
+                    });
                 });
         }
         egui::CentralPanel::default()

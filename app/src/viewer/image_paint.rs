@@ -27,9 +27,11 @@ pub enum ImageSlot {
     B = 1,
     /// The difference image.
     Difference = 2,
+    /// No image: the window's background under the panels (see [`background`]).
+    Background = 3,
 }
 
-const SLOTS: usize = 3;
+const SLOTS: usize = 4;
 
 /// The shader: a rectangle given in clip space, its uv range, nearest sampling, and the
 /// premultiplied colour composited over the background.
@@ -111,6 +113,8 @@ struct ImagePipeline {
     sampler: wgpu::Sampler,
     uniforms: [wgpu::Buffer; SLOTS],
     slots: [Option<SlotState>; SLOTS],
+    /// A 1 × 1 texture bound by [`background`]'s draw, which samples none of it.
+    blank: wgpu::Texture,
 }
 
 /// Creates the pipeline and stores it in the renderer's callback resources; [`ImageDraw`]s
@@ -198,6 +202,20 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
         min_filter: wgpu::FilterMode::Nearest,
         ..Default::default()
     });
+    let blank = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("footprint-image-blank"),
+        size: wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8Unorm,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING,
+        view_formats: &[],
+    });
     let uniform = || {
         device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("footprint-image"),
@@ -214,9 +232,36 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
             pipeline,
             layout,
             sampler,
-            uniforms: [uniform(), uniform(), uniform()],
-            slots: [None, None, None],
+            uniforms: [uniform(), uniform(), uniform(), uniform()],
+            slots: [None, None, None, None],
+            blank,
         });
+}
+
+/// A draw that fills `rect` (points) with `color` and nothing else, without blending: the
+/// window's background under the panels, whose own fills (each a blended layer of egui's)
+/// are then left out. `None` until [`install`] ran.
+pub fn background(
+    render_state: &egui_wgpu::RenderState,
+    rect: Rect,
+    color: Color32,
+) -> Option<ImageDraw> {
+    let blank = render_state
+        .renderer
+        .read()
+        .callback_resources
+        .get::<ImagePipeline>()?
+        .blank
+        .clone();
+    Some(ImageDraw {
+        slot: ImageSlot::Background,
+        texture: blank,
+        rect,
+        // An empty uv rectangle: no fragment lies on the image.
+        uv: Rect::ZERO,
+        region: rect,
+        background: color,
+    })
 }
 
 /// The wgpu texture egui holds for `id`, if it exists yet (a texture allocated in this frame
