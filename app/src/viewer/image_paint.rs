@@ -13,6 +13,10 @@
 //! `set_partial`), found through [`egui_wgpu::Renderer::texture`], so the image keeps one
 //! texture per side and one upload path. A texture egui has not created yet (allocated in
 //! this frame) is drawn by egui's mesh for that frame instead: see `ViewerApp`'s use.
+//!
+//! Each draw covers a region of the viewport, the background around the image included, so
+//! the viewport has no egui layer under the image at all; [`background`] is the same draw
+//! with no image, under the panels, whose own fills are then left out.
 
 use eframe::egui_wgpu::{self, wgpu};
 use egui::{Color32, Rect};

@@ -261,6 +261,9 @@ pub struct DisplayFrame {
     /// Means of A's and B's per-pixel statistics, recomputed once per finished pass (not
     /// per tile: they cost a pass over the framebuffer under the renderer's lock).
     pub stats: Option<Arc<[metrics::FrameStatMeans; 2]>>,
+    /// The framebuffers' [`footprint_core::render::Framebuffer::stats_id`]s those means
+    /// were computed from.
+    pub stats_ids: [u64; 2],
     /// When the presenter began reading the framebuffers for it, released the renderer's
     /// lock, finished encoding it, and handed it to the UI (woken): the latency stages
     /// `--measure` reports.
@@ -447,8 +450,12 @@ fn drop_elsewhere<T: Send + 'static>(value: T) {
 /// when it has the same layout only the rows written since are copied and encoded. A
 /// finished coarse pass is encoded at its block resolution.
 fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFrame {
-    let keep_stats = |g: u64, p: usize| {
-        last.filter(|l| l.generation == g && l.passes_done == p)
+    // The means are a pass over every pixel's hit and statistics under the renderer's lock
+    // (~20 ms a framebuffer at 1280 × 720 here, which the UI waits out when it starts a job
+    // then): they are recomputed only when a framebuffer's statistics changed, not for
+    // every finished pass (jittered passes refine only the colours).
+    let keep_stats = |ids: [u64; 2]| {
+        last.filter(|l| l.stats_ids == ids)
             .and_then(|l| l.stats.clone())
     };
     /// The colours copied out: all of them at the block resolution, or the changed rows.
@@ -469,10 +476,12 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
         block_px: u32,
         copied: Copied,
         stats: Option<Arc<[metrics::FrameStatMeans; 2]>>,
+        stats_ids: [u64; 2],
     }
     let started = Instant::now();
     let read = renderer.with_framebuffers_and_progress(|fbs, progress| {
-        let stats = keep_stats(progress.generation, progress.passes_done).or_else(|| {
+        let stats_ids = [fbs[0].stats_id(), fbs.get(1).unwrap_or(&fbs[0]).stats_id()];
+        let stats = keep_stats(stats_ids).or_else(|| {
             Some(Arc::new([
                 metrics::frame_stat_means(&fbs[0]),
                 metrics::frame_stat_means(fbs.get(1).unwrap_or(&fbs[0])),
@@ -516,6 +525,7 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
             block_px,
             copied,
             stats,
+            stats_ids,
         }
     });
     let copied = Instant::now();
@@ -571,6 +581,7 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
         a,
         b,
         stats: read.stats,
+        stats_ids: read.stats_ids,
         presenter_times: None,
     }
     .with_bands()
@@ -2103,6 +2114,12 @@ mod tests {
         let whole = encode_frame(&renderer, None);
         assert_eq!(whole.block_px, 1);
         assert_eq!(shown.unwrap().pixels, whole.a.pixels);
+        // The last frame's statistics, kept from frame to frame while the framebuffers'
+        // `stats_id` stayed (through the jittered pass), are those of the finished image.
+        let last = last.unwrap();
+        assert!(last.stats.is_some());
+        assert_eq!(last.stats, whole.stats);
+        assert_eq!(last.stats_ids, whole.stats_ids);
         // Whole images went out at the full size, or at a coarse pass's block resolution.
         let coarse = [[12, 8], [24, 16], [48, 32]];
         assert!(

@@ -63,6 +63,14 @@ pub struct Framebuffer {
     /// [`Framebuffer::stat`] look there; a job's first full-resolution pass expands them
     /// back to every pixel before its first tile ([`Framebuffer::expand_stat_blocks`]).
     pub(super) stats_block_px: u32,
+    /// Changes whenever the hits or statistics may have changed ([`Framebuffer::stats_id`]).
+    pub(super) stats_id: u64,
+}
+
+/// A new value for [`Framebuffer::stats_id`], never given before in this process.
+pub(super) fn new_stats_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl Framebuffer {
@@ -79,7 +87,17 @@ impl Framebuffer {
             row_versions: vec![0; height_px as usize],
             block_px: 1,
             stats_block_px: 1,
+            stats_id: new_stats_id(),
         }
+    }
+
+    /// An id of the hits and statistics as they are: it changes whenever a tile writes them
+    /// (a coarse pass or a job's pixel-centre pass; jittered passes refine only the colour)
+    /// or their layout changes, and is never reused, so two reads with the same id (of any
+    /// framebuffers) saw the same hits and statistics. A viewer keeps per-frame means
+    /// ([`crate::metrics::frame_stat_means`], a pass over every pixel) while it stays.
+    pub fn stats_id(&self) -> u64 {
+        self.stats_id
     }
 
     /// The side of the aligned squares of pixels that each hold one colour: the block size of
@@ -105,6 +123,7 @@ impl Framebuffer {
         if b == 1 {
             return;
         }
+        self.stats_id = new_stats_id();
         // Row by row with slice fills and copies: the expansion runs under the renderer's
         // lock, over 68 bytes a pixel.
         let (w, h) = (self.width_px as usize, self.height_px as usize);

@@ -986,6 +986,7 @@ fn finish_pass_blocks(st: &mut State, pass: Pass, keep: &[bool]) {
         // A kept image's hits and statistics stay per pixel: the pass wrote none of its.
         if pass.block_px > 1 && !is_kept(keep, i) {
             fb.stats_block_px = pass.block_px;
+            fb.stats_id = super::framebuffer::new_stats_id();
         }
     }
 }
@@ -1137,6 +1138,10 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
             }
         }
         fb.version += 1;
+        // Coarse passes and the pixel-centre pass wrote hits and statistics.
+        if !kept && (b > 1 || pass.sample_index == 0) {
+            fb.stats_id = super::framebuffer::new_stats_id();
+        }
         let rows = tile.origin.y as usize..(tile.origin.y + tile.size.y) as usize;
         fb.row_versions[rows].fill(fb.version);
         // A finer tile breaks the coarser blocks; a pass that finishes makes its own block
@@ -1399,6 +1404,68 @@ mod tests {
             assert!(close(*a, *c), "{a} {c}");
         }
         assert!(per_pixel.cells_read > 0.0 && per_pixel.k > 0.0);
+    }
+
+    #[test]
+    fn the_stats_id_moves_with_the_statistics_and_not_with_jittered_samples() {
+        let (scene, bvh) = setup("builtin:checker");
+        let cam = scene.camera(0, 1.0).unwrap();
+        let (w, h) = (40u32, 24u32);
+        let mut settings = RenderSettings::new(w, h, cam);
+        settings.coarse_blocks_px = vec![8];
+        settings.tile_blocks = 64;
+        let filters = vec![FilterKind::Nearest.build(), FilterKind::Bilinear.build()];
+        let mut st = test_state(w, h, 2, Vec4::ZERO);
+        st.gbuffer_filling = vec![None; (w * h) as usize];
+        let ids = |st: &State| [st.framebuffers[0].stats_id(), st.framebuffers[1].stats_id()];
+        let shown = everything(&settings, filters.len());
+        let run = |st: &mut State, block_px, sample_index, keep: &[bool]| {
+            let pass = Pass {
+                block_px,
+                sample_index,
+                part: PassPart::Whole,
+            };
+            let t = render_tile(
+                &scene,
+                &bvh,
+                &settings,
+                &filters,
+                pass,
+                UVec2::ZERO,
+                None,
+                &shown,
+                keep,
+            );
+            write_tile(st, &t, pass, &shown, keep);
+            finish_pass_blocks(st, pass, keep);
+        };
+        let fresh = ids(&st);
+        // A coarse pass writes hits and statistics (per block).
+        run(&mut st, 8, 0, &[]);
+        let coarse = ids(&st);
+        assert!(coarse[0] != fresh[0] && coarse[1] != fresh[1]);
+        // So does the centre pass, but not into a kept image.
+        st.framebuffers[0].expand_stat_blocks();
+        let expanded = ids(&st);
+        assert_ne!(expanded[0], coarse[0]);
+        run(&mut st, 1, 0, &[true, false]);
+        let centre = ids(&st);
+        assert_eq!(
+            centre[0], expanded[0],
+            "the kept image's statistics did not change"
+        );
+        assert_ne!(centre[1], coarse[1]);
+        // A jittered sample refines the colours only: the ids stay, and so do the means.
+        let means = crate::metrics::frame_stat_means(&st.framebuffers[1]);
+        let (version, colors) = (
+            st.framebuffers[1].version(),
+            st.framebuffers[1].colors().to_vec(),
+        );
+        run(&mut st, 1, 1, &[]);
+        assert_eq!(ids(&st), centre);
+        assert_ne!(st.framebuffers[1].version(), version);
+        assert_ne!(st.framebuffers[1].colors(), &colors[..]);
+        assert_eq!(crate::metrics::frame_stat_means(&st.framebuffers[1]), means);
     }
 
     #[test]
