@@ -8,6 +8,11 @@
 //! (default 600 s; glTF files under SCENE_DIR, default `../shared/assets`, join the
 //! built-in scenes among those reloaded).
 
+/// The allocator of the `footprint` binary (`app/src/main.rs`), so that the memory measured
+/// here is the viewer's.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
