@@ -34,7 +34,7 @@ use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::inspect::{InspectorOverlay, PixelInspection, inspect_pixel, level_window};
 use footprint_core::metrics;
 use footprint_core::render::{
-    JobReport, PassPart, PixelHit, PixelRect, Progress, RenderSettings, Renderer, Seen,
+    Framebuffer, JobReport, PassPart, PixelHit, PixelRect, Progress, RenderSettings, Renderer, Seen,
 };
 use footprint_core::scene::Scene;
 
@@ -322,7 +322,11 @@ impl Presenter {
                         if (now.block_px > 1 || now.part != PassPart::Whole) && !finished_pass {
                             continue;
                         }
-                        let frame = encode_frame(&renderer, last.as_ref());
+                        // Statistics means that changed are computed after the frame is
+                        // handed over: they are ~20 ms a framebuffer under the renderer's
+                        // lock, which held back the image of every finished pass.
+                        let (frame, stats_stale) =
+                            encode_frame_with(&renderer, last.as_ref(), false);
                         seen.version = seen.version.max(frame.version);
                         // A job's first image, and each finished pass, go out at once;
                         // tiles in between at most [`TILE_FRAME_INTERVAL`] apart: each frame
@@ -346,6 +350,34 @@ impl Presenter {
                             *slot = Some(frame);
                         }
                         wake();
+                        if stats_stale && let Some(l) = &mut last {
+                            let (ids, means) = frame_stats(&renderer);
+                            l.stats = Some(Arc::clone(&means));
+                            l.stats_ids = ids;
+                            let mut slot = latest.lock().unwrap_or_else(|e| e.into_inner());
+                            match slot.as_mut() {
+                                // Not taken yet: it goes with its new means.
+                                Some(untaken) => {
+                                    untaken.stats = Some(means);
+                                    untaken.stats_ids = ids;
+                                }
+                                // Taken, and the job is done (no frame will follow): the
+                                // same images again (no rows to upload) with the new means.
+                                // While it runs the next frame brings them, without a paint
+                                // of its own taking the cores from the job.
+                                None if renderer.progress().finished => {
+                                    *slot = Some(DisplayFrame {
+                                        changed_rows: Some(0..0),
+                                        bands: None,
+                                        presenter_times: None,
+                                        ..l.clone()
+                                    });
+                                    drop(slot);
+                                    wake();
+                                }
+                                None => {}
+                            }
+                        }
                         if pace {
                             // The pause ends at once when a pass finishes, the job ends or a
                             // new one starts: a pass's finished image must not wait out a
@@ -450,6 +482,18 @@ fn drop_elsewhere<T: Send + 'static>(value: T) {
 /// when it has the same layout only the rows written since are copied and encoded. A
 /// finished coarse pass is encoded at its block resolution.
 fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFrame {
+    encode_frame_with(renderer, last, true).0
+}
+
+/// [`encode_frame`], which with `stats_now` false does not compute statistics means that
+/// changed: the frame carries `last`'s (and their ids), and the second value says they are
+/// stale, for the presenter to compute them once the frame is handed over
+/// ([`frame_stats`]).
+fn encode_frame_with(
+    renderer: &Renderer,
+    last: Option<&DisplayFrame>,
+    stats_now: bool,
+) -> (DisplayFrame, bool) {
     // The means are a pass over every pixel's hit and statistics under the renderer's lock
     // (~20 ms a framebuffer at 1280 × 720 here, which the UI waits out when it starts a job
     // then): they are recomputed only when a framebuffer's statistics changed, not for
@@ -458,6 +502,7 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
         last.filter(|l| l.stats_ids == ids)
             .and_then(|l| l.stats.clone())
     };
+    let mut stale = false;
     /// The colours copied out: all of them at the block resolution, or the changed rows.
     enum Copied {
         Whole([u32; 2], Vec<Vec<Vec4>>),
@@ -480,13 +525,17 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
     }
     let started = Instant::now();
     let read = renderer.with_framebuffers_and_progress(|fbs, progress| {
-        let stats_ids = [fbs[0].stats_id(), fbs.get(1).unwrap_or(&fbs[0]).stats_id()];
-        let stats = keep_stats(stats_ids).or_else(|| {
-            Some(Arc::new([
-                metrics::frame_stat_means(&fbs[0]),
-                metrics::frame_stat_means(fbs.get(1).unwrap_or(&fbs[0])),
-            ]))
-        });
+        let (mut stats_ids, means) = stats_of(fbs);
+        let mut stats = keep_stats(stats_ids);
+        if stats.is_none() {
+            if stats_now {
+                stats = Some(means());
+            } else {
+                stale = true;
+                stats = last.and_then(|l| l.stats.clone());
+                stats_ids = last.map_or([0, 0], |l| l.stats_ids);
+            }
+        }
         let fb = &fbs[0];
         let size = [fb.width_px(), fb.height_px()];
         let block_px = fb.block_px();
@@ -570,7 +619,7 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
             (a, b, None)
         }
     };
-    DisplayFrame {
+    let frame = DisplayFrame {
         version: read.version,
         generation: read.generation,
         passes_done: read.passes_done,
@@ -585,7 +634,33 @@ fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFram
         presenter_times: None,
     }
     .with_bands()
-    .timed(started, copied)
+    .timed(started, copied);
+    (frame, stale)
+}
+
+/// The framebuffers' [`Framebuffer::stats_id`]s (A's and B's; B is A for a job of one
+/// filter) and a closure computing their means.
+fn stats_of(
+    fbs: &[Framebuffer],
+) -> (
+    [u64; 2],
+    impl FnOnce() -> Arc<[metrics::FrameStatMeans; 2]> + '_,
+) {
+    let b = fbs.get(1).unwrap_or(&fbs[0]);
+    ([fbs[0].stats_id(), b.stats_id()], move || {
+        Arc::new([
+            metrics::frame_stat_means(&fbs[0]),
+            metrics::frame_stat_means(b),
+        ])
+    })
+}
+
+/// The framebuffers' statistics means as they are now, with their ids.
+fn frame_stats(renderer: &Renderer) -> ([u64; 2], Arc<[metrics::FrameStatMeans; 2]>) {
+    renderer.with_framebuffers(|fbs| {
+        let (ids, means) = stats_of(fbs);
+        (ids, means())
+    })
 }
 
 /// The shimmer mode's recording: frames of a slow dolly with filters A and B, their
@@ -2196,6 +2271,48 @@ mod tests {
                 self.fine.wait();
             }
             footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
+        }
+    }
+
+    #[test]
+    fn the_presenter_brings_a_finished_jobs_statistics_after_its_image() {
+        // The presenter hands each pass's image over first and computes the statistics
+        // means after (they hold the renderer's lock): once the job is done the UI must
+        // still end with the means of the finished framebuffers, whether it took the last
+        // image before or after they were computed.
+        let (scene, renderer) = checker_on_one_thread();
+        let renderer = Arc::new(renderer);
+        // One sample per pixel: the last pass (the centre pass) changes the statistics, so
+        // its frame goes out with the means from before it. The frames are taken as soon
+        // as they are handed over. (The job's end is news of its own, which here mostly
+        // brings a frame after the means; when nothing follows, the presenter sends them
+        // with the same images.)
+        let mut settings = RenderSettings::new(96, 64, scene.camera(0, 1.5).unwrap());
+        settings.samples_per_pixel = 1;
+        let generation = renderer.start(settings, FilterKind::Quadtree.build());
+        let presenter = Presenter::start(Arc::clone(&renderer), Arc::new(|| {}));
+        let waited = Instant::now();
+        let mut shown: Option<DisplayFrame> = None;
+        loop {
+            if let Some(f) = presenter.take() {
+                shown = Some(f);
+            }
+            if let Some(f) = &shown
+                && f.generation == generation
+                && renderer.progress().finished
+            {
+                let (ids, means) = frame_stats(&renderer);
+                if f.stats_ids == ids {
+                    assert_eq!(f.stats.as_deref(), Some(&*means));
+                    assert!(means[0].cells_read > 0.0);
+                    break;
+                }
+            }
+            assert!(
+                waited.elapsed() < Duration::from_secs(20),
+                "the finished job's statistics never came"
+            );
+            std::thread::yield_now();
         }
     }
 
