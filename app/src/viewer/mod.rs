@@ -351,7 +351,8 @@ impl Presenter {
                         }
                         wake();
                         if stats_stale && let Some(l) = &mut last {
-                            let (ids, means) = frame_stats(&renderer);
+                            let known = l.stats.clone().map(|m| (l.stats_ids, m));
+                            let (ids, means) = frame_stats(&renderer, known);
                             l.stats = Some(Arc::clone(&means));
                             l.stats_ids = ids;
                             let mut slot = latest.lock().unwrap_or_else(|e| e.into_inner());
@@ -525,7 +526,8 @@ fn encode_frame_with(
     }
     let started = Instant::now();
     let read = renderer.with_framebuffers_and_progress(|fbs, progress| {
-        let (mut stats_ids, means) = stats_of(fbs);
+        let known = last.and_then(|l| Some((l.stats_ids, l.stats.clone()?)));
+        let (mut stats_ids, means) = stats_of(fbs, known);
         let mut stats = keep_stats(stats_ids);
         if stats.is_none() {
             if stats_now {
@@ -639,26 +641,34 @@ fn encode_frame_with(
 }
 
 /// The framebuffers' [`Framebuffer::stats_id`]s (A's and B's; B is A for a job of one
-/// filter) and a closure computing their means.
-fn stats_of(
-    fbs: &[Framebuffer],
+/// filter) and a closure computing their means, reusing those of `known` (means with their
+/// ids) for a framebuffer whose id is the same: a side whose image a re-filter keeps costs
+/// no pass over its pixels.
+fn stats_of<'a>(
+    fbs: &'a [Framebuffer],
+    known: Option<([u64; 2], Arc<[metrics::FrameStatMeans; 2]>)>,
 ) -> (
     [u64; 2],
-    impl FnOnce() -> Arc<[metrics::FrameStatMeans; 2]> + '_,
+    impl FnOnce() -> Arc<[metrics::FrameStatMeans; 2]> + 'a,
 ) {
-    let b = fbs.get(1).unwrap_or(&fbs[0]);
-    ([fbs[0].stats_id(), b.stats_id()], move || {
-        Arc::new([
-            metrics::frame_stat_means(&fbs[0]),
-            metrics::frame_stat_means(b),
-        ])
+    let sides = [&fbs[0], fbs.get(1).unwrap_or(&fbs[0])];
+    let ids = sides.map(Framebuffer::stats_id);
+    (ids, move || {
+        Arc::new(std::array::from_fn(|i| match &known {
+            Some((known_ids, means)) if known_ids[i] == ids[i] => means[i].clone(),
+            _ => metrics::frame_stat_means(sides[i]),
+        }))
     })
 }
 
-/// The framebuffers' statistics means as they are now, with their ids.
-fn frame_stats(renderer: &Renderer) -> ([u64; 2], Arc<[metrics::FrameStatMeans; 2]>) {
+/// The framebuffers' statistics means as they are now, with their ids (`known` as for
+/// [`stats_of`]).
+fn frame_stats(
+    renderer: &Renderer,
+    known: Option<([u64; 2], Arc<[metrics::FrameStatMeans; 2]>)>,
+) -> ([u64; 2], Arc<[metrics::FrameStatMeans; 2]>) {
     renderer.with_framebuffers(|fbs| {
-        let (ids, means) = stats_of(fbs);
+        let (ids, means) = stats_of(fbs, known);
         (ids, means())
     })
 }
@@ -2275,6 +2285,35 @@ mod tests {
     }
 
     #[test]
+    fn the_means_of_a_side_whose_statistics_stayed_are_reused() {
+        let fbs = [
+            Framebuffer::new(8, 4, Vec4::ZERO),
+            Framebuffer::new(8, 4, Vec4::ZERO),
+        ];
+        let fresh = [
+            metrics::frame_stat_means(&fbs[0]),
+            metrics::frame_stat_means(&fbs[1]),
+        ];
+        let marked = metrics::FrameStatMeans {
+            cells_read: 7.0,
+            ..Default::default()
+        };
+        // A's id is the one the known means were computed for, B's is not.
+        let known = Some((
+            [fbs[0].stats_id(), fbs[1].stats_id() + 1_000_000],
+            Arc::new([marked.clone(), marked.clone()]),
+        ));
+        let (ids, means) = stats_of(&fbs, known);
+        assert_eq!(ids, [fbs[0].stats_id(), fbs[1].stats_id()]);
+        let means = means();
+        assert_eq!(means[0], marked, "A's means were kept");
+        assert_eq!(means[1], fresh[1], "B's were computed");
+        // Nothing known: both computed.
+        let (_, means) = stats_of(&fbs, None);
+        assert_eq!(*means(), fresh);
+    }
+
+    #[test]
     fn the_presenter_brings_a_finished_jobs_statistics_after_its_image() {
         // The presenter hands each pass's image over first and computes the statistics
         // means after (they hold the renderer's lock): once the job is done the UI must
@@ -2301,7 +2340,7 @@ mod tests {
                 && f.generation == generation
                 && renderer.progress().finished
             {
-                let (ids, means) = frame_stats(&renderer);
+                let (ids, means) = frame_stats(&renderer, None);
                 if f.stats_ids == ids {
                     assert_eq!(f.stats.as_deref(), Some(&*means));
                     assert!(means[0].cells_read > 0.0);
