@@ -507,10 +507,11 @@ fn encode_frame_with(
     /// The colours copied out: all of them at the block resolution, or the changed rows.
     enum Copied {
         Whole([u32; 2], Vec<Vec<Vec4>>),
-        /// The changed rows, their colours, and the last frame's images they patch.
+        /// The changed rows, their colours per framebuffer (`None`: none of its rows
+        /// changed, as for an image the job keeps), and the last frame's images they patch.
         Rows(
             std::ops::Range<usize>,
-            Vec<Vec<Vec4>>,
+            Vec<Option<Vec<Vec4>>>,
             [Arc<egui::ColorImage>; 2],
         ),
     }
@@ -541,17 +542,29 @@ fn encode_frame_with(
         let fb = &fbs[0];
         let size = [fb.width_px(), fb.height_px()];
         let block_px = fb.block_px();
-        // Every framebuffer of a job takes the same tiles at the same versions, so the
-        // first one's changed rows are every one's.
+        // The framebuffers of a job take the same tiles at the same versions, but an image
+        // the job keeps lists no changed rows: its colours are neither copied nor encoded.
         let copied = match last {
             Some(l) if l.size == size && l.block_px == 1 && block_px == 1 => {
-                let rows = fb
-                    .rows_changed_since(l.version)
+                let changed: Vec<_> = fbs
+                    .iter()
+                    .map(|f| f.rows_changed_since(l.version))
+                    .collect();
+                let rows = changed
+                    .iter()
+                    .flatten()
+                    .fold(None, |all: Option<std::ops::Range<u32>>, r| {
+                        Some(all.map_or(r.clone(), |a| a.start.min(r.start)..a.end.max(r.end)))
+                    })
                     .map_or(0..0, |r| r.start as usize..r.end as usize);
                 let w = size[0] as usize;
                 let colors = fbs
                     .iter()
-                    .map(|f| f.colors()[rows.start * w..rows.end * w].to_vec())
+                    .zip(&changed)
+                    .map(|(f, c)| {
+                        c.as_ref()
+                            .map(|_| f.colors()[rows.start * w..rows.end * w].to_vec())
+                    })
                     .collect();
                 Copied::Rows(rows, colors, [Arc::clone(&l.a), Arc::clone(&l.b)])
             }
@@ -591,10 +604,10 @@ fn encode_frame_with(
     let (a, b, changed_rows) = match read.copied {
         Copied::Rows(rows, colors, [last_a, last_b]) => {
             let w = read.size[0] as usize;
-            let patch = |old: &Arc<egui::ColorImage>, c: &[Vec4]| {
-                if rows.is_empty() {
+            let patch = |old: &Arc<egui::ColorImage>, c: &Option<Vec<Vec4>>| {
+                let Some(c) = c.as_deref().filter(|_| !rows.is_empty()) else {
                     return Arc::clone(old);
-                }
+                };
                 let mut image = egui::ColorImage::clone(old);
                 image.pixels[rows.start * w..rows.end * w].copy_from_slice(&encode(c));
                 Arc::new(image)
@@ -2282,6 +2295,39 @@ mod tests {
             }
             footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
         }
+    }
+
+    #[test]
+    fn a_kept_sides_image_is_not_encoded_again() {
+        // A k switch re-filters A; bilinear B does not read k, so the job keeps B's image:
+        // the presenter copies and encodes only A's rows, and B's image is the last one.
+        let (scene, renderer) = checker_on_one_thread();
+        let mut settings = RenderSettings::new(96, 64, scene.camera(0, 1.5).unwrap());
+        settings.tile_blocks = 4;
+        let quadtree = |lod| {
+            FilterKind::Quadtree.build_with(&footprint_core::filter::FilterOptions {
+                lod,
+                ..Default::default()
+            })
+        };
+        let b = FilterKind::Bilinear.build();
+        renderer.start_filters(
+            settings.clone(),
+            vec![quadtree(LodChoice::default()), b.clone()],
+        );
+        assert!(renderer.wait().finished);
+        let before = encode_frame(&renderer, None);
+        renderer.start_filters(settings, vec![quadtree(LodChoice::Fixed(2)), b]);
+        assert!(renderer.wait().finished);
+        let after = encode_frame(&renderer, Some(&before));
+        assert!(Arc::ptr_eq(&after.b, &before.b), "B was encoded again");
+        assert!(!Arc::ptr_eq(&after.a, &before.a));
+        assert_eq!(after.changed_rows, Some(0..64));
+        // Both equal a whole encode of the framebuffers.
+        let whole = encode_frame(&renderer, None);
+        assert_eq!(after.a.pixels, whole.a.pixels);
+        assert_eq!(after.b.pixels, whole.b.pixels);
+        assert_ne!(after.a.pixels, before.a.pixels, "A was re-filtered");
     }
 
     #[test]

@@ -165,7 +165,8 @@ impl Framebuffer {
     }
 
     /// The rows changed after `version` (written by a tile at a later version), as one range
-    /// from the first to the last such row; `None` when none did.
+    /// from the first to the last such row; `None` when none did. A job that keeps this image
+    /// (its filter and settings unchanged) writes no rows of it, though its version moves.
     pub fn rows_changed_since(&self, version: u64) -> Option<std::ops::Range<u32>> {
         let first = self.row_versions.iter().position(|&v| v > version)?;
         let last = self.row_versions.iter().rposition(|&v| v > version)?;

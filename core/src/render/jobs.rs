@@ -1142,8 +1142,11 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
         if !kept && (b > 1 || pass.sample_index == 0) {
             fb.stats_id = super::framebuffer::new_stats_id();
         }
-        let rows = tile.origin.y as usize..(tile.origin.y + tile.size.y) as usize;
-        fb.row_versions[rows].fill(fb.version);
+        // A kept image's rows did not change: a viewer need not copy or encode them again.
+        if !kept {
+            let rows = tile.origin.y as usize..(tile.origin.y + tile.size.y) as usize;
+            fb.row_versions[rows].fill(fb.version);
+        }
         // A finer tile breaks the coarser blocks; a pass that finishes makes its own block
         // size hold everywhere again (`run_job`).
         fb.block_px = fb.block_px.min(pass.block_px);
@@ -2203,11 +2206,17 @@ mod tests {
         assert!(renderer.wait().finished);
         assert!(a.take() > 0 && b.take() > 0);
         // k changes: bilinear does not read it, so B's finished image is kept, unsampled.
+        let before = renderer.version();
         let a = Counting::new(quadtree(fixed));
         renderer.start_filters(settings.clone(), vec![a.clone(), b.clone()]);
         assert!(renderer.wait().finished);
         assert!(a.take() > 0);
         assert_eq!(b.take(), 0, "the kept image was filtered again");
+        // Its rows are not listed as changed (a viewer copies and encodes none), A's are.
+        renderer.with_framebuffers(|fbs| {
+            assert_eq!(fbs[0].rows_changed_since(before), Some(0..32));
+            assert_eq!(fbs[1].rows_changed_since(before), None);
+        });
         // Filter B changes: A's image is kept.
         let b = Counting::new(FilterKind::Ewa.build());
         renderer.start_filters(settings.clone(), vec![a.clone(), b.clone()]);
