@@ -70,6 +70,8 @@ struct Measure {
     step_command: Option<(Instant, Instant)>,
     /// The stages of each step's first image: camera moves, then k switches.
     latency: Vec<LatencySample>,
+    /// Per k switch, the stages up to its shown pixels taken.
+    shown_latency: Vec<ShownSample>,
     /// The inspector after a click and the overlay switch, seconds (once measured).
     inspector_secs: Option<(f64, f64)>,
     /// The shimmer playback phase.
@@ -294,9 +296,61 @@ impl LatencySample {
     }
 }
 
+/// A re-filter's stages up to its shown pixels: the preview, the shown part, the
+/// presenter's frame of it and the UI taking it.
+struct ShownSample {
+    command: Instant,
+    timeline: footprint_core::render::JobTimeline,
+    /// The index of the shown part among the job's passes.
+    shown_pass: usize,
+    presenter: Option<[Instant; 4]>,
+    taken: Instant,
+}
+
+impl Stages for ShownSample {
+    fn stages(&self) -> Vec<(&'static str, Option<f64>)> {
+        let ms = |t: Option<Instant>| t.map(|t| t.duration_since(self.command).as_secs_f64() * 1e3);
+        let tl = &self.timeline;
+        let p = self.presenter;
+        let i = self.shown_pass;
+        vec![
+            (
+                "first_pass_finished",
+                ms(tl.passes_finished.first().copied()),
+            ),
+            ("shown_pass_started", ms(tl.passes_started.get(i).copied())),
+            (
+                "shown_pass_first_tile",
+                ms(tl.first_tiles_written.get(i).copied()),
+            ),
+            (
+                "shown_pass_finished",
+                ms(tl.passes_finished.get(i).copied()),
+            ),
+            ("presenter_read", ms(p.map(|p| p[0]))),
+            ("presenter_unlocked", ms(p.map(|p| p[1]))),
+            ("presenter_encoded", ms(p.map(|p| p[2]))),
+            ("presenter_handed_over", ms(p.map(|p| p[3]))),
+            ("ui_taken", ms(Some(self.taken))),
+        ]
+    }
+}
+
+/// A sample of named stages, each in milliseconds after its command.
+trait Stages {
+    /// The stages in order (`None`: not reached).
+    fn stages(&self) -> Vec<(&'static str, Option<f64>)>;
+}
+
+impl Stages for LatencySample {
+    fn stages(&self) -> Vec<(&'static str, Option<f64>)> {
+        LatencySample::stages(self)
+    }
+}
+
 /// The `latency_*` keys of `--measure`: per stage the p50, min and max over `samples`
 /// (milliseconds after the command), and every sample's stages.
-fn latency_report(samples: &[LatencySample]) -> serde_json::Value {
+fn latency_report<S: Stages>(samples: &[S]) -> serde_json::Value {
     let mut p50 = serde_json::Map::new();
     let mut spread = serde_json::Map::new();
     if let Some(first) = samples.first() {
@@ -450,6 +504,7 @@ impl ViewerApp {
                 tracing_frame_secs: Vec::new(),
                 step_command: None,
                 latency: Vec::new(),
+                shown_latency: Vec::new(),
                 inspector_secs: None,
                 shimmer: ShimmerMeasure::default(),
                 outcome: Arc::clone(&outcome),
@@ -2765,9 +2820,23 @@ impl ViewerApp {
                     {
                         m.refilter_shown_image_secs.push(c);
                         if let Some((_, r)) = self.viewer.progress()
-                            && let Some(p) = r.passes.iter().find(|p| p.pass.is_centre_ray())
+                            && let Some(i) = r.passes.iter().position(|p| p.pass.is_centre_ray())
                         {
-                            m.refilter_shown_pass_render_secs.push(p.elapsed_secs);
+                            m.refilter_shown_pass_render_secs
+                                .push(r.passes[i].elapsed_secs);
+                            if let (Some((command, _)), Some((presenter, taken)), Some(s)) = (
+                                m.step_command,
+                                self.viewer.shown_image_times,
+                                self.viewer.scene.as_ref(),
+                            ) {
+                                m.shown_latency.push(ShownSample {
+                                    command,
+                                    timeline: s.renderer.timeline(),
+                                    shown_pass: i,
+                                    presenter,
+                                    taken,
+                                });
+                            }
                         }
                     }
                     // The full-resolution centre pass on screen, once per step.
@@ -2938,6 +3007,7 @@ impl ViewerApp {
             "gbuffer_bytes_per_pixel": footprint_core::render::GBuffer::BYTES_PER_PIXEL,
             "latency_camera_move_to_first_image": latency_report(&m.latency[..m.latency.len().min(moves)]),
             "latency_k_change_to_first_image": latency_report(m.latency.get(moves..).unwrap_or(&[])),
+            "latency_k_change_to_shown_image": latency_report(&m.shown_latency),
         });
         let result = serde_json::to_string_pretty(&report)
             .map_err(|e| e.to_string())

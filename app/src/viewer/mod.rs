@@ -457,7 +457,11 @@ impl DisplayFrame {
             .as_ref()
             .filter(|r| !r.is_empty())
             .map(|rows| {
-                let band = |image: &egui::ColorImage| {
+                let band = |image: &Arc<egui::ColorImage>| {
+                    // The band of every row is the image itself (no copy of it).
+                    if rows.len() == image.size[1] {
+                        return Arc::clone(image);
+                    }
                     let w = image.size[0];
                     Arc::new(egui::ColorImage::new(
                         [w, rows.len()],
@@ -608,6 +612,11 @@ fn encode_frame_with(
                 let Some(c) = c.as_deref().filter(|_| !rows.is_empty()) else {
                     return Arc::clone(old);
                 };
+                // Every row changed (a finished pass): the new image is the encoded rows,
+                // with no copy of the old one to overwrite.
+                if rows.len() * w == old.pixels.len() {
+                    return Arc::new(egui::ColorImage::new(old.size, encode(c)));
+                }
                 let mut image = egui::ColorImage::clone(old);
                 image.pixels[rows.start * w..rows.end * w].copy_from_slice(&encode(c));
                 Arc::new(image)
@@ -894,6 +903,8 @@ pub struct Viewer {
     /// The current job's first image: the presenter's times of its frame (read, encoded,
     /// handed over) and when the UI took it.
     pub first_image_times: Option<(Option<[Instant; 4]>, Instant)>,
+    /// The same for the frame that set [`Viewer::shown_image_secs`].
+    pub shown_image_times: Option<(Option<[Instant; 4]>, Instant)>,
     presenter: Option<Presenter>,
     /// The last frame taken from the presenter (or encoded synchronously).
     pub frame: Option<DisplayFrame>,
@@ -1010,6 +1021,7 @@ impl Viewer {
             job_generation: 0,
             first_image_secs: None,
             first_image_times: None,
+            shown_image_times: None,
             centre_image_secs: None,
             shown_image_secs: None,
             presenter: None,
@@ -1570,6 +1582,7 @@ impl Viewer {
             let now = t.elapsed().as_secs_f64();
             if self.shown_image_secs.is_none() && done(centre(false)) {
                 self.shown_image_secs = Some(now);
+                self.shown_image_times = Some((frame.presenter_times, Instant::now()));
             }
             if self.centre_image_secs.is_none() && done(centre(true)) {
                 self.centre_image_secs = Some(now);
@@ -1617,6 +1630,7 @@ impl Viewer {
         self.first_image_times = None;
         self.centre_image_secs = None;
         self.shown_image_secs = None;
+        self.shown_image_times = None;
         self.job = Some(key);
         if self.blocking {
             scene.renderer.wait();
