@@ -465,8 +465,9 @@ impl ViewerApp {
             } else {
                 Box::new(NativeDialogs)
             };
-        // `FOOTPRINT_IMAGE_BY_MESH=1` draws the image with egui's mesh, as before the
-        // pipeline: for measuring the one against the other in the same build.
+        // `FOOTPRINT_IMAGE_BY_MESH=1` draws the image and the panels' background with
+        // egui's meshes, as before the pipeline: for measuring the one against the other in
+        // the same build.
         let by_mesh = std::env::var_os("FOOTPRINT_IMAGE_BY_MESH").is_some_and(|v| v == "1");
         let mut app =
             Self::new(&cc.egui_ctx, settings, dialogs, false).with_image_pipeline(if by_mesh {
