@@ -270,6 +270,42 @@ pub struct DisplayFrame {
     pub presenter_times: Option<[Instant; 4]>,
 }
 
+/// Images of at least this many pixels are encoded by two threads (`encode_frame`).
+const ENCODE_IN_TWO_PX: usize = 1 << 18;
+
+/// Linear premultiplied colours as the viewer's sRGB texels (`encode_srgb8_fast`), in two
+/// halves at once from `split_from_px` pixels on: after a re-filter's shown part the encode
+/// of its ~1 M pixels (28-42 ms here) is what the shown image waits for, while the rest
+/// part, whose pixels are off screen, has one worker.
+fn encode_colors(c: &[Vec4], split_from_px: usize) -> Vec<egui::Color32> {
+    let encode_into = |c: &[Vec4], out: &mut [egui::Color32]| {
+        for (o, &v) in out.iter_mut().zip(c) {
+            let [r, g, b, a] = footprint_core::texture::encode_srgb8_fast(v);
+            *o = egui::Color32::from_rgba_unmultiplied(r, g, b, a);
+        }
+    };
+    let mut out = vec![egui::Color32::TRANSPARENT; c.len()];
+    if c.len() < split_from_px.max(2) {
+        encode_into(c, &mut out);
+        return out;
+    }
+    let half = c.len() / 2;
+    let (c0, c1) = c.split_at(half);
+    let (o0, o1) = out.split_at_mut(half);
+    let both = std::thread::scope(|scope| {
+        let other = std::thread::Builder::new()
+            .name("footprint-encode".into())
+            .spawn_scoped(scope, || encode_into(c1, o1));
+        encode_into(c0, o0);
+        other.is_ok_and(|t| t.join().is_ok())
+    });
+    // Without a second thread this one encodes it all.
+    if !both {
+        encode_into(c, &mut out);
+    }
+    out
+}
+
 /// The shortest time between two frames of tiles the presenter hands the UI while a
 /// full-resolution pass runs (a finished pass goes out at once).
 const TILE_FRAME_INTERVAL: Duration = Duration::from_millis(250);
@@ -597,14 +633,7 @@ fn encode_frame_with(
         }
     });
     let copied = Instant::now();
-    let encode = |c: &[Vec4]| -> Vec<egui::Color32> {
-        c.iter()
-            .map(|&v| {
-                let [r, g, b, a] = footprint_core::texture::encode_srgb8_fast(v);
-                egui::Color32::from_rgba_unmultiplied(r, g, b, a)
-            })
-            .collect()
-    };
+    let encode = |c: &[Vec4]| encode_colors(c, ENCODE_IN_TWO_PX);
     let (a, b, changed_rows) = match read.copied {
         Copied::Rows(rows, colors, [last_a, last_b]) => {
             let w = read.size[0] as usize;
@@ -2309,6 +2338,23 @@ mod tests {
             }
             footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
         }
+    }
+
+    #[test]
+    fn colours_encoded_in_two_halves_equal_one_pass() {
+        let mut rng = footprint_core::testing::Lcg::new(7);
+        let c: Vec<Vec4> = (0..1001)
+            .map(|i| match i % 50 {
+                0 => Vec4::new(f32::NAN, -1.0, 2.0, 1.0),
+                1 => Vec4::new(0.2, 0.1, 0.05, 0.5),
+                _ => Vec4::new(rng.next_f32(), rng.next_f32(), rng.next_f32(), 1.0),
+            })
+            .collect();
+        let one = encode_colors(&c, usize::MAX);
+        assert_eq!(encode_colors(&c, 10), one);
+        assert_eq!(one.len(), c.len());
+        let [r, g, b, a] = footprint_core::texture::encode_srgb8_fast(c[7]);
+        assert_eq!(one[7], egui::Color32::from_rgba_unmultiplied(r, g, b, a));
     }
 
     #[test]
