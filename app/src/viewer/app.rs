@@ -262,38 +262,6 @@ impl LatencySample {
             paint_done: None,
         }
     }
-
-    /// The stages in order, each in milliseconds after the command (`None`: not reached).
-    fn stages(&self) -> Vec<(&'static str, Option<f64>)> {
-        let ms = |t: Option<Instant>| t.map(|t| t.duration_since(self.command).as_secs_f64() * 1e3);
-        let tl = &self.timeline;
-        let p = self.presenter;
-        vec![
-            ("command_applied", ms(Some(self.applied))),
-            ("job_requested", ms(tl.requested)),
-            ("previous_job_stopped", ms(tl.previous_stopped)),
-            ("job_thread_started", ms(tl.thread_started)),
-            ("first_pass_started", ms(tl.passes_started.first().copied())),
-            (
-                "first_pass_first_tile",
-                ms(tl.first_tiles_written.first().copied()),
-            ),
-            (
-                "first_pass_finished",
-                ms(tl.passes_finished.first().copied()),
-            ),
-            ("presenter_read", ms(p.map(|p| p[0]))),
-            ("presenter_unlocked", ms(p.map(|p| p[1]))),
-            ("presenter_encoded", ms(p.map(|p| p[2]))),
-            ("presenter_handed_over", ms(p.map(|p| p[3]))),
-            ("ui_frame_began", ms(self.frame_began)),
-            ("ui_taken", ms(Some(self.taken))),
-            ("ui_uploaded", ms(self.uploaded)),
-            ("ui_frame_ended", ms(self.frame_ended)),
-            ("ui_paint_done", ms(self.paint_done)),
-            ("ui_painted", ms(self.painted)),
-        ]
-    }
 }
 
 /// A re-filter's stages up to its shown pixels: the preview, the shown part, the
@@ -344,7 +312,34 @@ trait Stages {
 
 impl Stages for LatencySample {
     fn stages(&self) -> Vec<(&'static str, Option<f64>)> {
-        LatencySample::stages(self)
+        let ms = |t: Option<Instant>| t.map(|t| t.duration_since(self.command).as_secs_f64() * 1e3);
+        let tl = &self.timeline;
+        let p = self.presenter;
+        vec![
+            ("command_applied", ms(Some(self.applied))),
+            ("job_requested", ms(tl.requested)),
+            ("previous_job_stopped", ms(tl.previous_stopped)),
+            ("job_thread_started", ms(tl.thread_started)),
+            ("first_pass_started", ms(tl.passes_started.first().copied())),
+            (
+                "first_pass_first_tile",
+                ms(tl.first_tiles_written.first().copied()),
+            ),
+            (
+                "first_pass_finished",
+                ms(tl.passes_finished.first().copied()),
+            ),
+            ("presenter_read", ms(p.map(|p| p[0]))),
+            ("presenter_unlocked", ms(p.map(|p| p[1]))),
+            ("presenter_encoded", ms(p.map(|p| p[2]))),
+            ("presenter_handed_over", ms(p.map(|p| p[3]))),
+            ("ui_frame_began", ms(self.frame_began)),
+            ("ui_taken", ms(Some(self.taken))),
+            ("ui_uploaded", ms(self.uploaded)),
+            ("ui_frame_ended", ms(self.frame_ended)),
+            ("ui_paint_done", ms(self.paint_done)),
+            ("ui_painted", ms(self.painted)),
+        ]
     }
 }
 
@@ -563,32 +558,16 @@ impl ViewerApp {
                    name: &str,
                    image: &Arc<ColorImage>,
                    band: Option<&Arc<ColorImage>>| {
-            // One texture per side at the render size, updated in place: only the rows that
-            // changed (cut by the presenter). A coarse pass's image (at its block
-            // resolution) goes into the top-left corner, and the viewport shows that part.
-            // A new texture only when the render size changes: a whole `set` allocates a
-            // new GPU texture, and one created in a frame can be drawn by the image
-            // pipeline only from the next.
-            let fits = |t: &TextureHandle| t.size() == full;
-            if !slot.as_ref().is_some_and(fits) {
-                let blank = ColorImage::filled(full, Color32::TRANSPARENT);
-                match slot {
-                    Some(t) => t.set(blank, TextureOptions::NEAREST),
-                    None => *slot = Some(ctx.load_texture(name, blank, TextureOptions::NEAREST)),
-                }
-                *allocated_now = true;
-                if let Some(t) = slot {
-                    t.set_partial([0, 0], Arc::clone(image), TextureOptions::NEAREST);
-                }
-                return;
-            }
-            let Some(t) = slot else { return };
-            match (&rows, band) {
-                (Some(rows), Some(band)) => {
+            // Only the rows that changed (cut by the presenter), or the whole image into a
+            // texture just allocated.
+            let (t, new) = texture_of_size(slot, ctx, name, full);
+            *allocated_now |= new;
+            match (new, &rows, band) {
+                (false, Some(rows), Some(band)) => {
                     t.set_partial([0, rows.start], Arc::clone(band), TextureOptions::NEAREST)
                 }
-                (Some(_), None) => {}
-                (None, _) => t.set_partial([0, 0], Arc::clone(image), TextureOptions::NEAREST),
+                (false, Some(_), None) => {}
+                _ => t.set_partial([0, 0], Arc::clone(image), TextureOptions::NEAREST),
             }
         };
         let bands = frame.bands.as_ref();
@@ -654,20 +633,9 @@ impl ViewerApp {
         // top-left corner of a texture of the render size, as the sides' images.
         let image = ColorImage::from_rgba_unmultiplied(frame.a.size, &out);
         let full = [frame.size[0] as usize, frame.size[1] as usize];
-        if self.tex_diff.as_ref().is_none_or(|t| t.size() != full) {
-            let blank = ColorImage::filled(full, Color32::TRANSPARENT);
-            match &mut self.tex_diff {
-                Some(t) => t.set(blank, TextureOptions::NEAREST),
-                None => {
-                    self.tex_diff =
-                        Some(ctx.load_texture("footprint-diff", blank, TextureOptions::NEAREST))
-                }
-            }
-            self.allocated_now[ImageSlot::Difference as usize] = true;
-        }
-        if let Some(t) = &mut self.tex_diff {
-            t.set_partial([0, 0], image, TextureOptions::NEAREST);
-        }
+        let (t, new) = texture_of_size(&mut self.tex_diff, ctx, "footprint-diff", full);
+        t.set_partial([0, 0], image, TextureOptions::NEAREST);
+        self.allocated_now[ImageSlot::Difference as usize] |= new;
         self.diff_for = Some(key);
     }
 
@@ -3247,6 +3215,28 @@ fn icon() -> Option<egui::IconData> {
         height: img.height(),
         rgba: img.into_raw(),
     })
+}
+
+/// The texture in `slot` at the render size `full`, and whether it was allocated now (blank)
+/// because it was missing or of another size. The viewport's images are kept in textures of
+/// the render size, a coarse pass's image (at its block resolution) in the top-left corner,
+/// and updated in place: a whole `set` allocates a new GPU texture, which egui creates only
+/// when it paints the frame, so the image pipeline can draw it only from the next one.
+fn texture_of_size<'a>(
+    slot: &'a mut Option<TextureHandle>,
+    ctx: &egui::Context,
+    name: &str,
+    full: [usize; 2],
+) -> (&'a mut TextureHandle, bool) {
+    let new = slot.as_ref().is_none_or(|t| t.size() != full);
+    if new {
+        let blank = ColorImage::filled(full, Color32::TRANSPARENT);
+        match slot {
+            Some(t) => t.set(blank, TextureOptions::NEAREST),
+            None => *slot = Some(ctx.load_texture(name, blank, TextureOptions::NEAREST)),
+        }
+    }
+    (slot.as_mut().expect("allocated above"), new)
 }
 
 /// A pixel's final level k as the status bar and the inspector print it: "–" for a filter

@@ -387,8 +387,7 @@ impl Presenter {
                         }
                         wake();
                         if stats_stale && let Some(l) = &mut last {
-                            let known = l.stats.clone().map(|m| (l.stats_ids, m));
-                            let (ids, means) = frame_stats(&renderer, known);
+                            let (ids, means) = frame_stats(&renderer, l.known_stats());
                             l.stats = Some(Arc::clone(&means));
                             l.stats_ids = ids;
                             let mut slot = latest.lock().unwrap_or_else(|e| e.into_inner());
@@ -459,6 +458,11 @@ impl Drop for Presenter {
 }
 
 impl DisplayFrame {
+    /// Its statistics means with the ids they were computed from, if it has any.
+    fn known_stats(&self) -> Option<([u64; 2], Arc<[metrics::FrameStatMeans; 2]>)> {
+        Some((self.stats_ids, self.stats.clone()?))
+    }
+
     /// This frame, standing in for `untaken` as well (a frame the UI never took): the rows
     /// either changed, or all of them when the two differ in size or block.
     fn after_untaken(mut self, untaken: &DisplayFrame) -> Self {
@@ -539,10 +543,7 @@ fn encode_frame_with(
     // (~20 ms a framebuffer at 1280 × 720 here, which the UI waits out when it starts a job
     // then): they are recomputed only when a framebuffer's statistics changed, not for
     // every finished pass (jittered passes refine only the colours).
-    let keep_stats = |ids: [u64; 2]| {
-        last.filter(|l| l.stats_ids == ids)
-            .and_then(|l| l.stats.clone())
-    };
+    let known = last.and_then(DisplayFrame::known_stats);
     let mut stale = false;
     /// The colours copied out: all of them at the block resolution, or the changed rows.
     enum Copied {
@@ -567,18 +568,19 @@ fn encode_frame_with(
     }
     let started = Instant::now();
     let read = renderer.with_framebuffers_and_progress(|fbs, progress| {
-        let known = last.and_then(|l| Some((l.stats_ids, l.stats.clone()?)));
-        let (mut stats_ids, means) = stats_of(fbs, known);
-        let mut stats = keep_stats(stats_ids);
-        if stats.is_none() {
-            if stats_now {
-                stats = Some(means());
-            } else {
+        let (ids, means) = stats_of(fbs, known.clone());
+        let (stats, stats_ids) = match known {
+            Some((known_ids, known_means)) if known_ids == ids => (Some(known_means), ids),
+            _ if stats_now => (Some(means()), ids),
+            // Stale: `last`'s means with their own ids, for the presenter to replace.
+            _ => {
                 stale = true;
-                stats = last.and_then(|l| l.stats.clone());
-                stats_ids = last.map_or([0, 0], |l| l.stats_ids);
+                (
+                    last.and_then(|l| l.stats.clone()),
+                    last.map_or([0, 0], |l| l.stats_ids),
+                )
             }
-        }
+        };
         let fb = &fbs[0];
         let size = [fb.width_px(), fb.height_px()];
         let block_px = fb.block_px();
@@ -590,13 +592,14 @@ fn encode_frame_with(
                     .iter()
                     .map(|f| f.rows_changed_since(l.version))
                     .collect();
-                let rows = changed
-                    .iter()
-                    .flatten()
-                    .fold(None, |all: Option<std::ops::Range<u32>>, r| {
-                        Some(all.map_or(r.clone(), |a| a.start.min(r.start)..a.end.max(r.end)))
-                    })
-                    .map_or(0..0, |r| r.start as usize..r.end as usize);
+                let ranges = || changed.iter().flatten();
+                let rows = match (
+                    ranges().map(|r| r.start).min(),
+                    ranges().map(|r| r.end).max(),
+                ) {
+                    (Some(start), Some(end)) => start as usize..end as usize,
+                    _ => 0..0,
+                };
                 let w = size[0] as usize;
                 let colors = fbs
                     .iter()

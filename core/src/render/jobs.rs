@@ -1138,12 +1138,13 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
             }
         }
         fb.version += 1;
-        // Coarse passes and the pixel-centre pass wrote hits and statistics.
-        if !kept && (b > 1 || pass.sample_index == 0) {
-            fb.stats_id = super::framebuffer::new_stats_id();
-        }
-        // A kept image's rows did not change: a viewer need not copy or encode them again.
+        // A kept image did not change: a viewer need not copy or encode its rows again, nor
+        // recompute its statistics' means.
         if !kept {
+            // Coarse passes and the pixel-centre pass wrote hits and statistics.
+            if b > 1 || pass.sample_index == 0 {
+                fb.stats_id = super::framebuffer::new_stats_id();
+            }
             let rows = tile.origin.y as usize..(tile.origin.y + tile.size.y) as usize;
             fb.row_versions[rows].fill(fb.version);
         }
