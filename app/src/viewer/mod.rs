@@ -270,40 +270,15 @@ pub struct DisplayFrame {
     pub presenter_times: Option<[Instant; 4]>,
 }
 
-/// Images of at least this many pixels are encoded by two threads (`encode_frame`).
-const ENCODE_IN_TWO_PX: usize = 1 << 18;
-
-/// Linear premultiplied colours as the viewer's sRGB texels (`encode_srgb8_fast`), in two
-/// halves at once from `split_from_px` pixels on: after a re-filter's shown part the encode
-/// of its ~1 M pixels (28-42 ms here) is what the shown image waits for, while the rest
-/// part, whose pixels are off screen, has one worker.
-fn encode_colors(c: &[Vec4], split_from_px: usize) -> Vec<egui::Color32> {
-    let encode_into = |c: &[Vec4], out: &mut [egui::Color32]| {
-        for (o, &v) in out.iter_mut().zip(c) {
-            let [r, g, b, a] = footprint_core::texture::encode_srgb8_fast(v);
-            *o = egui::Color32::from_rgba_unmultiplied(r, g, b, a);
-        }
-    };
-    let mut out = vec![egui::Color32::TRANSPARENT; c.len()];
-    if c.len() < split_from_px.max(2) {
-        encode_into(c, &mut out);
-        return out;
-    }
-    let half = c.len() / 2;
-    let (c0, c1) = c.split_at(half);
-    let (o0, o1) = out.split_at_mut(half);
-    let both = std::thread::scope(|scope| {
-        let other = std::thread::Builder::new()
-            .name("footprint-encode".into())
-            .spawn_scoped(scope, || encode_into(c1, o1));
-        encode_into(c0, o0);
-        other.is_ok_and(|t| t.join().is_ok())
-    });
-    // Without a second thread this one encodes it all.
-    if !both {
-        encode_into(c, &mut out);
-    }
-    out
+/// The framebuffer's sRGB bytes ([`Framebuffer::srgb8`], encoded by the render workers as
+/// tiles came in) as the viewer's texels: a byte shuffle, ~1 ns a pixel (the presenter
+/// encoded the linear colours itself until session 13, 20-40 ms after a re-filter's last
+/// shown tile at 1280 × 720).
+fn texels_of(srgb8: &[[u8; 4]]) -> Vec<egui::Color32> {
+    srgb8
+        .iter()
+        .map(|&[r, g, b, a]| egui::Color32::from_rgba_unmultiplied(r, g, b, a))
+        .collect()
 }
 
 /// The shortest time between two frames of tiles the presenter hands the UI while a
@@ -522,7 +497,8 @@ fn drop_elsewhere<T: Send + 'static>(value: T) {
         .spawn(move || drop(value));
 }
 
-/// Copies the colours out under the renderer's lock (a memcpy) and encodes them outside it.
+/// Copies the display bytes ([`Framebuffer::srgb8`]) out under the renderer's lock (a memcpy
+/// of 4 bytes a pixel) and makes the texels from them outside it.
 /// `last` is the previous frame: its statistics are kept unless a pass finished since, and
 /// when it has the same layout only the rows written since are copied and encoded. A
 /// finished coarse pass is encoded at its block resolution.
@@ -545,14 +521,14 @@ fn encode_frame_with(
     // every finished pass (jittered passes refine only the colours).
     let known = last.and_then(DisplayFrame::known_stats);
     let mut stale = false;
-    /// The colours copied out: all of them at the block resolution, or the changed rows.
+    /// The sRGB bytes copied out: all of them at the block resolution, or the changed rows.
     enum Copied {
-        Whole([u32; 2], Vec<Vec<Vec4>>),
+        Whole([u32; 2], Vec<Vec<[u8; 4]>>),
         /// The changed rows, their colours per framebuffer (`None`: none of its rows
         /// changed, as for an image the job keeps), and the last frame's images they patch.
         Rows(
             std::ops::Range<usize>,
-            Vec<Option<Vec<Vec4>>>,
+            Vec<Option<Vec<[u8; 4]>>>,
             [Arc<egui::ColorImage>; 2],
         ),
     }
@@ -606,7 +582,7 @@ fn encode_frame_with(
                     .zip(&changed)
                     .map(|(f, c)| {
                         c.as_ref()
-                            .map(|_| f.colors()[rows.start * w..rows.end * w].to_vec())
+                            .map(|_| f.srgb8()[rows.start * w..rows.end * w].to_vec())
                     })
                     .collect();
                 Copied::Rows(rows, colors, [Arc::clone(&l.a), Arc::clone(&l.b)])
@@ -616,7 +592,7 @@ fn encode_frame_with(
                 let colors = fbs
                     .iter()
                     .map(|f| {
-                        let (w, h, c) = f.block_colors();
+                        let (w, h, c) = f.block_srgb8();
                         block_size = [w, h];
                         c
                     })
@@ -636,11 +612,11 @@ fn encode_frame_with(
         }
     });
     let copied = Instant::now();
-    let encode = |c: &[Vec4]| encode_colors(c, ENCODE_IN_TWO_PX);
+    let encode = texels_of;
     let (a, b, changed_rows) = match read.copied {
         Copied::Rows(rows, colors, [last_a, last_b]) => {
             let w = read.size[0] as usize;
-            let patch = |old: &Arc<egui::ColorImage>, c: &Option<Vec<Vec4>>| {
+            let patch = |old: &Arc<egui::ColorImage>, c: &Option<Vec<[u8; 4]>>| {
                 let Some(c) = c.as_deref().filter(|_| !rows.is_empty()) else {
                     return Arc::clone(old);
                 };
@@ -661,7 +637,7 @@ fn encode_frame_with(
             (a, b, Some(rows))
         }
         Copied::Whole(block_size, colors) => {
-            let image = |c: &[Vec4]| {
+            let image = |c: &[[u8; 4]]| {
                 Arc::new(egui::ColorImage::new(
                     [block_size[0] as usize, block_size[1] as usize],
                     encode(c),
@@ -2341,23 +2317,6 @@ mod tests {
             }
             footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
         }
-    }
-
-    #[test]
-    fn colours_encoded_in_two_halves_equal_one_pass() {
-        let mut rng = footprint_core::testing::Lcg::new(7);
-        let c: Vec<Vec4> = (0..1001)
-            .map(|i| match i % 50 {
-                0 => Vec4::new(f32::NAN, -1.0, 2.0, 1.0),
-                1 => Vec4::new(0.2, 0.1, 0.05, 0.5),
-                _ => Vec4::new(rng.next_f32(), rng.next_f32(), rng.next_f32(), 1.0),
-            })
-            .collect();
-        let one = encode_colors(&c, usize::MAX);
-        assert_eq!(encode_colors(&c, 10), one);
-        assert_eq!(one.len(), c.len());
-        let [r, g, b, a] = footprint_core::texture::encode_srgb8_fast(c[7]);
-        assert_eq!(one[7], egui::Color32::from_rgba_unmultiplied(r, g, b, a));
     }
 
     #[test]

@@ -48,6 +48,11 @@ pub struct Framebuffer {
     pub(super) version: u64,
     /// Linear-light premultiplied RGBA.
     pub(super) color: Vec<Vec4>,
+    /// `color` as straight-alpha sRGB bytes ([`crate::texture::encode_srgb8_fast`]),
+    /// written with it, tile by tile: a viewer then copies a quarter of the bytes and encodes
+    /// nothing once a pass ends (the encode of a re-filter's ~1 M pixels after its last tile
+    /// was 20-40 ms of what its shown image waited for).
+    pub(super) srgb8: Vec<[u8; 4]>,
     pub(super) hits: Vec<PixelHit>,
     pub(super) stats: Vec<FilterStats>,
     /// The version at which each row last changed, so that a viewer re-encodes and uploads
@@ -82,6 +87,7 @@ impl Framebuffer {
             height_px,
             version: 0,
             color: vec![background; n],
+            srgb8: vec![crate::texture::encode_srgb8_fast(background); n],
             hits: vec![PixelHit::MISS; n],
             stats: vec![FilterStats::default(); n],
             row_versions: vec![0; height_px as usize],
@@ -190,6 +196,22 @@ impl Framebuffer {
         (w, h, out)
     }
 
+    /// The sRGB bytes of one pixel per [`Framebuffer::block_px`] square, as
+    /// [`Framebuffer::block_colors`] gives their colours.
+    pub fn block_srgb8(&self) -> (u32, u32, Vec<[u8; 4]>) {
+        let b = self.block_px.max(1);
+        if b == 1 {
+            return (self.width_px, self.height_px, self.srgb8.clone());
+        }
+        let (w, h) = (self.width_px.div_ceil(b), self.height_px.div_ceil(b));
+        let mut out = Vec::with_capacity(w as usize * h as usize);
+        for by in 0..h {
+            let row = (by * b) as usize * self.width_px as usize;
+            out.extend((0..w).map(|bx| self.srgb8[row + (bx * b) as usize]));
+        }
+        (w, h, out)
+    }
+
     /// The hits and statistics, writable: for tests of what is computed from them.
     #[doc(hidden)]
     pub fn pixels_mut_for_tests(&mut self) -> (&mut [PixelHit], &mut [FilterStats]) {
@@ -214,6 +236,13 @@ impl Framebuffer {
     /// All colours, linear premultiplied, row-major from the top.
     pub fn colors(&self) -> &[Vec4] {
         &self.color
+    }
+
+    /// All colours as straight-alpha sRGB RGBA bytes, row-major from the top: always
+    /// [`crate::texture::encode_srgb8_fast`] of [`Framebuffer::colors`] (the same codes as
+    /// [`crate::texture::encode_srgb8`]), kept up to date as tiles are written.
+    pub fn srgb8(&self) -> &[[u8; 4]] {
+        &self.srgb8
     }
 
     /// All pixel hits as stored, row-major from the top: every pixel's own when
@@ -250,11 +279,12 @@ impl Framebuffer {
         self.stats[self.stat_index(x, y, self.stats_block_px.max(1))]
     }
 
-    /// The image as straight-alpha sRGB bytes, row-major RGBA, written into `out` (resized
-    /// to fit) with [`crate::texture::encode_srgb8_fast`]: the same bytes as
-    /// [`Framebuffer::to_srgb8`] without a `powf` per channel, for display while tracing.
+    /// The image as straight-alpha sRGB bytes, row-major RGBA, copied into `out` (resized
+    /// to fit) from [`Framebuffer::srgb8`]: the same bytes as [`Framebuffer::to_srgb8`],
+    /// encoded as the tiles came in, for display while tracing.
     pub fn write_srgb8(&self, out: &mut Vec<u8>) {
-        srgb8_from_colors(&self.color, out);
+        out.clear();
+        out.extend_from_slice(self.srgb8.as_flattened());
     }
 
     /// The image as straight-alpha sRGB bytes (for PNG export and display).

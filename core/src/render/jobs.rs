@@ -17,6 +17,7 @@ use crate::render::settings::{
 };
 use crate::render::shading::{ShadedSample, shade_hit};
 use crate::scene::{Hit, Scene};
+use crate::texture::encode_srgb8_fast;
 /// Progress of the current job, for polling.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Progress {
@@ -1109,6 +1110,7 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
                         }
                         accumulated[i] = s.color;
                         fb.color[i] = s.color;
+                        fb.srgb8[i] = encode_srgb8_fast(s.color);
                         // Hits and stats describe the pixel-centre sample, which the
                         // inspector reproduces; jittered samples only refine the colour.
                         fb.hits[i] = s.hit;
@@ -1119,6 +1121,7 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
                     for (i, s) in range.zip(samples) {
                         accumulated[i] += s.color;
                         fb.color[i] = accumulated[i] * inv_n;
+                        fb.srgb8[i] = encode_srgb8_fast(fb.color[i]);
                     }
                 }
             } else {
@@ -1128,6 +1131,7 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
                 {
                     let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
                     fb.color[range.clone()].fill(s.color);
+                    fb.srgb8[range.clone()].fill(encode_srgb8_fast(s.color));
                     // The hit and statistics once per block, at its top-left pixel
                     // (`Framebuffer::stats_block_px`).
                     if y % b == 0 {
@@ -2148,6 +2152,74 @@ mod tests {
         let mut fast = Vec::new();
         fb.write_srgb8(&mut fast);
         assert_eq!(fast, fb.to_srgb8().into_raw());
+    }
+
+    /// Whether every framebuffer's display bytes are the encoding of its colours.
+    fn srgb8_follows_colors(fbs: &[Framebuffer]) -> Result<(), String> {
+        for (i, fb) in fbs.iter().enumerate() {
+            let mut want = Vec::new();
+            srgb8_from_colors(fb.colors(), &mut want);
+            if fb.srgb8().as_flattened() != want.as_slice() {
+                let at = fb
+                    .srgb8()
+                    .iter()
+                    .zip(want.chunks_exact(4))
+                    .position(|(a, b)| a != b);
+                return Err(format!(
+                    "framebuffer {i}, version {}: pixel {at:?}",
+                    fb.version()
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn the_display_bytes_follow_the_colours_through_every_kind_of_pass() {
+        // Coarse passes, the centre pass, jittered passes, a re-filter's preview and its
+        // split shown and rest parts, and a side the re-filter keeps: after every tile the
+        // bytes a viewer copies equal the encoding of the colours.
+        let (scene, bvh) = setup("builtin:checker");
+        let renderer = one_worker_renderer(&scene, bvh);
+        let mut settings = RenderSettings::new(48, 32, scene.camera(0, 1.6).unwrap());
+        settings.coarse_blocks_px = vec![8, 4];
+        settings.tile_blocks = 2;
+        settings.samples_per_pixel = 3;
+        let watch = |what: &str| {
+            let mut looks = 0;
+            loop {
+                let done = renderer.with_framebuffers_and_progress(|fbs, progress| {
+                    if let Err(e) = srgb8_follows_colors(fbs) {
+                        panic!("{what}: {e}");
+                    }
+                    progress.finished
+                });
+                looks += 1;
+                if done {
+                    break;
+                }
+                std::thread::yield_now();
+            }
+            assert!(renderer.wait().finished, "{what}");
+            assert!(looks > 1, "{what}: the job was never seen running");
+        };
+        renderer.start_filters(
+            settings.clone(),
+            vec![FilterKind::Quadtree.build(), FilterKind::Bilinear.build()],
+        );
+        watch("traced job");
+        let left = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 24,
+            y1: 32,
+        };
+        renderer.start_filters_showing(
+            settings.clone(),
+            vec![FilterKind::Nearest.build(), FilterKind::Bilinear.build()],
+            &[left, PixelRect::whole(48, 32)],
+        );
+        watch("re-filter keeping B");
     }
 
     /// Counts its samples; answers, and is identified, as `inner`.
