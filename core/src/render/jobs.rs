@@ -491,7 +491,7 @@ impl Renderer {
             let gbuffer = st.gbuffer.clone().filter(|g| g.matches(&settings));
             if gbuffer.is_some() {
                 // The coarse passes become one preview read from the G-buffer (when the
-                // settings ask for coarse passes at all): the new filter's look at 1/16 of
+                // settings ask for coarse passes at all): the new filter's look at 1/64 of
                 // the cost, on screen long before the full re-filter.
                 let preview = passes.iter().any(|p| p.block_px > 1);
                 passes.retain(|p| p.block_px == 1);
@@ -1626,11 +1626,13 @@ mod tests {
         // the block's centre.
         let (scene, bvh) = setup("builtin:checker");
         let cam = scene.camera(0, 1.0).unwrap();
-        let (w, h) = (16u32, 16u32);
+        // Four by four preview blocks, in one tile.
+        let b = REFILTER_PREVIEW_BLOCK_PX;
+        let (w, h) = (4 * b, 4 * b);
         let mut settings = RenderSettings::new(w, h, cam);
         settings.tile_blocks = 4;
         let rays = settings.camera.rays(w, h);
-        let (px, py) = (6u32, 10u32);
+        let (px, py) = (b + b / 2, 2 * b + b / 2);
         let hit = bvh
             .closest_hit(&scene, &rays.ray(px as f32 + 0.5, py as f32 + 0.5))
             .expect("the ground is seen");
@@ -1646,7 +1648,7 @@ mod tests {
         let t = preview_tile(&scene, &bvh, &settings, &filters, &gbuffer);
         assert_eq!(t.layers[0].len(), 16);
         for (i, s) in t.layers[0].iter().enumerate() {
-            // Block (1, 2) is centred on pixel (6, 10).
+            // Block (1, 2) is centred on pixel (px, py).
             if i == 2 * 4 + 1 {
                 assert!(s.hit.is_hit());
                 assert_eq!(s.hit.barycentric, hit.barycentric);
@@ -2437,7 +2439,7 @@ mod tests {
     /// Answers [`HELD_COLOR`], and holds the first sample of a job's full-resolution centre
     /// pass at its gate, so that a test can look at the framebuffer a job's coarse passes
     /// left. A traced coarse sample stands for a block wider than a pixel; a re-filter's
-    /// preview filters the centre pixel of each 4 × 4 block (offset 2, 2), so the first
+    /// preview filters the centre pixel of each preview block (offset half a block), so the first
     /// request for another pixel is the centre pass's.
     struct HeldAtTheCentrePass(Gate);
 
@@ -2522,7 +2524,7 @@ mod tests {
             held.0.release();
             assert!(renderer.wait().finished, "{job}");
         }
-        // A re-filter from the G-buffer: its preview pass, 4 × 4 blocks. The framebuffer
+        // A re-filter from the G-buffer: its preview pass, in preview blocks. The framebuffer
         // holds the held colour already, so first re-filter with bilinear.
         renderer.start(settings.clone(), FilterKind::Bilinear.build());
         assert!(renderer.wait().finished);
