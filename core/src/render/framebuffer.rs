@@ -287,13 +287,11 @@ impl Framebuffer {
         out.extend_from_slice(self.srgb8.as_flattened());
     }
 
-    /// The image as straight-alpha sRGB bytes (for PNG export and display).
+    /// The image as straight-alpha sRGB bytes (for PNG export and display): the stored
+    /// [`Framebuffer::srgb8`], which equal [`crate::texture::encode_srgb8`] of every colour
+    /// (a `powf` per channel was 7 % of a 1280 × 720 bilinear `footprint render`).
     pub fn to_srgb8(&self) -> image::RgbaImage {
-        let bytes = self
-            .color
-            .iter()
-            .flat_map(|&c| crate::texture::encode_srgb8(c))
-            .collect();
+        let bytes = self.srgb8.as_flattened().to_vec();
         image::RgbaImage::from_raw(self.width_px, self.height_px, bytes)
             .expect("the buffer holds width × height RGBA pixels by construction")
     }

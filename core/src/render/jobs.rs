@@ -217,6 +217,12 @@ struct TileResult {
     size: UVec2,
     /// One layer of samples per filter of the job, each one sample per block, row-major.
     layers: Vec<Vec<ShadedSample>>,
+    /// Each sample's colour as display bytes ([`encode_srgb8_fast`]), per layer, when the
+    /// pass writes the samples' own colours (coarse passes and the centre pass); empty for
+    /// a jittered pass, whose pixels show a running mean encoded as it is written. Encoded
+    /// here, in the worker, so the renderer's lock is not held for it (under the lock it
+    /// made a 1280 × 720 bilinear frame 4-6 % slower).
+    srgb8: Vec<Vec<[u8; 4]>>,
     /// The traced centre hits, one per pixel, for the full-resolution centre pass only (the
     /// G-buffer being filled); empty otherwise.
     centre_hits: Vec<GBufferTexel>,
@@ -320,10 +326,19 @@ fn render_tile(
             }
         }
     }
+    let srgb8 = if pass.block_px > 1 || pass.sample_index == 0 {
+        layers
+            .iter()
+            .map(|layer| layer.iter().map(|s| encode_srgb8_fast(s.color)).collect())
+            .collect()
+    } else {
+        Vec::new()
+    };
     TileResult {
         origin,
         size,
         layers,
+        srgb8,
         centre_hits,
     }
 }
@@ -1101,16 +1116,18 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
                 let samples = &layer[first_sample..first_sample + tile_w];
                 let range = row..row + tile_w;
                 if pass.sample_index == 0 {
+                    let encoded = &tile.srgb8[filter][first_sample..first_sample + tile_w];
                     // A part of a split centre pass writes only the pixels it rendered for
                     // this filter (the same rule as `render_tile`; a whole pass writes all).
                     let y_px = tile.origin.y + y as u32;
-                    for ((i, s), x_px) in range.zip(samples).zip(tile.origin.x..) {
+                    for (((i, s), &e), x_px) in range.zip(samples).zip(encoded).zip(tile.origin.x..)
+                    {
                         if !pass.part.renders(shown, x_px, y_px) {
                             continue;
                         }
                         accumulated[i] = s.color;
                         fb.color[i] = s.color;
-                        fb.srgb8[i] = encode_srgb8_fast(s.color);
+                        fb.srgb8[i] = e;
                         // Hits and stats describe the pixel-centre sample, which the
                         // inspector reproduces; jittered samples only refine the colour.
                         fb.hits[i] = s.hit;
@@ -1125,13 +1142,15 @@ fn write_tile(st: &mut State, tile: &TileResult, pass: Pass, shown: &[PixelRect]
                     }
                 }
             } else {
-                for (bx, s) in layer[first_sample..first_sample + blocks_x]
+                let encoded = &tile.srgb8[filter][first_sample..first_sample + blocks_x];
+                for (bx, (s, &e)) in layer[first_sample..first_sample + blocks_x]
                     .iter()
+                    .zip(encoded)
                     .enumerate()
                 {
                     let range = row + bx * b..row + ((bx + 1) * b).min(tile_w);
                     fb.color[range.clone()].fill(s.color);
-                    fb.srgb8[range.clone()].fill(encode_srgb8_fast(s.color));
+                    fb.srgb8[range.clone()].fill(e);
                     // The hit and statistics once per block, at its top-left pixel
                     // (`Framebuffer::stats_block_px`).
                     if y % b == 0 {
@@ -2151,9 +2170,16 @@ mod tests {
             RenderSettings::new(40, 30, cam),
             FilterKind::Quadtree.build(),
         );
-        let mut fast = Vec::new();
-        fb.write_srgb8(&mut fast);
-        assert_eq!(fast, fb.to_srgb8().into_raw());
+        // The bytes shown and exported are the exact encoding of every colour.
+        let exact: Vec<u8> = fb
+            .colors()
+            .iter()
+            .flat_map(|&c| crate::texture::encode_srgb8(c))
+            .collect();
+        let mut shown = Vec::new();
+        fb.write_srgb8(&mut shown);
+        assert_eq!(shown, exact);
+        assert_eq!(fb.to_srgb8().into_raw(), exact);
     }
 
     /// Whether every framebuffer's display bytes are the encoding of its colours.

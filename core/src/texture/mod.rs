@@ -226,21 +226,35 @@ fn srgb8_thresholds() -> &'static [f32; 256] {
 /// twenty buckets).
 const SRGB8_BUCKETS: usize = 1 << 16;
 
-/// For each bucket, the 8-bit code of its lower edge (the count of thresholds at or below it).
-fn srgb8_bucket_codes() -> &'static [u8] {
-    static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
-    TABLE.get_or_init(|| {
+/// The fast encoder's tables, in one place so that an encode checks one `OnceLock`.
+struct Srgb8Tables {
+    /// [`srgb8_thresholds`] with +∞ as a 257th entry, so that code 255 needs no test
+    /// before its next threshold is read.
+    thresholds: [f32; 257],
+    /// For each bucket, the 8-bit code of its lower edge (the count of thresholds at or
+    /// below it). A fixed-size array: the masked index needs no bounds check.
+    buckets: Box<[u8; SRGB8_BUCKETS]>,
+}
+
+fn srgb8_tables() -> &'static Srgb8Tables {
+    static TABLES: std::sync::OnceLock<Srgb8Tables> = std::sync::OnceLock::new();
+    TABLES.get_or_init(|| {
         let t = srgb8_thresholds();
+        let mut thresholds = [f32::INFINITY; 257];
+        thresholds[..256].copy_from_slice(t);
+        let mut buckets = Box::new([0u8; SRGB8_BUCKETS]);
         let mut code = 0usize;
-        (0..SRGB8_BUCKETS)
-            .map(|i| {
-                let x = i as f32 / SRGB8_BUCKETS as f32;
-                while code < 255 && t[code + 1] <= x {
-                    code += 1;
-                }
-                code as u8
-            })
-            .collect()
+        for (i, slot) in buckets.iter_mut().enumerate() {
+            let x = i as f32 / SRGB8_BUCKETS as f32;
+            while code < 255 && t[code + 1] <= x {
+                code += 1;
+            }
+            *slot = code as u8;
+        }
+        Srgb8Tables {
+            thresholds,
+            buckets,
+        }
     })
 }
 
@@ -250,8 +264,10 @@ fn srgb8_bucket_codes() -> &'static [u8] {
 /// with it while the tracer runs (a 1280 × 720 image in a few milliseconds instead of tens).
 #[inline]
 pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
-    let t = srgb8_thresholds();
-    let buckets = srgb8_bucket_codes();
+    let Srgb8Tables {
+        thresholds: t,
+        buckets,
+    } = srgb8_tables();
     let a = premultiplied_linear.w.clamp(0.0, 1.0);
     let straight = if a == 1.0 {
         premultiplied_linear.truncate()
@@ -268,11 +284,11 @@ pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
         if x >= 1.0 {
             return 255;
         }
-        let mut code = buckets[(x * SRGB8_BUCKETS as f32) as usize] as usize;
-        while code < 255 && t[code + 1] <= x {
-            code += 1;
-        }
-        code as u8
+        // x · 2^16 is exact and below 2^16, so the cast is the floor and the mask changes
+        // nothing (it only spares the bounds check). A bucket holds at most one threshold:
+        // one comparison finds the code (the table's +∞ ends it at 255).
+        let code = buckets[(x * SRGB8_BUCKETS as f32) as u32 as usize & (SRGB8_BUCKETS - 1)];
+        code + (t[code as usize + 1] <= x) as u8
     };
     [
         q(straight.x),
