@@ -271,9 +271,9 @@ pub struct DisplayFrame {
 }
 
 /// The framebuffer's sRGB bytes ([`Framebuffer::srgb8`], encoded by the render workers as
-/// tiles came in) as the viewer's texels: a byte shuffle, ~1 ns a pixel (the presenter
-/// encoded the linear colours itself until session 13, 20-40 ms after a re-filter's last
-/// shown tile at 1280 × 720).
+/// tiles came in) as the viewer's texels: a byte shuffle, ~1 ns a pixel. Encoding the
+/// linear colours here instead held a re-filter's shown image 20-40 ms after its last tile
+/// at 1280 × 720.
 fn texels_of(srgb8: &[[u8; 4]]) -> Vec<egui::Color32> {
     srgb8
         .iter()
@@ -500,8 +500,8 @@ fn drop_elsewhere<T: Send + 'static>(value: T) {
 /// Copies the display bytes ([`Framebuffer::srgb8`]) out under the renderer's lock (a memcpy
 /// of 4 bytes a pixel) and makes the texels from them outside it.
 /// `last` is the previous frame: its statistics are kept unless a pass finished since, and
-/// when it has the same layout only the rows written since are copied and encoded. A
-/// finished coarse pass is encoded at its block resolution.
+/// when it has the same layout only the rows written since are copied. A finished coarse
+/// pass is copied at its block resolution.
 fn encode_frame(renderer: &Renderer, last: Option<&DisplayFrame>) -> DisplayFrame {
     encode_frame_with(renderer, last, true).0
 }
@@ -524,7 +524,7 @@ fn encode_frame_with(
     /// The sRGB bytes copied out: all of them at the block resolution, or the changed rows.
     enum Copied {
         Whole([u32; 2], Vec<Vec<[u8; 4]>>),
-        /// The changed rows, their colours per framebuffer (`None`: none of its rows
+        /// The changed rows, their bytes per framebuffer (`None`: none of its rows
         /// changed, as for an image the job keeps), and the last frame's images they patch.
         Rows(
             std::ops::Range<usize>,
