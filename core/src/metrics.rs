@@ -363,47 +363,72 @@ pub struct FrameStatMeans {
 /// pixel per block, weighted by the pixels the block covers: the same means at 1/block² of
 /// the cost (a viewer computes them under the renderer's lock when a pass finishes).
 pub fn frame_stat_means(fb: &Framebuffer) -> FrameStatMeans {
-    let mut sum = [0.0; 3];
-    let mut by_level = vec![0.0; crate::filter::LEVEL_SLOTS];
-    let mut n = 0u64;
-    let mut level_pixels = 0u64;
-    let (w, h) = (fb.width_px() as usize, fb.height_px() as usize);
-    // One value per block while the hits and statistics are stored per block (a finished
-    // coarse pass), each weighed by its pixels.
-    let b = fb.stats_block_px().max(1) as usize;
-    let (hits, stats) = (fb.hits(), fb.stats());
-    for y in (0..h).step_by(b) {
-        let rows = b.min(h - y);
-        for x in (0..w).step_by(b) {
-            let i = y * w + x;
-            if !hits[i].is_hit() {
-                continue;
+    let mut sums = FrameStatSums::default();
+    sums.add_rows(fb, 0..fb.height_px());
+    sums.means()
+}
+
+/// The sums behind [`frame_stat_means`], added a band of rows at a time: a viewer reads the
+/// framebuffer under the renderer's lock, and one pass over a 1280 × 720 image holds it
+/// ~20 ms, which the render workers and a UI frame starting a job then wait out. Bands that
+/// partition the rows give the same means as one pass, bit for bit (each block of a
+/// coarse pass is counted with the band holding its top row, and the sums are taken in the
+/// same order).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameStatSums {
+    sum: [f64; 3],
+    by_level: [f64; crate::filter::LEVEL_SLOTS],
+    n: u64,
+    level_pixels: u64,
+}
+
+impl FrameStatSums {
+    /// Adds the hit pixels of `rows` of `fb` (rows past its height are ignored). While the
+    /// statistics are stored per block ([`Framebuffer::stats_block_px`]) a block is added,
+    /// for all its pixels, with the band that holds its top row.
+    pub fn add_rows(&mut self, fb: &Framebuffer, rows: std::ops::Range<u32>) {
+        let (w, h) = (fb.width_px() as usize, fb.height_px() as usize);
+        let b = fb.stats_block_px().max(1) as usize;
+        let (hits, stats) = (fb.hits(), fb.stats());
+        let start = (rows.start as usize).next_multiple_of(b);
+        let end = (rows.end as usize).min(h);
+        for y in (start..end).step_by(b) {
+            let block_rows = b.min(h - y);
+            for x in (0..w).step_by(b) {
+                let i = y * w + x;
+                if !hits[i].is_hit() {
+                    continue;
+                }
+                let pixels = block_rows * b.min(w - x);
+                let weight = pixels as f64;
+                let s = &stats[i];
+                self.sum[0] += s.cells_read as f64 * weight;
+                self.sum[1] += s.k as f64 * weight;
+                self.sum[2] += s.fragments as f64 * weight;
+                for (acc, c) in self.by_level.iter_mut().zip(s.cells_by_level.0) {
+                    *acc += c as f64 * weight;
+                }
+                self.n += pixels as u64;
+                self.level_pixels += if s.level().is_some() {
+                    pixels as u64
+                } else {
+                    0
+                };
             }
-            let pixels = rows * b.min(w - x);
-            let weight = pixels as f64;
-            let s = &stats[i];
-            sum[0] += s.cells_read as f64 * weight;
-            sum[1] += s.k as f64 * weight;
-            sum[2] += s.fragments as f64 * weight;
-            for (acc, c) in by_level.iter_mut().zip(s.cells_by_level.0) {
-                *acc += c as f64 * weight;
-            }
-            n += pixels as u64;
-            level_pixels += if s.level().is_some() {
-                pixels as u64
-            } else {
-                0
-            };
         }
     }
-    let d = n.max(1) as f64;
-    FrameStatMeans {
-        hit_pixels: n,
-        level_pixels,
-        cells_read: sum[0] / d,
-        k: sum[1] / d,
-        fragments: sum[2] / d,
-        cells_by_level: by_level.into_iter().map(|v| v / d).collect(),
+
+    /// The means of what was added.
+    pub fn means(&self) -> FrameStatMeans {
+        let d = self.n.max(1) as f64;
+        FrameStatMeans {
+            hit_pixels: self.n,
+            level_pixels: self.level_pixels,
+            cells_read: self.sum[0] / d,
+            k: self.sum[1] / d,
+            fragments: self.sum[2] / d,
+            cells_by_level: self.by_level.iter().map(|v| v / d).collect(),
+        }
     }
 }
 

@@ -691,16 +691,67 @@ fn stats_of<'a>(
     })
 }
 
+/// Rows of a framebuffer read per hold of the renderer's lock when [`frame_stats`] sums
+/// them: 32 rows of 1280 pixels take ~1 ms here, where the whole image held the lock ~20 ms
+/// (which the render workers' tiles and a UI frame starting a job waited out).
+const STATS_BAND_ROWS: u32 = 32;
+
 /// The framebuffers' statistics means as they are now, with their ids (`known` as for
-/// [`stats_of`]).
+/// [`stats_of`]). A side's means are summed a band of rows at a time
+/// ([`metrics::FrameStatSums`]), letting go of the renderer's lock in between; should its
+/// statistics change meanwhile (its `stats_id` moves), they are read again in one hold.
 fn frame_stats(
     renderer: &Renderer,
     known: Option<([u64; 2], Arc<[metrics::FrameStatMeans; 2]>)>,
 ) -> ([u64; 2], Arc<[metrics::FrameStatMeans; 2]>) {
-    renderer.with_framebuffers(|fbs| {
-        let (ids, means) = stats_of(fbs, known);
-        (ids, means())
-    })
+    fn side(fbs: &[Framebuffer], i: usize) -> &Framebuffer {
+        fbs.get(i).unwrap_or(&fbs[0])
+    }
+    let (ids, height) = renderer
+        .with_framebuffers(|fbs| ([0, 1].map(|i| side(fbs, i).stats_id()), fbs[0].height_px()));
+    let known_means = |i: usize| {
+        known
+            .as_ref()
+            .filter(|(known_ids, _)| known_ids[i] == ids[i])
+            .map(|(_, m)| m[i].clone())
+    };
+    // Side i's means a band at a time; `None` when its statistics changed meanwhile.
+    let banded = |i: usize| {
+        let mut sums = metrics::FrameStatSums::default();
+        for y in (0..height).step_by(STATS_BAND_ROWS as usize) {
+            let same = renderer.with_framebuffers(|fbs| {
+                let fb = side(fbs, i);
+                let same = fb.stats_id() == ids[i] && fb.height_px() == height;
+                if same {
+                    sums.add_rows(fb, y..y + STATS_BAND_ROWS);
+                }
+                same
+            });
+            if !same {
+                return None;
+            }
+        }
+        Some(sums.means())
+    };
+    let in_one_hold = || {
+        renderer.with_framebuffers(|fbs| {
+            let (ids, means) = stats_of(fbs, known.clone());
+            (ids, means())
+        })
+    };
+    let Some(a) = known_means(0).or_else(|| banded(0)) else {
+        return in_one_hold();
+    };
+    // One id, one set of statistics (B is A for a job of one filter).
+    let b = match known_means(1) {
+        Some(m) => m,
+        None if ids[1] == ids[0] => a.clone(),
+        None => match banded(1) {
+            Some(m) => m,
+            None => return in_one_hold(),
+        },
+    };
+    (ids, Arc::new([a, b]))
 }
 
 /// The shimmer mode's recording: frames of a slow dolly with filters A and B, their
@@ -2316,6 +2367,40 @@ mod tests {
                 self.fine.wait();
             }
             footprint_core::filter::FilterSample::point(Vec4::new(r.uv.x as f32, 0.5, 0.0, 1.0), 1)
+        }
+    }
+
+    #[test]
+    fn statistics_means_summed_in_bands_equal_one_pass() {
+        // Two bands and a part; one filter (B is A) and two. (Bands of per-block
+        // statistics are core's `the_statistics_of_a_coarse_pass_read_per_block_…` test.)
+        let (scene, renderer) = checker_on_one_thread();
+        let mut settings =
+            RenderSettings::new(64, 2 * STATS_BAND_ROWS + 13, scene.camera(0, 1.5).unwrap());
+        settings.tile_blocks = 4;
+        let one_pass = |fbs: &[Framebuffer]| {
+            [
+                metrics::frame_stat_means(&fbs[0]),
+                metrics::frame_stat_means(fbs.get(1).unwrap_or(&fbs[0])),
+            ]
+        };
+        for filters in [
+            vec![FilterKind::Quadtree.build()],
+            vec![FilterKind::Quadtree.build(), FilterKind::Ewa.build()],
+        ] {
+            let n = filters.len();
+            renderer.start_filters(settings.clone(), filters);
+            assert!(renderer.wait().finished);
+            let (ids, means) = frame_stats(&renderer, None);
+            let (want_ids, want) = renderer.with_framebuffers(|fbs| {
+                (
+                    [0, 1].map(|i| fbs.get(i).unwrap_or(&fbs[0]).stats_id()),
+                    one_pass(fbs),
+                )
+            });
+            assert_eq!(ids, want_ids, "{n} filters");
+            assert_eq!(*means, want, "{n} filters");
+            assert!(means[0].hit_pixels > 0 && means[1].cells_read > 0.0);
         }
     }
 

@@ -1416,8 +1416,33 @@ mod tests {
             }
         }
         let per_pixel = crate::metrics::frame_stat_means(&fb);
+        // Read per block as a finished coarse pass stores them (the means read
+        // `stats_block_px`; setting only `block_px` here once left this test reading per
+        // pixel twice).
         fb.block_px = b as u32;
+        fb.stats_block_px = b as u32;
+        // Stored per block, only each block's top-left pixel counts: the others may hold
+        // anything.
+        for y in 0..h {
+            for x in (0..w).filter(|x| x % b != 0 || y % b != 0) {
+                fb.stats[y * w + x].cells_read = 1_000_000;
+                fb.hits[y * w + x].mesh = NO_HIT;
+            }
+        }
         let per_block = crate::metrics::frame_stat_means(&fb);
+        // Bands of any height, aligned to the blocks or not, sum to the one pass exactly.
+        for stored in [1, b as u32] {
+            fb.stats_block_px = stored;
+            let whole = crate::metrics::frame_stat_means(&fb);
+            for band in [1u32, 3, 8, 13, 21, 40] {
+                let mut sums = crate::metrics::FrameStatSums::default();
+                for y in (0..h as u32).step_by(band as usize) {
+                    sums.add_rows(&fb, y..y + band);
+                }
+                assert_eq!(sums.means(), whole, "stored per {stored}, bands of {band}");
+            }
+        }
+        fb.stats_block_px = b as u32;
         assert_eq!(per_block.hit_pixels, per_pixel.hit_pixels);
         let close = |a: f64, c: f64| (a - c).abs() <= 1e-12 * c.abs().max(1.0);
         assert!(close(per_block.cells_read, per_pixel.cells_read));
