@@ -183,31 +183,26 @@ impl Framebuffer {
     /// by row: ⌈width / block⌉ × ⌈height / block⌉ values, the whole image when the block is
     /// one pixel. A viewer shows a coarse pass from this at a fraction of the bytes.
     pub fn block_colors(&self) -> (u32, u32, Vec<Vec4>) {
-        let b = self.block_px.max(1);
-        if b == 1 {
-            return (self.width_px, self.height_px, self.color.clone());
-        }
-        let (w, h) = (self.width_px.div_ceil(b), self.height_px.div_ceil(b));
-        let mut out = Vec::with_capacity(w as usize * h as usize);
-        for by in 0..h {
-            let row = (by * b) as usize * self.width_px as usize;
-            out.extend((0..w).map(|bx| self.color[row + (bx * b) as usize]));
-        }
-        (w, h, out)
+        self.one_per_block(&self.color)
     }
 
     /// The sRGB bytes of one pixel per [`Framebuffer::block_px`] square, as
     /// [`Framebuffer::block_colors`] gives their colours.
     pub fn block_srgb8(&self) -> (u32, u32, Vec<[u8; 4]>) {
+        self.one_per_block(&self.srgb8)
+    }
+
+    /// The top-left value of each [`Framebuffer::block_px`] square of a per-pixel layer.
+    fn one_per_block<T: Copy>(&self, layer: &[T]) -> (u32, u32, Vec<T>) {
         let b = self.block_px.max(1);
         if b == 1 {
-            return (self.width_px, self.height_px, self.srgb8.clone());
+            return (self.width_px, self.height_px, layer.to_vec());
         }
         let (w, h) = (self.width_px.div_ceil(b), self.height_px.div_ceil(b));
         let mut out = Vec::with_capacity(w as usize * h as usize);
         for by in 0..h {
             let row = (by * b) as usize * self.width_px as usize;
-            out.extend((0..w).map(|bx| self.srgb8[row + (bx * b) as usize]));
+            out.extend((0..w).map(|bx| layer[row + (bx * b) as usize]));
         }
         (w, h, out)
     }
