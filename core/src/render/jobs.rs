@@ -219,9 +219,9 @@ struct TileResult {
     layers: Vec<Vec<ShadedSample>>,
     /// Each sample's colour as display bytes ([`encode_srgb8_fast`]), per layer, when the
     /// pass writes the samples' own colours (coarse passes and the centre pass); empty for
-    /// a jittered pass, whose pixels show a running mean encoded as it is written. Encoded
-    /// here, in the worker, so the renderer's lock is not held for it (under the lock it
-    /// made a 1280 × 720 bilinear frame 4-6 % slower).
+    /// a jittered pass, whose pixels show a running mean encoded as it is written, and for
+    /// a kept filter's layer, which is not written. Encoded here, in the worker, so that the
+    /// renderer's lock, which the other workers' tiles wait on, is not held for it.
     srgb8: Vec<Vec<[u8; 4]>>,
     /// The traced centre hits, one per pixel, for the full-resolution centre pass only (the
     /// G-buffer being filled); empty otherwise.
@@ -327,9 +327,11 @@ fn render_tile(
         }
     }
     let srgb8 = if pass.block_px > 1 || pass.sample_index == 0 {
-        layers
-            .iter()
-            .map(|layer| layer.iter().map(|s| encode_srgb8_fast(s.color)).collect())
+        (layers.iter().enumerate())
+            .map(|(i, layer)| match is_kept(keep, i) {
+                true => Vec::new(),
+                false => layer.iter().map(|s| encode_srgb8_fast(s.color)).collect(),
+            })
             .collect()
     } else {
         Vec::new()
