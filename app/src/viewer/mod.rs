@@ -612,7 +612,6 @@ fn encode_frame_with(
         }
     });
     let copied = Instant::now();
-    let encode = texels_of;
     let (a, b, changed_rows) = match read.copied {
         Copied::Rows(rows, colors, [last_a, last_b]) => {
             let w = read.size[0] as usize;
@@ -623,10 +622,10 @@ fn encode_frame_with(
                 // Every row changed (a finished pass): the new image is the encoded rows,
                 // with no copy of the old one to overwrite.
                 if rows.len() * w == old.pixels.len() {
-                    return Arc::new(egui::ColorImage::new(old.size, encode(c)));
+                    return Arc::new(egui::ColorImage::new(old.size, texels_of(c)));
                 }
                 let mut image = egui::ColorImage::clone(old);
-                image.pixels[rows.start * w..rows.end * w].copy_from_slice(&encode(c));
+                image.pixels[rows.start * w..rows.end * w].copy_from_slice(&texels_of(c));
                 Arc::new(image)
             };
             let a = patch(&last_a, &colors[0]);
@@ -640,7 +639,7 @@ fn encode_frame_with(
             let image = |c: &[[u8; 4]]| {
                 Arc::new(egui::ColorImage::new(
                     [block_size[0] as usize, block_size[1] as usize],
-                    encode(c),
+                    texels_of(c),
                 ))
             };
             let a = image(&colors[0]);
@@ -681,14 +680,26 @@ fn stats_of<'a>(
     [u64; 2],
     impl FnOnce() -> Arc<[metrics::FrameStatMeans; 2]> + 'a,
 ) {
-    let sides = [&fbs[0], fbs.get(1).unwrap_or(&fbs[0])];
-    let ids = sides.map(Framebuffer::stats_id);
+    let ids = [0, 1].map(|i| side(fbs, i).stats_id());
     (ids, move || {
-        Arc::new(std::array::from_fn(|i| match &known {
+        let means = |i: usize| match &known {
             Some((known_ids, means)) if known_ids[i] == ids[i] => means[i].clone(),
-            _ => metrics::frame_stat_means(sides[i]),
-        }))
+            _ => metrics::frame_stat_means(side(fbs, i)),
+        };
+        let a = means(0);
+        // One id, one set of statistics (B is A for a job of one filter).
+        let b = if ids[1] == ids[0] {
+            a.clone()
+        } else {
+            means(1)
+        };
+        Arc::new([a, b])
     })
+}
+
+/// Side `i` of a job's framebuffers: A, then B (A again for a job of one filter).
+fn side(fbs: &[Framebuffer], i: usize) -> &Framebuffer {
+    fbs.get(i).unwrap_or(&fbs[0])
 }
 
 /// Rows of a framebuffer read per hold of the renderer's lock when [`frame_stats`] sums
@@ -704,9 +715,6 @@ fn frame_stats(
     renderer: &Renderer,
     known: Option<([u64; 2], Arc<[metrics::FrameStatMeans; 2]>)>,
 ) -> ([u64; 2], Arc<[metrics::FrameStatMeans; 2]>) {
-    fn side(fbs: &[Framebuffer], i: usize) -> &Framebuffer {
-        fbs.get(i).unwrap_or(&fbs[0])
-    }
     let (ids, height) = renderer
         .with_framebuffers(|fbs| ([0, 1].map(|i| side(fbs, i).stats_id()), fbs[0].height_px()));
     let known_means = |i: usize| {

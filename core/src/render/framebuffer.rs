@@ -274,14 +274,6 @@ impl Framebuffer {
         self.stats[self.stat_index(x, y, self.stats_block_px.max(1))]
     }
 
-    /// The image as straight-alpha sRGB bytes, row-major RGBA, copied into `out` (resized
-    /// to fit) from [`Framebuffer::srgb8`]: the same bytes as [`Framebuffer::to_srgb8`],
-    /// encoded as the tiles came in, for display while tracing.
-    pub fn write_srgb8(&self, out: &mut Vec<u8>) {
-        out.clear();
-        out.extend_from_slice(self.srgb8.as_flattened());
-    }
-
     /// The image as straight-alpha sRGB bytes (for PNG export and display): the stored
     /// [`Framebuffer::srgb8`], which equal [`crate::texture::encode_srgb8`] of every colour
     /// (a `powf` per channel was 7 % of a 1280 × 720 bilinear `footprint render`).
@@ -289,15 +281,5 @@ impl Framebuffer {
         let bytes = self.srgb8.as_flattened().to_vec();
         image::RgbaImage::from_raw(self.width_px, self.height_px, bytes)
             .expect("the buffer holds width × height RGBA pixels by construction")
-    }
-}
-
-/// Encodes linear premultiplied colours as straight-alpha sRGB RGBA bytes into `out` (resized
-/// to fit) with [`crate::texture::encode_srgb8_fast`]: what a presenting thread does with a
-/// copy of [`Framebuffer::colors`], outside the renderer's lock.
-pub fn srgb8_from_colors(colors: &[Vec4], out: &mut Vec<u8>) {
-    out.resize(colors.len() * 4, 0);
-    for (px, &c) in out.chunks_exact_mut(4).zip(colors) {
-        px.copy_from_slice(&crate::texture::encode_srgb8_fast(c));
     }
 }

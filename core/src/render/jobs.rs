@@ -2203,23 +2203,16 @@ mod tests {
             .iter()
             .flat_map(|&c| crate::texture::encode_srgb8(c))
             .collect();
-        let mut shown = Vec::new();
-        fb.write_srgb8(&mut shown);
-        assert_eq!(shown, exact);
+        assert_eq!(fb.srgb8().as_flattened(), exact.as_slice());
         assert_eq!(fb.to_srgb8().into_raw(), exact);
     }
 
     /// Whether every framebuffer's display bytes are the encoding of its colours.
     fn srgb8_follows_colors(fbs: &[Framebuffer]) -> Result<(), String> {
         for (i, fb) in fbs.iter().enumerate() {
-            let mut want = Vec::new();
-            srgb8_from_colors(fb.colors(), &mut want);
-            if fb.srgb8().as_flattened() != want.as_slice() {
-                let at = fb
-                    .srgb8()
-                    .iter()
-                    .zip(want.chunks_exact(4))
-                    .position(|(a, b)| a != b);
+            let want: Vec<[u8; 4]> = fb.colors().iter().map(|&c| encode_srgb8_fast(c)).collect();
+            if fb.srgb8() != want.as_slice() {
+                let at = fb.srgb8().iter().zip(&want).position(|(a, b)| a != b);
                 return Err(format!(
                     "framebuffer {i}, version {}: pixel {at:?}",
                     fb.version()

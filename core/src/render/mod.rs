@@ -17,7 +17,7 @@ pub mod jobs;
 pub mod settings;
 pub mod shading;
 
-pub use framebuffer::{Framebuffer, NO_HIT, PixelHit, srgb8_from_colors};
+pub use framebuffer::{Framebuffer, NO_HIT, PixelHit};
 pub use jobs::{
     GBuffer, GBufferTexel, JobReport, JobTimeline, PassStats, Progress, Renderer, Seen,
     render_blocking, running_jobs, started_jobs,
