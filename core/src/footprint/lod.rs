@@ -111,23 +111,37 @@ impl LodChoice {
 
 /// The automatic level for a footprint of `major` × `minor` level-N texels (see the module
 /// docs). Zero or non-finite widths (point footprints) give N.
+///
+/// Each bound ⌊N + bias − log₂ x⌋ is read from x's binary exponent and mantissa
+/// ([`floor_level`]) instead of libm's `log2`: two calls of it were a sixth of the k choice's
+/// instructions on every pixel, and the exponent gives the floor exactly.
 pub fn auto_level(major: f64, minor: f64, finest: u32, bias: f64) -> u32 {
-    let n = finest as f64;
-    let by_minor = if minor > 0.0 && minor.is_finite() {
-        n - minor.log2() + bias
-    } else {
-        n
-    };
-    let by_major = if major > 0.0 && major.is_finite() {
-        n - (major / AUTO_MAX_MAJOR_CELLS).log2()
-    } else {
-        n
-    };
-    let k = crate::fastmath::floor_f(by_minor.min(by_major));
-    if k.is_nan() {
-        return finest;
+    let n = finest as i64;
+    let by_minor = floor_level(minor, bias).map_or(n, |l| n + l);
+    let by_major = floor_level(major / AUTO_MAX_MAJOR_CELLS, 0.0).map_or(n, |l| n + l);
+    by_minor.min(by_major).clamp(0, n) as u32
+}
+
+/// ⌊bias − log₂ x⌋ for a positive finite `x` and a finite `bias` within ±2^20 (`None`
+/// otherwise): with x = m · 2^e, 1 ≤ m < 2, and bias = b + f, 0 ≤ f < 1, it is b − e, less
+/// one when log₂ m > f, that is when m > 2^f.
+fn floor_level(x: f64, bias: f64) -> Option<i64> {
+    if !(x > 0.0 && x.is_finite() && bias.abs() <= 1_048_576.0) {
+        return None;
     }
-    k.clamp(0.0, n) as u32
+    // A subnormal x has no implicit leading bit; scaling it by 2^64 makes it normal.
+    let (x, extra) = if x < f64::MIN_POSITIVE {
+        (x * 18_446_744_073_709_551_616.0, -64)
+    } else {
+        (x, 0)
+    };
+    let bits = x.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i64 - 1023 + extra;
+    let m = f64::from_bits((bits & ((1 << 52) - 1)) | (1023 << 52));
+    let b = crate::fastmath::floor_f(bias);
+    let f = bias - b;
+    let threshold = if f == 0.0 { 1.0 } else { f.exp2() };
+    Some(b as i64 - e - i64::from(m > threshold))
 }
 
 #[cfg(test)]
@@ -146,6 +160,63 @@ mod tests {
         }
         for bad in ["", "14", "-1", "bias:", "bias:nan", "bias:100", "auto:1"] {
             assert!(LodChoice::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    /// The old rule, with libm's `log2`, as the oracle of the exponent reading.
+    fn auto_level_by_log2(major: f64, minor: f64, finest: u32, bias: f64) -> u32 {
+        let n = finest as f64;
+        let by_minor = if minor > 0.0 && minor.is_finite() {
+            n - minor.log2() + bias
+        } else {
+            n
+        };
+        let by_major = if major > 0.0 && major.is_finite() {
+            n - (major / AUTO_MAX_MAJOR_CELLS).log2()
+        } else {
+            n
+        };
+        let k = by_minor.min(by_major).floor();
+        if k.is_nan() {
+            return finest;
+        }
+        k.clamp(0.0, n) as u32
+    }
+
+    #[test]
+    fn the_exponent_reading_gives_the_log2_rule_s_level() {
+        let mut rng = crate::testing::Lcg::new(12);
+        let specials = [
+            0.0,
+            -1.0,
+            f64::NAN,
+            f64::INFINITY,
+            1e-310,
+            5e-324,
+            1.0,
+            2.0,
+            4.0,
+            0.5,
+        ];
+        for i in 0..200_000 {
+            // Widths from 2^-40 to 2^40 texels, powers of two among them, and the specials.
+            let width = |rng: &mut crate::testing::Lcg| {
+                if i % 97 == 0 {
+                    specials[rng.next_u64() as usize % specials.len()]
+                } else if i % 5 == 0 {
+                    (2.0f64).powi((rng.next_u64() % 81) as i32 - 40)
+                } else {
+                    (2.0f64).powf(rng.next_f64() * 80.0 - 40.0)
+                }
+            };
+            let (major, minor) = (width(&mut rng), width(&mut rng));
+            let finest = (rng.next_u64() % 14) as u32;
+            let bias = [0.0, 1.0, 1.5, 2.0, -1.5, 0.25, 3.75][i % 7];
+            assert_eq!(
+                auto_level(major, minor, finest, bias),
+                auto_level_by_log2(major, minor, finest, bias),
+                "major {major:e} minor {minor:e} finest {finest} bias {bias}"
+            );
         }
     }
 

@@ -145,7 +145,9 @@ impl Footprint {
     pub fn major_minor_in_cells(&self, level: u32) -> (f64, f64) {
         let cells = (1u64 << level) as f64;
         let (a, b) = self.axes_uv();
-        let major = a.length().max(b.length()) * cells;
+        // One square root: √ is monotone and correctly rounded, so this is the longer
+        // length to the bit.
+        let major = a.length_squared().max(b.length_squared()).sqrt() * cells;
         let area = self.area_uv() * cells * cells;
         let minor = if major > 0.0 { area / major } else { 0.0 };
         (major, minor.min(major))

@@ -47,7 +47,7 @@ use std::cell::RefCell;
 
 use glam::{DVec2, DVec4};
 
-use crate::fastmath::{ceil_f, floor_f, inv_pow2, max_f, min_f, pow2};
+use crate::fastmath::{ceil_f, ceil_i64, floor_f, floor_i64, inv_pow2, max_f, min_f, pow2};
 use crate::integrate::{Rect, Visitor, integrate, wrap_cell};
 use crate::texture::pyramid::Pyramid;
 use crate::texture::wrap::WrapMode;
@@ -394,6 +394,25 @@ fn integrate_grid<V: Visitor>(
         let p = if transposed { DVec2::new(p.y, p.x) } else { *p };
         *q = p * s - offset;
     }
+    // The bounding box as given, for the inspector's frame.
+    let bb_given = crate::geometry::bounding_box(&pts[..n]);
+    // A polygon 2^50 cells or more from the origin (a clamped texture's far-off footprint,
+    // or a caller's unshifted one) is moved by whole periods, or along a clamped edge's
+    // constant run, to where the cells are read the same and the integer floors are exact.
+    let (wrap_cols, wrap_rows) = if transposed {
+        (wrap_v, wrap_u)
+    } else {
+        (wrap_u, wrap_v)
+    };
+    let shift = DVec2::new(
+        near_shift(bb_given.u_min, bb_given.u_max, wrap_cols, s),
+        near_shift(bb_given.v_min, bb_given.v_max, wrap_rows, s),
+    );
+    if shift != DVec2::ZERO {
+        for p in &mut pts[..n] {
+            *p -= shift;
+        }
+    }
     let pts = &pts[..n];
     let bb = crate::geometry::bounding_box(pts);
     let (r0, r1) = (floor_f(bb.v_min), ceil_f(bb.v_max));
@@ -430,18 +449,18 @@ fn integrate_grid<V: Visitor>(
         k,
         side: 1i64 << k,
         transposed,
-        wrap_rows: if transposed { wrap_u } else { wrap_v },
-        wrap_cols: if transposed { wrap_v } else { wrap_u },
+        wrap_rows,
+        wrap_cols,
         wrap_u,
         wrap_v,
     };
     let (row0, rows) = (r0 as i64, (r1 - r0) as usize);
     visitor.piece(
         grid.rect(
-            (bb.u_min + offset) / s,
-            (bb.v_min + offset) / s,
-            (bb.u_max + offset) / s,
-            (bb.v_max + offset) / s,
+            (bb_given.u_min + offset) / s,
+            (bb_given.v_min + offset) / s,
+            (bb_given.u_max + offset) / s,
+            (bb_given.v_max + offset) / s,
         ),
         1.0,
     );
@@ -484,11 +503,13 @@ fn integrate_grid<V: Visitor>(
         let c0 = floor_f(bb.u_min) as i64;
         (c0, (ceil_f(bb.u_max) as i64 - c0 + 1) as usize)
     };
-    let direct = match path {
-        Path::Auto => direct_fits(signed.abs(), rows, cols),
-        Path::Direct => rows * cols <= DIRECT_MAX_CELLS,
-        Path::Rows => false,
-    };
+    let near = bb.u_min > -DIRECT_MAX_COORD && bb.u_max < DIRECT_MAX_COORD;
+    let direct = near
+        && match path {
+            Path::Auto => direct_fits(signed.abs(), rows, cols),
+            Path::Direct => rows * cols <= DIRECT_MAX_CELLS,
+            Path::Rows => false,
+        };
     if direct {
         integrate_direct(
             &grid,
@@ -533,6 +554,25 @@ fn integrate_grid<V: Visitor>(
         ctx.cover(0, rows, i64::MIN, i64::MAX, visitor, &mut out);
     });
     Some(out)
+}
+
+/// How far [`integrate_grid`] moves a polygon spanning `lo..hi` (grid units, on an axis
+/// of `side` cells wrapped by `wrap`) towards the origin: 0 within [`DIRECT_MAX_COORD`];
+/// beyond it whole periods of a repeating axis, or, on a clamped axis, to within one cell
+/// of the edge it lies beyond (every cell there reads the edge's cells). A clamped polygon
+/// far off yet across the texture cannot be (a footprint spans at most
+/// [`crate::footprint::MAX_FOOTPRINT_EXTENT_UV`]) and is left as it is.
+fn near_shift(lo: f64, hi: f64, wrap: WrapMode, side: f64) -> f64 {
+    if lo > -DIRECT_MAX_COORD && hi < DIRECT_MAX_COORD {
+        return 0.0;
+    }
+    match wrap {
+        WrapMode::Repeat => floor_f(lo / side) * side,
+        WrapMode::MirroredRepeat => floor_f(lo / (2.0 * side)) * (2.0 * side),
+        WrapMode::ClampToEdge if lo >= side => floor_f(lo) - side,
+        WrapMode::ClampToEdge if hi <= 0.0 => ceil_f(hi),
+        WrapMode::ClampToEdge => 0.0,
+    }
 }
 
 /// The rows of one polygon: its edges, orientation and grid.
@@ -775,6 +815,14 @@ impl Rows<'_> {
 /// polygon goes row by row with its inner staircase walked ([`Rows`], [`Cover`]).
 const DIRECT_MAX_CELLS: usize = 4096;
 
+/// The direct path takes only polygons whose columns lie within this many cells of the
+/// origin (2^50), where [`floor_i64`] and [`ceil_i64`] are exact: its edge walk takes two of
+/// them per row of every edge, and the saturating `as i64` of [`floor_f`] costs a dozen
+/// instructions each. Footprints of a repeating texture are moved next to [0, 1)² first, so
+/// only a clamped texture's far-off footprint (whose cells are then wider than an ulp
+/// anyway) goes the rows' way instead.
+const DIRECT_MAX_COORD: f64 = 1_125_899_906_842_624.0;
+
 thread_local! {
     /// [`integrate_direct`]'s per-cell accumulators (kept zeroed between calls).
     static DIRECT: RefCell<Direct> = const {
@@ -909,15 +957,20 @@ fn integrate_direct<V: Visitor>(
                 for col in (lo..=hi).rev() {
                     let slot = &mut slots[base + (col - col0) as usize];
                     let touched = slot[Slot::TOUCHED] != 0.0;
-                    let moments = if full && !touched {
+                    // A square no piece touched has an all-zero slot: nothing to add to the
+                    // sweep's sums, nothing to zero again.
+                    let moments = if touched {
+                        let m = square_moments(h, slot);
+                        h.0 += slot[Slot::DV];
+                        h.1 += slot[Slot::T_DV];
+                        *slot = [0.0; SLOTS];
+                        m
+                    } else if full {
                         whole_cells = true;
                         [1.0, 0.5, 0.5, 0.25]
                     } else {
-                        square_moments(h, slot)
+                        [h.0, 0.5 * h.0, h.1, 0.5 * h.1]
                     };
-                    h.0 += slot[Slot::DV];
-                    h.1 += slot[Slot::T_DV];
-                    *slot = [0.0; SLOTS];
                     if moments[0] > 0.0 {
                         out.boundary_cells += touched as u64;
                         let i = (col - col0) as usize;
@@ -947,6 +1000,21 @@ fn integrate_direct<V: Visitor>(
                 let row = row0 + jr as i64;
                 let base = jr * texel_cols;
                 let mut sum = DVec4::ZERO;
+                // A run inside the texture is read by index, without a wrap check per texel
+                // (the inspector's visitor, which needs each texel's indices, goes below).
+                if let Some((start, step)) = grid.run(row, lo, hi).filter(|_| !V::RECORDS) {
+                    let run = base + (lo - col0) as usize..=base + (hi - col0) as usize;
+                    let mut at = start;
+                    for t in &mut texels[run] {
+                        let wt = *t;
+                        *t = 0.0;
+                        sum += grid.cells[at].as_dvec4() * wt;
+                        out.cells_read += (wt != 0.0) as u64;
+                        at += step;
+                    }
+                    weighted += sum;
+                    continue;
+                }
                 for col in lo..=hi {
                     let t = &mut texels[base + (col - col0) as usize];
                     let wt = *t;
@@ -989,29 +1057,50 @@ fn walk_edges<const W: usize, const DUAL: bool>(
         };
         let j_first = floor_f(p.y) as i64;
         let j_end = ceil_f(q.y) as i64;
+        // The edge's end at the top of the current row: its first point, then each row
+        // line's crossing, computed once and shared by the two rows it separates.
+        let (mut ut, mut vt) = (p.x, p.y);
         for j in j_first..j_end {
-            let (vt, vb) = (max_f(p.y, j as f64), min_f(q.y, (j + 1) as f64));
+            let line = (j + 1) as f64;
+            // A row line strictly inside the edge's v-range: `PolyEdge::u_at` there takes
+            // neither of its end branches, so its formula is written out.
+            let (ub, vb) = if q.y <= line {
+                (q.x, q.y)
+            } else {
+                (e.a.x + (line - e.a.y) * e.du_dv, line)
+            };
             if vb <= vt {
+                (ut, vt) = (ub, vb);
                 continue;
             }
-            let ut = if vt == p.y { p.x } else { e.u_at(vt) };
-            let ub = if vb == q.y { q.x } else { e.u_at(vb) };
             // Cut along +u; walking the piece the other way flips its sign again.
             let (x0, y0, x1, y1, s2) = if ut <= ub {
                 (ut, vt, ub, vb, sgn)
             } else {
                 (ub, vb, ut, vt, -sgn)
             };
-            let c_first = floor_f(x0) as i64;
-            let c_last = (ceil_f(x1) as i64 - 1).max(c_first);
+            (ut, vt) = (ub, vb);
+            // The direct path takes only polygons within `DIRECT_MAX_COORD` of the origin,
+            // where the integer floor is exact.
+            let c_first = floor_i64(x0);
+            let c_last = (ceil_i64(x1) - 1).max(c_first);
             let jj = (j - row0) as usize;
             let ext = &mut extents[jj];
             *ext = (ext.0.min(c_first), ext.1.max(c_last));
             let base = jj * cols;
-            for_each_column_piece(e, [x0, y0, x1, y1], c_first, c_last, |col, q| {
+            let (y_lo, y_hi) = (min_f(y0, y1), max_f(y0, y1));
+            let (mut x, mut y) = (x0, y0);
+            for col in c_first..c_last {
+                // A column line strictly inside the part, so strictly inside the edge's
+                // u-range: `PolyEdge::v_at` without its end branches.
+                let xn = (col + 1) as f64;
+                let yn = (e.a.y + (xn - e.a.x) * e.dv_du).clamp(y_lo, y_hi);
                 let slot = &mut slots[base + (col - col0) as usize];
-                add_piece(slot, col, j as f64, q, s2, DUAL);
-            });
+                add_piece(slot, col, j as f64, [x, y, xn, yn], s2, DUAL);
+                (x, y) = (xn, yn);
+            }
+            let slot = &mut slots[base + (c_last - col0) as usize];
+            add_piece(slot, c_last, j as f64, [x, y, x1, y1], s2, DUAL);
         }
     }
 }
@@ -1076,6 +1165,21 @@ impl Grid<'_> {
         };
         let (r, c) = if self.transposed { (b, a) } else { (a, b) };
         (r, c, self.cells[((r as usize) << self.k) + c as usize])
+    }
+
+    /// Where grid row `row`'s cells `lo..=hi` are in `cells` when all of them lie inside the
+    /// texture (no wrap): the first one's index and the step to the next.
+    #[inline(always)]
+    fn run(&self, row: i64, lo: i64, hi: i64) -> Option<(usize, usize)> {
+        let side = self.side;
+        if !((0..side).contains(&row) && lo >= 0 && hi < side) {
+            return None;
+        }
+        Some(if self.transposed {
+            (((lo as usize) << self.k) + row as usize, 1 << self.k)
+        } else {
+            (((row as usize) << self.k) + lo as usize, 1)
+        })
     }
 
     /// A rectangle given in grid axes (u along grid columns), in texture axes.
@@ -1449,6 +1553,52 @@ mod tests {
             }
         }
         assert!(direct_taken > 100, "{direct_taken}");
+    }
+
+    /// The direct path's integer floors are exact only within 2^50 cells of the origin; a
+    /// clamped texture's footprint far beyond that must still integrate the edge cells (a
+    /// rectangle, whose corners are exact there: a slanted edge's crossings would round to
+    /// the ulp of 2^54 cells).
+    #[test]
+    fn a_far_off_clamped_polygon_integrates_the_edge_cells_as_a_near_one_does() {
+        let p = pyramid(4);
+        let (clamp, repeat) = (WrapMode::ClampToEdge, WrapMode::Repeat);
+        let mirror = WrapMode::MirroredRepeat;
+        let quad = |u0: f64| {
+            [
+                DVec2::new(u0, 0.25),
+                DVec2::new(u0 + 8.0, 0.25),
+                DVec2::new(u0 + 8.0, 0.7),
+                DVec2::new(u0, 0.7),
+            ]
+        };
+        for dual in [false, true] {
+            for k in [0, 2, 4] {
+                let k = if dual { 4 } else { k };
+                // Far to the right, far to the left, and whole periods away, each against
+                // the same cells near the texture: beyond its right edge, its left edge,
+                // and over it.
+                for (far_u0, near_u0, wrap_u) in [
+                    (2f64.powi(52), 2.0, clamp),
+                    (-2f64.powi(52), -9.0, clamp),
+                    (2f64.powi(52) + 2.0, 0.0, repeat),
+                    (-2f64.powi(52) + 2.0, 0.0, mirror),
+                ] {
+                    let run = |u0| {
+                        let q = quad(u0);
+                        integrate_grid(&p, &q, k, dual, Path::Auto, wrap_u, repeat, &mut NoTrace)
+                            .unwrap()
+                    };
+                    let (far, near) = (run(far_u0), run(near_u0));
+                    let mean = |q: QuadIntegral| q.weighted / q.area;
+                    let err = (mean(far) - mean(near)).abs().max_element();
+                    assert!(
+                        err <= 1e-9,
+                        "k {k} {wrap_u:?} {dual}: {far:?} against {near:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
