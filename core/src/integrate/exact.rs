@@ -396,25 +396,26 @@ fn integrate_grid<V: Visitor>(
     }
     // The bounding box as given, for the inspector's frame.
     let bb_given = crate::geometry::bounding_box(&pts[..n]);
-    // A polygon 2^50 cells or more from the origin (a clamped texture's far-off footprint,
-    // or a caller's unshifted one) is moved by whole periods, or along a clamped edge's
-    // constant run, to where the cells are read the same and the integer floors are exact.
     let (wrap_cols, wrap_rows) = if transposed {
         (wrap_v, wrap_u)
     } else {
         (wrap_u, wrap_v)
     };
-    let shift = DVec2::new(
-        near_shift(bb_given.u_min, bb_given.u_max, wrap_cols, s),
-        near_shift(bb_given.v_min, bb_given.v_max, wrap_rows, s),
-    );
-    if shift != DVec2::ZERO {
+    let mut bb = bb_given;
+    // A polygon 2^50 cells or more from the origin (a clamped texture's far-off footprint,
+    // or a caller's unshifted one) is moved by whole periods, or along a clamped edge's
+    // constant run, to where the cells are read the same and the integer floors are exact.
+    if !is_near(&bb) {
+        let shift = DVec2::new(
+            near_shift(bb.u_min, bb.u_max, wrap_cols, s),
+            near_shift(bb.v_min, bb.v_max, wrap_rows, s),
+        );
         for p in &mut pts[..n] {
             *p -= shift;
         }
+        bb = crate::geometry::bounding_box(&pts[..n]);
     }
     let pts = &pts[..n];
-    let bb = crate::geometry::bounding_box(pts);
     let (r0, r1) = (floor_f(bb.v_min), ceil_f(bb.v_max));
     // The points are finite (checked above), so the comparison is too.
     if r1 - r0 > MAX_ROWS as f64 {
@@ -503,8 +504,7 @@ fn integrate_grid<V: Visitor>(
         let c0 = floor_f(bb.u_min) as i64;
         (c0, (ceil_f(bb.u_max) as i64 - c0 + 1) as usize)
     };
-    let near = bb.u_min > -DIRECT_MAX_COORD && bb.u_max < DIRECT_MAX_COORD;
-    let direct = near
+    let direct = is_near(&bb)
         && match path {
             Path::Auto => direct_fits(signed.abs(), rows, cols),
             Path::Direct => rows * cols <= DIRECT_MAX_CELLS,
@@ -554,6 +554,16 @@ fn integrate_grid<V: Visitor>(
         ctx.cover(0, rows, i64::MIN, i64::MAX, visitor, &mut out);
     });
     Some(out)
+}
+
+/// Whether a bounding box (grid units) lies within [`DIRECT_MAX_COORD`] of the origin on
+/// both axes.
+#[inline]
+fn is_near(bb: &Rect) -> bool {
+    (bb.u_min > -DIRECT_MAX_COORD)
+        & (bb.u_max < DIRECT_MAX_COORD)
+        & (bb.v_min > -DIRECT_MAX_COORD)
+        & (bb.v_max < DIRECT_MAX_COORD)
 }
 
 /// How far [`integrate_grid`] moves a polygon spanning `lo..hi` (grid units, on an axis
