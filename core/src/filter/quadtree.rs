@@ -303,6 +303,7 @@ impl crate::integrate::Visitor for CountLevels<'_> {
 struct CountStrips<'a>(&'a mut LevelCells);
 
 impl crate::integrate::Visitor for CountStrips<'_> {
+    const PARTIAL_CELLS: bool = false;
     #[inline]
     fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
         self.0.add(level, cols.len() as u64);

@@ -1011,8 +1011,9 @@ fn integrate_direct<V: Visitor>(
                 let base = jr * texel_cols;
                 let mut sum = DVec4::ZERO;
                 // A run inside the texture is read by index, without a wrap check per texel
-                // (the inspector's visitor, which needs each texel's indices, goes below).
-                if let Some((start, step)) = grid.run(row, lo, hi).filter(|_| !V::RECORDS) {
+                // (a visitor that is told of each partial cell, as the inspector's, goes
+                // below).
+                if let Some((start, step)) = grid.run(row, lo, hi).filter(|_| !V::PARTIAL_CELLS) {
                     let run = base + (lo - col0) as usize..=base + (hi - col0) as usize;
                     let mut at = start;
                     for t in &mut texels[run] {
@@ -1032,7 +1033,7 @@ fn integrate_direct<V: Visitor>(
                     let (r, c, color) = grid.read(row, col);
                     sum += color.as_dvec4() * wt;
                     out.cells_read += (wt != 0.0) as u64;
-                    if V::RECORDS && wt != 0.0 {
+                    if V::PARTIAL_CELLS && wt != 0.0 {
                         visitor.partial_cell(k, r, c, wt * inv_s2, color);
                     }
                 }
@@ -1223,6 +1224,7 @@ struct Scaled<'a, V> {
 
 impl<V: Visitor> Visitor for Scaled<'_, V> {
     const RECORDS: bool = V::RECORDS;
+    const PARTIAL_CELLS: bool = V::PARTIAL_CELLS;
     #[inline]
     fn piece(&mut self, rect: Rect, scale: f64) {
         self.inner.piece(rect, scale * self.scale);

@@ -128,6 +128,10 @@ pub trait Visitor {
     /// an integrator skip the bookkeeping of reporting, never the arithmetic (a traced and
     /// an untraced run give the same result, bit for bit).
     const RECORDS: bool = true;
+    /// Whether [`Visitor::partial_cell`] looks at what it is told (implied by `RECORDS`): a
+    /// visitor that counts only whole strips lets an integrator read a run of partial cells
+    /// by index, without each cell's texture indices.
+    const PARTIAL_CELLS: bool = Self::RECORDS;
     /// A new in-range piece of the fragment starts; its contributions count `scale` times.
     #[inline]
     fn piece(&mut self, _rect: Rect, _scale: f64) {}
