@@ -120,7 +120,9 @@ pub(crate) struct IntegrationArgs {
     #[arg(long, default_value = "exact", value_parser = parse_fragments)]
     pub(crate) fragments: FragmentMode,
     /// Texel reconstruction under the quadtree, sat and closed-form filters' box: bilinear
-    /// (quadtree, sat: the footprint widened to the moments of the box over bilinear texels;
+    /// (quadtree with --fragments exact on the texels, k = N: the exact box over the bilinear
+    /// texels for a fixed k, and under k auto for footprints under 3 texels wide; otherwise,
+    /// and for sat, the footprint widened to the moments of the box over bilinear texels;
     /// closed-form: the exact box over the bilinear texels, as bilinear and reference see the
     /// texture) or nearest (the paper's exact box over piecewise-constant cells).
     #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]

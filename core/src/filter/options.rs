@@ -17,7 +17,10 @@ pub enum Reconstruction {
     /// squares.
     Nearest,
     /// As the `bilinear` and `reference` filters see the texture. With `--fragments exact`
-    /// at k = N, exactly ([`crate::integrate::exact::integrate_quad_bilinear`]); on coarser levels,
+    /// at k = N, exactly ([`crate::integrate::exact::integrate_quad_bilinear`]) for a fixed k
+    /// and, under the automatic one, for footprints narrower than
+    /// [`crate::footprint::lod::EXACT_TEXELS_MAX_MINOR`] texels; on coarser levels, on level N
+    /// for wider footprints under the automatic k,
     /// and for the cover modes, the quad (or each axis of the cut, from L to
     /// √(L² + texel²)) is widened to the moments of the exact kernel, the box convolved
     /// with a one-texel box ([`crate::footprint::fragments::widen_quad_to_texel`],

@@ -60,8 +60,9 @@ pub(crate) enum FragmentIntegrator {
 }
 
 impl FragmentFilter<'_> {
-    /// [`FragmentMode::Exact`]: the quad (widened for the bilinear reconstruction) integrated
-    /// exactly on level k; `None` when [`integrate_quad`] refuses it (not convex, too many
+    /// [`FragmentMode::Exact`]: the quad (widened for the bilinear reconstruction, unless
+    /// `on_texels` at k = N: see [`exact_integrated_quad`]) integrated exactly on level k;
+    /// `None` when [`integrate_quad`] refuses it (not convex, too many
     /// rows), and the caller cuts it into cell slabs instead.
     fn exact_quad(
         &self,
@@ -70,13 +71,21 @@ impl FragmentFilter<'_> {
         k: u32,
         wrap_u: WrapMode,
         wrap_v: WrapMode,
+        on_texels: bool,
     ) -> Option<FilterSample> {
         let mut by_level = LevelCells::default();
+        let integrated = exact_integrated_quad(
+            quad,
+            k,
+            pyramid.finest_level(),
+            self.options.reconstruction,
+            on_texels,
+        );
         let q = exact_quad_integral(
             pyramid,
             quad,
+            integrated.as_ref(),
             k,
-            self.options.reconstruction,
             wrap_u,
             wrap_v,
             &mut CountStrips(&mut by_level),
@@ -125,7 +134,9 @@ impl FragmentFilter<'_> {
                 wrap_v,
             );
         }
-        let mut k = k.unwrap_or_else(|| self.options.lod.choose(footprint, finest));
+        // The widths decide k and, at k = N, whether the texels are integrated exactly.
+        let widths = footprint.major_minor_in_cells(finest);
+        let mut k = k.unwrap_or_else(|| self.options.lod.choose_of(widths, finest));
         if self.integrator == FragmentIntegrator::Sat {
             k = k.min(SAT_MAX_LEVEL);
         }
@@ -138,7 +149,16 @@ impl FragmentFilter<'_> {
         let quad = footprint.uv.map(|p| p - shift);
         if self.integrator == FragmentIntegrator::Walk
             && self.options.fragments == FragmentMode::Exact
-            && let Some(s) = self.exact_quad(pyramid, &quad, k, wrap_u, wrap_v)
+            && let Some(s) = self.exact_quad(
+                pyramid,
+                &quad,
+                k,
+                wrap_u,
+                wrap_v,
+                k == finest
+                    && self.options.reconstruction == Reconstruction::Bilinear
+                    && self.options.lod.exact_on_texels_of(widths),
+            )
         {
             return s;
         }
@@ -240,23 +260,34 @@ pub(crate) fn quadtree_filter(
     )
 }
 
-/// The exact integral over the quad for [`FragmentMode::Exact`]: with the bilinear
-/// reconstruction on the texels (k = N) the exact bilinear integral
-/// ([`crate::integrate::exact::integrate_quad_bilinear`]); on a coarser level the quad widened by the
-/// texel's variance ([`widen_quad_to_texel`], whose error against the exact bilinear box is
-/// small once the footprint spans several texels, see docs/benchmarks.md) integrated on
-/// level k; with the nearest reconstruction the quad itself.
+/// Whether level k takes the exact bilinear integral on the texels for `footprint`: only
+/// at k = N under the bilinear reconstruction, and there as the options' k choice says
+/// ([`crate::footprint::lod::LodChoice::exact_on_texels`]). The filter's own test, written
+/// out in [`FragmentFilter::fragments_filter`] on the widths it has already read; the
+/// inspector's details take this one.
+fn on_texels(options: &FilterOptions, footprint: &Footprint, k: u32, finest: u32) -> bool {
+    k == finest
+        && options.reconstruction == Reconstruction::Bilinear
+        && options.lod.exact_on_texels(footprint, finest)
+}
+
+/// The exact integral over the quad for [`FragmentMode::Exact`]: `integrated`, the polygon
+/// [`exact_integrated_quad`] gives, on level k; or, where that is `None` (the bilinear
+/// reconstruction on the texels), the exact bilinear integral of `quad` itself
+/// ([`crate::integrate::exact::integrate_quad_bilinear`]). The widening's error against the
+/// exact bilinear box is small once the footprint spans several texels (see
+/// docs/benchmarks.md).
 fn exact_quad_integral<V: crate::integrate::Visitor>(
     pyramid: &Pyramid,
     quad: &[DVec2; 4],
+    integrated: Option<&[DVec2; 4]>,
     k: u32,
-    reconstruction: Reconstruction,
     wrap_u: WrapMode,
     wrap_v: WrapMode,
     visitor: &mut V,
 ) -> Option<crate::integrate::exact::QuadIntegral> {
-    match exact_integrated_quad(quad, k, pyramid.finest_level(), reconstruction) {
-        Some(integrated) => integrate_quad(pyramid, &integrated, k, wrap_u, wrap_v, visitor),
+    match integrated {
+        Some(integrated) => integrate_quad(pyramid, integrated, k, wrap_u, wrap_v, visitor),
         None => {
             crate::integrate::exact::integrate_quad_bilinear(pyramid, quad, wrap_u, wrap_v, visitor)
         }
@@ -264,19 +295,24 @@ fn exact_quad_integral<V: crate::integrate::Visitor>(
 }
 
 /// The polygon the exact mode integrates on level k of a pyramid whose finest level is
-/// `finest_level`: `quad` itself under the nearest reconstruction, `quad` widened by one
-/// texel's variance ([`widen_quad_to_texel`]) under the bilinear one on a coarser level,
-/// and `None` for the bilinear reconstruction on the texels (k = N), where the exact
-/// bilinear integral weights the texels under `quad` itself. The inspector draws it.
+/// `finest_level`: `quad` itself under the nearest reconstruction; under the bilinear one
+/// `None` at k = N when `on_texels` (the exact bilinear integral then weights the texels
+/// under `quad` itself), else `quad` widened by one texel's variance
+/// ([`widen_quad_to_texel`]), as on every coarser level. `on_texels` is what the options' k
+/// choice says for the footprint
+/// ([`crate::footprint::lod::LodChoice::exact_on_texels`]: always for a fixed k, under
+/// the automatic one below [`crate::footprint::lod::EXACT_TEXELS_MAX_MINOR`] texels). The
+/// inspector draws it.
 pub fn exact_integrated_quad(
     quad: &[DVec2; 4],
     k: u32,
     finest_level: u32,
     reconstruction: Reconstruction,
+    on_texels: bool,
 ) -> Option<[DVec2; 4]> {
     match reconstruction {
         Reconstruction::Nearest => Some(*quad),
-        Reconstruction::Bilinear if k == finest_level => None,
+        Reconstruction::Bilinear if k == finest_level && on_texels => None,
         Reconstruction::Bilinear => Some(widen_quad_to_texel(
             quad,
             crate::fastmath::inv_pow2(finest_level),
@@ -328,13 +364,23 @@ pub(crate) fn quadtree_details(
         // (inner runs and walked rectangles as whole strips, boundary cells as partial
         // cells with their overlap areas), the same code path as the filter.
         let mut trace = Trace::default();
-        let (rec, uv) = (options.reconstruction, &footprint.uv);
-        if let Some(q) = exact_quad_integral(pyramid, uv, k, rec, wrap_u, wrap_v, &mut trace) {
+        let (finest, uv) = (pyramid.finest_level(), &footprint.uv);
+        let texels = on_texels(options, footprint, k, finest);
+        let integrated = exact_integrated_quad(uv, k, finest, options.reconstruction, texels);
+        if let Some(q) = exact_quad_integral(
+            pyramid,
+            uv,
+            integrated.as_ref(),
+            k,
+            wrap_u,
+            wrap_v,
+            &mut trace,
+        ) {
             let bounds = crate::geometry::bounding_box(uv);
             let detail = FragmentDetail {
                 rect: bounds,
                 cut_rect: bounds,
-                integrated_quad: exact_integrated_quad(uv, k, pyramid.finest_level(), rec),
+                integrated_quad: integrated,
                 integral: Integral {
                     weighted: q.weighted,
                     area: q.area,
@@ -372,4 +418,76 @@ pub(crate) fn quadtree_details(
         })
         .collect();
     (k, details)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::footprint::lod::{EXACT_TEXELS_MAX_MINOR, LodChoice};
+    use crate::integrate::NoTrace;
+    use crate::integrate::exact::integrate_quad_bilinear;
+
+    /// Under the automatic k, level N integrates the texels exactly (the bilinear box) below
+    /// [`EXACT_TEXELS_MAX_MINOR`] texels of width and the widened quad from there on; a
+    /// fixed k = N always takes the exact integral; the inspector's details agree.
+    #[test]
+    fn level_n_is_exact_on_the_texels_below_the_width_bound_and_widened_above_it() {
+        let prepared = PreparedTexture::new(Arc::new(crate::testing::random_texture(64, 64, 3)));
+        let pyramid = prepared.pyramid();
+        let (finest, texel) = (6, 1.0 / 64.0);
+        let wrap = WrapMode::Repeat;
+        let auto = FilterOptions::default();
+        let fixed = FilterOptions {
+            lod: LodChoice::Fixed(finest),
+            ..FilterOptions::default()
+        };
+        for (width, exact) in [(1.7, true), (2.9, true), (3.1, false), (3.9, false)] {
+            // A rotated square `width` texels across: bias 2 puts it on level N.
+            let (a, b) = (DVec2::new(0.8, 0.6), DVec2::new(-0.6, 0.8));
+            let f =
+                Footprint::parallelogram(DVec2::splat(0.5), a * width * texel, b * width * texel);
+            assert_eq!(auto.lod.choose(&f, finest), finest);
+            assert_eq!(
+                f.major_minor_in_cells(finest).1 < EXACT_TEXELS_MAX_MINOR,
+                exact
+            );
+            let mean = |q: crate::integrate::exact::QuadIntegral| (q.weighted / q.area).as_vec4();
+            let bilinear =
+                mean(integrate_quad_bilinear(pyramid, &f.uv, wrap, wrap, &mut NoTrace).unwrap());
+            let widened_quad = widen_quad_to_texel(&f.uv, texel);
+            let widened = mean(
+                integrate_quad(pyramid, &widened_quad, finest, wrap, wrap, &mut NoTrace).unwrap(),
+            );
+            // The two differ, so the test tells them apart.
+            assert!((bilinear - widened).abs().max_element() > 1e-4, "{width}");
+            let filter = |options: &FilterOptions| {
+                fragment_filter(
+                    FragmentIntegrator::Walk,
+                    options,
+                    &prepared,
+                    &f,
+                    wrap,
+                    wrap,
+                    None,
+                )
+                .color
+            };
+            let close = |x: Vec4, y: Vec4| (x - y).abs().max_element() <= 1e-6;
+            assert!(
+                close(filter(&fixed), bilinear),
+                "{width}: fixed k = N is exact"
+            );
+            let expected = if exact { bilinear } else { widened };
+            assert!(close(filter(&auto), expected), "{width}: {exact}");
+            let (k, details) = quadtree_details(&auto, &prepared, &f, wrap, wrap);
+            assert_eq!((k, details.len()), (finest, 1));
+            assert_eq!(details[0].integrated_quad.is_none(), exact, "{width}");
+            assert!(
+                close(details[0].integral.mean().as_vec4(), expected),
+                "{width}"
+            );
+        }
+    }
 }

@@ -40,6 +40,22 @@ pub const DEFAULT_GAUSS_LOD_BIAS: f64 = 1.5;
 /// ("The longer axis's bound").
 pub const AUTO_MAX_MAJOR_CELLS: f64 = 32.0;
 
+/// Under the automatic k and the bilinear reconstruction, a footprint at least this many
+/// level-N texels wide across its minor axis is integrated on level N as on every coarser
+/// level (the quad widened by one texel's variance, box cells), not by the exact bilinear
+/// integral on the squares between texel centres ([`LodChoice::exact_on_texels`]).
+///
+/// Bias 2 puts footprints up to 4 texels wide on level N, and there the exact bilinear
+/// integral is the costliest path of all: ~36 squares and ~49 texels for a footprint 4–5
+/// texels across, each piece of edge carrying four moments. The widening's error shrinks
+/// as the footprint grows; from 3 texels on it costs at most 0.43 dB of box PSNR on the
+/// four built-in scenes (builtin:sweep at 1280 × 720, 40.98 → 40.55 dB, where
+/// `closed-form` has 40.98; builtin:room at 640 × 360 0.24 dB, the Gaussian kernel at most
+/// 0.28 dB) and takes builtin:sweep's frame from 3,515 M to ~3,230 M instructions. From 2
+/// texels on it costs 0.7 dB on builtin:sweep and builtin:room for little more. See
+/// docs/benchmarks.md ("Session 14").
+pub const EXACT_TEXELS_MAX_MINOR: f64 = 3.0;
+
 /// How k is chosen (`--k auto|N|bias:B`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum LodChoice {
@@ -97,14 +113,37 @@ impl LodChoice {
         }
     }
 
+    /// Whether level N, when it is the final level, takes the exact bilinear integral on the
+    /// texels for `footprint` (on a pyramid whose finest level is `finest`): always for a
+    /// fixed level, which asks for the texels themselves; under the automatic choice while
+    /// the footprint is narrower than [`EXACT_TEXELS_MAX_MINOR`] texels.
+    pub fn exact_on_texels(&self, footprint: &Footprint, finest: u32) -> bool {
+        self.exact_on_texels_of(footprint.major_minor_in_cells(finest))
+    }
+
+    /// [`LodChoice::exact_on_texels`] for a footprint of widths
+    /// [`Footprint::major_minor_in_cells`] on level N.
+    pub fn exact_on_texels_of(&self, (_, minor): (f64, f64)) -> bool {
+        match self {
+            Self::Fixed(_) => true,
+            Self::Auto { .. } => minor < EXACT_TEXELS_MAX_MINOR,
+        }
+    }
+
     /// The final level for `footprint` on a pyramid whose finest level is `finest`.
     pub fn choose(&self, footprint: &Footprint, finest: u32) -> u32 {
         match *self {
             Self::Fixed(k) => k.min(finest),
-            Self::Auto { bias } => {
-                let (major, minor) = footprint.major_minor_in_cells(finest);
-                auto_level(major, minor, finest, bias)
-            }
+            Self::Auto { .. } => self.choose_of(footprint.major_minor_in_cells(finest), finest),
+        }
+    }
+
+    /// [`LodChoice::choose`] for a footprint of widths [`Footprint::major_minor_in_cells`]
+    /// on level `finest` (a caller that needs them twice reads them once).
+    pub fn choose_of(&self, (major, minor): (f64, f64), finest: u32) -> u32 {
+        match *self {
+            Self::Fixed(k) => k.min(finest),
+            Self::Auto { bias } => auto_level(major, minor, finest, bias),
         }
     }
 }
@@ -113,7 +152,7 @@ impl LodChoice {
 /// docs). Zero or non-finite widths (point footprints) give N.
 ///
 /// Each bound ⌊N + bias − log₂ x⌋ is read from x's binary exponent and mantissa
-/// ([`floor_level`]) instead of libm's `log2`: two calls of it were a sixth of the k choice's
+/// (`floor_level`) instead of libm's `log2`: two calls of it were a sixth of the k choice's
 /// instructions on every pixel, and the exponent gives the floor exactly.
 pub fn auto_level(major: f64, minor: f64, finest: u32, bias: f64) -> u32 {
     let n = finest as i64;
