@@ -577,8 +577,11 @@ pub fn polygon_covariance(polygon: &[DVec2]) -> Option<(DVec2, [f64; 3])> {
     }
     let o = polygon[0];
     let (mut a, mut cx, mut cy, mut ixx, mut iyy, mut ixy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    for i in 0..n {
-        let (p, q) = (polygon[i] - o, polygon[(i + 1) % n] - o);
+    // About the first point the two edges at it add nothing (one of their ends is the
+    // origin), so the sum runs over the others, without a modulo per point (as
+    // `polygon_moments` does).
+    for pair in polygon[1..].windows(2) {
+        let (p, q) = (pair[0] - o, pair[1] - o);
         let cross = p.x * q.y - q.x * p.y;
         a += cross;
         cx += (p.x + q.x) * cross;
