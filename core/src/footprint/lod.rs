@@ -161,13 +161,15 @@ pub fn auto_level(major: f64, minor: f64, finest: u32, bias: f64) -> u32 {
     by_minor.min(by_major).clamp(0, n) as u32
 }
 
-/// ⌊bias − log₂ x⌋ for a positive finite `x` and a finite `bias` within ±2^20 (`None`
-/// otherwise): with x = m · 2^e, 1 ≤ m < 2, and bias = b + f, 0 ≤ f < 1, it is b − e, less
-/// one when log₂ m > f, that is when m > 2^f.
+/// ⌊bias − log₂ x⌋ for a positive finite `x` and a `bias` that is not NaN (`None`
+/// otherwise), with the bias held within ±2^20: with x = m · 2^e, 1 ≤ m < 2, and
+/// bias = b + f, 0 ≤ f < 1, it is b − e, less one when log₂ m > f, that is when m > 2^f.
 fn floor_level(x: f64, bias: f64) -> Option<i64> {
-    if !(x > 0.0 && x.is_finite() && bias.abs() <= 1_048_576.0) {
+    if !(x > 0.0 && x.is_finite()) || bias.is_nan() {
         return None;
     }
+    // A bias beyond ±2^20 outweighs every exponent, and the level is clamped to 0…N anyway.
+    let bias = bias.clamp(-1_048_576.0, 1_048_576.0);
     // A subnormal x has no implicit leading bit; scaling it by 2^64 makes it normal.
     let (x, extra) = if x < f64::MIN_POSITIVE {
         (x * 18_446_744_073_709_551_616.0, -64)
@@ -250,7 +252,12 @@ mod tests {
             };
             let (major, minor) = (width(&mut rng), width(&mut rng));
             let finest = (rng.next_u64() % 14) as u32;
-            let bias = [0.0, 1.0, 1.5, 2.0, -1.5, 0.25, 3.75][i % 7];
+            let bias = [0.0, 1.0, 1.5, 2.0, -1.5, 0.25, 3.75, -16.0, 16.0][i % 9];
+            let bias = if i % 1013 == 0 {
+                [f64::NAN, f64::INFINITY, -f64::INFINITY, 1e9, -1e9][i / 1013 % 5]
+            } else {
+                bias
+            };
             assert_eq!(
                 auto_level(major, minor, finest, bias),
                 auto_level_by_log2(major, minor, finest, bias),
