@@ -48,10 +48,10 @@ pub const AUTO_MAX_MAJOR_CELLS: f64 = 32.0;
 /// Bias 2 puts footprints up to 4 texels wide on level N, and there the exact bilinear
 /// integral is the costliest path of all: ~36 squares and ~49 texels for a footprint 4–5
 /// texels across, each piece of edge carrying four moments. The widening's error shrinks
-/// as the footprint grows; from 3 texels on it costs at most 0.43 dB of box PSNR on the
-/// four built-in scenes (builtin:sweep at 1280 × 720, 40.98 → 40.55 dB, where
-/// `closed-form` has 40.98; builtin:room at 640 × 360 0.24 dB, the Gaussian kernel at most
-/// 0.28 dB) and takes builtin:sweep's frame from 3,515 M to ~3,230 M instructions. From 2
+/// as the footprint grows; from 3 texels on it costs at most 0.43 dB of box PSNR against
+/// the 8² reference on the four built-in scenes (builtin:sweep at 1280 × 720, 40.98 →
+/// 40.55 dB, where `closed-form` has 40.98; 41.69 → 41.16 against the bench's 16²
+/// reference; builtin:room at 640 × 360 0.24 dB; the Gaussian kernel at most 0.28 dB) and takes builtin:sweep's frame from 3,515 M to ~3,230 M instructions. From 2
 /// texels on it costs 0.7 dB on builtin:sweep and builtin:room for little more. See
 /// docs/benchmarks.md ("Session 14").
 pub const EXACT_TEXELS_MAX_MINOR: f64 = 3.0;
