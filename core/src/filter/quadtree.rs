@@ -335,11 +335,13 @@ impl crate::integrate::Visitor for CountLevels<'_> {
 }
 
 /// A visitor that counts only the whole strips per level (the exact quad's partial reads,
-/// one call per boundary cell, are all on level k and counted in bulk).
+/// one call per boundary cell, are all on level k and counted in bulk, and so are the
+/// direct path's whole cells).
 struct CountStrips<'a>(&'a mut LevelCells);
 
 impl crate::integrate::Visitor for CountStrips<'_> {
     const PARTIAL_CELLS: bool = false;
+    const DIRECT_CELLS: bool = false;
     #[inline]
     fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
         self.0.add(level, cols.len() as u64);
@@ -489,5 +491,60 @@ mod tests {
                 "{width}"
             );
         }
+    }
+
+    /// The filter's reads per level (counted in bulk: `CountStrips` is told of whole strips
+    /// only, and of no direct-path cell) are the inspector's trace's, level by level, for
+    /// the direct path, the rows with walked rectangles, both reconstructions and fixed and
+    /// automatic k.
+    #[test]
+    fn the_filter_s_reads_per_level_are_the_trace_s() {
+        let prepared = PreparedTexture::new(Arc::new(crate::testing::random_texture(256, 256, 9)));
+        let wrap = WrapMode::Repeat;
+        let mut lcg = crate::testing::Lcg::new(4);
+        let mut walked = 0;
+        for case in 0..300 {
+            let size = [0.002, 0.02, 0.2][case % 3] * (0.5 + lcg.next_f64());
+            let (angle, aspect) = (lcg.next_f64() * 6.3, 1.0 + 7.0 * lcg.next_f64());
+            let a = DVec2::from_angle(angle) * size;
+            let b = DVec2::from_angle(angle + 1.2) * size / aspect;
+            let centre = DVec2::new(0.3 + 0.4 * lcg.next_f64(), 0.3 + 0.4 * lcg.next_f64());
+            let f = Footprint::parallelogram(centre, a, b);
+            let options = FilterOptions {
+                lod: [
+                    LodChoice::default(),
+                    LodChoice::Fixed(8),
+                    LodChoice::Fixed(5),
+                ][case / 3 % 3],
+                reconstruction: [Reconstruction::Bilinear, Reconstruction::Nearest][case / 9 % 2],
+                ..FilterOptions::default()
+            };
+            let sample = fragment_filter(
+                FragmentIntegrator::Walk,
+                &options,
+                &prepared,
+                &f,
+                wrap,
+                wrap,
+                None,
+            );
+            let (_, details) = quadtree_details(&options, &prepared, &f, wrap, wrap);
+            let mut traced = LevelCells::default();
+            for p in details.iter().flat_map(|d| &d.trace.pieces) {
+                for s in &p.whole_strips {
+                    traced.add(s.level, (s.col_end - s.col_start) as u64);
+                }
+                for c in &p.partial_cells {
+                    traced.add(c.level, 1);
+                }
+            }
+            walked += (traced.0.iter().filter(|&&n| n > 0).count() > 1) as u32;
+            assert_eq!(
+                sample.stats.cells_by_level, traced,
+                "case {case}: {options:?}"
+            );
+        }
+        // Some footprints read more than one level (walked rectangles).
+        assert!(walked > 4, "{walked}");
     }
 }

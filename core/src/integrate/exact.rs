@@ -953,7 +953,7 @@ fn integrate_direct<V: Visitor>(
                     out.cells_read += (a > 0.0) as u64;
                     out.boundary_cells += (touched && a > 0.0) as u64;
                     whole_cells |= whole;
-                    if V::RECORDS {
+                    if V::DIRECT_CELLS {
                         if whole && !grid.transposed {
                             visitor.whole_strip(k, r, c..c + 1, color.as_dvec4());
                         } else if a > 0.0 {
@@ -1225,6 +1225,7 @@ struct Scaled<'a, V> {
 impl<V: Visitor> Visitor for Scaled<'_, V> {
     const RECORDS: bool = V::RECORDS;
     const PARTIAL_CELLS: bool = V::PARTIAL_CELLS;
+    const DIRECT_CELLS: bool = V::DIRECT_CELLS;
     #[inline]
     fn piece(&mut self, rect: Rect, scale: f64) {
         self.inner.piece(rect, scale * self.scale);

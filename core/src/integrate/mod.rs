@@ -132,6 +132,11 @@ pub trait Visitor {
     /// visitor that counts only whole strips lets an integrator read a run of partial cells
     /// by index, without each cell's texture indices.
     const PARTIAL_CELLS: bool = Self::RECORDS;
+    /// Whether the visitor is told of each level-k cell the exact quad's direct path reads
+    /// (whole ones as one-cell strips, boundary ones as partial cells; implied by `RECORDS`):
+    /// the inspector's trace is; a counter of cells per level need not be, since all of
+    /// them are on level k and the integral's `cells_read` counts them.
+    const DIRECT_CELLS: bool = Self::RECORDS;
     /// A new in-range piece of the fragment starts; its contributions count `scale` times.
     #[inline]
     fn piece(&mut self, _rect: Rect, _scale: f64) {}
