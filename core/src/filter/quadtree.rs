@@ -155,9 +155,7 @@ impl FragmentFilter<'_> {
                 k,
                 wrap_u,
                 wrap_v,
-                k == finest
-                    && self.options.reconstruction == Reconstruction::Bilinear
-                    && self.options.lod.exact_on_texels_of(widths),
+                on_texels(self.options, widths, k, finest),
             )
         {
             return s;
@@ -260,15 +258,15 @@ pub(crate) fn quadtree_filter(
     )
 }
 
-/// Whether level k takes the exact bilinear integral on the texels for `footprint`: only
-/// at k = N under the bilinear reconstruction, and there as the options' k choice says
-/// ([`crate::footprint::lod::LodChoice::exact_on_texels`]). The filter's own test, written
-/// out in [`FragmentFilter::fragments_filter`] on the widths it has already read; the
-/// inspector's details take this one.
-fn on_texels(options: &FilterOptions, footprint: &Footprint, k: u32, finest: u32) -> bool {
+/// Whether level k takes the exact bilinear integral on the texels for a footprint of
+/// `widths` ([`Footprint::major_minor_in_cells`] on level `finest`): only at k = N under
+/// the bilinear reconstruction, and there as the options' k choice says
+/// ([`crate::footprint::lod::LodChoice::exact_on_texels`]). The filter and the inspector's
+/// details both ask here.
+fn on_texels(options: &FilterOptions, widths: (f64, f64), k: u32, finest: u32) -> bool {
     k == finest
         && options.reconstruction == Reconstruction::Bilinear
-        && options.lod.exact_on_texels(footprint, finest)
+        && options.lod.exact_on_texels(widths)
 }
 
 /// The exact integral over the quad for [`FragmentMode::Exact`]: `integrated`, the polygon
@@ -340,7 +338,6 @@ impl crate::integrate::Visitor for CountLevels<'_> {
 struct CountStrips<'a>(&'a mut LevelCells);
 
 impl crate::integrate::Visitor for CountStrips<'_> {
-    const PARTIAL_CELLS: bool = false;
     const DIRECT_CELLS: bool = false;
     #[inline]
     fn whole_strip(&mut self, level: u32, _row: u32, cols: std::ops::Range<u32>, _sum: DVec4) {
@@ -367,7 +364,7 @@ pub(crate) fn quadtree_details(
         // cells with their overlap areas), the same code path as the filter.
         let mut trace = Trace::default();
         let (finest, uv) = (pyramid.finest_level(), &footprint.uv);
-        let texels = on_texels(options, footprint, k, finest);
+        let texels = on_texels(options, footprint.major_minor_in_cells(finest), k, finest);
         let integrated = exact_integrated_quad(uv, k, finest, options.reconstruction, texels);
         if let Some(q) = exact_quad_integral(
             pyramid,

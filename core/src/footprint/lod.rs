@@ -114,16 +114,10 @@ impl LodChoice {
     }
 
     /// Whether level N, when it is the final level, takes the exact bilinear integral on the
-    /// texels for `footprint` (on a pyramid whose finest level is `finest`): always for a
-    /// fixed level, which asks for the texels themselves; under the automatic choice while
-    /// the footprint is narrower than [`EXACT_TEXELS_MAX_MINOR`] texels.
-    pub fn exact_on_texels(&self, footprint: &Footprint, finest: u32) -> bool {
-        self.exact_on_texels_of(footprint.major_minor_in_cells(finest))
-    }
-
-    /// [`LodChoice::exact_on_texels`] for a footprint of widths
-    /// [`Footprint::major_minor_in_cells`] on level N.
-    pub fn exact_on_texels_of(&self, (_, minor): (f64, f64)) -> bool {
+    /// texels for a footprint of widths [`Footprint::major_minor_in_cells`] on level N:
+    /// always for a fixed level, which asks for the texels themselves; under the automatic
+    /// choice while the footprint is narrower than [`EXACT_TEXELS_MAX_MINOR`] texels.
+    pub fn exact_on_texels(&self, (_, minor): (f64, f64)) -> bool {
         match self {
             Self::Fixed(_) => true,
             Self::Auto { .. } => minor < EXACT_TEXELS_MAX_MINOR,

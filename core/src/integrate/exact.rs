@@ -162,12 +162,6 @@ impl PolyEdge {
     fn u_at(&self, v: f64) -> f64 {
         along(v, (self.a.y, self.a.x), (self.b.y, self.b.x), self.du_dv)
     }
-
-    /// v on the edge at `u` (within its range), exact at its ends.
-    #[inline]
-    fn v_at(&self, u: f64) -> f64 {
-        along(u, (self.a.x, self.a.y), (self.b.x, self.b.y), self.dv_du)
-    }
 }
 
 /// The coordinate at `x` on the line through (x0, y0) and (x1, y1) of slope `dy_dx`: the end's
@@ -227,8 +221,10 @@ fn for_each_column_piece(
     let (y_lo, y_hi) = (min_f(y0, y1), max_f(y0, y1));
     let (mut x, mut y) = (x0, y0);
     for col in c_first..c_last {
+        // A column line strictly inside the part, so strictly inside the edge's u-range:
+        // `along`'s end tests could never hold there, so v is taken from the first end.
         let xn = (col + 1) as f64;
-        let yn = e.v_at(xn).clamp(y_lo, y_hi);
+        let yn = (e.a.y + (xn - e.a.x) * e.dv_du).clamp(y_lo, y_hi);
         f(col, [x, y, xn, yn]);
         (x, y) = (xn, yn);
     }
@@ -560,10 +556,13 @@ fn integrate_grid<V: Visitor>(
 /// both axes.
 #[inline]
 fn is_near(bb: &Rect) -> bool {
-    (bb.u_min > -DIRECT_MAX_COORD)
-        & (bb.u_max < DIRECT_MAX_COORD)
-        & (bb.v_min > -DIRECT_MAX_COORD)
-        & (bb.v_max < DIRECT_MAX_COORD)
+    axis_near(bb.u_min, bb.u_max) & axis_near(bb.v_min, bb.v_max)
+}
+
+/// Whether `lo..hi` (grid units) lies within [`DIRECT_MAX_COORD`] of the origin.
+#[inline]
+fn axis_near(lo: f64, hi: f64) -> bool {
+    (lo > -DIRECT_MAX_COORD) & (hi < DIRECT_MAX_COORD)
 }
 
 /// How far [`integrate_grid`] moves a polygon spanning `lo..hi` (grid units, on an axis
@@ -573,7 +572,7 @@ fn is_near(bb: &Rect) -> bool {
 /// far off yet across the texture cannot be (a footprint spans at most
 /// [`crate::footprint::MAX_FOOTPRINT_EXTENT_UV`]) and is left as it is.
 fn near_shift(lo: f64, hi: f64, wrap: WrapMode, side: f64) -> f64 {
-    if lo > -DIRECT_MAX_COORD && hi < DIRECT_MAX_COORD {
+    if axis_near(lo, hi) {
         return 0.0;
     }
     match wrap {
@@ -1011,9 +1010,8 @@ fn integrate_direct<V: Visitor>(
                 let base = jr * texel_cols;
                 let mut sum = DVec4::ZERO;
                 // A run inside the texture is read by index, without a wrap check per texel
-                // (a visitor that is told of each partial cell, as the inspector's, goes
-                // below).
-                if let Some((start, step)) = grid.run(row, lo, hi).filter(|_| !V::PARTIAL_CELLS) {
+                // (a visitor that is told of each cell, as the inspector's, goes below).
+                if let Some((start, step)) = grid.run(row, lo, hi).filter(|_| !V::DIRECT_CELLS) {
                     let run = base + (lo - col0) as usize..=base + (hi - col0) as usize;
                     let mut at = start;
                     for t in &mut texels[run] {
@@ -1033,7 +1031,7 @@ fn integrate_direct<V: Visitor>(
                     let (r, c, color) = grid.read(row, col);
                     sum += color.as_dvec4() * wt;
                     out.cells_read += (wt != 0.0) as u64;
-                    if V::PARTIAL_CELLS && wt != 0.0 {
+                    if V::DIRECT_CELLS && wt != 0.0 {
                         visitor.partial_cell(k, r, c, wt * inv_s2, color);
                     }
                 }
@@ -1099,19 +1097,10 @@ fn walk_edges<const W: usize, const DUAL: bool>(
             let ext = &mut extents[jj];
             *ext = (ext.0.min(c_first), ext.1.max(c_last));
             let base = jj * cols;
-            let (y_lo, y_hi) = (min_f(y0, y1), max_f(y0, y1));
-            let (mut x, mut y) = (x0, y0);
-            for col in c_first..c_last {
-                // A column line strictly inside the part, so strictly inside the edge's
-                // u-range: `PolyEdge::v_at` without its end branches.
-                let xn = (col + 1) as f64;
-                let yn = (e.a.y + (xn - e.a.x) * e.dv_du).clamp(y_lo, y_hi);
+            for_each_column_piece(e, [x0, y0, x1, y1], c_first, c_last, |col, q| {
                 let slot = &mut slots[base + (col - col0) as usize];
-                add_piece(slot, col, j as f64, [x, y, xn, yn], s2, DUAL);
-                (x, y) = (xn, yn);
-            }
-            let slot = &mut slots[base + (c_last - col0) as usize];
-            add_piece(slot, c_last, j as f64, [x, y, x1, y1], s2, DUAL);
+                add_piece(slot, col, j as f64, q, s2, DUAL);
+            });
         }
     }
 }
@@ -1224,7 +1213,6 @@ struct Scaled<'a, V> {
 
 impl<V: Visitor> Visitor for Scaled<'_, V> {
     const RECORDS: bool = V::RECORDS;
-    const PARTIAL_CELLS: bool = V::PARTIAL_CELLS;
     const DIRECT_CELLS: bool = V::DIRECT_CELLS;
     #[inline]
     fn piece(&mut self, rect: Rect, scale: f64) {

@@ -128,14 +128,12 @@ pub trait Visitor {
     /// an integrator skip the bookkeeping of reporting, never the arithmetic (a traced and
     /// an untraced run give the same result, bit for bit).
     const RECORDS: bool = true;
-    /// Whether [`Visitor::partial_cell`] looks at what it is told (implied by `RECORDS`): a
-    /// visitor that counts only whole strips lets an integrator read a run of partial cells
-    /// by index, without each cell's texture indices.
-    const PARTIAL_CELLS: bool = Self::RECORDS;
     /// Whether the visitor is told of each level-k cell the exact quad's direct path reads
-    /// (whole ones as one-cell strips, boundary ones as partial cells; implied by `RECORDS`):
-    /// the inspector's trace is; a counter of cells per level need not be, since all of
-    /// them are on level k and the integral's `cells_read` counts them.
+    /// (whole ones as one-cell strips, boundary cells and bilinear texels as partial cells;
+    /// implied by `RECORDS`): the inspector's trace is; a counter of cells per level need
+    /// not be, since all of them are on level k and the integral's `cells_read` counts
+    /// them. One that is not lets the direct path read a run of cells by index, without
+    /// each cell's texture indices.
     const DIRECT_CELLS: bool = Self::RECORDS;
     /// A new in-range piece of the fragment starts; its contributions count `scale` times.
     #[inline]
