@@ -270,3 +270,45 @@ fn a_large_quad_at_fine_k_walks_its_inside() {
     let b = integrate(p, r, 5, WrapMode::Repeat, WrapMode::Repeat, &mut NoTrace).unwrap();
     assert_eq!(a.cells_read, b.cells_read);
 }
+
+/// Regression: a quad 10^10 uv wide on a repeating texture (only a direct caller can ask
+/// for one; the filters bound footprints to 256 uv) ran for minutes in the rows' edge walk
+/// before `exact::MAX_COLS`. It is refused at once now, as a quad of too many rows is, and
+/// the caller's cut walks it instead with whole periods merged.
+#[test]
+fn a_quad_ten_billion_uv_wide_is_refused_at_once() {
+    use footprint_core::integrate::exact::MAX_COLS;
+    let p = pyramid();
+    let q = [
+        DVec2::new(0.5, 0.2),
+        DVec2::new(1e10, 0.3),
+        DVec2::new(1e10, 0.8),
+        DVec2::new(0.5, 0.7),
+    ];
+    for w in WRAPS {
+        assert!(
+            integrate_quad(p, &q, 3, w, w, &mut NoTrace).is_none(),
+            "{w:?}"
+        );
+        assert!(
+            integrate_quad_bilinear(p, &q, w, w, &mut NoTrace).is_none(),
+            "{w:?}"
+        );
+    }
+    // Just inside the bound (2^20 columns at k = 0, a 2^20-uv quad) it is integrated, and
+    // its mean is the texture's (every period whole but a sliver).
+    let wide = (MAX_COLS - 2) as f64;
+    let q = [
+        DVec2::new(0.0, 0.0),
+        DVec2::new(wide, 0.0),
+        DVec2::new(wide, 1.0),
+        DVec2::new(0.0, 1.0),
+    ];
+    let i = integrate_quad(p, &q, 0, WrapMode::Repeat, WrapMode::Repeat, &mut NoTrace).unwrap();
+    let mean = i.weighted / i.area;
+    let texture_mean = p.level(0)[0].as_dvec4();
+    assert!(
+        (mean - texture_mean).abs().max_element() < 1e-6,
+        "{mean} {texture_mean}"
+    );
+}

@@ -61,6 +61,15 @@ pub const MAX_POINTS: usize = 8;
 /// along its longer axis.
 pub const MAX_ROWS: u64 = 4096;
 
+/// The most level-k columns (along its longer extent, the rows' direction) a polygon may
+/// span; a wider one is refused as a tall one is. Its boundary has as many pieces as it
+/// crosses cells, so without this bound a direct caller's quad 10^10 uv wide on a repeating
+/// texture ran for minutes; the caller's cut into fragments instead merges whole periods.
+/// The filters' footprints stay far below it (256 uv at most, and under the automatic k
+/// [`crate::footprint::lod::AUTO_MAX_MAJOR_CELLS`] cells long); a fixed fine k on such a
+/// footprint can reach it (256 uv at k = 12 is 2^20 columns).
+pub const MAX_COLS: u64 = 1 << 20;
+
 /// A block of rows whose common inner rectangle is at least this many cells wide and this
 /// many rows tall is walked as one rectangle; smaller ones are summed row by row (the walk's
 /// set-up and the scan for the common rectangle cost more than the few cells a smaller
@@ -231,6 +240,25 @@ fn for_each_column_piece(
     f(c_last, [x, y, x1, y1]);
 }
 
+/// A level-k cell of [`integrate_direct`]'s box sweep: its overlap with the polygon from its
+/// slot and `h`, the Δv of the pieces right of it in its row; `h` past the cell; and whether
+/// a piece touched it and whether it is whole (untouched in a row the polygon crosses whole,
+/// `full`). The slot is zeroed for the next call.
+#[inline(always)]
+fn box_cell(slot: &mut [f64; BOX_SLOTS], h: f64, full: bool) -> (f64, f64, bool, bool) {
+    let touched = slot[Slot::TOUCHED] != 0.0;
+    let whole = full && !touched;
+    let a = if whole {
+        1.0
+    } else {
+        // Rounding can leave a sliver a hair outside [0, 1] cell.
+        (h + slot[Slot::S]).clamp(0.0, 1.0)
+    };
+    let h = h + slot[Slot::DV];
+    *slot = [0.0; BOX_SLOTS];
+    (a, h, touched, whole)
+}
+
 /// A bilinear square's four moments ∬ 1, ∬ s, ∬ t, ∬ s·t from its slot and the sweep's
 /// (H0, H1) = Σ (Δv, ∫ t dv) of the pieces right of it (each a whole square's width).
 #[inline(always)]
@@ -290,8 +318,9 @@ fn add_piece<const W: usize>(
 /// (see the module docs), every read reported to `visitor`.
 ///
 /// `None` when the polygon is not convex, has too few or too many points, a point is not
-/// finite, it spans more than [`MAX_ROWS`] level-k rows, or k is deeper than the tree: the
-/// caller then cuts it into fragments instead. A polygon without area integrates to zero.
+/// finite, it spans more than [`MAX_ROWS`] level-k rows or more than [`MAX_COLS`] columns
+/// (across and along its longer extent), or k is deeper than the tree: the caller then cuts
+/// it into fragments instead. A polygon without area integrates to zero.
 pub fn integrate_quad<V: Visitor>(
     pyramid: &Pyramid,
     polygon: &[DVec2],
@@ -414,7 +443,8 @@ fn integrate_grid<V: Visitor>(
     let pts = &pts[..n];
     let (r0, r1) = (floor_f(bb.v_min), ceil_f(bb.v_max));
     // The points are finite (checked above), so the comparison is too.
-    if r1 - r0 > MAX_ROWS as f64 {
+    // At most two columns more than the width: a polygon within the bound's columns.
+    if r1 - r0 > MAX_ROWS as f64 || bb.u_max - bb.u_min > (MAX_COLS - 2) as f64 {
         return None;
     }
     // About the first point: a tiny polygon far from the origin keeps its area's precision
@@ -935,18 +965,44 @@ fn integrate_direct<V: Visitor>(
             let mut whole_cells = false;
             if !dual {
                 let mut sum = DVec4::ZERO;
+                let row_slots =
+                    &mut box_slots[base + (lo - col0) as usize..=base + (hi - col0) as usize];
+                // A run inside the texture is read by index (a visitor told of each cell, as
+                // the inspector's, goes below), its counts kept in locals: the loop has no
+                // bounds check, wrap test or store to `out` per cell (a bounds check that could
+                // panic would keep the counts in memory).
+                if let Some((start, step)) = grid.run(row, lo, hi).filter(|_| !V::DIRECT_CELLS) {
+                    let n = row_slots.len();
+                    let cells = &grid.cells[start..=start + (n - 1) * step];
+                    let (mut read, mut boundary) = (0u64, 0u64);
+                    let mut h0 = 0.0;
+                    let mut cell = |slot: &mut [f64; BOX_SLOTS], color: &glam::Vec4| {
+                        let (a, h, touched, whole) = box_cell(slot, h0, full);
+                        h0 = h;
+                        sum += color.as_dvec4() * a;
+                        read += (a > 0.0) as u64;
+                        boundary += (touched && a > 0.0) as u64;
+                        whole_cells |= whole;
+                    };
+                    if step == 1 {
+                        for (slot, color) in row_slots.iter_mut().zip(cells).rev() {
+                            cell(slot, color);
+                        }
+                    } else {
+                        for (i, slot) in row_slots.iter_mut().enumerate().rev() {
+                            cell(slot, &cells[i * step]);
+                        }
+                    }
+                    out.cells_read += read;
+                    out.boundary_cells += boundary;
+                    weighted += sum;
+                    out.inner_pieces += whole_cells as u64;
+                    continue;
+                }
                 for col in (lo..=hi).rev() {
                     let slot = &mut box_slots[base + (col - col0) as usize];
-                    let touched = slot[Slot::TOUCHED] != 0.0;
-                    let whole = full && !touched;
-                    let a = if whole {
-                        1.0
-                    } else {
-                        // Rounding can leave a sliver a hair outside [0, 1] cell.
-                        (h.0 + slot[Slot::S]).clamp(0.0, 1.0)
-                    };
-                    h.0 += slot[Slot::DV];
-                    *slot = [0.0; BOX_SLOTS];
+                    let (a, h0, touched, whole) = box_cell(slot, h.0, full);
+                    h.0 = h0;
                     let (r, c, color) = grid.read(row, col);
                     sum += color.as_dvec4() * a;
                     out.cells_read += (a > 0.0) as u64;
@@ -1335,8 +1391,8 @@ impl Cover<'_> {
     }
 }
 
-/// Whole cells [lo, hi) of `row`, summed from level k, one strip per wrap period, each
-/// counted `weight` times.
+/// Whole cells [lo, hi) of `row`, summed from level k, each counted `weight` times: one
+/// strip per run of [`period_runs`], so a run over many periods reads each cell once.
 #[allow(clippy::too_many_arguments)]
 fn run<V: Visitor>(
     g: &Grid,
@@ -1348,45 +1404,27 @@ fn run<V: Visitor>(
     visitor: &mut V,
     out: &mut QuadIntegral,
 ) {
+    let (runs, count) = period_runs(g.wrap_cols, lo, hi, g.k);
+    let runs = &runs[..count];
     if g.transposed {
         // A texture column: one read per cell.
-        for col in lo..hi {
-            let (r, c, color) = g.read(row, col);
-            visitor.partial_cell(g.k, r, c, weight * inv_s2, color);
-            out.weighted += color.as_dvec4() * (weight * inv_s2);
+        for &(c0, c1, times) in runs {
+            let w = weight * times * inv_s2;
+            for col in c0..c1 {
+                let (r, c, color) = g.read(row, col);
+                visitor.partial_cell(g.k, r, c, w, color);
+                out.weighted += color.as_dvec4() * w;
+            }
+            out.cells_read += (c1 - c0) as u64;
         }
-        out.cells_read += (hi - lo).max(0) as u64;
         out.inner_pieces += 1;
         return;
     }
-    let side = g.side;
-    let wrow = wrap_cell(g.wrap_v, row, side);
+    let wrow = wrap_cell(g.wrap_rows, row, g.side);
     let cells = g.pyramid.row(g.k, wrow);
-    let mut start = lo;
-    while start < hi {
-        let period = start.div_euclid(side);
-        let end = hi.min((period + 1) * side);
-        let count = (end - start) as usize;
-        // The period's cells, as a contiguous range of the level row (mirrored periods
-        // run backwards, which the sum does not see; clamp-to-edge repeats one cell).
-        let (c0, c1, times) = match (g.wrap_u, period) {
-            (_, 0) | (WrapMode::Repeat, _) => {
-                let c = start - period * side;
-                (c, c + count as i64, 1.0)
-            }
-            (WrapMode::MirroredRepeat, p) if p.rem_euclid(2) == 0 => {
-                let c = start - period * side;
-                (c, c + count as i64, 1.0)
-            }
-            (WrapMode::MirroredRepeat, _) => {
-                let c = (period + 1) * side - end;
-                (c, c + count as i64, 1.0)
-            }
-            (WrapMode::ClampToEdge, p) => {
-                let c = if p < 0 { 0 } else { side - 1 };
-                (c, c + 1, count as f64)
-            }
-        };
+    for &(c0, c1, times) in runs {
+        // The run's cells are a contiguous range of the level row (a mirrored period runs
+        // backwards, which the sum does not see).
         let sum = cells[c0 as usize..c1 as usize]
             .iter()
             .fold(DVec4::ZERO, |acc, c| acc + c.as_dvec4())
@@ -1395,8 +1433,60 @@ fn run<V: Visitor>(
         out.weighted += sum * inv_s2;
         out.cells_read += (c1 - c0) as u64;
         out.inner_pieces += 1;
-        start = end;
     }
+}
+
+/// Columns [lo, hi) of level `k` (2^k cells a side) wrapped by `wrap`, as at most three runs
+/// `c0..c1` inside the texture, each counted `times`, left to right: the partial periods at
+/// either end, and the whole periods between as one run of the whole row counted once per
+/// period (every period of a repeating texture sums alike, mirrored or not); under
+/// clamp-to-edge the columns before and after the texture are its edge column repeated.
+fn period_runs(wrap: WrapMode, lo: i64, hi: i64, k: u32) -> ([(i64, i64, f64); 3], usize) {
+    let side = 1i64 << k;
+    let mut runs = [(0, 0, 0.0); 3];
+    let mut count = 0;
+    let mut push = |run: (i64, i64, f64)| {
+        runs[count] = run;
+        count += 1;
+    };
+    if lo >= hi {
+        return (runs, 0);
+    }
+    if wrap == WrapMode::ClampToEdge {
+        if lo < 0 {
+            push((0, 1, (hi.min(0) - lo) as f64));
+        }
+        let (a, b) = (lo.max(0), hi.min(side));
+        if a < b {
+            push((a, b, 1.0));
+        }
+        if hi > side {
+            push((side - 1, side, (hi - lo.max(side)) as f64));
+        }
+        return (runs, count);
+    }
+    // Columns [start, end) within period p, as columns of the texture: shifted back by p
+    // periods, or mirrored in an odd period under mirrored repeat.
+    // The period of column c is c >> k (an arithmetic shift floors).
+    let inside = |start: i64, end: i64| {
+        let p = start >> k;
+        if wrap == WrapMode::MirroredRepeat && p & 1 == 1 {
+            ((p + 1) * side - end, (p + 1) * side - start, 1.0)
+        } else {
+            (start - p * side, end - p * side, 1.0)
+        }
+    };
+    let (p_lo, p_hi) = (lo >> k, (hi - 1) >> k);
+    if p_lo == p_hi {
+        push(inside(lo, hi));
+    } else {
+        push(inside(lo, (p_lo + 1) * side));
+        if p_hi - p_lo > 1 {
+            push((0, side, (p_hi - p_lo - 1) as f64));
+        }
+        push(inside(p_hi * side, hi));
+    }
+    (runs, count)
 }
 
 /// Squares lo … hi−1 of the dual grid's row `row` (the squares between texel centres), each
@@ -1599,6 +1689,79 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn period_runs_count_each_column_as_the_cell_by_cell_wrap_does() {
+        for wrap in [
+            WrapMode::Repeat,
+            WrapMode::MirroredRepeat,
+            WrapMode::ClampToEdge,
+        ] {
+            for k in 0..4 {
+                let side = 1i64 << k;
+                for lo in -45..45 {
+                    for len in 0..70 {
+                        let hi = lo + len;
+                        let mut expected = vec![0.0; side as usize];
+                        for c in lo..hi {
+                            expected[wrap_cell(wrap, c, side) as usize] += 1.0;
+                        }
+                        let (runs, count) = period_runs(wrap, lo, hi, k);
+                        let mut got = vec![0.0; side as usize];
+                        for &(c0, c1, times) in &runs[..count] {
+                            assert!(0 <= c0 && c0 < c1 && c1 <= side, "{wrap:?} {lo} {hi}");
+                            for c in c0..c1 {
+                                got[c as usize] += times;
+                            }
+                        }
+                        assert_eq!(got, expected, "{wrap:?} side {side}: {lo}..{hi}");
+                        // Each column is read at most once (the merged periods are one run).
+                        let read: i64 = runs[..count].iter().map(|r| r.1 - r.0).sum();
+                        assert!(read <= len.min(3 * side), "{wrap:?} {lo}..{hi}: {read}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Rows over dozens of wrap periods (a thin quad far wider than the texture, on level 2
+    /// and, bilinear, on the texels): both paths equal the oracle, and the rows' inner runs
+    /// read each period once however many they span.
+    #[test]
+    fn a_quad_over_many_periods_matches_the_oracle_on_both_paths() {
+        let p = pyramid(5);
+        let q = [
+            DVec2::new(-30.3, 0.1),
+            DVec2::new(31.1, 0.15),
+            DVec2::new(30.9, 0.9),
+            DVec2::new(-30.6, 0.85),
+        ];
+        for w in [
+            WrapMode::Repeat,
+            WrapMode::MirroredRepeat,
+            WrapMode::ClampToEdge,
+        ] {
+            let (o, area) =
+                crate::footprint::fragments::exact_polygon_integral(&p, &q, 2, w, w, 1 << 22)
+                    .unwrap();
+            for path in [Path::Direct, Path::Rows] {
+                let i = integrate_grid(&p, &q, 2, false, path, w, w, &mut NoTrace).unwrap();
+                assert!((i.area - area).abs() <= 1e-9 * area);
+                let err = (i.weighted - o).abs().max_element();
+                assert!(err <= 1e-6 * area, "{w:?} {path:?}: {err}");
+                // The two inner rows (four level-2 rows in all) span 61 periods of 4 cells:
+                // read cell by cell they would add ~490 reads to the ~510 of the boundary.
+                if path == Path::Rows {
+                    assert!(i.cells_read < 600, "{w:?}: {} cells read", i.cells_read);
+                }
+            }
+            let b = crate::filter::closed_form::bilinear_polygon_integral(&p, &q, w, w, 1 << 22)
+                .unwrap();
+            let i = integrate_grid(&p, &q, 5, true, Path::Rows, w, w, &mut NoTrace).unwrap();
+            let err = (i.weighted - b.weighted).abs().max_element();
+            assert!(err <= 1e-6 * area, "{w:?} bilinear: {err}");
         }
     }
 
