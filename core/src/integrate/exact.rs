@@ -443,7 +443,7 @@ fn integrate_grid<V: Visitor>(
     let pts = &pts[..n];
     let (r0, r1) = (floor_f(bb.v_min), ceil_f(bb.v_max));
     // The points are finite (checked above), so the comparison is too.
-    // At most two columns more than the width: a polygon within the bound's columns.
+    // A polygon w cells wide touches at most w + 2 columns: this keeps it within the bound.
     if r1 - r0 > MAX_ROWS as f64 || bb.u_max - bb.u_min > (MAX_COLS - 2) as f64 {
         return None;
     }
@@ -1466,8 +1466,8 @@ fn period_runs(wrap: WrapMode, lo: i64, hi: i64, k: u32) -> ([(i64, i64, f64); 3
         return (runs, count);
     }
     // Columns [start, end) within period p, as columns of the texture: shifted back by p
-    // periods, or mirrored in an odd period under mirrored repeat.
-    // The period of column c is c >> k (an arithmetic shift floors).
+    // periods, or mirrored in an odd period under mirrored repeat. The period of column c
+    // is c >> k (an arithmetic shift floors).
     let inside = |start: i64, end: i64| {
         let p = start >> k;
         if wrap == WrapMode::MirroredRepeat && p & 1 == 1 {
@@ -1752,7 +1752,7 @@ mod tests {
                 let err = (i.weighted - o).abs().max_element();
                 assert!(err <= 1e-6 * area, "{w:?} {path:?}: {err}");
                 // The two inner rows (four level-2 rows in all) span 61 periods of 4 cells:
-                // read cell by cell they would add ~490 reads to the ~510 of the boundary.
+                // read cell by cell they would add ~490 reads to the ~500 of the boundary.
                 if path == Path::Rows {
                     assert!(i.cells_read < 600, "{w:?}: {} cells read", i.cells_read);
                 }
