@@ -522,6 +522,12 @@ fn integrate_grid<V: Visitor>(
         out.boundary_cells = 1;
         return Some(out);
     }
+    // Two squares or fewer a side, bilinear (two in five of a room's footprints on the
+    // texels): cut at the one inner column and row line, each piece's moments at once.
+    if dual && path == Path::Auto && rows <= 2 && ceil_f(bb.u_max) - c0 <= 2.0 {
+        integrate_small_dual(&grid, pts, sign, inv_s2, (row0, c0), visitor, &mut out);
+        return Some(out);
+    }
     let mut poly = [PolyEdge::default(); MAX_POINTS];
     for (i, e) in poly.iter_mut().enumerate().take(n) {
         *e = PolyEdge::new(pts[i], pts[(i + 1) % n]);
@@ -580,6 +586,127 @@ fn integrate_grid<V: Visitor>(
         ctx.cover(0, rows, i64::MIN, i64::MAX, visitor, &mut out);
     });
     Some(out)
+}
+
+/// The most points a piece of [`integrate_small_dual`]'s cut can have: each of the two cuts
+/// adds at most one point to a convex polygon.
+const SMALL_PIECE_POINTS: usize = MAX_POINTS + 2;
+
+/// A convex polygon of at most [`SMALL_PIECE_POINTS`] points.
+#[derive(Clone, Copy)]
+struct SmallPiece {
+    points: [DVec2; SMALL_PIECE_POINTS],
+    len: usize,
+}
+
+impl SmallPiece {
+    const EMPTY: Self = Self {
+        points: [DVec2::ZERO; SMALL_PIECE_POINTS],
+        len: 0,
+    };
+
+    fn push(&mut self, p: DVec2) {
+        self.points[self.len] = p;
+        self.len += 1;
+    }
+
+    fn points(&self) -> &[DVec2] {
+        &self.points[..self.len]
+    }
+
+    /// Into `lo` and `hi`, the parts of this convex polygon with coordinate `AXIS` (0: u,
+    /// 1: v) at most and at least `at` (Sutherland–Hodgman on both sides at once; a point on
+    /// the line goes to both, a crossing is put exactly on it).
+    #[inline(always)]
+    fn split<const AXIS: usize>(&self, at: f64, lo: &mut Self, hi: &mut Self) {
+        let pts = self.points();
+        let Some(&last) = pts.last() else {
+            return;
+        };
+        let coord = |p: DVec2| if AXIS == 0 { p.x } else { p.y };
+        let mut p = last;
+        for &q in pts {
+            // The edge p → q: q is pushed after the crossing, in the polygon's order.
+            let (a, b) = (coord(p), coord(q));
+            if (a < at && b > at) || (a > at && b < at) {
+                let t = (at - a) / (b - a);
+                let x = if AXIS == 0 {
+                    DVec2::new(at, p.y + (q.y - p.y) * t)
+                } else {
+                    DVec2::new(p.x + (q.x - p.x) * t, at)
+                };
+                lo.push(x);
+                hi.push(x);
+            }
+            if b <= at {
+                lo.push(q);
+            }
+            if b >= at {
+                hi.push(q);
+            }
+            p = q;
+        }
+    }
+}
+
+/// ∬ of the bilinear texels over a polygon (grid units, orientation `sign`) within the 2 × 2
+/// squares from (`row0`, `c0`): cut at the inner column line and row line into at most four
+/// pieces, one per square, each of whose moments (Green's theorem about its first point)
+/// give the square's four texels their tent weights, as the one-square case does. On
+/// builtin:room (two in five of whose footprints on the texels fit) this costs ~1,550
+/// instructions a polygon against ~2,600 for the edge walk and the sweep; for 3 × 3 squares
+/// the cuts cost more than the walk (checker +1.2 %, room +1.7 % of a frame).
+fn integrate_small_dual<V: Visitor>(
+    grid: &Grid,
+    pts: &[DVec2],
+    sign: f64,
+    inv_s2: f64,
+    (row0, c0): (i64, f64),
+    visitor: &mut V,
+    out: &mut QuadIntegral,
+) {
+    let mut whole = SmallPiece::EMPTY;
+    for &p in pts {
+        whole.push(p);
+    }
+    let r0 = row0 as f64;
+    // Texel weights, rows row0 … row0 + 2 by columns c0 … c0 + 2.
+    let mut weights = [[0.0; 3]; 3];
+    let mut halves = [SmallPiece::EMPTY; 2];
+    let [left, right] = &mut halves;
+    whole.split::<0>(c0 + 1.0, left, right);
+    for (dc, half) in halves.iter().enumerate() {
+        let mut pieces = [SmallPiece::EMPTY; 2];
+        let [top, bottom] = &mut pieces;
+        half.split::<1>(r0 + 1.0, top, bottom);
+        for (dr, piece) in pieces.iter().enumerate() {
+            if piece.len < 3 {
+                continue;
+            }
+            let origin = DVec2::new(c0 + dc as f64, r0 + dr as f64);
+            let moments = polygon_moments(piece.points(), origin).map(|m| m * sign);
+            if moments[0] <= 0.0 {
+                continue;
+            }
+            out.boundary_cells += 1;
+            let [top_left, top_right, bottom_left, bottom_right] = tent_weights(moments);
+            weights[dr][dc] += top_left;
+            weights[dr][dc + 1] += top_right;
+            weights[dr + 1][dc] += bottom_left;
+            weights[dr + 1][dc + 1] += bottom_right;
+        }
+    }
+    let col0 = c0 as i64;
+    for (dr, row) in weights.iter().enumerate() {
+        for (dc, &w) in row.iter().enumerate() {
+            if w != 0.0 {
+                let (r, c, color) = grid.read(row0 + dr as i64, col0 + dc as i64);
+                visitor.partial_cell(grid.k, r, c, w * inv_s2, color);
+                out.weighted += color.as_dvec4() * (w * inv_s2);
+                out.cells_read += 1;
+            }
+        }
+    }
 }
 
 /// Whether a bounding box (grid units) lies within [`DIRECT_MAX_COORD`] of the origin on
@@ -1621,8 +1748,15 @@ mod tests {
                     "{q:?} {k} {dual} {w:?}: {d:?} {r:?} {:?}",
                     crate::filter::closed_form::bilinear_polygon_integral(&p, &q, w, w, 1 << 22)
                 );
-                assert!(auto == d || auto == r);
-                direct_taken += (auto == d && auto != r) as u32;
+                if dual && within_two_squares(&q, k) {
+                    // The small bilinear cut: the same integral, rounded its own way.
+                    let err = (auto.weighted - d.weighted).abs().max_element();
+                    assert!(err <= 1e-9 * d.area.max(1e-12), "{q:?} {w:?}: {err}");
+                    assert_eq!(auto.area, d.area);
+                } else {
+                    assert!(auto == d || auto == r);
+                    direct_taken += (auto == d && auto != r) as u32;
+                }
                 if !dual {
                     let (o, _) = crate::footprint::fragments::exact_polygon_integral(
                         &p,
@@ -1690,6 +1824,84 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Whether `integrate_grid` takes `integrate_small_dual` for this polygon on the squares
+    /// between level k's texel centres: at most two squares a side (after its transposition).
+    fn within_two_squares(q: &[DVec2], k: u32) -> bool {
+        let s = (1u64 << k) as f64;
+        let pts: Vec<DVec2> = q.iter().map(|p| *p * s - 0.5).collect();
+        let bb = crate::geometry::bounding_box(&pts);
+        let (u, v) = if bb.height() > bb.width() {
+            ((bb.v_min, bb.v_max), (bb.u_min, bb.u_max))
+        } else {
+            ((bb.u_min, bb.u_max), (bb.v_min, bb.v_max))
+        };
+        let spans = |(lo, hi): (f64, f64)| hi.ceil() - lo.floor();
+        let one = spans(v) == 1.0 && spans(u) <= 1.0;
+        !one && spans(v) <= 2.0 && spans(u) <= 2.0
+    }
+
+    /// The small bilinear cut (polygons within 2 × 2 squares between texel centres) against
+    /// the edge walk and the closed form's per-square clipping: random quads and triangles,
+    /// some with corners and edges on the cut lines, every wrap, both orientations; its
+    /// trace is its result and its reads are the trace's cells.
+    #[test]
+    fn the_small_bilinear_cut_equals_the_walk_and_the_closed_form() {
+        let p = pyramid(4);
+        let mut lcg = crate::testing::Lcg::new(29);
+        let mut range = |lo: f64, hi: f64| lo + (hi - lo) * lcg.next_f64();
+        let texel = 1.0 / 16.0;
+        let mut taken = 0;
+        for case in 0..3000 {
+            // Corners in a 2 × 2-square box about a texel centre, or snapped to its lines.
+            let (cu, cv) = ((range(-3.0, 19.0)).floor(), (range(-3.0, 19.0)).floor());
+            let mut corner = || {
+                let snap = |x: f64| if x.fract().abs() < 0.15 { x.round() } else { x };
+                let (du, dv) = (range(0.0, 2.0), range(0.0, 2.0));
+                let (du, dv) = if case % 3 == 0 {
+                    (snap(du), snap(dv))
+                } else {
+                    (du, dv)
+                };
+                DVec2::new((cu + 0.5 + du) * texel, (cv + 0.5 + dv) * texel)
+            };
+            let n = 3 + case % 2;
+            let mut q: Vec<DVec2> = (0..n).map(|_| corner()).collect();
+            // A convex hull's order, either way round.
+            let c = q.iter().copied().sum::<DVec2>() / n as f64;
+            q.sort_by(|a, b| (*a - c).to_angle().total_cmp(&(*b - c).to_angle()));
+            if case % 4 == 1 {
+                q.reverse();
+            }
+            if !crate::geometry::is_convex(&q) || !within_two_squares(&q, 4) {
+                continue;
+            }
+            taken += 1;
+            let w = [
+                WrapMode::Repeat,
+                WrapMode::MirroredRepeat,
+                WrapMode::ClampToEdge,
+            ][case % 3];
+            let mut t = Trace::default();
+            let small = integrate_grid(&p, &q, 4, true, Path::Auto, w, w, &mut t).unwrap();
+            let walked = integrate_grid(&p, &q, 4, true, Path::Direct, w, w, &mut NoTrace).unwrap();
+            let closed =
+                crate::filter::closed_form::bilinear_polygon_integral(&p, &q, w, w, 1 << 22)
+                    .unwrap();
+            let tol = 1e-9 * small.area.max(1e-15);
+            assert!(
+                (small.weighted - walked.weighted).abs().max_element() <= tol,
+                "{q:?}"
+            );
+            assert!(
+                (small.weighted - closed.weighted).abs().max_element() <= tol,
+                "{q:?}"
+            );
+            assert_eq!(t.cells(), small.cells_read);
+            assert!((t.weighted_sum() - small.weighted).abs().max_element() <= tol);
+        }
+        assert!(taken > 1000, "{taken}");
     }
 
     #[test]
