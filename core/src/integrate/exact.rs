@@ -522,10 +522,21 @@ fn integrate_grid<V: Visitor>(
         out.boundary_cells = 1;
         return Some(out);
     }
-    // Two squares or fewer a side, bilinear (two in five of a room's footprints on the
-    // texels): cut at the one inner column and row line, each piece's moments at once.
-    if dual && path == Path::Auto && rows <= 2 && ceil_f(bb.u_max) - c0 <= 2.0 {
-        integrate_small_dual(&grid, pts, sign, inv_s2, (row0, c0), visitor, &mut out);
+    // Two rows of at most three squares, bilinear (half of a room's footprints on the
+    // texels): cut at the inner column lines and row line, each piece's moments at once.
+    let small_cols = ceil_f(bb.u_max) - c0;
+    if dual && path == Path::Auto && rows <= 2 && small_cols <= 3.0 {
+        let cols = small_cols as usize;
+        integrate_small_dual(
+            &grid,
+            pts,
+            sign,
+            inv_s2,
+            (row0, c0),
+            cols,
+            visitor,
+            &mut out,
+        );
         return Some(out);
     }
     let mut poly = [PolyEdge::default(); MAX_POINTS];
@@ -588,9 +599,10 @@ fn integrate_grid<V: Visitor>(
     Some(out)
 }
 
-/// The most points a piece of [`integrate_small_dual`]'s cut can have: each of the two cuts
-/// adds at most one point to a convex polygon.
-const SMALL_PIECE_POINTS: usize = MAX_POINTS + 2;
+/// The most points a piece of [`integrate_small_dual`]'s cut can have: each cut it goes
+/// through (two column lines and the row line at most) adds at most one point to a convex
+/// polygon.
+const SMALL_PIECE_POINTS: usize = MAX_POINTS + 3;
 
 /// A convex polygon of at most [`SMALL_PIECE_POINTS`] points.
 #[derive(Clone, Copy)]
@@ -649,19 +661,21 @@ impl SmallPiece {
     }
 }
 
-/// ∬ of the bilinear texels over a polygon (grid units, orientation `sign`) within the 2 × 2
-/// squares from (`row0`, `c0`): cut at the inner column line and row line into at most four
-/// pieces, one per square, each of whose moments (Green's theorem about its first point)
-/// give the square's four texels their tent weights, as the one-square case does. On
-/// builtin:room (two in five of whose footprints on the texels fit) this costs ~1,550
-/// instructions a polygon against ~2,600 for the edge walk and the sweep; for 3 × 3 squares
-/// the cuts cost more than the walk (checker +1.2 %, room +1.7 % of a frame).
+/// ∬ of the bilinear texels over a polygon (grid units, orientation `sign`) within the two
+/// rows of `cols` (2 or 3) squares from (`row0`, `c0`): cut at the inner column lines and
+/// the row line into at most six pieces, one per square, each of whose moments (Green's
+/// theorem about its first point) give the square's four texels their tent weights, as the
+/// one-square case does. Within 2 × 2 squares (two in five of builtin:room's footprints on
+/// the texels) this costs ~1,550 instructions a polygon against ~2,600 for the edge walk
+/// and the sweep; taking 2 × 3 too saves room another 1.9 % of a frame, while a general
+/// cut of up to 3 × 3 squares costs more than the walk (checker +1.2 %, room +1.7 %).
 fn integrate_small_dual<V: Visitor>(
     grid: &Grid,
     pts: &[DVec2],
     sign: f64,
     inv_s2: f64,
     (row0, c0): (i64, f64),
+    cols: usize,
     visitor: &mut V,
     out: &mut QuadIntegral,
 ) {
@@ -670,15 +684,22 @@ fn integrate_small_dual<V: Visitor>(
         whole.push(p);
     }
     let r0 = row0 as f64;
-    // Texel weights, rows row0 … row0 + 2 by columns c0 … c0 + 2.
-    let mut weights = [[0.0; 3]; 3];
-    let mut halves = [SmallPiece::EMPTY; 2];
-    let [left, right] = &mut halves;
-    whole.split::<0>(c0 + 1.0, left, right);
-    for (dc, half) in halves.iter().enumerate() {
+    // Texel weights, rows row0 … row0 + 2 by columns c0 … c0 + 3.
+    let mut weights = [[0.0; 4]; 3];
+    // Column strips, each into its squares; one buffer per piece, none copied.
+    let mut strips = [SmallPiece::EMPTY; 3];
+    let mut rest = SmallPiece::EMPTY;
+    let [first, second, third] = &mut strips;
+    if cols == 3 {
+        whole.split::<0>(c0 + 1.0, first, &mut rest);
+        rest.split::<0>(c0 + 2.0, second, third);
+    } else {
+        whole.split::<0>(c0 + 1.0, first, second);
+    }
+    for (dc, strip) in strips.iter().enumerate().take(cols) {
         let mut pieces = [SmallPiece::EMPTY; 2];
         let [top, bottom] = &mut pieces;
-        half.split::<1>(r0 + 1.0, top, bottom);
+        strip.split::<1>(r0 + 1.0, top, bottom);
         for (dr, piece) in pieces.iter().enumerate() {
             if piece.len < 3 {
                 continue;
@@ -1748,7 +1769,7 @@ mod tests {
                     "{q:?} {k} {dual} {w:?}: {d:?} {r:?} {:?}",
                     crate::filter::closed_form::bilinear_polygon_integral(&p, &q, w, w, 1 << 22)
                 );
-                if dual && within_two_squares(&q, k) {
+                if dual && takes_small_cut(&q, k) {
                     // The small bilinear cut: the same integral, rounded its own way.
                     let err = (auto.weighted - d.weighted).abs().max_element();
                     assert!(err <= 1e-9 * d.area.max(1e-12), "{q:?} {w:?}: {err}");
@@ -1827,8 +1848,9 @@ mod tests {
     }
 
     /// Whether `integrate_grid` takes `integrate_small_dual` for this polygon on the squares
-    /// between level k's texel centres: at most two squares a side (after its transposition).
-    fn within_two_squares(q: &[DVec2], k: u32) -> bool {
+    /// between level k's texel centres: at most two rows of three squares (after its
+    /// transposition), more than one square.
+    fn takes_small_cut(q: &[DVec2], k: u32) -> bool {
         let s = (1u64 << k) as f64;
         let pts: Vec<DVec2> = q.iter().map(|p| *p * s - 0.5).collect();
         let bb = crate::geometry::bounding_box(&pts);
@@ -1839,10 +1861,10 @@ mod tests {
         };
         let spans = |(lo, hi): (f64, f64)| hi.ceil() - lo.floor();
         let one = spans(v) == 1.0 && spans(u) <= 1.0;
-        !one && spans(v) <= 2.0 && spans(u) <= 2.0
+        !one && spans(v) <= 2.0 && spans(u) <= 3.0
     }
 
-    /// The small bilinear cut (polygons within 2 × 2 squares between texel centres) against
+    /// The small bilinear cut (polygons within 3 × 2 squares between texel centres) against
     /// the edge walk and the closed form's per-square clipping: random quads and triangles,
     /// some with corners and edges on the cut lines, every wrap, both orientations; its
     /// trace is its result and its reads are the trace's cells.
@@ -1854,11 +1876,11 @@ mod tests {
         let texel = 1.0 / 16.0;
         let mut taken = 0;
         for case in 0..3000 {
-            // Corners in a 2 × 2-square box about a texel centre, or snapped to its lines.
+            // Corners in a 3 × 2-square box about a texel centre, or snapped to its lines.
             let (cu, cv) = ((range(-3.0, 19.0)).floor(), (range(-3.0, 19.0)).floor());
             let mut corner = || {
                 let snap = |x: f64| if x.fract().abs() < 0.15 { x.round() } else { x };
-                let (du, dv) = (range(0.0, 2.0), range(0.0, 2.0));
+                let (du, dv) = (range(0.0, 3.0), range(0.0, 2.0));
                 let (du, dv) = if case % 3 == 0 {
                     (snap(du), snap(dv))
                 } else {
@@ -1874,7 +1896,7 @@ mod tests {
             if case % 4 == 1 {
                 q.reverse();
             }
-            if !crate::geometry::is_convex(&q) || !within_two_squares(&q, 4) {
+            if !crate::geometry::is_convex(&q) || !takes_small_cut(&q, 4) {
                 continue;
             }
             taken += 1;
