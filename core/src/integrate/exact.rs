@@ -532,8 +532,7 @@ fn integrate_grid<V: Visitor>(
             pts,
             sign,
             inv_s2,
-            (row0, c0),
-            cols,
+            (row0, c0, cols),
             visitor,
             &mut out,
         );
@@ -662,7 +661,7 @@ impl SmallPiece {
 }
 
 /// ∬ of the bilinear texels over a polygon (grid units, orientation `sign`) within the two
-/// rows of `cols` (2 or 3) squares from (`row0`, `c0`): cut at the inner column lines and
+/// rows of `cols` (2 or 3) squares from (`row0`, `c0`), or one row of 2 or 3: cut at the inner column lines and
 /// the row line into at most six pieces, one per square, each of whose moments (Green's
 /// theorem about its first point) give the square's four texels their tent weights, as the
 /// one-square case does. Within 2 × 2 squares (two in five of builtin:room's footprints on
@@ -674,8 +673,7 @@ fn integrate_small_dual<V: Visitor>(
     pts: &[DVec2],
     sign: f64,
     inv_s2: f64,
-    (row0, c0): (i64, f64),
-    cols: usize,
+    (row0, c0, cols): (i64, f64, usize),
     visitor: &mut V,
     out: &mut QuadIntegral,
 ) {
