@@ -112,23 +112,25 @@ pub fn bounding_box(polygon: &[DVec2]) -> Rect {
 pub const CLIP_CAPACITY: usize = 20;
 
 /// A small polygon for clipping by axis-aligned lines, without a heap allocation (a quad
-/// clipped by a few lines stays small).
+/// clipped by a few lines stays small), of at most `N` points. A caller that knows a tighter
+/// bound (the exact integral's small cut: 8 points and three cuts) names it, since the
+/// points are zeroed whenever one is made.
 #[derive(Clone, Copy, Debug)]
-pub struct ClipPolygon {
-    pts: [DVec2; CLIP_CAPACITY],
+pub struct ClipPolygon<const N: usize = CLIP_CAPACITY> {
+    pts: [DVec2; N],
     len: usize,
     broken: bool,
 }
 
-impl ClipPolygon {
-    /// The polygon with `points`; one of more than [`CLIP_CAPACITY`] points keeps the first
-    /// ones and is marked broken.
+impl<const N: usize> ClipPolygon<N> {
+    /// The polygon with `points`; one of more than `N` points keeps the first ones and is
+    /// marked broken.
     pub fn new(points: &[DVec2]) -> Self {
-        let len = points.len().min(CLIP_CAPACITY);
+        let len = points.len().min(N);
         let mut p = Self {
-            pts: [DVec2::ZERO; CLIP_CAPACITY],
+            pts: [DVec2::ZERO; N],
             len,
-            broken: points.len() > CLIP_CAPACITY,
+            broken: points.len() > N,
         };
         p.pts[..len].copy_from_slice(&points[..len]);
         p
@@ -160,6 +162,60 @@ impl ClipPolygon {
         self.broken
     }
 
+    /// No points.
+    pub const EMPTY: Self = Self {
+        pts: [DVec2::ZERO; N],
+        len: 0,
+        broken: false,
+    };
+
+    fn push(&mut self, p: DVec2) {
+        if self.len < N {
+            self.pts[self.len] = p;
+            self.len += 1;
+        } else {
+            self.broken = true;
+        }
+    }
+
+    /// Both halves of [`ClipPolygon::clip`] at `c` in one pass: into `below` the part with
+    /// coordinate `AXIS` ≤ `c`, into `above` the part ≥ `c` (both start empty). A point on
+    /// the line goes to both, a crossing is put exactly on it; written into the caller's
+    /// buffers, since returning two polygons copies them (the exact integral's small cut
+    /// takes three splits per footprint).
+    #[inline(always)]
+    pub fn split<const AXIS: usize>(&self, c: f64, below: &mut Self, above: &mut Self) {
+        below.broken |= self.broken;
+        above.broken |= self.broken;
+        let pts = self.points();
+        let Some(&last) = pts.last() else {
+            return;
+        };
+        let coord = |p: DVec2| if AXIS == 0 { p.x } else { p.y };
+        let mut p = last;
+        for &q in pts {
+            // The edge p → q: its crossing, then q, in the polygon's order.
+            let (a, b) = (coord(p), coord(q));
+            if (a < c && b > c) || (a > c && b < c) {
+                let t = (c - a) / (b - a);
+                let x = if AXIS == 0 {
+                    DVec2::new(c, p.y + (q.y - p.y) * t)
+                } else {
+                    DVec2::new(p.x + (q.x - p.x) * t, c)
+                };
+                below.push(x);
+                above.push(x);
+            }
+            if b <= c {
+                below.push(q);
+            }
+            if b >= c {
+                above.push(q);
+            }
+            p = q;
+        }
+    }
+
     /// Sutherland–Hodgman against the half-plane where coordinate `axis` (0: x or u, 1: y or
     /// v) is ≥ `c` (`keep_above`) or ≤ `c`. Exact for any simple polygon against a
     /// half-plane (the zero-width bridges it may leave add nothing to areas or moments);
@@ -173,29 +229,20 @@ impl ClipPolygon {
             }
         };
         let mut out = Self {
-            pts: [DVec2::ZERO; CLIP_CAPACITY],
-            len: 0,
             broken: self.broken,
-        };
-        let push = |p: DVec2, out: &mut Self| {
-            if out.len < CLIP_CAPACITY {
-                out.pts[out.len] = p;
-                out.len += 1;
-            } else {
-                out.broken = true;
-            }
+            ..Self::EMPTY
         };
         for i in 0..self.len {
             let (a, b) = (self.pts[i], self.pts[(i + 1) % self.len]);
             let (ia, ib) = (inside(a), inside(b));
             if ia {
-                push(a, &mut out);
+                out.push(a);
             }
             if ia != ib {
                 let t = (c - a[axis]) / (b[axis] - a[axis]);
                 let mut q = a + (b - a) * t;
                 q[axis] = c;
-                push(q, &mut out);
+                out.push(q);
             }
         }
         out
@@ -224,7 +271,7 @@ mod tests {
             DVec2::new(2.0, 2.0),
             DVec2::new(0.0, 2.0),
         ];
-        let strip = ClipPolygon::new(&square)
+        let strip = ClipPolygon::<CLIP_CAPACITY>::new(&square)
             .clip(1, 0.5, true)
             .clip(1, 1.25, false);
         assert!(!strip.is_broken());
@@ -243,9 +290,13 @@ mod tests {
         }
         comb.push(DVec2::new(11.0, -1.0));
         comb.push(DVec2::new(0.0, -1.0));
-        assert!(ClipPolygon::new(&comb).is_broken());
+        assert!(ClipPolygon::<CLIP_CAPACITY>::new(&comb).is_broken());
         let few = &comb[..CLIP_CAPACITY];
-        assert!(!ClipPolygon::new(few).is_broken());
-        assert!(ClipPolygon::new(few).clip(1, 0.5, false).is_broken());
+        assert!(!ClipPolygon::<CLIP_CAPACITY>::new(few).is_broken());
+        assert!(
+            ClipPolygon::<CLIP_CAPACITY>::new(few)
+                .clip(1, 0.5, false)
+                .is_broken()
+        );
     }
 }

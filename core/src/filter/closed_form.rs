@@ -525,7 +525,7 @@ fn for_each_cell_piece(
         return None;
     }
     let convex = is_convex(polygon);
-    let poly = ClipPolygon::new(polygon);
+    let poly: ClipPolygon = ClipPolygon::new(polygon);
     let mut cells = 0u64;
     for step in 0..crate::fastmath::float_count(r0, r1 - 1.0) {
         let row = r0 + step as f64;

@@ -451,7 +451,7 @@ pub fn exact_polygon_integral(
     if (r1 - r0) * (c1 - c0) > max_cells as f64 {
         return None;
     }
-    let poly = ClipPolygon::new(polygon);
+    let poly: ClipPolygon = ClipPolygon::new(polygon);
     let mut weighted = DVec4::ZERO;
     for row_step in 0..crate::fastmath::float_count(r0, r1 - 1.0) {
         let row = r0 + row_step as f64;

@@ -48,9 +48,10 @@ use std::cell::RefCell;
 use glam::{DVec2, DVec4};
 
 use crate::fastmath::{ceil_f, ceil_i64, floor_f, floor_i64, inv_pow2, max_f, min_f, pow2};
+use crate::geometry::ClipPolygon;
 use crate::integrate::{Rect, Visitor, integrate, wrap_cell};
 use crate::texture::pyramid::Pyramid;
-use crate::texture::wrap::WrapMode;
+use crate::texture::wrap::{WrapMode, split_interval};
 
 /// The most points a polygon may have (a footprint quad has four).
 pub const MAX_POINTS: usize = 8;
@@ -598,73 +599,15 @@ fn integrate_grid<V: Visitor>(
     Some(out)
 }
 
-/// The most points a piece of [`integrate_small_dual`]'s cut can have: each cut it goes
-/// through (two column lines and the row line at most) adds at most one point to a convex
-/// polygon.
-const SMALL_PIECE_POINTS: usize = MAX_POINTS + 3;
-
-/// A convex polygon of at most [`SMALL_PIECE_POINTS`] points.
-#[derive(Clone, Copy)]
-struct SmallPiece {
-    points: [DVec2; SMALL_PIECE_POINTS],
-    len: usize,
-}
-
-impl SmallPiece {
-    const EMPTY: Self = Self {
-        points: [DVec2::ZERO; SMALL_PIECE_POINTS],
-        len: 0,
-    };
-
-    fn push(&mut self, p: DVec2) {
-        self.points[self.len] = p;
-        self.len += 1;
-    }
-
-    fn points(&self) -> &[DVec2] {
-        &self.points[..self.len]
-    }
-
-    /// Into `lo` and `hi`, the parts of this convex polygon with coordinate `AXIS` (0: u,
-    /// 1: v) at most and at least `at` (Sutherland–Hodgman on both sides at once; a point on
-    /// the line goes to both, a crossing is put exactly on it).
-    #[inline(always)]
-    fn split<const AXIS: usize>(&self, at: f64, lo: &mut Self, hi: &mut Self) {
-        let pts = self.points();
-        let Some(&last) = pts.last() else {
-            return;
-        };
-        let coord = |p: DVec2| if AXIS == 0 { p.x } else { p.y };
-        let mut p = last;
-        for &q in pts {
-            // The edge p → q: q is pushed after the crossing, in the polygon's order.
-            let (a, b) = (coord(p), coord(q));
-            if (a < at && b > at) || (a > at && b < at) {
-                let t = (at - a) / (b - a);
-                let x = if AXIS == 0 {
-                    DVec2::new(at, p.y + (q.y - p.y) * t)
-                } else {
-                    DVec2::new(p.x + (q.x - p.x) * t, at)
-                };
-                lo.push(x);
-                hi.push(x);
-            }
-            if b <= at {
-                lo.push(q);
-            }
-            if b >= at {
-                hi.push(q);
-            }
-            p = q;
-        }
-    }
-}
+/// A piece of [`integrate_small_dual`]'s cut: a polygon of at most [`MAX_POINTS`] points
+/// through at most three cuts, each of which adds at most one point to a convex polygon.
+type SmallPiece = ClipPolygon<{ MAX_POINTS + 3 }>;
 
 /// ∬ of the bilinear texels over a polygon (grid units, orientation `sign`) within the two
-/// rows of `cols` (2 or 3) squares from (`row0`, `c0`), or one row of 2 or 3: cut at the inner column lines and
-/// the row line into at most six pieces, one per square, each of whose moments (Green's
-/// theorem about its first point) give the square's four texels their tent weights, as the
-/// one-square case does. Within 2 × 2 squares (two in five of builtin:room's footprints on
+/// rows of `cols` (2 or 3) squares from (`row0`, `c0`), or one row of 2 or 3: cut at the
+/// inner column lines and the row line ([`ClipPolygon::split`]) into at most six pieces, one
+/// per square, each of whose moments (Green's theorem about its first point) give the
+/// square's four texels their tent weights, as the one-square case does. Within 2 × 2 squares (two in five of builtin:room's footprints on
 /// the texels) this costs ~1,550 instructions a polygon against ~2,600 for the edge walk
 /// and the sweep; taking 2 × 3 too saves room another 1.9 % of a frame, while a general
 /// cut of up to 3 × 3 squares costs more than the walk (checker +1.2 %, room +1.7 %).
@@ -677,10 +620,7 @@ fn integrate_small_dual<V: Visitor>(
     visitor: &mut V,
     out: &mut QuadIntegral,
 ) {
-    let mut whole = SmallPiece::EMPTY;
-    for &p in pts {
-        whole.push(p);
-    }
+    let whole = SmallPiece::new(pts);
     let r0 = row0 as f64;
     // Texel weights, rows row0 … row0 + 2 by columns c0 … c0 + 3.
     let mut weights = [[0.0; 4]; 3];
@@ -699,7 +639,7 @@ fn integrate_small_dual<V: Visitor>(
         let [top, bottom] = &mut pieces;
         strip.split::<1>(r0 + 1.0, top, bottom);
         for (dr, piece) in pieces.iter().enumerate() {
-            if piece.len < 3 {
+            if piece.len() < 3 {
                 continue;
             }
             let origin = DVec2::new(c0 + dc as f64, r0 + dr as f64);
@@ -1583,56 +1523,23 @@ fn run<V: Visitor>(
 }
 
 /// Columns [lo, hi) of level `k` (2^k cells a side) wrapped by `wrap`, as at most three runs
-/// `c0..c1` inside the texture, each counted `times`, left to right: the partial periods at
-/// either end, and the whole periods between as one run of the whole row counted once per
-/// period (every period of a repeating texture sums alike, mirrored or not); under
-/// clamp-to-edge the columns before and after the texture are its edge column repeated.
+/// `c0..c1` inside the texture, each counted `times`, left to right: [`split_interval`]'s
+/// pieces in cells (the partial periods at either end, the whole periods between as one run
+/// of the whole row, a clamped overhang as its edge column repeated). Cell indices and
+/// their uv (× 2^-k) convert exactly.
 fn period_runs(wrap: WrapMode, lo: i64, hi: i64, k: u32) -> ([(i64, i64, f64); 3], usize) {
-    let side = 1i64 << k;
     let mut runs = [(0, 0, 0.0); 3];
-    let mut count = 0;
-    let mut push = |run: (i64, i64, f64)| {
-        runs[count] = run;
-        count += 1;
-    };
     if lo >= hi {
         return (runs, 0);
     }
-    if wrap == WrapMode::ClampToEdge {
-        if lo < 0 {
-            push((0, 1, (hi.min(0) - lo) as f64));
-        }
-        let (a, b) = (lo.max(0), hi.min(side));
-        if a < b {
-            push((a, b, 1.0));
-        }
-        if hi > side {
-            push((side - 1, side, (hi - lo.max(side)) as f64));
-        }
-        return (runs, count);
+    let cell = inv_pow2(k);
+    let pieces = split_interval(lo as f64 * cell, hi as f64 * cell, wrap, cell);
+    let side = pow2(k);
+    let pieces = pieces.as_slice();
+    for (run, p) in runs.iter_mut().zip(pieces) {
+        *run = ((p.lo * side) as i64, (p.hi * side) as i64, p.scale);
     }
-    // Columns [start, end) within period p, as columns of the texture: shifted back by p
-    // periods, or mirrored in an odd period under mirrored repeat. The period of column c
-    // is c >> k (an arithmetic shift floors).
-    let inside = |start: i64, end: i64| {
-        let p = start >> k;
-        if wrap == WrapMode::MirroredRepeat && p & 1 == 1 {
-            ((p + 1) * side - end, (p + 1) * side - start, 1.0)
-        } else {
-            (start - p * side, end - p * side, 1.0)
-        }
-    };
-    let (p_lo, p_hi) = (lo >> k, (hi - 1) >> k);
-    if p_lo == p_hi {
-        push(inside(lo, hi));
-    } else {
-        push(inside(lo, (p_lo + 1) * side));
-        if p_hi - p_lo > 1 {
-            push((0, side, (p_hi - p_lo - 1) as f64));
-        }
-        push(inside(p_hi * side, hi));
-    }
-    (runs, count)
+    (runs, pieces.len())
 }
 
 /// Squares lo … hi−1 of the dual grid's row `row` (the squares between texel centres), each
