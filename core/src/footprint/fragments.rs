@@ -544,23 +544,22 @@ pub fn widen_quad_to_texel(quad: &[DVec2; 4], texel: f64) -> [DVec2; 4] {
     if det <= 0.0 || det.is_nan() {
         return *quad;
     }
-    // √ of a symmetric positive definite 2×2 M: (M + √det·I) / √(tr M + 2√det).
-    let sqrt_sym = |a: f64, b: f64, c: f64| {
-        let r = (a * c - b * b).sqrt();
-        let t = (a + c + 2.0 * r).sqrt();
-        [(a + r) / t, b / t, (c + r) / t]
-    };
-    let [pa, pb, pc] = sqrt_sym(sxx + eps, sxy, syy + eps);
-    let [qa, qb, qc] = sqrt_sym(sxx, sxy, syy);
-    // Σ^-½ = inverse of [qa qb; qb qc].
-    let qdet = qa * qc - qb * qb;
-    let (ia, ib, ic) = (qc / qdet, -qb / qdet, qa / qdet);
-    // A = Σ'^½ Σ^-½.
+    // A = f(Σ) with f(λ) = √(1 + ε/λ): Σ and Σ + εI share their eigenvectors. On a 2×2
+    // symmetric matrix f(Σ) = αI + βΣ, where α + βλᵢ = fᵢ at both eigenvalues; written as
+    // β = (f₁ − f₂)/(λ₁ − λ₂) = −ε / (det · (f₁ + f₂)) (from f₁² − f₂² = ε(λ₂ − λ₁)/det) it
+    // has no cancellation, even for a round Σ (λ₁ = λ₂), and costs three square roots and
+    // three divisions instead of the two matrix roots and an inverse.
+    let half_gap = (0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy).sqrt();
+    let major = 0.5 * (sxx + syy) + half_gap;
+    let minor = det / major;
+    let (f_major, f_minor) = ((1.0 + eps / major).sqrt(), (1.0 + eps / minor).sqrt());
+    let beta = -eps / (det * (f_major + f_minor));
+    let alpha = f_major - beta * major;
     let m = [
-        pa * ia + pb * ib,
-        pa * ib + pb * ic,
-        pb * ia + pc * ib,
-        pb * ib + pc * ic,
+        alpha + beta * sxx,
+        beta * sxy,
+        beta * sxy,
+        alpha + beta * syy,
     ];
     quad.map(|p| {
         let d = p - centroid;
@@ -594,8 +593,11 @@ pub fn polygon_covariance(polygon: &[DVec2]) -> Option<(DVec2, [f64; 3])> {
     if a == 0.0 || !a.is_finite() {
         return None;
     }
-    let (mx, my) = (cx / (6.0 * a), cy / (6.0 * a));
-    let (exx, eyy, exy) = (ixx / (12.0 * a), iyy / (12.0 * a), ixy / (24.0 * a));
+    // One division: 12a and 24a are 6a times powers of two, so their reciprocals are exact
+    // scalings of 1/(6a).
+    let inv6 = 1.0 / (6.0 * a);
+    let (mx, my) = (cx * inv6, cy * inv6);
+    let (exx, eyy, exy) = (ixx * (0.5 * inv6), iyy * (0.5 * inv6), ixy * (0.25 * inv6));
     Some((
         o + DVec2::new(mx, my),
         [exx - mx * mx, exy - mx * my, eyy - my * my],

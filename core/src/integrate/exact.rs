@@ -217,28 +217,33 @@ impl Window {
 }
 
 /// Cuts the part of edge `e` from (x0, y0) to (x1, y1), x0 ≤ x1, inside one row, at the
-/// column lines between columns `c_first` and `c_last`, and calls `f(col, [x, y, x', y'])`
-/// for each piece in +u order (the ends exact, the crossings on the edge's line, kept
-/// within the part's v-range). The one cutting of [`Rows`] and [`integrate_direct`].
+/// column lines between columns `c_first` and `c_last`, and calls `f(slot, col, [x, y, x',
+/// y'])` for each piece in +u order with its column's slot in `part` (the slots of columns
+/// `c_first..=c_last`, taken as one slice so that a piece costs no bounds check); the ends
+/// are exact, the crossings on the edge's line, kept within the part's v-range. The one
+/// cutting of [`Rows`] and [`integrate_direct`].
 #[inline(always)]
-fn for_each_column_piece(
+fn for_each_column_piece<const W: usize>(
     e: &PolyEdge,
     [x0, y0, x1, y1]: [f64; 4],
-    c_first: i64,
-    c_last: i64,
-    mut f: impl FnMut(i64, [f64; 4]),
+    (c_first, c_last): (i64, i64),
+    part: &mut [[f64; W]],
+    mut f: impl FnMut(&mut [f64; W], i64, [f64; 4]),
 ) {
+    let Some((last, inner)) = part.split_last_mut() else {
+        return;
+    };
     let (y_lo, y_hi) = (min_f(y0, y1), max_f(y0, y1));
     let (mut x, mut y) = (x0, y0);
-    for col in c_first..c_last {
+    for (slot, col) in inner.iter_mut().zip(c_first..) {
         // A column line strictly inside the part, so strictly inside the edge's u-range:
         // `along`'s end tests could never hold there, so v is taken from the first end.
         let xn = (col + 1) as f64;
-        let yn = (e.a.y + (xn - e.a.x) * e.dv_du).clamp(y_lo, y_hi);
-        f(col, [x, y, xn, yn]);
+        let yn = max_f(y_lo, min_f(y_hi, e.a.y + (xn - e.a.x) * e.dv_du));
+        f(slot, col, [x, y, xn, yn]);
         (x, y) = (xn, yn);
     }
-    f(c_last, [x, y, x1, y1]);
+    f(last, c_last, [x, y, x1, y1]);
 }
 
 /// A level-k cell of [`integrate_direct`]'s box sweep: its overlap with the polygon from its
@@ -822,8 +827,9 @@ impl Rows<'_> {
                 ([p.u1, p.v1, p.u0, p.v0], -self.sign)
             };
             let e = &self.poly[p.edge];
-            for_each_column_piece(e, piece, p.c_first, p.c_last, |col, q| {
-                add_piece(&mut window[w.slot(col)], col, y0, q, sign, self.dual);
+            let part = &mut window[w.slot(p.c_first)..=w.slot(p.c_last)];
+            for_each_column_piece(e, piece, (p.c_first, p.c_last), part, |slot, col, q| {
+                add_piece(slot, col, y0, q, sign, self.dual);
             });
         }
         // Sweep from the right: (H0, H1) = Σ (Δv, ∫ t dv) of the pieces right of a column.
@@ -1238,11 +1244,17 @@ fn walk_edges<const W: usize, const DUAL: bool>(
             let jj = (j - row0) as usize;
             let ext = &mut extents[jj];
             *ext = (ext.0.min(c_first), ext.1.max(c_last));
-            let base = jj * cols;
-            for_each_column_piece(e, [x0, y0, x1, y1], c_first, c_last, |col, q| {
-                let slot = &mut slots[base + (col - col0) as usize];
-                add_piece(slot, col, j as f64, q, s2, DUAL);
-            });
+            let base = (jj * cols) as i64 - col0;
+            let part = &mut slots[(base + c_first) as usize..=(base + c_last) as usize];
+            for_each_column_piece(
+                e,
+                [x0, y0, x1, y1],
+                (c_first, c_last),
+                part,
+                |slot, col, q| {
+                    add_piece(slot, col, j as f64, q, s2, DUAL);
+                },
+            );
         }
     }
 }
