@@ -114,7 +114,8 @@ pub struct InspectedGaussPart {
     pub uv: [[f64; 2]; 4],
     /// That footprint's area in unit uv.
     pub area_uv: f64,
-    /// The level it was integrated on (the pixel's own, shared by the three squares).
+    /// The level it was read on: the pixel's own k, shared by the three squares, or a
+    /// coarser one where every cell the square covers in part is flat (the same integral).
     pub k: u32,
     /// Its colour (linear premultiplied RGBA): Σ weight × colour over the parts is the
     /// pixel's colour.
@@ -347,7 +348,9 @@ fn gauss_parts(
                     weight: square.weight,
                     uv: square.footprint.uv.map(|p| p.to_array()),
                     area_uv: square.footprint.area_uv(),
-                    k,
+                    // The level it read: the pixel's k, or a coarser flat one that gives the
+                    // same integral.
+                    k: s.stats.level().map_or(k, |level| level as u32),
                     rgba: s.color.to_array(),
                     stats: s.stats,
                 }

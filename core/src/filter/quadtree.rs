@@ -12,7 +12,8 @@ use crate::filter::point::{point_cell, positive, zero_area_lookup};
 use crate::filter::prepared::{PreparedTexture, SAT_MAX_LEVEL};
 use crate::footprint::Footprint;
 use crate::footprint::fragments::{FragmentMode, cut, widen_quad_to_texel, widen_to_texel};
-use crate::integrate::exact::integrate_quad;
+use crate::footprint::lod::LodChoice;
+use crate::integrate::exact::{integrate_quad, integrate_quad_if_flat};
 use crate::integrate::{Case, Integral, Rect, Trace, integrate, integrate_thin};
 use crate::texture::pyramid::Pyramid;
 use crate::texture::wrap::{PeriodRounding, WrapMode};
@@ -81,19 +82,37 @@ impl FragmentFilter<'_> {
             self.options.reconstruction,
             on_texels,
         );
-        let q = exact_quad_integral(
+        let (level, q) = match flat_level_integral(
+            self.options,
             pyramid,
-            quad,
             integrated.as_ref(),
             k,
             wrap_u,
             wrap_v,
-            &mut CountStrips(&mut by_level),
-        )?;
-        // Every partial read is on level k (boundary cells, and the walk's partial frame);
-        // only whole strips can be on other levels, and those were counted as they came.
-        let on_other_levels = by_level.total();
-        by_level.add(k, q.cells_read.saturating_sub(on_other_levels));
+        ) {
+            // Every read of the direct path is on that level.
+            Some((level, q)) => {
+                by_level.add(level, q.cells_read);
+                (level, q)
+            }
+            None => {
+                let q = exact_quad_integral(
+                    pyramid,
+                    quad,
+                    integrated.as_ref(),
+                    k,
+                    wrap_u,
+                    wrap_v,
+                    &mut CountStrips(&mut by_level),
+                )?;
+                // Every partial read is on level k (boundary cells, and the walk's partial
+                // frame); only whole strips can be on other levels, and those were counted
+                // as they came.
+                let on_other_levels = by_level.total();
+                by_level.add(k, q.cells_read.saturating_sub(on_other_levels));
+                (k, q)
+            }
+        };
         // A quad of denormal area (a uv triangle of 1e-33-sized corners, found by fuzzing)
         // passes `positive` but its ratio overflows: such a quad is a point, and the cut's
         // point lookup answers it.
@@ -105,7 +124,7 @@ impl FragmentFilter<'_> {
             color,
             // The inspector's pieces: inner runs and rectangles, and boundary cells.
             stats: FilterStats::integrated(
-                k as f32,
+                level as f32,
                 q.inner_pieces + q.boundary_cells,
                 q.cells_read,
                 by_level,
@@ -292,6 +311,33 @@ fn exact_quad_integral<V: crate::integrate::Visitor>(
     }
 }
 
+/// Under the automatic k, the same integral as on level k from a coarser level, where the
+/// texture allows: on the pyramid's coarsest mostly flat level
+/// ([`Pyramid::coarsest_mostly_flat_level`]), when that is coarser than k and every cell
+/// that `integrated` (the polygon [`exact_integrated_quad`] gives; `None`, the exact
+/// bilinear integral on the texels, is never moved) covers only in part is flat there
+/// ([`integrate_quad_if_flat`]). Then ∬ T_level = ∬ T_N = ∬ T_k over it, up to the
+/// rounding of the cells' means, for fewer reads: a checkerboard of 16-texel squares is
+/// read four levels up. The level and the integral, or `None` (integrate on level k). A
+/// fixed k is kept as asked. The filter and the inspector's details both ask here.
+fn flat_level_integral(
+    options: &FilterOptions,
+    pyramid: &Pyramid,
+    integrated: Option<&[DVec2; 4]>,
+    k: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> Option<(u32, crate::integrate::exact::QuadIntegral)> {
+    let LodChoice::Auto { .. } = options.lod else {
+        return None;
+    };
+    let level = pyramid.coarsest_mostly_flat_level();
+    if level >= k {
+        return None;
+    }
+    integrate_quad_if_flat(pyramid, integrated?, level, wrap_u, wrap_v).map(|q| (level, q))
+}
+
 /// The polygon the exact mode integrates on level k of a pyramid whose finest level is
 /// `finest_level`: `quad` itself under the nearest reconstruction; under the bilinear one
 /// `None` at k = N when `on_texels` (the exact bilinear integral then weights the texels
@@ -366,11 +412,14 @@ pub(crate) fn quadtree_details(
         let (finest, uv) = (pyramid.finest_level(), &footprint.uv);
         let texels = on_texels(options, footprint.major_minor_in_cells(finest), k, finest);
         let integrated = exact_integrated_quad(uv, k, finest, options.reconstruction, texels);
+        // The level the filter reads: a coarser, flat one when it gives the same integral.
+        let level = flat_level_integral(options, pyramid, integrated.as_ref(), k, wrap_u, wrap_v)
+            .map_or(k, |(level, _)| level);
         if let Some(q) = exact_quad_integral(
             pyramid,
             uv,
             integrated.as_ref(),
-            k,
+            level,
             wrap_u,
             wrap_v,
             &mut trace,
@@ -390,7 +439,7 @@ pub(crate) fn quadtree_details(
                 },
                 trace,
             };
-            return (k, vec![detail]);
+            return (level, vec![detail]);
         }
     }
     let mut rects = Vec::new();

@@ -12,6 +12,11 @@
 //! needle-thin footprint at a grazing angle cannot cost hundreds of reads; that bound wins
 //! beyond an anisotropy of 2^(5 − bias) (8 under the default bias 2, EWA's own limit).
 //!
+//! The `quadtree` filter may then read a coarser level than the automatic k where that gives
+//! the same integral: where every cell the footprint covers in part is flat (one colour over
+//! all its texels; `crate::filter::quadtree`'s `flat_level_integral`). A checkerboard of
+//! 16-texel squares is read up to four levels above k, for the same result.
+//!
 //! **Fixed**: the same k for every pixel (clamped to the texture's N).
 
 use crate::footprint::Footprint;

@@ -347,6 +347,31 @@ pub fn integrate_quad<V: Visitor>(
     )
 }
 
+/// [`integrate_quad`] on `level` when that equals ∬ T_N over the polygon exactly: when every
+/// cell the polygon covers only in part is flat ([`Pyramid::is_flat`]; a whole cell's
+/// integral is its mean on any level). `None` when some such cell is not flat, when the
+/// polygon would be integrated row by row (too large for the direct path), and where
+/// [`integrate_quad`] is `None`. It reads the cells it needs and stops at the sweep's end,
+/// so a refused try costs the walk on `level`; reports nothing to a visitor.
+pub fn integrate_quad_if_flat(
+    pyramid: &Pyramid,
+    polygon: &[DVec2],
+    level: u32,
+    wrap_u: WrapMode,
+    wrap_v: WrapMode,
+) -> Option<QuadIntegral> {
+    integrate_grid(
+        pyramid,
+        polygon,
+        level,
+        false,
+        Path::Flat,
+        wrap_u,
+        wrap_v,
+        &mut crate::integrate::NoTrace,
+    )
+}
+
 /// ∬ over a convex polygon of the *bilinear* reconstruction of the texels (level N,
 /// interpolated between texel centres with the wrap modes, as
 /// [`crate::texture::Texture::bilinear`] and the `reference` filter see it), exactly: the
@@ -389,6 +414,10 @@ enum Path {
     /// Always rows.
     #[cfg_attr(not(test), allow(dead_code))]
     Rows,
+    /// Direct or the one-cell shortcut only (box), and only if every cell read with a
+    /// partial overlap is flat ([`Pyramid::is_flat`]): `None` otherwise
+    /// ([`integrate_quad_if_flat`]).
+    Flat,
 }
 
 /// [`integrate_quad`] (`dual` false: level-k cells) or [`integrate_quad_bilinear`] (`dual`
@@ -476,9 +505,13 @@ fn integrate_grid<V: Visitor>(
     if signed == 0.0 {
         return Some(out);
     }
+    if path == Path::Flat && dual {
+        return None;
+    }
     let grid = Grid {
         pyramid,
         cells: pyramid.level(k),
+        flat: pyramid.flat_level(k),
         k,
         side: 1i64 << k,
         transposed,
@@ -506,6 +539,9 @@ fn integrate_grid<V: Visitor>(
         if !dual {
             let a = signed.abs();
             let (r, c, color) = grid.read(row, col);
+            if path == Path::Flat && !grid.is_flat(r, c) {
+                return None;
+            }
             visitor.partial_cell(k, r, c, a * inv_s2, color);
             out.weighted = color.as_dvec4() * (a * inv_s2);
             out.cells_read = 1;
@@ -554,12 +590,31 @@ fn integrate_grid<V: Visitor>(
     };
     let direct = is_near(&bb)
         && match path {
-            Path::Auto => direct_fits(signed.abs(), rows, cols),
+            Path::Auto | Path::Flat => direct_fits(signed.abs(), rows, cols),
             Path::Direct => rows * cols <= DIRECT_MAX_CELLS,
             Path::Rows => false,
         };
+    if path == Path::Flat {
+        if !direct {
+            return None;
+        }
+        // Whether every partly covered cell was flat.
+        let flat = integrate_direct::<V, true>(
+            &grid,
+            &poly[..n],
+            sign,
+            inv_s2,
+            false,
+            (row0, rows),
+            (col0, cols),
+            (bb.v_min, bb.v_max),
+            visitor,
+            &mut out,
+        );
+        return flat.then_some(out);
+    }
     if direct {
-        integrate_direct(
+        integrate_direct::<V, false>(
             &grid,
             &poly[..n],
             sign,
@@ -1000,8 +1055,11 @@ fn direct_fits(area_cells: f64, rows: usize, cols: usize) -> bool {
 /// of it. Cells no piece touches in a row the polygon crosses whole are whole (weight 1
 /// exactly; reported as one-cell strips). One read per cell (bilinear: per texel), a few
 /// flops per piece, and few unpredictable branches: the common, small footprint's path.
+///
+/// With `FLAT` (box only), also whether every cell read with a partial overlap is flat
+/// ([`Pyramid::is_flat`]); always `true` without.
 #[allow(clippy::too_many_arguments)]
-fn integrate_direct<V: Visitor>(
+fn integrate_direct<V: Visitor, const FLAT: bool>(
     grid: &Grid,
     poly: &[PolyEdge],
     sign: f64,
@@ -1012,7 +1070,7 @@ fn integrate_direct<V: Visitor>(
     (v_min, v_max): (f64, f64),
     visitor: &mut V,
     out: &mut QuadIntegral,
-) {
+) -> bool {
     DIRECT.with_borrow_mut(|d| {
         let texel_cols = cols + 1;
         if dual && d.texels.len() < (rows + 1) * texel_cols {
@@ -1046,6 +1104,7 @@ fn integrate_direct<V: Visitor>(
         } = d;
         let k = grid.k;
         let mut weighted = DVec4::ZERO;
+        let mut flat = true;
         for (jj, &(lo, hi)) in extents.iter().enumerate() {
             if lo > hi {
                 continue;
@@ -1068,21 +1127,25 @@ fn integrate_direct<V: Visitor>(
                     let cells = &grid.cells[start..=start + (n - 1) * step];
                     let (mut read, mut boundary) = (0u64, 0u64);
                     let mut h0 = 0.0;
-                    let mut cell = |slot: &mut [f64; BOX_SLOTS], color: &glam::Vec4| {
+                    let mut cell = |slot: &mut [f64; BOX_SLOTS], color: &glam::Vec4, i: usize| {
                         let (a, h, touched, whole) = box_cell(slot, h0, full);
                         h0 = h;
                         sum += color.as_dvec4() * a;
                         read += (a > 0.0) as u64;
                         boundary += (touched && a > 0.0) as u64;
                         whole_cells |= whole;
+                        if FLAT {
+                            flat &= whole || a <= 0.0 || grid.flat[start + i * step];
+                        }
                     };
                     if step == 1 {
-                        for (slot, color) in row_slots.iter_mut().zip(cells).rev() {
-                            cell(slot, color);
+                        for (i, (slot, color)) in row_slots.iter_mut().zip(cells).enumerate().rev()
+                        {
+                            cell(slot, color, i);
                         }
                     } else {
                         for (i, slot) in row_slots.iter_mut().enumerate().rev() {
-                            cell(slot, &cells[i * step]);
+                            cell(slot, &cells[i * step], i);
                         }
                     }
                     out.cells_read += read;
@@ -1096,6 +1159,9 @@ fn integrate_direct<V: Visitor>(
                     let (a, h0, touched, whole) = box_cell(slot, h.0, full);
                     h.0 = h0;
                     let (r, c, color) = grid.read(row, col);
+                    if FLAT {
+                        flat &= whole || a <= 0.0 || grid.is_flat(r, c);
+                    }
                     sum += color.as_dvec4() * a;
                     out.cells_read += (a > 0.0) as u64;
                     out.boundary_cells += (touched && a > 0.0) as u64;
@@ -1187,7 +1253,8 @@ fn integrate_direct<V: Visitor>(
             }
         }
         out.weighted += weighted * inv_s2;
-    });
+        flat
+    })
 }
 
 /// [`integrate_direct`]'s walk of every edge through the grid: each piece (cut at the row
@@ -1290,6 +1357,8 @@ struct Grid<'a> {
     pyramid: &'a Pyramid,
     /// Level k's cells, row by row.
     cells: &'a [glam::Vec4],
+    /// Whether each of level k's cells is flat ([`Pyramid::is_flat`]; empty on level N).
+    flat: &'a [bool],
     k: u32,
     side: i64,
     /// Grid rows are texture columns (and grid columns texture rows).
@@ -1319,6 +1388,12 @@ impl Grid<'_> {
         };
         let (r, c) = if self.transposed { (b, a) } else { (a, b) };
         (r, c, self.cells[((r as usize) << self.k) + c as usize])
+    }
+
+    /// Whether the texture's cell (`r`, `c`) on level k, as [`Grid::read`] gives it, is flat.
+    #[inline]
+    fn is_flat(&self, r: u32, c: u32) -> bool {
+        self.flat[((r as usize) << self.k) + c as usize]
     }
 
     /// Where grid row `row`'s cells `lo..=hi` are in `cells` when all of them lie inside the

@@ -23,11 +23,24 @@ use crate::texture::Texture;
 // the pyramid's interface.
 pub use crate::texture::levels::{MAX_LEVEL, finest_level_for, level_offset};
 
+/// A level is "mostly flat" when at least this share of its cells are flat
+/// ([`Pyramid::is_flat`]): the automatic k then tries the coarsest such level first
+/// ([`Pyramid::coarsest_mostly_flat_level`]). A try succeeds only if every boundary cell
+/// of the footprint is flat, so with ~15 boundary cells a share of 0.9 succeeds about one
+/// time in five, 0.99 six times in seven; a failed try costs a walk on the coarser level.
+pub const MOSTLY_FLAT_SHARE: f64 = 0.9;
+
 /// A full quadtree of premultiplied linear RGBA cells.
 #[derive(Clone, Debug)]
 pub struct Pyramid {
     finest_level: u32,
     cells: Vec<Vec4>,
+    /// Per cell of levels 0 … N−1 (laid out as `cells`), whether every texel under it has
+    /// the same colour ([`Pyramid::is_flat`]).
+    flat: Vec<bool>,
+    /// The coarsest level whose share of flat cells is at least [`MOSTLY_FLAT_SHARE`] (N
+    /// when none is).
+    coarsest_mostly_flat: u32,
     source_width_px: u32,
     source_height_px: u32,
 }
@@ -109,12 +122,48 @@ impl Pyramid {
                     }
                 });
         }
+        let flat = flat_cells(n, &cells);
+        let coarsest_mostly_flat = (0..n)
+            .find(|&level| {
+                let part = &flat[level_offset(level)..level_offset(level + 1)];
+                part.iter().filter(|&&f| f).count() as f64 >= MOSTLY_FLAT_SHARE * part.len() as f64
+            })
+            .unwrap_or(n);
         Self {
             finest_level: n,
             cells,
+            flat,
+            coarsest_mostly_flat,
             source_width_px,
             source_height_px,
         }
+    }
+
+    /// Whether every texel under the cell at `index` of `level` (row-major, as in
+    /// [`Pyramid::level`]) has the same colour, bit for bit: then T_level equals T_N on the
+    /// cell, so a polygon's overlap with it integrates T_N exactly on this level. Texels
+    /// are flat by definition.
+    #[inline]
+    pub fn is_flat(&self, level: u32, index: usize) -> bool {
+        level >= self.finest_level || self.flat[level_offset(level) + index]
+    }
+
+    /// [`Pyramid::is_flat`] for every cell of `level`, row-major (empty for the texels).
+    #[inline]
+    pub fn flat_level(&self, level: u32) -> &[bool] {
+        if level >= self.finest_level {
+            return &[];
+        }
+        &self.flat[level_offset(level)..level_offset(level + 1)]
+    }
+
+    /// The coarsest level on which at least [`MOSTLY_FLAT_SHARE`] of the cells are flat
+    /// ([`Pyramid::is_flat`]); N when no coarser level is. Flatness only grows towards the
+    /// texels (the four children of a flat cell are flat), so every finer level is mostly
+    /// flat too.
+    #[inline]
+    pub fn coarsest_mostly_flat_level(&self) -> u32 {
+        self.coarsest_mostly_flat
     }
 
     /// N: the finest level (texels). Levels are `0..=N`.
@@ -193,6 +242,40 @@ impl Pyramid {
         }
         Ok(())
     }
+}
+
+/// [`Pyramid::is_flat`] for every cell of levels 0 … N−1 of `cells` (laid out as the
+/// pyramid's): a cell on level N−1 is flat when its four texels are equal; a coarser one when
+/// its four children are flat and their top-left texels are equal. The texels are compared,
+/// not the children's means, which rounding could make equal for different texels.
+fn flat_cells(n: u32, cells: &[Vec4]) -> Vec<bool> {
+    let mut flat = vec![false; level_offset(n)];
+    let texels = &cells[level_offset(n)..];
+    let texel_side = 1usize << n;
+    for level in (0..n).rev() {
+        let (coarse_part, fine_part) = flat.split_at_mut(level_offset(level + 1));
+        let coarse = &mut coarse_part[level_offset(level)..];
+        let fine = (level + 1 < n).then_some(&fine_part[..]);
+        let side = 1usize << level;
+        // A child on level + 1 spans `span` texels a side.
+        let span = 1usize << (n - level - 1);
+        coarse
+            .par_chunks_mut(side)
+            .enumerate()
+            .with_min_len(split_min_len())
+            .for_each(|(row, out)| {
+                for (col, o) in out.iter_mut().enumerate() {
+                    let children = [(0, 0), (0, 1), (1, 0), (1, 1)]
+                        .map(|(dr, dc)| (2 * row + dr, 2 * col + dc));
+                    let texel = |(r, c): (usize, usize)| texels[r * span * texel_side + c * span];
+                    let first = texel(children[0]);
+                    *o = children.iter().all(|&(r, c)| {
+                        fine.is_none_or(|f| f[(r << (level + 1)) + c]) && texel((r, c)) == first
+                    });
+                }
+            });
+    }
+    flat
 }
 
 /// Resamples a `w × h` image onto a `side × side` grid so that each new texel is the exact
