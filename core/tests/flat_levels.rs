@@ -275,3 +275,21 @@ fn the_automatic_k_reads_a_flat_level_with_the_same_colour_and_the_inspector_agr
     }
     assert!(coarser > 200, "{coarser} of 600 read a coarser level");
 }
+
+/// Regression: `integrate_quad_if_flat` on level N indexed the flat bits, which the pyramid
+/// keeps only for the coarser levels, and panicked. Every texel is flat, so it is the
+/// texel integral there, and beyond the tree it is refused as `integrate_quad` refuses it.
+#[test]
+fn a_flat_try_on_the_texels_does_not_panic_and_is_the_texel_integral() {
+    let p = Pyramid::build(&random_texture(1 << N, 1 << N, 9));
+    let mut rng = Lcg::new(13);
+    for i in 0..500 {
+        let q = random_quad(&mut rng);
+        let wrap = WRAPS[i % 3];
+        let exact = integrate_quad(&p, &q, N, wrap, wrap, &mut NoTrace).unwrap();
+        let flat = integrate_quad_if_flat(&p, &q, N, wrap, wrap).expect("texels are flat");
+        assert_eq!(flat.weighted, exact.weighted, "{q:?}");
+        assert_eq!(flat.area, exact.area, "{q:?}");
+        assert!(integrate_quad_if_flat(&p, &q, N + 1, wrap, wrap).is_none());
+    }
+}

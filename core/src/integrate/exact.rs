@@ -351,7 +351,8 @@ pub fn integrate_quad<V: Visitor>(
 /// cell the polygon covers only in part is flat ([`Pyramid::is_flat`]; a whole cell's
 /// integral is its mean on any level). `None` when some such cell is not flat, when the
 /// polygon would be integrated row by row (too large for the direct path), and where
-/// [`integrate_quad`] is `None`. It reads the cells it needs and stops at the sweep's end,
+/// [`integrate_quad`] is `None`. On the texels (level N) every cell is flat: that is
+/// [`integrate_quad`]'s integral. It reads the cells it needs and stops at the sweep's end,
 /// so a refused try costs the walk on `level`; reports nothing to a visitor.
 pub fn integrate_quad_if_flat(
     pyramid: &Pyramid,
@@ -360,6 +361,17 @@ pub fn integrate_quad_if_flat(
     wrap_u: WrapMode,
     wrap_v: WrapMode,
 ) -> Option<QuadIntegral> {
+    // The pyramid keeps no flat bits for the texels (`Grid::flat` is empty there).
+    if level >= pyramid.finest_level() {
+        return integrate_quad(
+            pyramid,
+            polygon,
+            level,
+            wrap_u,
+            wrap_v,
+            &mut crate::integrate::NoTrace,
+        );
+    }
     integrate_grid(
         pyramid,
         polygon,
@@ -505,9 +517,8 @@ fn integrate_grid<V: Visitor>(
     if signed == 0.0 {
         return Some(out);
     }
-    if path == Path::Flat && dual {
-        return None;
-    }
+    // Only `integrate_quad_if_flat` asks for the flat path, and only on level-k cells.
+    debug_assert!(!(path == Path::Flat && dual));
     let grid = Grid {
         pyramid,
         cells: pyramid.level(k),
@@ -667,10 +678,11 @@ type SmallPiece = ClipPolygon<{ MAX_POINTS + 3 }>;
 /// rows of `cols` (2 or 3) squares from (`row0`, `c0`), or one row of 2 or 3: cut at the
 /// inner column lines and the row line ([`ClipPolygon::split`]) into at most six pieces, one
 /// per square, each of whose moments (Green's theorem about its first point) give the
-/// square's four texels their tent weights, as the one-square case does. Within 2 × 2 squares (two in five of builtin:room's footprints on
-/// the texels) this costs ~1,550 instructions a polygon against ~2,600 for the edge walk
-/// and the sweep; taking 2 × 3 too saves room another 1.9 % of a frame, while a general
-/// cut of up to 3 × 3 squares costs more than the walk (checker +1.2 %, room +1.7 %).
+/// square's four texels their tent weights, as the one-square case does. Within 2 × 2
+/// squares (two in five of builtin:room's footprints on the texels) this costs ~1,550
+/// instructions a polygon against ~2,600 for the edge walk and the sweep; taking 2 × 3 too
+/// saves room another 1.9 % of a frame, while a general cut of up to 3 × 3 squares costs
+/// more than the walk (checker +1.2 %, room +1.7 %).
 fn integrate_small_dual<V: Visitor>(
     grid: &Grid,
     pts: &[DVec2],
