@@ -3,7 +3,7 @@
 //! it appears.
 
 use footprint_core::filter::FilterKind;
-use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
+use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction, parse_max_anisotropy};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
 use footprint_core::texture::wrap::WrapMode;
@@ -66,6 +66,11 @@ pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
 /// The `--fragments` parser ([`FragmentMode::parse`]).
 pub(crate) fn parse_fragments(s: &str) -> Result<FragmentMode, String> {
     FragmentMode::parse(s).map_err(|e| e.to_string())
+}
+
+/// The `--max-anisotropy` parser ([`parse_max_anisotropy`]): 1, 2, 4, 8 or 16.
+pub(crate) fn parse_max_anisotropy_flag(s: &str) -> Result<u32, String> {
+    parse_max_anisotropy(s).map_err(|e| e.to_string())
 }
 
 /// The `--pixel-filter` parser: the names of [`PixelFilter::ALL`].
@@ -161,6 +166,11 @@ pub(crate) struct IntegrationArgs {
     /// texture) or nearest (the paper's exact box over piecewise-constant cells).
     #[arg(long, default_value = "bilinear", value_parser = reconstruction_parser())]
     pub(crate) reconstruction: Reconstruction,
+    /// The aniso filter's maximum anisotropy (TEXTURE_MAX_ANISOTROPY_EXT): 1, 2, 4, 8 or 16
+    /// trilinear probes at most along the footprint's major axis; a longer footprint takes
+    /// a coarser level instead. 1 is trilinear.
+    #[arg(long, default_value = "16", value_name = "1|2|4|8|16", value_parser = parse_max_anisotropy_flag)]
+    pub(crate) max_anisotropy: u32,
 }
 
 impl IntegrationArgs {
@@ -170,6 +180,7 @@ impl IntegrationArgs {
             lod: self.k,
             fragments: self.fragments,
             reconstruction: self.reconstruction,
+            max_anisotropy: self.max_anisotropy,
             ..FilterOptions::default()
         }
     }
@@ -180,7 +191,7 @@ impl IntegrationArgs {
 /// and `inspect`.
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct FilterArgs {
-    /// --k, --fragments and --reconstruction.
+    /// --k, --fragments, --reconstruction and --max-anisotropy.
     #[command(flatten)]
     pub(crate) integration: IntegrationArgs,
     /// The pixel's kernel: box (the pixel's own footprint, the paper's) or gauss (σ = 0.5 px

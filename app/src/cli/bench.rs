@@ -21,7 +21,7 @@ use footprint_core::filter::{FilterOptions, PixelFilter};
 use footprint_core::metrics::{flip_rgb8, psnr_rgb8};
 use footprint_core::render::{Framebuffer, RenderSettings, Renderer};
 
-use crate::cli::args::{Size, parse_size_flag};
+use crate::cli::args::{Size, parse_max_anisotropy_flag, parse_size_flag};
 
 /// Arguments of `footprint bench`.
 #[derive(clap::Args, Debug)]
@@ -68,6 +68,10 @@ pub struct Args {
     /// Image size of the flicker frames (each needs its own reference render).
     #[arg(long, default_value = "320x180")]
     flicker_size: String,
+    /// The aniso filter's maximum anisotropy (1, 2, 4, 8 or 16), as `render
+    /// --max-anisotropy` takes it.
+    #[arg(long, default_value = "16", value_name = "1|2|4|8|16", value_parser = parse_max_anisotropy_flag)]
+    max_anisotropy: u32,
     /// Also write the rows as CSV to this file (overwritten).
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
@@ -156,7 +160,7 @@ impl Variant {
     }
 }
 
-fn variant(name: &str) -> anyhow::Result<Variant> {
+fn variant(name: &str, max_anisotropy: u32) -> anyhow::Result<Variant> {
     let (base, pixel_filter) = match name.strip_suffix("-gauss") {
         Some(base) => (base, PixelFilter::Gauss),
         None => (name, PixelFilter::Box),
@@ -178,6 +182,7 @@ fn variant(name: &str) -> anyhow::Result<Variant> {
         kind,
         options: FilterOptions {
             pixel_filter,
+            max_anisotropy,
             ..FilterOptions::default()
         },
     })
@@ -200,10 +205,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let mut variants = args
         .filters
         .iter()
-        .map(|name| variant(name))
+        .map(|name| variant(name, args.max_anisotropy))
         .collect::<anyhow::Result<Vec<_>>>()?;
     if !variants.iter().any(Variant::is_bilinear) {
-        variants.insert(0, variant(FilterKind::Bilinear.name())?);
+        variants.insert(
+            0,
+            variant(FilterKind::Bilinear.name(), args.max_anisotropy)?,
+        );
     }
     let references = [
         FilterOptions {

@@ -43,7 +43,8 @@ pub struct Args {
     /// Texture filter.
     #[arg(long, value_parser = filter_parser())]
     filter: FilterKind,
-    /// --k, --fragments and --reconstruction, as `render` and `inspect` take them.
+    /// --k, --fragments, --reconstruction and --max-anisotropy, as `render` and `inspect`
+    /// take them.
     #[command(flatten)]
     integration: IntegrationArgs,
     /// How the texture continues outside [0,1).

@@ -62,8 +62,9 @@ miss, or a filter of no level), fragments and cells (cells or texels read; unsig
 integers), uv.U uv.V (the base-colour uv of the centre ray's hit) and hit (1 on geometry, 0
 on background). The header holds the settings as string attributes footprint:scene,
 footprint:filter, footprint:filter_b, footprint:kernel, footprint:k, footprint:fragments,
-footprint:reconstruction, footprint:samples, footprint:reference_samples, footprint:camera,
-footprint:seed, footprint:shading and footprint:version.
+footprint:reconstruction, footprint:max_anisotropy, footprint:samples,
+footprint:reference_samples, footprint:camera, footprint:seed, footprint:shading and
+footprint:version.
 
 Exit status: 0 on success, 2 on an unknown scene, a broken file or a bad argument.")]
 pub struct Args {
@@ -107,7 +108,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// The footprint filters' options (--k, --fragments, --pixel-filter, --reconstruction,
-    /// --reference-samples), shared with `footprint inspect`.
+    /// --max-anisotropy, --reference-samples), shared with `footprint inspect`.
     #[command(flatten)]
     pub(crate) filter_options: FilterArgs,
     /// Write a heat map of a per-pixel filter statistic instead of colour: k (the final
@@ -153,6 +154,8 @@ struct Stats {
     reconstruction: &'static str,
     /// The --pixel-filter choice.
     pixel_filter: &'static str,
+    /// The --max-anisotropy choice (aniso).
+    max_anisotropy: u32,
     /// Mean over pixels that hit geometry of the filter's cells (texels) read.
     mean_cells_read: f64,
     /// Mean over pixels that hit geometry of the final level k.
@@ -336,6 +339,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         fragments: args.filter_options.integration.fragments.name(),
         reconstruction: args.filter_options.integration.reconstruction.name(),
         pixel_filter: args.filter_options.pixel_filter.name(),
+        max_anisotropy: args.filter_options.integration.max_anisotropy,
         mean_cells_read: means.cells_read,
         mean_k: means.k,
         mean_fragments: means.fragments,
@@ -395,6 +399,10 @@ fn write_values(
         (
             "footprint:reconstruction",
             options.integration.reconstruction.name().to_owned(),
+        ),
+        (
+            "footprint:max_anisotropy",
+            options.integration.max_anisotropy.to_string(),
         ),
         ("footprint:samples", args.passes.to_string()),
         (

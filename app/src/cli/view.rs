@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use footprint_core::filter::FilterKind;
 
-use super::args::{Size, filter_parser, parse_size};
+use super::args::{Size, filter_parser, parse_max_anisotropy_flag, parse_size};
 
 /// Arguments of `footprint view`.
 #[derive(clap::Args, Debug, Default)]
@@ -30,6 +30,10 @@ pub struct Args {
     /// Filter A (the left side).
     #[arg(long, value_parser = filter_parser())]
     pub filter: Option<FilterKind>,
+    /// The aniso filter's maximum anisotropy, 1, 2, 4, 8 or 16 (default: the stored
+    /// setting, at first 16), as `footprint render --max-anisotropy` takes it.
+    #[arg(long, value_name = "1|2|4|8|16", value_parser = parse_max_anisotropy_flag)]
+    pub max_anisotropy: Option<u32>,
     /// A fixed render size WIDTHxHEIGHT (default: the size follows the viewport panel).
     #[arg(long, value_parser = parse_size)]
     pub size: Option<Size>,
@@ -80,6 +84,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     crate::viewer::run_native(crate::viewer::ViewOptions {
         scene,
         filter: args.filter,
+        max_anisotropy: args.max_anisotropy,
         size: args.size.map(|s| [s.width_px, s.height_px]),
         screenshot: args.screenshot.clone(),
         after_passes: args.after_passes.map(|n| n as usize),

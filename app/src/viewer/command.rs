@@ -69,6 +69,8 @@ pub enum Command {
     SetFragments(FragmentMode),
     /// The texel reconstruction.
     SetReconstruction(Reconstruction),
+    /// The aniso filter's maximum anisotropy (1, 2, 4, 8 or 16).
+    SetMaxAnisotropy(u32),
     /// The render size.
     SetSize(RenderSize),
     /// Full-resolution samples per pixel to stop at.

@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use footprint_core::camera::{self, Camera};
-use footprint_core::filter::{FilterKind, FilterStats, PixelFilter};
+use footprint_core::filter::{ANISO_MAX_ANISOTROPY_CHOICES, FilterKind, FilterStats, PixelFilter};
 use footprint_core::glam::{Vec2, Vec4};
 use footprint_core::inspect::view::MAX_EXPORT_PX_PER_CELL;
 use footprint_core::inspect::{InspectorOverlay, PixelInspection};
@@ -148,6 +148,8 @@ pub struct ViewOptions {
     pub scene: Option<String>,
     /// Overrides filter A.
     pub filter: Option<FilterKind>,
+    /// Overrides the aniso filter's maximum anisotropy.
+    pub max_anisotropy: Option<u32>,
     /// A fixed render size.
     pub size: Option<[u32; 2]>,
     /// Save a screenshot of the window here, then exit.
@@ -478,6 +480,12 @@ impl Viewer {
             Command::SetK(k) => self.settings.k = k,
             Command::SetFragments(f) => self.settings.fragments = f,
             Command::SetReconstruction(r) => self.settings.reconstruction = r,
+            Command::SetMaxAnisotropy(n) => {
+                // Only the rates the sampler offers; the controls send nothing else.
+                if ANISO_MAX_ANISOTROPY_CHOICES.contains(&n) {
+                    self.settings.max_anisotropy = n;
+                }
+            }
             Command::SetSize(s) => self.settings.size = s,
             Command::SetSampleBudget(n) => self.settings.sample_budget = n.clamp(1, 64),
             Command::SetReferenceSamples(n) => self.settings.reference_samples = n.clamp(2, 32),
@@ -791,6 +799,9 @@ impl Viewer {
         }
         if kind.integrates_box() {
             d += &format!(", {} texels", s.reconstruction.name());
+        }
+        if kind.reads_max_anisotropy() {
+            d += &format!(", max anisotropy {}", s.max_anisotropy);
         }
         d + ")"
     }

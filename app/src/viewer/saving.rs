@@ -95,6 +95,10 @@ impl Viewer {
                 "footprint:reconstruction".into(),
                 s.reconstruction.name().into(),
             ),
+            (
+                "footprint:max_anisotropy".into(),
+                s.max_anisotropy.to_string(),
+            ),
             ("footprint:samples_per_pixel".into(), spp.to_string()),
             (
                 "footprint:image".into(),

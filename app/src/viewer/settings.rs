@@ -8,7 +8,9 @@
 //! dropped by [`ViewerSettings::sanitize`] when they are used, never a crash.
 
 use footprint_core::filter::FilterKind;
-use footprint_core::filter::{FilterOptions, PixelFilter, Reconstruction};
+use footprint_core::filter::{
+    DEFAULT_ANISO_MAX_ANISOTROPY, FilterOptions, PixelFilter, Reconstruction,
+};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
 use footprint_core::render::Shading;
@@ -160,6 +162,8 @@ pub struct ViewerSettings {
     pub fragments: FragmentMode,
     /// The texel reconstruction.
     pub reconstruction: Reconstruction,
+    /// The aniso filter's maximum anisotropy (1, 2, 4, 8 or 16).
+    pub max_anisotropy: u32,
     /// Unlit or Lambert.
     pub shading: Shading,
     /// The render size.
@@ -195,6 +199,7 @@ impl Default for ViewerSettings {
             k: LodChoice::default(),
             fragments: FragmentMode::default(),
             reconstruction: Reconstruction::default(),
+            max_anisotropy: DEFAULT_ANISO_MAX_ANISOTROPY,
             shading: Shading::Unlit,
             size: RenderSize::default(),
             sample_budget: 4,
@@ -219,7 +224,7 @@ impl ViewerSettings {
             reference_samples_per_axis: self.reference_samples,
             reconstruction: self.reconstruction,
             pixel_filter: self.pixel_filter,
-            ..FilterOptions::default()
+            max_anisotropy: self.max_anisotropy,
         }
     }
 

@@ -62,7 +62,10 @@ pub use interface::{
 };
 pub use kind::{FilterKind, FootprintFilter, GaussSquare};
 pub use mip::EWA_MAX_ANISOTROPY;
-pub use options::{ANISO_MAX_ANISOTROPY_CHOICES, DEFAULT_ANISO_MAX_ANISOTROPY};
+pub use options::{
+    ANISO_MAX_ANISOTROPY_CHOICES, DEFAULT_ANISO_MAX_ANISOTROPY, MaxAnisotropyError,
+    parse_max_anisotropy,
+};
 pub use options::{
     DEFAULT_REFERENCE_SAMPLES_PER_AXIS, FilterOptions, GAUSS_RADIUS_PX, GAUSS_SIGMA_PX,
     GAUSS_SQUARES, PixelFilter, Reconstruction,

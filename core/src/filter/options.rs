@@ -146,3 +146,34 @@ pub const ANISO_MAX_ANISOTROPY_CHOICES: [u32; 5] = [1, 2, 4, 8, 16];
 /// The default maximum anisotropy of the `aniso` filter: 16, the largest the common
 /// desktop implementations support and what games set at "16× AF".
 pub const DEFAULT_ANISO_MAX_ANISOTROPY: u32 = 16;
+
+/// A `--max-anisotropy` value that is not one of [`ANISO_MAX_ANISOTROPY_CHOICES`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("max anisotropy {0:?} is not one of 1, 2, 4, 8 or 16 (the rates samplers offer)")]
+pub struct MaxAnisotropyError(pub String);
+
+/// Parses a maximum anisotropy (`--max-anisotropy`): one of
+/// [`ANISO_MAX_ANISOTROPY_CHOICES`], written as a whole number.
+pub fn parse_max_anisotropy(text: &str) -> Result<u32, MaxAnisotropyError> {
+    text.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|n| ANISO_MAX_ANISOTROPY_CHOICES.contains(n))
+        .ok_or_else(|| MaxAnisotropyError(text.to_owned()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_the_sampler_rates_parse_as_a_max_anisotropy() {
+        for n in ANISO_MAX_ANISOTROPY_CHOICES {
+            assert_eq!(parse_max_anisotropy(&n.to_string()), Ok(n));
+        }
+        for bad in ["0", "3", "32", "-1", "x", "", "16.0"] {
+            let e = parse_max_anisotropy(bad).unwrap_err().to_string();
+            assert!(e.contains("1, 2, 4, 8 or 16"), "{bad}: {e}");
+        }
+    }
+}

@@ -164,6 +164,9 @@ impl ViewerApp {
         if let Some(f) = options.filter {
             settings.filter_a = f;
         }
+        if let Some(n) = options.max_anisotropy {
+            settings.max_anisotropy = n;
+        }
         if let Some([w, h]) = options.size {
             settings.size = RenderSize::Fixed {
                 width_px: w,

@@ -3,7 +3,7 @@
 
 use egui::{Color32, Pos2, Rect, Sense, Vec2};
 use footprint_core::filter::FilterKind;
-use footprint_core::filter::{PixelFilter, Reconstruction};
+use footprint_core::filter::{ANISO_MAX_ANISOTROPY_CHOICES, PixelFilter, Reconstruction};
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::{DEFAULT_LOD_BIAS, LodChoice};
 use footprint_core::render::Shading;
@@ -135,6 +135,24 @@ impl ViewerApp {
                 }
             }
         });
+        if s.filter_a.reads_max_anisotropy() || s.filter_b.reads_max_anisotropy() {
+            // Shown only while a side runs the sampler model, as the k slider follows its
+            // choice: the other filters ignore the option.
+            ui.label("Max anisotropy (aniso)");
+            ui.horizontal(|ui| {
+                for n in ANISO_MAX_ANISOTROPY_CHOICES {
+                    if ui
+                        .radio(s.max_anisotropy == n, format!("{n}×"))
+                        .on_hover_text(
+                            "the most trilinear probes along the major axis; 1× is trilinear",
+                        )
+                        .clicked()
+                    {
+                        out.push(Command::SetMaxAnisotropy(n));
+                    }
+                }
+            });
+        }
         ui.label("Shading");
         ui.horizontal(|ui| {
             for sh in [Shading::Unlit, Shading::Lambert] {

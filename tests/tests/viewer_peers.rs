@@ -1,0 +1,74 @@
+//! The viewer with the peers of the exact filter (`aniso`, the hardware sampler's model, and
+//! `stf`, stochastic texture filtering), driven headless on lavapipe through egui_kittest:
+//! their controls, what the status bar says about them, and the title and exports around
+//! them. Where no wgpu adapter exists every test is skipped with a visible line (`support`),
+//! and fails instead under CI.
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use footprint_app::viewer::app::ViewerApp;
+use footprint_app::viewer::{FixedDialogs, RenderSize, ViewerSettings};
+use footprint_core::filter::FilterKind;
+
+mod support;
+
+fn settings(filter_a: FilterKind, filter_b: FilterKind) -> ViewerSettings {
+    ViewerSettings {
+        size: RenderSize::Fixed {
+            width_px: 160,
+            height_px: 90,
+        },
+        sample_budget: 1,
+        filter_a,
+        filter_b,
+        ..Default::default()
+    }
+}
+
+fn harness(settings: ViewerSettings, dialogs: FixedDialogs) -> Harness<'static, ViewerApp> {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1100.0, 720.0))
+        .wgpu()
+        .build_eframe(move |cc| {
+            ViewerApp::new(&cc.egui_ctx, settings, Box::new(dialogs), true)
+                .with_image_pipeline(cc.wgpu_render_state.as_ref())
+        });
+    h.run_steps(3);
+    h
+}
+
+/// The max-anisotropy control shows only while a side runs `aniso`, and a click on a rate
+/// re-filters with it (the job's options follow).
+#[test]
+fn the_max_anisotropy_control_shows_for_aniso_and_sets_the_option() {
+    if !support::wgpu_adapter("the_max_anisotropy_control_shows_for_aniso_and_sets_the_option") {
+        return;
+    }
+    let h = harness(
+        settings(FilterKind::Quadtree, FilterKind::Bilinear),
+        FixedDialogs::default(),
+    );
+    assert!(
+        h.query_by_label("Max anisotropy (aniso)").is_none(),
+        "shown without aniso"
+    );
+    drop(h);
+    let mut h = harness(
+        settings(FilterKind::Quadtree, FilterKind::Aniso),
+        FixedDialogs::default(),
+    );
+    h.get_by_label("Max anisotropy (aniso)");
+    assert_eq!(h.state().viewer.settings.max_anisotropy, 16);
+    h.get_by_label("4×").click();
+    h.run_steps(3);
+    let viewer = &h.state().viewer;
+    assert_eq!(viewer.settings.max_anisotropy, 4);
+    assert_eq!(viewer.settings.filter_options().max_anisotropy, 4);
+    assert!(
+        viewer
+            .describe_filter(FilterKind::Aniso)
+            .contains("max anisotropy 4"),
+        "{}",
+        viewer.describe_filter(FilterKind::Aniso)
+    );
+}
