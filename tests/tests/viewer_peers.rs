@@ -72,3 +72,54 @@ fn the_max_anisotropy_control_shows_for_aniso_and_sets_the_option() {
         viewer.describe_filter(FilterKind::Aniso)
     );
 }
+
+/// The text of the status bar's stf label, found by its words.
+fn stf_label(h: &Harness<'static, ViewerApp>) -> Option<String> {
+    use egui_kittest::kittest::NodeT;
+    h.query_by_label_contains("samples/px accumulated")
+        .map(|n| {
+            let n = n.accesskit_node();
+            n.value().or_else(|| n.label()).unwrap_or_default()
+        })
+}
+
+/// While a side runs `stf` the status bar says how many of its samples per pixel the
+/// renderer has accumulated; the number follows the finished passes (one, then four), and
+/// without stf the label is absent.
+#[test]
+fn the_status_bar_shows_stf_s_samples_per_pixel() {
+    if !support::wgpu_adapter("the_status_bar_shows_stf_s_samples_per_pixel") {
+        return;
+    }
+    let h = harness(
+        settings(FilterKind::Quadtree, FilterKind::Bilinear),
+        FixedDialogs::default(),
+    );
+    assert_eq!(stf_label(&h), None);
+    drop(h);
+    let mut h = harness(
+        settings(FilterKind::Stf, FilterKind::Bilinear),
+        FixedDialogs::default(),
+    );
+    assert_eq!(
+        stf_label(&h).as_deref(),
+        Some("stf A: 1 of 1 samples/px accumulated")
+    );
+    h.state_mut()
+        .viewer
+        .apply(footprint_app::viewer::Command::SetSampleBudget(4));
+    h.state_mut()
+        .viewer
+        .apply(footprint_app::viewer::Command::SetFilterB(FilterKind::Stf));
+    h.run_steps(4);
+    let done = h
+        .state()
+        .viewer
+        .progress()
+        .map(|(_, r)| r.samples_per_pixel_done());
+    assert_eq!(done, Some(4));
+    assert_eq!(
+        stf_label(&h).as_deref(),
+        Some("stf A, B: 4 of 4 samples/px accumulated")
+    );
+}

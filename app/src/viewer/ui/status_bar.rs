@@ -39,6 +39,10 @@ impl ViewerApp {
                 );
                 ui.label(text);
                 ui.separator();
+                if let Some(t) = stochastic_text(&self.viewer.settings, spp) {
+                    ui.label(t);
+                    ui.separator();
+                }
             }
             if let Some((x, y, b)) = self.hovered
                 && let Some((c, hit, st)) = self.viewer.pixel(x, y, b)
@@ -83,4 +87,27 @@ pub(super) fn level_text(stats: &footprint_core::filter::FilterStats) -> String 
     stats
         .level_read()
         .map_or_else(|| "–".to_owned(), |k| format!("{k:.2}"))
+}
+
+/// What the status bar says while a side runs a stochastic filter (`stf`): its samples per
+/// pixel so far, the full-resolution passes accumulated, one random cell each, so the noise
+/// falls as 1/√n with the passes (docs/viewer.md, "The filters and their options"). `None`
+/// when neither side is stochastic.
+pub(super) fn stochastic_text(
+    settings: &crate::viewer::ViewerSettings,
+    samples_per_pixel: usize,
+) -> Option<String> {
+    let sides: Vec<(&str, footprint_core::filter::FilterKind)> =
+        [("A", settings.filter_a), ("B", settings.filter_b)]
+            .into_iter()
+            .filter(|(_, f)| f.is_stochastic())
+            .collect();
+    let (_, kind) = sides.first()?;
+    let names: Vec<&str> = sides.iter().map(|(side, _)| *side).collect();
+    Some(format!(
+        "{} {}: {samples_per_pixel} of {} samples/px accumulated",
+        kind.name(),
+        names.join(", "),
+        settings.sample_budget
+    ))
 }
