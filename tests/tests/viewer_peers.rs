@@ -123,3 +123,53 @@ fn the_status_bar_shows_stf_s_samples_per_pixel() {
         Some("stf A, B: 4 of 4 samples/px accumulated")
     );
 }
+
+/// The inspector on a ground pixel with `filter` as A, its texture view laid out.
+fn inspecting(filter: FilterKind) -> Harness<'static, ViewerApp> {
+    let mut h = harness(
+        settings(filter, FilterKind::Bilinear),
+        FixedDialogs::default(),
+    );
+    // Low on the checker ground, where the plane is seen at a grazing angle.
+    h.state_mut()
+        .viewer
+        .apply(footprint_app::viewer::Command::Inspect([60, 70]));
+    h.run_steps(4);
+    h
+}
+
+/// With aniso as A the inspector's texture view draws its probes (core's shapes, placed in
+/// the view where the uv lies) and names their count and level; with stf its sample.
+#[test]
+fn the_inspector_shows_aniso_s_probes_and_stf_s_sample() {
+    if !support::wgpu_adapter("the_inspector_shows_aniso_s_probes_and_stf_s_sample") {
+        return;
+    }
+    let h = inspecting(FilterKind::Aniso);
+    let app = h.state();
+    let overlay = app.viewer.overlay.clone().expect("an overlay");
+    let probes = overlay.probes.expect("aniso's probes");
+    assert!(probes.centres.len() > 1, "{probes:?}");
+    assert!(overlay.stf_sample.is_none());
+    let view = app.texture_view_rect.expect("the texture view was drawn");
+    for c in &probes.centres {
+        let at = app.texture_view_pos(*c).expect("placed");
+        assert!(view.contains(at), "probe {c:?} at {at:?} outside {view:?}");
+    }
+    let legend = format!(
+        "aniso's {} trilinear probes along the major axis",
+        probes.centres.len()
+    );
+    h.get_by_label_contains(&legend);
+    drop(h);
+
+    let h = inspecting(FilterKind::Stf);
+    let app = h.state();
+    let overlay = app.viewer.overlay.clone().expect("an overlay");
+    let sample = overlay.stf_sample.expect("stf's sample");
+    assert!(overlay.probes.is_none());
+    let view = app.texture_view_rect.expect("the texture view was drawn");
+    let at = app.texture_view_pos(sample.point).expect("placed");
+    assert!(view.contains(at), "{at:?} outside {view:?}");
+    h.get_by_label_contains("stf's sample, the point drawn from the kernel");
+}

@@ -35,7 +35,7 @@
 //! - Per vendor the choice of which of these differs, and it is not documented; a real
 //!   sampler can be compared with this model only by measuring it (a `gpu` filter through wgpu, not built yet).
 
-use glam::DVec4;
+use glam::{DVec2, DVec4};
 
 use crate::filter::interface::{FilterSample, FilterStats, LevelCells};
 use crate::filter::mip::{trilinear, trilinear_probe};
@@ -60,6 +60,45 @@ pub fn probe_count(p_max: f64, p_min: f64, max_anisotropy: u32) -> u32 {
     }
 }
 
+/// Where the sampler model looks on a footprint: the centres of its N trilinear probes along
+/// the major axis and the level of detail λ′ they share (in levels above the finest), as
+/// [`aniso`] takes them and the inspector draws them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnisoProbes {
+    /// The probes' centres in unit uv, i/(N + 1) − ½ of the major axis from the centre.
+    pub centres_uv: Vec<DVec2>,
+    /// The major axis in unit uv (the longer of [`Footprint::axes_uv`]).
+    pub major_uv: DVec2,
+    /// λ′ = log₂(P_max / N) (with one probe the trilinear λ = log₂ P_max, 0 for a point).
+    pub lambda: f64,
+}
+
+/// The probes of the sampler model on footprint `f` over a pyramid whose finest level is
+/// `finest_level` (see the module's doc).
+pub fn aniso_probes(finest_level: u32, f: &Footprint, max_anisotropy: u32) -> AnisoProbes {
+    let (a, b) = f.axes_uv();
+    let texels = (1u64 << finest_level) as f64;
+    let (px, py) = (a.length() * texels, b.length() * texels);
+    let (p_max, p_min, major) = if px >= py { (px, py, a) } else { (py, px, b) };
+    let probes = probe_count(p_max, p_min, max_anisotropy);
+    if probes == 1 {
+        // The trilinear lookup's own λ (mip.rs, `trilinear`).
+        let rho = a.length().max(b.length()) * texels;
+        return AnisoProbes {
+            centres_uv: vec![f.centre_uv],
+            major_uv: major,
+            lambda: if rho > 0.0 { rho.log2() } else { 0.0 },
+        };
+    }
+    AnisoProbes {
+        centres_uv: (1..=probes)
+            .map(|i| f.centre_uv + major * (i as f64 / (probes + 1) as f64 - 0.5))
+            .collect(),
+        major_uv: major,
+        lambda: (p_max / probes as f64).log2(),
+    }
+}
+
 /// The hardware anisotropic sampler's model on footprint `f` (see the module's doc): N
 /// trilinear probes on λ′ = log₂(P_max / N), equal weights. With N = 1 (an isotropic
 /// footprint, or `max_anisotropy` 1) it is [`trilinear`] itself, bit for bit.
@@ -71,30 +110,22 @@ pub(crate) fn aniso(
     wrap_u: WrapMode,
     wrap_v: WrapMode,
 ) -> FilterSample {
-    let n = pyramid.finest_level();
-    let (a, b) = f.axes_uv();
-    let texels = (1u64 << n) as f64;
-    let (px, py) = (a.length() * texels, b.length() * texels);
-    let (p_max, p_min, major) = if px >= py { (px, py, a) } else { (py, px, b) };
-    let probes = probe_count(p_max, p_min, max_anisotropy);
-    if probes == 1 {
+    let probes = aniso_probes(pyramid.finest_level(), f, max_anisotropy);
+    if probes.centres_uv.len() == 1 {
         // One probe at the centre on log₂ P_max: the trilinear lookup, so it is taken as is.
         return trilinear(pyramid, f, wrap_u, wrap_v);
     }
-    let lambda = (p_max / probes as f64).log2();
     let mut sum = DVec4::ZERO;
     let mut by_level = LevelCells::default();
     let mut k = 0.0;
-    for i in 1..=probes {
-        let offset = i as f64 / (probes + 1) as f64 - 0.5;
-        let uv = f.centre_uv + major * offset;
-        let (color, probe_k, cells) = trilinear_probe(pyramid, lambda, uv, wrap_u, wrap_v);
+    for &uv in &probes.centres_uv {
+        let (color, probe_k, cells) = trilinear_probe(pyramid, probes.lambda, uv, wrap_u, wrap_v);
         sum += color.as_dvec4();
         by_level.merge(&cells);
         k = probe_k;
     }
     FilterSample {
-        color: (sum / probes as f64).as_vec4(),
+        color: (sum / probes.centres_uv.len() as f64).as_vec4(),
         stats: FilterStats::integrated(k, 0, by_level.total(), by_level),
     }
 }

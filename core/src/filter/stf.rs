@@ -27,7 +27,7 @@
 //! footprint (batch lookups), of its centre. The image is noisy at one sample per pixel and
 //! converges as the renderer's jittered passes average it.
 
-use glam::{DVec2, Vec4};
+use glam::DVec2;
 
 use crate::fastmath::{SPLITMIX_GAMMA, splitmix64};
 use crate::filter::interface::{FilterSample, FilterStats, SampleRequest, request_footprint};
@@ -83,23 +83,60 @@ fn uniform_in_quad(uv: &[DVec2; 4], u0: f64, u1: f64, u2: f64) -> DVec2 {
     p0 * (1.0 - r) + b * (r * (1.0 - u2)) + c * (r * u2)
 }
 
-/// The cell of `level` nearest `uv`, after the stochastic bilinear jitter (`jitter` in
-/// [0, 1)², used under [`Reconstruction::Bilinear`]).
-#[inline]
-fn cell_at(
-    level: WrappedLevel<'_>,
-    uv: DVec2,
-    jitter: DVec2,
-    reconstruction: Reconstruction,
-) -> Vec4 {
-    if !uv.is_finite() {
-        return level.pyramid.cell(level.k, 0, 0);
+/// Where one stochastic sample reads: the point drawn from the kernel, the texel position
+/// on level `k` after the stochastic bilinear jitter, and the cell that position falls in.
+/// What [`stf_footprint`] and [`stf_request`] read, and what the inspector draws.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StfDraw {
+    /// The point drawn from the kernel, in unit uv (before the bilinear jitter).
+    pub uv: DVec2,
+    /// The level read.
+    pub k: u32,
+    /// The position on level `k` in that level's cells, jittered by [−½, ½)² under
+    /// [`Reconstruction::Bilinear`]; the cell read is the one holding it (wrapped).
+    pub texel: DVec2,
+}
+
+impl StfDraw {
+    /// The draw at `uv` on level `k` with the uniforms `jitter` ∈ [0, 1)².
+    fn new(uv: DVec2, k: u32, jitter: DVec2, reconstruction: Reconstruction) -> Self {
+        let mut texel = uv * (1u32 << k) as f64;
+        if reconstruction == Reconstruction::Bilinear {
+            texel += jitter - 0.5;
+        }
+        Self { uv, k, texel }
     }
-    let mut st = uv * (1u32 << level.k) as f64;
-    if reconstruction == Reconstruction::Bilinear {
-        st += jitter - 0.5;
+
+    /// The cell read, from `pyramid` under the wraps: a non-finite point reads the level's
+    /// first cell.
+    fn read(&self, pyramid: &Pyramid, wrap_u: WrapMode, wrap_v: WrapMode) -> FilterSample {
+        let color = if self.uv.is_finite() {
+            cell_at_texel(
+                WrappedLevel::new(pyramid, self.k, wrap_u, wrap_v),
+                self.texel,
+            )
+        } else {
+            pyramid.cell(self.k, 0, 0)
+        };
+        FilterSample {
+            color,
+            stats: FilterStats::on_level(self.k, 1),
+        }
     }
-    cell_at_texel(level, st)
+}
+
+/// The draw of one stochastic sample of the box over footprint `f`: a uniform point of the
+/// quad on the options' level, from the stream `seed`.
+fn stf_footprint_draw(
+    pyramid: &Pyramid,
+    f: &Footprint,
+    options: &FilterOptions,
+    seed: u64,
+) -> StfDraw {
+    let k = options.lod.choose(f, pyramid.finest_level());
+    let p = uniform_in_quad(&f.uv, uniform(seed, 0), uniform(seed, 1), uniform(seed, 2));
+    let jitter = DVec2::new(uniform(seed, 3), uniform(seed, 4));
+    StfDraw::new(p, k, jitter, options.reconstruction)
 }
 
 /// One stochastic sample of the box over footprint `f`: the level-k cell (k from the
@@ -112,18 +149,7 @@ pub(crate) fn stf_footprint(
     wrap_u: WrapMode,
     wrap_v: WrapMode,
 ) -> FilterSample {
-    let k = options.lod.choose(f, pyramid.finest_level());
-    let p = uniform_in_quad(&f.uv, uniform(seed, 0), uniform(seed, 1), uniform(seed, 2));
-    let jitter = DVec2::new(uniform(seed, 3), uniform(seed, 4));
-    FilterSample {
-        color: cell_at(
-            WrappedLevel::new(pyramid, k, wrap_u, wrap_v),
-            p,
-            jitter,
-            options.reconstruction,
-        ),
-        stats: FilterStats::on_level(k, 1),
-    }
+    stf_footprint_draw(pyramid, f, options, seed).read(pyramid, wrap_u, wrap_v)
 }
 
 /// An offset in pixels of the region drawn from the truncated Gaussian pixel kernel (σ =
@@ -160,19 +186,16 @@ fn square_to_quad(q: &[DVec2; 4], s: f64, t: f64) -> Option<DVec2> {
     (w > 0.0 && p.is_finite()).then_some(p)
 }
 
-/// The renderer's sample: under the box kernel [`stf_footprint`] on the request's footprint;
-/// under the Gaussian, the cell at a Gaussian offset from the region's centre taken through
-/// the footprint's projective map, on the level of the pixel's own footprint. One cell read.
-pub(crate) fn stf_request(
+/// The draw of the renderer's sample (see [`stf_request`]): where it reads.
+pub fn stf_request_draw(
     pyramid: &Pyramid,
     options: &FilterOptions,
     r: &SampleRequest<'_>,
-) -> FilterSample {
+) -> StfDraw {
     let footprint = request_footprint(r).finite_or_point();
     let seed = request_seed(r);
-    let (wrap_u, wrap_v) = (r.binding.wrap_u, r.binding.wrap_v);
     if options.pixel_filter != PixelFilter::Gauss {
-        return stf_footprint(pyramid, &footprint, options, seed, wrap_u, wrap_v);
+        return stf_footprint_draw(pyramid, &footprint, options, seed);
     }
     let k = options.lod.choose(&footprint, pyramid.finest_level());
     // The offsets are in pixels of the region; the quad spans the region's square.
@@ -181,15 +204,18 @@ pub(crate) fn stf_request(
         .find_map(|d| square_to_quad(&footprint.uv, 0.5 + d.x, 0.5 + d.y))
         .unwrap_or(footprint.centre_uv);
     let jitter = DVec2::new(uniform(seed, 3), uniform(seed, 4));
-    FilterSample {
-        color: cell_at(
-            WrappedLevel::new(pyramid, k, wrap_u, wrap_v),
-            uv,
-            jitter,
-            options.reconstruction,
-        ),
-        stats: FilterStats::on_level(k, 1),
-    }
+    StfDraw::new(uv, k, jitter, options.reconstruction)
+}
+
+/// The renderer's sample: under the box kernel [`stf_footprint`] on the request's footprint;
+/// under the Gaussian, the cell at a Gaussian offset from the region's centre taken through
+/// the footprint's projective map, on the level of the pixel's own footprint. One cell read.
+pub(crate) fn stf_request(
+    pyramid: &Pyramid,
+    options: &FilterOptions,
+    r: &SampleRequest<'_>,
+) -> FilterSample {
+    stf_request_draw(pyramid, options, r).read(pyramid, r.binding.wrap_u, r.binding.wrap_v)
 }
 
 #[cfg(test)]
@@ -198,7 +224,7 @@ mod tests {
     use crate::filter::prepared::PreparedTexture;
     use crate::footprint::lod::LodChoice;
     use crate::texture::Texture;
-    use glam::DVec4;
+    use glam::{DVec4, Vec4};
 
     /// A `side` × `side` checkerboard of `check` × `check`-texel squares of two colours.
     fn checkerboard(side: u32, check: u32, a: Vec4, b: Vec4) -> Texture {

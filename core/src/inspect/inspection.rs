@@ -9,6 +9,9 @@ use glam::Vec2;
 use serde::Serialize;
 
 use crate::bvh::Bvh;
+use crate::fastmath::floor_f;
+use crate::filter::aniso::aniso_probes;
+use crate::filter::stf::stf_request_draw;
 use crate::filter::{FilterKind, FilterStats, SampleRequest};
 use crate::filter::{FilterOptions, FootprintFilter, PyramidCache, request_footprint};
 use crate::footprint::FootprintKind;
@@ -119,6 +122,34 @@ pub struct InspectedGaussPart {
     pub stats: FilterStats,
 }
 
+/// The `aniso` filter's trilinear probes for the pixel, as the sampler model takes them
+/// ([`crate::filter::aniso::aniso_probes`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InspectedProbes {
+    /// Each probe's centre in unit uv, along the major axis.
+    pub centres_uv: Vec<[f64; 2]>,
+    /// The footprint's major axis in unit uv (the probes span it).
+    pub major_uv: [f64; 2],
+    /// The level of detail λ′ = log₂(P_max / N) in levels above the finest.
+    pub lambda: f64,
+    /// The (fractional) pyramid level the probes read, as the filter's statistics report it.
+    pub k: Option<f32>,
+}
+
+/// The `stf` filter's one sample for the pixel: where the renderer's centre pass drew it
+/// ([`crate::filter::stf::stf_request_draw`]) and the cell it read.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InspectedStfSample {
+    /// The point drawn from the kernel, in unit uv.
+    pub uv: [f64; 2],
+    /// The level read.
+    pub k: u32,
+    /// The position on level k in its cells, after the stochastic bilinear jitter.
+    pub texel: [f64; 2],
+    /// The cell read, [row, column] on level k after the wrap.
+    pub cell: [u32; 2],
+}
+
 /// Everything about one pixel (see `footprint inspect --help` for the JSON it becomes).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PixelInspection {
@@ -158,6 +189,12 @@ pub struct PixelInspection {
     /// level and colour. `fragments` stays the pixel's own square's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gauss_parts: Option<Vec<InspectedGaussPart>>,
+    /// With `aniso`: its probes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub aniso_probes: Option<InspectedProbes>,
+    /// With `stf`: the sample drawn and the cell read.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stf_sample: Option<InspectedStfSample>,
 }
 
 /// Inspects pixel `[x, y]` (0-based from the top-left) of the image `settings` describes,
@@ -196,6 +233,8 @@ pub fn inspect_pixel(
         rgba: None,
         stats: None,
         gauss_parts: None,
+        aniso_probes: None,
+        stf_sample: None,
     };
     let Some(hit) = bvh.closest_hit(scene, &ray) else {
         return Some(out);
@@ -307,6 +346,30 @@ pub fn inspect_pixel(
     out.rgba = Some(rgba);
     out.stats = Some(chosen.stats);
     out.gauss_parts = gauss_parts(filter, options, cache, &request, &prepared);
+    let finest = prepared.pyramid().finest_level();
+    if filter == FilterKind::Aniso {
+        // The footprint the filter took (`FootprintFilter::filter_footprint_on`).
+        let probes = aniso_probes(finest, &footprint.finite_or_point(), options.max_anisotropy);
+        out.aniso_probes = Some(InspectedProbes {
+            centres_uv: probes.centres_uv.iter().map(|p| p.to_array()).collect(),
+            major_uv: probes.major_uv.to_array(),
+            lambda: probes.lambda,
+            k: chosen.stats.level_read(),
+        });
+    }
+    if filter == FilterKind::Stf {
+        let draw = stf_request_draw(prepared.pyramid(), options, &request);
+        let side = 1u32 << draw.k;
+        out.stf_sample = Some(InspectedStfSample {
+            uv: draw.uv.to_array(),
+            k: draw.k,
+            texel: draw.texel.to_array(),
+            cell: [
+                binding.wrap_v.wrap_index(floor_f(draw.texel.y), side),
+                binding.wrap_u.wrap_index(floor_f(draw.texel.x), side),
+            ],
+        });
+    }
     Some(out)
 }
 

@@ -19,13 +19,15 @@ mod picture;
 pub mod view;
 
 pub use inspection::{
-    InspectedFootprint, InspectedFragment, InspectedGaussPart, InspectedHit, InspectedTexture,
-    PixelInspection, inspect_pixel,
+    InspectedFootprint, InspectedFragment, InspectedGaussPart, InspectedHit, InspectedProbes,
+    InspectedStfSample, InspectedTexture, PixelInspection, inspect_pixel,
 };
-pub use overlay::{InspectorOverlay, OverlayCell, OverlayGaussPart, UvToPixel};
+pub use overlay::{
+    InspectorOverlay, OverlayCell, OverlayGaussPart, OverlayProbes, OverlayStfSample, UvToPixel,
+};
 pub use picture::{
-    CUT_FRAGMENT_COLOR, GAUSS_PART_COLOR, INTEGRATED_QUAD_COLOR, draw_overlay, level_color,
-    level_window,
+    CUT_FRAGMENT_COLOR, GAUSS_PART_COLOR, INTEGRATED_QUAD_COLOR, PROBE_COLOR, STF_SAMPLE_COLOR,
+    draw_overlay, level_color, level_window,
 };
 
 #[cfg(test)]

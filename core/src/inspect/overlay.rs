@@ -48,6 +48,33 @@ pub struct OverlayGaussPart {
     pub half_width_px: f64,
 }
 
+/// The `aniso` filter's probes, to draw: where each trilinear lookup is centred, on the
+/// major axis they span, and the level they read.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OverlayProbes {
+    /// The probes' centres, moved by the overlay's period shift.
+    pub centres: Vec<[f64; 2]>,
+    /// The major axis through the footprint's centre, its two ends (moved likewise).
+    pub axis: [[f64; 2]; 2],
+    /// The (fractional) level they read; `None` when no level was read.
+    pub level: Option<f32>,
+}
+
+/// The `stf` filter's sample, to draw: the point drawn from the kernel and the cell it read.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OverlayStfSample {
+    /// The point drawn from the kernel, moved by the overlay's period shift.
+    pub point: [f64; 2],
+    /// The position read after the stochastic bilinear jitter (in unit uv, moved likewise):
+    /// the cell holding it is `cell`.
+    pub jittered: [f64; 2],
+    /// The level-k cell read, [u_min, v_min, u_max, v_max] where the jittered position lies
+    /// (the wrap maps it into the texture; its texels are the same there).
+    pub cell: [f64; 4],
+    /// Its level k.
+    pub level: u32,
+}
+
 /// What the inspector draws over the texture, from one inspection: the quad, the fragments
 /// and every cell the walk read. The quad and fragments are moved by whole texture periods
 /// (`period_shift`) so that they lie over the tile the cells are drawn in.
@@ -74,6 +101,10 @@ pub struct InspectorOverlay {
     pub whole_by_level: Vec<u64>,
     /// Partial cells per level.
     pub partial_by_level: Vec<u64>,
+    /// With `aniso`: its trilinear probes.
+    pub probes: Option<OverlayProbes>,
+    /// With `stf`: its sample.
+    pub stf_sample: Option<OverlayStfSample>,
 }
 
 impl PixelInspection {
@@ -124,7 +155,43 @@ impl PixelInspection {
             cells: Vec::new(),
             whole_by_level: vec![0; crate::filter::LEVEL_SLOTS],
             partial_by_level: vec![0; crate::filter::LEVEL_SLOTS],
+            probes: None,
+            stf_sample: None,
         };
+        let move_point = |p: [f64; 2]| [p[0] - shift[0], p[1] - shift[1]];
+        // The probes stand symmetric about the footprint's centre (the hit's uv), so their
+        // mean is that centre, and the major axis is drawn through it.
+        out.probes = self.aniso_probes.as_ref().map(|p| {
+            let n = p.centres_uv.len().max(1) as f64;
+            let centre = p
+                .centres_uv
+                .iter()
+                .fold([0.0, 0.0], |a, c| [a[0] + c[0] / n, a[1] + c[1] / n]);
+            let half = [p.major_uv[0] * 0.5, p.major_uv[1] * 0.5];
+            OverlayProbes {
+                centres: p.centres_uv.iter().copied().map(move_point).collect(),
+                axis: [
+                    move_point([centre[0] - half[0], centre[1] - half[1]]),
+                    move_point([centre[0] + half[0], centre[1] + half[1]]),
+                ],
+                level: p.k,
+            }
+        });
+        out.stf_sample = self.stf_sample.as_ref().map(|s| {
+            let cells = (1u64 << s.k) as f64;
+            let (col, row) = (s.texel[0].floor(), s.texel[1].floor());
+            OverlayStfSample {
+                point: move_point(s.uv),
+                jittered: move_point([s.texel[0] / cells, s.texel[1] / cells]),
+                cell: move_rect(&[
+                    col / cells,
+                    row / cells,
+                    (col + 1.0) / cells,
+                    (row + 1.0) / cells,
+                ]),
+                level: s.k,
+            }
+        });
         let slot = |level: u32| (level as usize).min(crate::filter::LEVEL_SLOTS - 1);
         let cell_rect = |level: u32, row: u32, col: u32| {
             let size = 1.0 / (1u64 << level) as f64;

@@ -34,7 +34,9 @@ pub fn level_color(level: u32) -> [u8; 3] {
 /// their level's colour), the fragments (white outlines; where the bilinear reconstruction
 /// widened them, the cut's rectangles inside in [`CUT_FRAGMENT_COLOR`]), the neighbours'
 /// footprints (cyan), the Gaussian kernel's squares ([`GAUSS_PART_COLOR`]), the exact mode's
-/// widened quad ([`INTEGRATED_QUAD_COLOR`]) and the quad (yellow).
+/// widened quad ([`INTEGRATED_QUAD_COLOR`]), the quad (yellow), and with `aniso` its probes
+/// on the major axis ([`PROBE_COLOR`]), with `stf` its sample's point and cell
+/// ([`STF_SAMPLE_COLOR`]).
 pub fn draw_overlay(
     window: &image::RgbaImage,
     window_uv: [f64; 4],
@@ -156,6 +158,22 @@ pub fn draw_overlay(
         polygon(&mut img, q, INTEGRATED_QUAD_COLOR);
     }
     polygon(&mut img, &overlay.quad, [255, 200, 0]);
+    // A point as a small cross of `r` picture pixels, clipped like everything else.
+    let cross = |img: &mut image::RgbaImage, (x, y): (f64, f64), r: f64, c: [u8; 3]| {
+        line(img, (x - r, y), (x + r, y), c);
+        line(img, (x, y - r), (x, y + r), c);
+    };
+    if let Some(p) = &overlay.probes {
+        let [a, b] = p.axis;
+        line(&mut img, to(a[0], a[1]), to(b[0], b[1]), PROBE_COLOR);
+        for c in &p.centres {
+            cross(&mut img, to(c[0], c[1]), 3.0, PROBE_COLOR);
+        }
+    }
+    if let Some(s) = &overlay.stf_sample {
+        rect(&mut img, s.cell, STF_SAMPLE_COLOR, false);
+        cross(&mut img, to(s.point[0], s.point[1]), 4.0, STF_SAMPLE_COLOR);
+    }
     img
 }
 
@@ -196,6 +214,12 @@ pub const INTEGRATED_QUAD_COLOR: [u8; 3] = [255, 120, 0];
 
 /// The colour of the Gaussian kernel's squares.
 pub const GAUSS_PART_COLOR: [u8; 3] = [255, 80, 255];
+
+/// The colour of `aniso`'s probes and the major axis they lie on.
+pub const PROBE_COLOR: [u8; 3] = [60, 255, 120];
+
+/// The colour of `stf`'s sample: the point drawn and the cell it read.
+pub const STF_SAMPLE_COLOR: [u8; 3] = [255, 60, 60];
 
 /// A window of one pyramid level centred on `centre_uv`, at most `max_side` cells on a side,
 /// as sRGB bytes: the inspector's texture view. Returns the image and the uv rectangle

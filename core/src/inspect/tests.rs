@@ -608,3 +608,148 @@ fn the_level_window_shows_the_pyramid_cells_around_the_centre() {
     let (img, _) = level_window(big.pyramid(), n, [0.999, 0.5], 32, c, c);
     expect(&img, 31, row0, (cells - 1) as u32);
 }
+
+/// `aniso`'s probes as the inspector has them: min(⌈P_max / P_min⌉, max) of them (the axes
+/// recomputed here from the quad's edge midpoints, in level-N texels), each on the major
+/// axis through the footprint's centre and inside the quad, the overlay's the same moved by
+/// its period shift, and their level the one the filter reports. Over the grazing plane
+/// some pixels take several probes and some hit the clamp.
+#[test]
+fn aniso_probes_lie_on_the_major_axis_inside_the_quad_and_their_count_is_the_specs() {
+    let scene = Arc::new(Scene::load("builtin:grazing").unwrap());
+    let bvh = Arc::new(Bvh::build(&scene));
+    let settings = RenderSettings::new(160, 90, scene.camera(0, 160.0 / 90.0).unwrap());
+    let cache = Arc::new(PyramidCache::default());
+    let (mut several, mut clamped) = (0, 0);
+    for max_anisotropy in crate::filter::ANISO_MAX_ANISOTROPY_CHOICES {
+        let options = FilterOptions {
+            max_anisotropy,
+            ..FilterOptions::default()
+        };
+        for y in (50..90).step_by(6) {
+            for x in (0..160).step_by(23) {
+                let i = inspect_pixel(
+                    &scene,
+                    &bvh,
+                    &settings,
+                    FilterKind::Aniso,
+                    &options,
+                    &cache,
+                    [x, y],
+                )
+                .unwrap();
+                let Some(footprint) = &i.footprint else {
+                    assert!(i.aniso_probes.is_none());
+                    continue;
+                };
+                let probes = i.aniso_probes.as_ref().expect("aniso's probes");
+                let texels = (1u64 << i.texture.clone().flatten().unwrap().finest_level) as f64;
+                let [tl, tr, br, bl] = footprint.uv;
+                let mid = |a: [f64; 2], b: [f64; 2]| [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5];
+                let sub = |a: [f64; 2], b: [f64; 2]| [a[0] - b[0], a[1] - b[1]];
+                let ax = sub(mid(tr, br), mid(tl, bl));
+                let ay = sub(mid(bl, br), mid(tl, tr));
+                let len = |v: [f64; 2]| v[0].hypot(v[1]) * texels;
+                let (p_max, p_min, major) = if len(ax) >= len(ay) {
+                    (len(ax), len(ay), ax)
+                } else {
+                    (len(ay), len(ax), ay)
+                };
+                let ratio = (p_max / p_min).ceil();
+                let want = ratio.min(max_anisotropy as f64) as usize;
+                assert_eq!(
+                    probes.centres_uv.len(),
+                    want,
+                    "({x}, {y}) max {max_anisotropy}"
+                );
+                several += (want > 1) as u32;
+                clamped += (ratio > max_anisotropy as f64 && max_anisotropy > 1) as u32;
+                assert_eq!(probes.major_uv, major);
+                // On one line along the major axis, to rounding, and that line through the
+                // hit's uv (stored in f32) to a thousandth of the footprint's width.
+                let hit_uv = i.hit.as_ref().unwrap().uv.unwrap();
+                let scale = major[0].hypot(major[1]);
+                let width = footprint.area_uv / scale;
+                let first = probes.centres_uv[0];
+                let off_axis = |from: [f64; 2], c: [f64; 2]| {
+                    let d = sub(c, from);
+                    (d[0] * major[1] - d[1] * major[0]).abs() / scale
+                };
+                let f32_ulps = 4.0 * f32::EPSILON as f64 * hit_uv[0].abs().max(hit_uv[1].abs());
+                assert!(
+                    off_axis(hit_uv, first) <= 1e-3 * width + f32_ulps,
+                    "({x}, {y}): {} vs width {width}",
+                    off_axis(hit_uv, first)
+                );
+                for c in &probes.centres_uv {
+                    assert!(off_axis(first, *c) <= 1e-9 * scale, "({x}, {y})");
+                    assert!(
+                        inside_convex(&footprint.uv, *c),
+                        "({x}, {y}): probe {c:?} outside {:?}",
+                        footprint.uv
+                    );
+                }
+                assert_eq!(probes.k, i.stats.unwrap().level_read());
+                let o = i.overlay().unwrap();
+                let shown = o.probes.expect("the overlay's probes");
+                assert_eq!(shown.centres.len(), want);
+                for (s, c) in shown.centres.iter().zip(&probes.centres_uv) {
+                    let back = [s[0] + o.period_shift[0], s[1] + o.period_shift[1]];
+                    assert!((back[0] - c[0]).abs() < 1e-12 && (back[1] - c[1]).abs() < 1e-12);
+                }
+                assert_eq!(shown.level, probes.k);
+            }
+        }
+    }
+    assert!(several > 0 && clamped > 0, "{several} {clamped}");
+}
+
+/// `stf`'s sample as the inspector has it: a point of the quad (the box kernel), and the
+/// cell it names is the one the renderer's sample read (its colour is the pixel's).
+#[test]
+fn the_stf_sample_is_a_point_of_the_quad_and_its_cell_is_what_was_read() {
+    let scene = Arc::new(Scene::load("builtin:grazing").unwrap());
+    let bvh = Arc::new(Bvh::build(&scene));
+    let settings = RenderSettings::new(160, 90, scene.camera(0, 160.0 / 90.0).unwrap());
+    let cache = Arc::new(PyramidCache::default());
+    let options = FilterOptions::default();
+    let mut seen = 0;
+    for y in (50..90).step_by(5) {
+        for x in (0..160).step_by(17) {
+            let i = inspect_pixel(
+                &scene,
+                &bvh,
+                &settings,
+                FilterKind::Stf,
+                &options,
+                &cache,
+                [x, y],
+            )
+            .unwrap();
+            let Some(footprint) = &i.footprint else {
+                continue;
+            };
+            let s = i.stf_sample.as_ref().expect("stf's sample");
+            assert!(inside_convex(&footprint.uv, s.uv), "({x}, {y})");
+            let binding = &scene.materials
+                [scene.meshes[i.hit.as_ref().unwrap().mesh as usize].material]
+                .base_color_texture;
+            let texture = &scene.textures[binding.as_ref().unwrap().texture];
+            let read = cache.get(texture).pyramid().cell(s.k, s.cell[0], s.cell[1]);
+            assert_eq!(
+                read.to_array(),
+                i.rgba.as_ref().unwrap()["stf"],
+                "({x}, {y})"
+            );
+            let o = i.overlay().unwrap();
+            let shown = o.stf_sample.unwrap();
+            assert_eq!(shown.level, s.k);
+            // The jittered position lies in the cell drawn as read.
+            let j = shown.jittered;
+            assert!(j[0] >= shown.cell[0] && j[0] < shown.cell[2], "({x}, {y})");
+            assert!(j[1] >= shown.cell[1] && j[1] < shown.cell[3], "({x}, {y})");
+            seen += 1;
+        }
+    }
+    assert!(seen > 10, "{seen}");
+}

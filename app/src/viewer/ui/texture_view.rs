@@ -321,6 +321,44 @@ impl ViewerApp {
                     quad,
                     Stroke::new(2.0 / zoom, Color32::from_rgb(255, 200, 0)),
                 ));
+                // aniso's probes on the major axis, numbered along it; stf's sample: the
+                // cell it read and the point drawn from the kernel (core's shapes).
+                if let Some(probes) = &o.probes {
+                    let colour = rgb(footprint_core::inspect::PROBE_COLOR);
+                    let [a, b] = probes.axis;
+                    p.line_segment(
+                        [to(a[0], a[1]), to(b[0], b[1])],
+                        Stroke::new(1.0 / zoom, colour),
+                    );
+                    for (n, c) in probes.centres.iter().enumerate() {
+                        let at = to(c[0], c[1]);
+                        p.circle_filled(at, 3.0 / zoom, colour);
+                        labels.push((
+                            at,
+                            Vec2::new(0.0, -8.0),
+                            (n + 1).to_string(),
+                            colour,
+                            Align2::CENTER_BOTTOM,
+                        ));
+                    }
+                }
+                if let Some(sample) = &o.stf_sample {
+                    let colour = rgb(footprint_core::inspect::STF_SAMPLE_COLOR);
+                    let c = sample.cell;
+                    p.rect_stroke(
+                        Rect::from_min_max(to(c[0], c[1]), to(c[2], c[3])),
+                        0.0,
+                        Stroke::new(2.0 / zoom, colour),
+                        egui::StrokeKind::Inside,
+                    );
+                    let at = to(sample.point[0], sample.point[1]);
+                    let r = 5.0 / zoom;
+                    let stroke = Stroke::new(1.5 / zoom, colour);
+                    p.line_segment([at - Vec2::new(r, 0.0), at + Vec2::new(r, 0.0)], stroke);
+                    p.line_segment([at - Vec2::new(0.0, r), at + Vec2::new(0.0, r)], stroke);
+                    let j = sample.jittered;
+                    p.circle_stroke(to(j[0], j[1]), 2.0 / zoom, stroke);
+                }
             });
         self.level_scene_rect = scene_rect;
         if hovered.is_some() {
@@ -368,6 +406,29 @@ impl ViewerApp {
                 ui.colored_label(
                     Color32::from_rgb(c[0], c[1], c[2]),
                     "orange dashed: the quad widened for the bilinear reconstruction, as integrated",
+                );
+            }
+            if let Some(probes) = &o.probes {
+                let c = footprint_core::inspect::PROBE_COLOR;
+                let level = probes
+                    .level
+                    .map_or_else(|| "–".to_owned(), |k| format!("{k:.2}"));
+                ui.colored_label(
+                    Color32::from_rgb(c[0], c[1], c[2]),
+                    format!(
+                        "green dots: aniso's {} trilinear probes along the major axis, on level {level}",
+                        probes.centres.len()
+                    ),
+                );
+            }
+            if let Some(sample) = &o.stf_sample {
+                let c = footprint_core::inspect::STF_SAMPLE_COLOR;
+                ui.colored_label(
+                    Color32::from_rgb(c[0], c[1], c[2]),
+                    format!(
+                        "red: stf's sample, the point drawn from the kernel (cross), after the bilinear jitter (ring), and the level-{} cell it read",
+                        sample.level
+                    ),
                 );
             }
             if !o.gauss_parts.is_empty() {
