@@ -34,6 +34,14 @@ Prints a markdown table per scene: filter, ns/pixel, ratio to bilinear, cells re
 PSNR (dB) and FLIP against the box reference and against the Gaussian reference, and flicker
 over a slow dolly against each. With --csv, the same rows as CSV with the header
   scene,filter,ns_per_pixel,ratio_to_bilinear,cells_per_pixel,psnr_box_db,flip_box,psnr_gauss_db,flip_gauss,flicker_box,flicker_gauss
+With stf among the filters, a line under each table gives stf at equal time: the quadtree
+and stf each re-filter the same G-buffer (--repeats rounds, the minimum; the filters alone,
+no tracing), the ratio of their times is the number of stf samples per pixel that cost one
+quadtree evaluation, and stf rendered with that many samples per pixel (at most 1024) is
+scored against both references, beside the quadtree at one. With --json, the rows and these
+figures as {\"rows\": [...], \"stf_equal_time\": [{scene, quadtree_filter_ns_per_pixel,
+stf_filter_ns_per_pixel, stf_samples_per_pixel, rendered_samples_per_pixel, stf_psnr_box_db,
+stf_psnr_gauss_db, quadtree_psnr_box_db}]}.
 Exit codes: 0 success, 2 bad argument or unloadable scene.")]
 pub struct Args {
     /// Scenes, comma-separated (built-in names or glTF files).
@@ -75,6 +83,10 @@ pub struct Args {
     /// Also write the rows as CSV to this file (overwritten).
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
+    /// Also write the rows and, with stf among the filters, its equal-time figures as JSON
+    /// to this file (overwritten).
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
     /// Also write a PNG plot, one panel per scene: PSNR against cost (× bilinear).
     #[arg(long, value_name = "FILE")]
     plot: Option<PathBuf>,
@@ -115,15 +127,73 @@ fn render(
     kind: FilterKind,
     options: &FilterOptions,
 ) -> (Framebuffer, f64) {
+    render_samples(p, camera, size, kind, options, 1)
+}
+
+/// [`render`] with `samples_per_pixel` full-resolution samples (the centre pass and the
+/// jittered ones, averaged).
+fn render_samples(
+    p: &Prepared,
+    camera: &Camera,
+    size: (u32, u32),
+    kind: FilterKind,
+    options: &FilterOptions,
+    samples_per_pixel: u32,
+) -> (Framebuffer, f64) {
     // One renderer per scene, as in the viewer: a frame reuses the buffers of the one before
     // instead of paying fresh pages for them, and forgetting the G-buffer makes every frame a
     // full trace (with a G-buffer of the same camera and size it would only re-filter).
     p.renderer.forget_gbuffer();
-    p.renderer
-        .start(settings(camera, size), kind.build_with(options));
+    let mut s = settings(camera, size);
+    s.samples_per_pixel = samples_per_pixel;
+    p.renderer.start(s, kind.build_with(options));
     let report = p.renderer.wait();
     let fb = p.renderer.with_framebuffer(Clone::clone);
     (fb, report.elapsed_secs)
+}
+
+/// Seconds of one pass of `kind` re-filtered from the renderer's G-buffer of `camera` at
+/// `size` (which the caller has traced): the filter's own cost, without the trace. `None`
+/// when the job traced after all.
+fn refilter_secs(
+    p: &Prepared,
+    camera: &Camera,
+    size: (u32, u32),
+    kind: FilterKind,
+    options: &FilterOptions,
+) -> Option<f64> {
+    p.renderer
+        .start(settings(camera, size), kind.build_with(options));
+    let report = p.renderer.wait();
+    report.refiltered.then_some(report.elapsed_secs)
+}
+
+/// The most stf samples per pixel the equal-time figure renders (the count itself is
+/// reported whatever it is).
+const EQUAL_TIME_MAX_SAMPLES: u32 = 1024;
+
+/// stf at equal time on one scene: how many of its one-cell samples cost what one quadtree
+/// evaluation costs, both timed as re-filtering passes from one G-buffer in the same run
+/// (the filters alone, no tracing), and the quality stf reaches with that many samples per
+/// pixel.
+#[derive(Clone, Debug, serde::Serialize)]
+struct EqualTime {
+    scene: String,
+    /// The quadtree's re-filtering pass, ns per pixel (the minimum over the rounds).
+    quadtree_filter_ns_per_pixel: f64,
+    /// stf's (one sample), likewise.
+    stf_filter_ns_per_pixel: f64,
+    /// quadtree / stf, the samples per pixel of equal cost, rounded, at least 1.
+    stf_samples_per_pixel: u32,
+    /// The samples per pixel rendered for the scores (the count, at most
+    /// [`EQUAL_TIME_MAX_SAMPLES`]).
+    rendered_samples_per_pixel: u32,
+    /// stf's PSNR against the box reference with that many samples per pixel.
+    stf_psnr_box_db: f64,
+    /// Against the Gaussian reference.
+    stf_psnr_gauss_db: f64,
+    /// The quadtree's own (one sample per pixel), from the same references.
+    quadtree_psnr_box_db: f64,
 }
 
 fn mean_cells(fb: &Framebuffer) -> f64 {
@@ -188,6 +258,63 @@ fn variant(name: &str, max_anisotropy: u32) -> anyhow::Result<Variant> {
     })
 }
 
+/// stf's equal-time figure on the scene `p` (see [`EqualTime`]): `repeats` interleaved
+/// rounds of the quadtree and stf re-filtering the G-buffer the caller's last render of
+/// `p.camera` at `size` left, then stf rendered with the equal-cost count of samples and
+/// scored against `refs` (box, Gaussian), beside the quadtree at one sample.
+fn equal_time(
+    p: &Prepared,
+    scene: &str,
+    size: (u32, u32),
+    stf_options: &FilterOptions,
+    repeats: u32,
+    refs: &[image::RgbaImage; 2],
+) -> anyhow::Result<EqualTime> {
+    let quadtree_options = FilterOptions::default();
+    let pixels = size.0 as f64 * size.1 as f64;
+    let (mut quadtree_secs, mut stf_secs) = (f64::INFINITY, f64::INFINITY);
+    // A first re-filter with bilinear: a job whose filter matches the finished image keeps
+    // it without rendering, so neither timed filter may follow itself.
+    refilter_secs(p, &p.camera, size, FilterKind::Bilinear, &quadtree_options)
+        .context("bench: the equal-time passes did not re-filter the G-buffer")?;
+    for round in 0..repeats.max(1) {
+        eprintln!("bench: {scene}: stf at equal time (round {})", round + 1);
+        let timed = [
+            (FilterKind::Quadtree, &quadtree_options, &mut quadtree_secs),
+            (FilterKind::Stf, stf_options, &mut stf_secs),
+        ];
+        for (kind, options, best) in timed {
+            let secs = refilter_secs(p, &p.camera, size, kind, options)
+                .context("bench: the equal-time passes did not re-filter the G-buffer")?;
+            *best = best.min(secs);
+        }
+    }
+    let ratio = quadtree_secs / stf_secs.max(1e-12);
+    let samples = if ratio.is_finite() {
+        ratio.round().clamp(1.0, u32::MAX as f64) as u32
+    } else {
+        1
+    };
+    let rendered = samples.min(EQUAL_TIME_MAX_SAMPLES);
+    eprintln!("bench: {scene}: stf with {rendered} samples per pixel…");
+    let stf_img = render_samples(p, &p.camera, size, FilterKind::Stf, stf_options, rendered)
+        .0
+        .to_srgb8();
+    let quadtree_img = render(p, &p.camera, size, FilterKind::Quadtree, &quadtree_options)
+        .0
+        .to_srgb8();
+    Ok(EqualTime {
+        scene: scene.to_owned(),
+        quadtree_filter_ns_per_pixel: quadtree_secs * 1e9 / pixels,
+        stf_filter_ns_per_pixel: stf_secs * 1e9 / pixels,
+        stf_samples_per_pixel: samples,
+        rendered_samples_per_pixel: rendered,
+        stf_psnr_box_db: scores(&stf_img, &refs[0]).0,
+        stf_psnr_gauss_db: scores(&stf_img, &refs[1]).0,
+        quadtree_psnr_box_db: scores(&quadtree_img, &refs[0]).0,
+    })
+}
+
 /// PSNR and FLIP of `img` against `reference`.
 fn scores(img: &image::RgbaImage, reference: &image::RgbaImage) -> (f64, f64) {
     let psnr = psnr_rgb8(img, reference).unwrap_or(f64::NAN);
@@ -225,6 +352,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         },
     ];
     let mut rows = Vec::new();
+    let mut equal_times = Vec::new();
     let mut out = String::new();
     for spec in &args.scenes {
         let scene = Arc::new(super::load_scene(spec)?);
@@ -255,6 +383,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             }
         }
         let bilinear_secs = best[variants.iter().position(Variant::is_bilinear).unwrap_or(0)];
+        // The last timing round left the G-buffer of this camera and size.
+        let stf = variants
+            .iter()
+            .find(|v| v.kind == FilterKind::Stf && v.options.pixel_filter == PixelFilter::Box);
+        let equal_time = match stf {
+            Some(v) => Some(equal_time(&p, spec, size, &v.options, args.repeats, &refs)?),
+            None => None,
+        };
 
         // Flicker over a slow dolly: 0.5 % of the distance to the target per frame.
         let cameras: Vec<Camera> =
@@ -360,6 +496,25 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             );
             rows.push(row);
         }
+        if let Some(e) = &equal_time {
+            let _ = writeln!(
+                notes,
+                "\nstf at equal time: one quadtree evaluation costs {} stf sample{} ({:.1} against {:.1} ns per pixel, each re-filtered from the G-buffer, no tracing); stf with {} samples per pixel: PSNR box {:.2} dB, gauss {:.2} dB (quadtree at one: box {:.2} dB).",
+                e.stf_samples_per_pixel,
+                if e.stf_samples_per_pixel == 1 {
+                    ""
+                } else {
+                    "s"
+                },
+                e.quadtree_filter_ns_per_pixel,
+                e.stf_filter_ns_per_pixel,
+                e.rendered_samples_per_pixel,
+                e.stf_psnr_box_db,
+                e.stf_psnr_gauss_db,
+                e.quadtree_psnr_box_db
+            );
+            equal_times.push(e.clone());
+        }
         out.push_str(&notes);
     }
     println!("{out}");
@@ -385,6 +540,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         crate::cli::plot::scatter(&panels)
             .save(path)
             .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({ "rows": rows, "stf_equal_time": equal_times });
+        let mut text = serde_json::to_string_pretty(&json)?;
+        text.push('\n');
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let Some(path) = &args.csv {
         let mut csv = String::from(

@@ -36,6 +36,11 @@ Output: one JSON object with
   gauss_parts with --pixel-filter gauss (quadtree, sat, closed-form): the kernel's nested
               squares, each half_width_px, weight, uv, area_uv, k, rgba and stats; the
               weighted rgba sum to the filter's
+  aniso_probes with --filter aniso: centres_uv (each trilinear probe's centre, along the
+              major axis), major_uv, lambda (the level of detail log2(Pmax / N)) and k (the
+              level read)
+  stf_sample  with --filter stf: uv (the point drawn from the kernel), k, texel (its
+              position on level k after the bilinear jitter) and cell ([row, column] read)
 Exit codes: 0 success, 2 unknown scene, bad argument or a pixel outside the image.")]
 pub struct Args {
     /// The scene: builtin:checker (default), builtin:sweep, builtin:room, builtin:grazing, a
