@@ -6,6 +6,7 @@
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
+use exr::prelude::traits::*;
 use footprint_app::viewer::app::ViewerApp;
 use footprint_app::viewer::{FixedDialogs, RenderSize, ViewerSettings};
 use footprint_core::filter::FilterKind;
@@ -172,4 +173,148 @@ fn the_inspector_shows_aniso_s_probes_and_stf_s_sample() {
     let at = app.texture_view_pos(sample.point).expect("placed");
     assert!(view.contains(at), "{at:?} outside {view:?}");
     h.get_by_label_contains("stf's sample, the point drawn from the kernel");
+}
+
+/// Every channel of a values file by name, and its text attributes.
+fn read_exr(
+    file: &std::path::Path,
+) -> exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>> {
+    let image = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_file(file)
+        .expect("a readable OpenEXR");
+    assert_eq!(image.layer_data.len(), 1, "one part");
+    image.layer_data.into_iter().next().unwrap()
+}
+
+fn channel_names(
+    layer: &exr::prelude::Layer<exr::prelude::AnyChannels<exr::prelude::FlatSamples>>,
+) -> Vec<String> {
+    layer
+        .channel_data
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect()
+}
+
+/// File → Export values… writes, through the dialogs, the OpenEXR `render --values` writes:
+/// A's colours as the framebuffer holds them, B's, the settings in the header; once the
+/// reference is rendered, |A − reference| too, after asking before it replaces the file.
+#[test]
+fn export_values_writes_the_exr_render_values_writes() {
+    if !support::wgpu_adapter("export_values_writes_the_exr_render_values_writes") {
+        return;
+    }
+    use footprint_app::viewer::Command;
+    let dir = footprint_tests::scratch_dir("viewer-export-values");
+    let path = dir.join("values.exr");
+    let mut h = harness(
+        settings(FilterKind::Quadtree, FilterKind::Bilinear),
+        FixedDialogs {
+            open: None,
+            save: Some(path.clone()),
+        },
+    );
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Export values…").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().viewer.notice.as_deref(),
+        Some(format!("exported {}", path.display()).as_str())
+    );
+    let layer = read_exr(&path);
+    let names = channel_names(&layer);
+    for want in [
+        "A.R",
+        "A.A",
+        "B.R",
+        "k",
+        "fragments",
+        "cells",
+        "uv.U",
+        "hit",
+    ] {
+        assert!(names.iter().any(|n| n == want), "{want} in {names:?}");
+    }
+    assert!(!names.iter().any(|n| n.starts_with("diff.")), "{names:?}");
+    assert_eq!(layer.size.width(), 160);
+    assert_eq!(layer.size.height(), 90);
+    let red: Vec<f32> = layer
+        .channel_data
+        .list
+        .iter()
+        .find(|c| c.name.to_string() == "A.R")
+        .unwrap()
+        .sample_data
+        .values_as_f32()
+        .collect();
+    let fb = h
+        .state()
+        .viewer
+        .scene
+        .as_ref()
+        .unwrap()
+        .renderer
+        .with_framebuffer(Clone::clone);
+    let fb_red: Vec<f32> = (0..90)
+        .flat_map(|y| (0..160).map(move |x| (x, y)))
+        .map(|(x, y)| fb.color(x, y).x)
+        .collect();
+    assert_eq!(red, fb_red, "A.R is filter A's framebuffer");
+    match layer
+        .attributes
+        .other
+        .get(&exr::prelude::Text::from("footprint:filter_a"))
+    {
+        Some(exr::prelude::AttributeValue::Text(t)) => {
+            assert!(t.to_string().starts_with("quadtree"), "{t}")
+        }
+        other => panic!("footprint:filter_a: {other:?}"),
+    }
+
+    // With the reference rendered, the difference layer; the file exists, so it asks.
+    h.state_mut().viewer.apply(Command::RenderReference);
+    h.run_steps(4);
+    h.state_mut().viewer.apply(Command::ExportValues);
+    h.run_steps(1);
+    assert!(h.state().viewer.pending_overwrite.is_some(), "asked first");
+    h.state_mut().viewer.apply(Command::ConfirmOverwrite(true));
+    h.run_steps(1);
+    let names = channel_names(&read_exr(&path));
+    assert!(names.iter().any(|n| n == "diff.R"), "{names:?}");
+}
+
+/// The window title names the scene shown and follows a newly loaded one.
+#[test]
+fn the_title_names_the_open_scene_and_follows_a_load() {
+    if !support::wgpu_adapter("the_title_names_the_open_scene_and_follows_a_load") {
+        return;
+    }
+    let mut h = harness(
+        settings(FilterKind::Quadtree, FilterKind::Bilinear),
+        FixedDialogs::default(),
+    );
+    assert_eq!(h.state().title.as_deref(), Some("Footprint — checker"));
+    h.state_mut()
+        .viewer
+        .apply(footprint_app::viewer::Command::OpenScene(
+            "builtin:room".into(),
+        ));
+    for _ in 0..200 {
+        h.run_steps(1);
+        if h.state().viewer.loading().is_none()
+            && h.state().title.as_deref() != Some("Footprint — checker")
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert_eq!(h.state().viewer.settings.scene, "builtin:room");
+    assert_eq!(h.state().title.as_deref(), Some("Footprint — room"));
 }

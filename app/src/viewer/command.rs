@@ -27,6 +27,9 @@ pub enum Command {
     SaveImage,
     /// Save the compare or difference view as shown (render resolution) as PNG.
     SaveView,
+    /// Export the values per pixel (A, B, |A − reference|, k, fragments, cells, uv) as one
+    /// multi-layer OpenEXR, as `footprint render --values` writes them.
+    ExportValues,
     /// Frame the whole scene.
     FrameScene,
     /// Go to the scene's camera N.
@@ -177,6 +180,7 @@ impl Command {
             Command::ReloadScene,
             Command::SaveImage,
             Command::SaveView,
+            Command::ExportValues,
             Command::FrameScene,
             Command::SwapFilters,
             Command::FlipAB,
@@ -203,6 +207,7 @@ impl Command {
             Command::SaveImage => "Save image (filter A)…".into(),
             Command::SaveView => "Save view as shown…".into(),
             Command::SaveHeatMap => "Save heat map…".into(),
+            Command::ExportValues => "Export values…".into(),
             Command::FrameScene => "Frame the scene".into(),
             Command::SceneCamera(i) => format!("Scene camera {i}"),
             Command::SetFilterA(f) => format!("A: {}", f.name()),
@@ -234,6 +239,9 @@ impl Command {
             Command::SaveImage => "Filter A's image at render resolution, sRGB PNG with metadata",
             Command::SaveView => {
                 "The split or difference view at render resolution, as shown (with the heat map when one is on)"
+            }
+            Command::ExportValues => {
+                "One OpenEXR at render resolution: A and B (linear RGBA), |A − reference| once the reference is rendered, k, fragments, cells and uv, the settings in its header (as `footprint render --values`)"
             }
             Command::FrameScene => "Move the camera so the whole scene is in view",
             Command::SceneCamera(_) => "One of the scene's own cameras",

@@ -17,6 +17,9 @@ pub trait FileDialogs: Send {
     fn open_gltf(&mut self) -> Option<PathBuf>;
     /// A PNG path to save to (the dialog suggests `suggested_name`), or `None`.
     fn save_png(&mut self, suggested_name: &str) -> Option<PathBuf>;
+    /// An OpenEXR path to export the values to (the dialog suggests `suggested_name`), or
+    /// `None`.
+    fn save_exr(&mut self, suggested_name: &str) -> Option<PathBuf>;
 }
 
 /// The native dialogs (rfd).
@@ -36,6 +39,13 @@ impl FileDialogs for NativeDialogs {
             .set_file_name(suggested_name)
             .save_file()
     }
+
+    fn save_exr(&mut self, suggested_name: &str) -> Option<PathBuf> {
+        rfd::FileDialog::new()
+            .add_filter("OpenEXR image", &["exr"])
+            .set_file_name(suggested_name)
+            .save_file()
+    }
 }
 
 /// Dialogs that answer with fixed paths (tests, `--screenshot` runs).
@@ -43,7 +53,7 @@ impl FileDialogs for NativeDialogs {
 pub struct FixedDialogs {
     /// What "open" answers.
     pub open: Option<PathBuf>,
-    /// What "save" answers.
+    /// What "save" (and "export values") answers.
     pub save: Option<PathBuf>,
 }
 
@@ -53,6 +63,10 @@ impl FileDialogs for FixedDialogs {
     }
 
     fn save_png(&mut self, _suggested_name: &str) -> Option<PathBuf> {
+        self.save.clone()
+    }
+
+    fn save_exr(&mut self, _suggested_name: &str) -> Option<PathBuf> {
         self.save.clone()
     }
 }

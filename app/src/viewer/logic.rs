@@ -83,6 +83,8 @@ pub struct PendingOverwrite {
     pub view: bool,
     /// Whether it is the heat map alone (then `view` is ignored).
     pub heat_map: bool,
+    /// Whether it is the values' OpenEXR (then `view` and `heat_map` are ignored).
+    pub values: bool,
 }
 
 /// What an inspection was made for; a different key makes a new one.
@@ -441,6 +443,7 @@ impl Viewer {
             }
             Command::SaveImage => self.save(false, None),
             Command::SaveView => self.save(true, None),
+            Command::ExportValues => self.export_values(None),
             Command::FrameScene => {
                 if let Some(s) = &self.scene {
                     // A loaded scene has triangles, so it has bounds; the unit box is a stand-in.
@@ -545,7 +548,9 @@ impl Viewer {
                 if let Some(p) = self.pending_overwrite.take()
                     && yes
                 {
-                    if p.heat_map {
+                    if p.values {
+                        self.export_values(Some(p.path));
+                    } else if p.heat_map {
                         self.save_heat_map(Some(p.path));
                     } else {
                         self.save(p.view, Some(p.path));
@@ -786,6 +791,17 @@ impl Viewer {
         self.frame.as_ref()?.stats.clone()
     }
 
+    /// The window's title: "Footprint — NAME" for the scene shown, NAME the built-in's name
+    /// or the file's name (a glTF file, or the image of a texture test scene); "Footprint"
+    /// before a scene has loaded. A scene that fails to load leaves the title of the one
+    /// still shown.
+    pub fn window_title(&self) -> String {
+        match &self.scene {
+            Some(s) => format!("Footprint — {}", scene_title(&s.spec)),
+            None => "Footprint".to_owned(),
+        }
+    }
+
     /// The name of each side's filter with its options, for labels and metadata.
     pub fn describe_filter(&self, kind: FilterKind) -> String {
         let s = &self.settings;
@@ -823,8 +839,32 @@ impl Viewer {
     }
 }
 
+/// The scene's name in the title: a built-in's name without its prefix, else the name of
+/// the file the spec reads (the image of `image:WRAP:PATH`), else the spec itself.
+pub(super) fn scene_title(spec: &str) -> String {
+    if let Some(name) = spec.strip_prefix(footprint_core::scene::BUILTIN_PREFIX) {
+        return name.to_owned();
+    }
+    footprint_core::scene::scene_file(spec)
+        .and_then(|p| p.file_name())
+        .map_or_else(|| spec.to_owned(), |n| n.to_string_lossy().into_owned())
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_title_names_the_builtin_or_the_file() {
+        use super::scene_title;
+        assert_eq!(scene_title("builtin:checker"), "checker");
+        assert_eq!(scene_title("/data/models/Lantern.glb"), "Lantern.glb");
+        assert_eq!(scene_title("room.gltf"), "room.gltf");
+        assert_eq!(
+            scene_title("image:mirror:/tmp/photos/uv grid.png"),
+            "uv grid.png"
+        );
+        assert_eq!(scene_title("image:clamp:C.exr"), "C.exr");
+    }
+
     /// The lines of the window's sources (`ui/`) that change the viewer's state other than
     /// through `apply` and `update`: an assignment to `viewer.FIELD` (or a field of it), a
     /// mutating call on one, or a `&mut` borrow of one.

@@ -167,6 +167,70 @@ impl Viewer {
         }
     }
 
+    /// Exports the values per pixel as one OpenEXR (core's `write_values_exr`, the file
+    /// `footprint render --values` writes): A, B when the compare has a second filter,
+    /// |A − reference| once the reference of the current view is rendered, and A's
+    /// statistics and hits; the settings go into its header. Asks before replacing a file.
+    pub(super) fn export_values(&mut self, confirmed: Option<PathBuf>) {
+        let path = match confirmed {
+            Some(p) => p,
+            None => {
+                let Some(p) = self.dialogs.save_exr("footprint-values.exr") else {
+                    return;
+                };
+                if p.exists() {
+                    self.pending_overwrite = Some(PendingOverwrite {
+                        path: p,
+                        view: false,
+                        heat_map: false,
+                        values: true,
+                    });
+                    return;
+                }
+                p
+            }
+        };
+        let Some(scene) = &self.scene else {
+            self.error = Some("nothing rendered yet to export".into());
+            return;
+        };
+        // The reference only while it belongs to the current view (`follow_reference` drops
+        // a stale one).
+        let reference = self
+            .reference_image
+            .is_some()
+            .then(|| scene.reference.with_framebuffer(Clone::clone));
+        let mut attributes: Vec<(String, String)> = self
+            .metadata(false)
+            .into_iter()
+            .filter(|(k, _)| k.starts_with("footprint:") && k != "footprint:image")
+            .collect();
+        if reference.is_some() {
+            attributes.push((
+                "footprint:diff".into(),
+                format!(
+                    "|A - reference|, reference {}x{} rays per pixel",
+                    self.settings.reference_samples, self.settings.reference_samples
+                ),
+            ));
+        }
+        let result = scene.renderer.with_framebuffers(|fbs| {
+            let layers = footprint_core::values::ValueLayers {
+                a: &fbs[0],
+                b: fbs.get(1),
+                reference: reference.as_ref(),
+            };
+            crate::files::write_atomically(&path, true, |file| {
+                footprint_core::values::write_values_exr(file, &layers, &attributes)
+                    .map_err(anyhow::Error::from)
+            })
+        });
+        match result {
+            Ok(()) => self.notice = Some(format!("exported {}", path.display())),
+            Err(e) => self.error = Some(format!("cannot export {}: {e:#}", path.display())),
+        }
+    }
+
     pub(super) fn save(&mut self, view: bool, confirmed: Option<PathBuf>) {
         let path = match confirmed {
             Some(p) => p,
@@ -185,6 +249,7 @@ impl Viewer {
                         path: p,
                         view,
                         heat_map: false,
+                        values: false,
                     });
                     return;
                 }
@@ -223,6 +288,7 @@ impl Viewer {
                         path: p,
                         view: false,
                         heat_map: true,
+                        values: false,
                     });
                     return;
                 }

@@ -57,6 +57,9 @@ pub struct ViewerApp {
     pub frame_secs: Vec<f64>,
     /// Where the viewport was drawn last frame (tests aim their drags with it).
     pub viewport_rect: Option<Rect>,
+    /// The window title last sent to the window ([`Viewer::window_title`]), so that it is
+    /// sent again only when the scene changes.
+    pub title: Option<String>,
     /// Where the status bar was drawn last frame (tests mask it in snapshots).
     pub status_rect: Option<Rect>,
     /// The current primary drag began on the split line (it moves the line, not the camera).
@@ -135,6 +138,7 @@ impl ViewerApp {
             hovered_cell: None,
             hovered_cell_now: None,
             texture_view_rect: None,
+            title: None,
         }
     }
 
@@ -337,6 +341,11 @@ impl eframe::App for ViewerApp {
         }
         if self.viewer.quit_requested {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        let title = self.viewer.window_title();
+        if self.title.as_ref() != Some(&title) {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = Some(title);
         }
         if let Some(job) = &mut self.screenshot {
             job.follow(ctx, &self.viewer, self.uploaded_version, self.shown_frames);

@@ -43,6 +43,7 @@ impl ViewerApp {
                 item(ui, out, Command::SaveImage);
                 item(ui, out, Command::SaveView);
                 item(ui, out, Command::SaveHeatMap);
+                item(ui, out, Command::ExportValues);
                 ui.separator();
                 item(ui, out, Command::Quit);
             });

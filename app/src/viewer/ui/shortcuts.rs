@@ -27,6 +27,7 @@ pub fn shortcut(command: &Command) -> Option<KeyboardShortcut> {
             },
             Key::S,
         ),
+        Command::ExportValues => ctrl(Key::E),
         Command::FrameScene => key(Key::F),
         Command::SwapFilters => key(Key::X),
         Command::FlipAB => key(Key::T),
