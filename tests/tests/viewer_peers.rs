@@ -218,6 +218,7 @@ fn export_values_writes_the_exr_render_values_writes() {
         FixedDialogs {
             open: None,
             save: Some(path.clone()),
+            ..Default::default()
         },
     );
     h.get_by_label("File").click();
@@ -317,4 +318,106 @@ fn the_title_names_the_open_scene_and_follows_a_load() {
     }
     assert_eq!(h.state().viewer.settings.scene, "builtin:room");
     assert_eq!(h.state().title.as_deref(), Some("Footprint — room"));
+}
+
+/// Where the desktop's dialog shows nothing (rfd without a portal), File → Open and
+/// Ctrl+S open the in-window dialog: a folder is entered by a click, a file picked by a
+/// click and opened, and a save written under a typed name, asking before it replaces one.
+#[test]
+fn the_in_window_dialog_opens_and_saves_where_no_native_one_opens() {
+    if !support::wgpu_adapter("the_in_window_dialog_opens_and_saves_where_no_native_one_opens") {
+        return;
+    }
+    use egui::{Key, Modifiers};
+    use footprint_app::viewer::{Command, DialogRequest};
+    let dir = footprint_tests::scratch_dir("viewer-in-window-dialog");
+    let textures = dir.join("textures");
+    std::fs::create_dir_all(&textures).unwrap();
+    let texture = footprint_tests::checker_png(&textures, 16);
+    let mut h = harness(
+        settings(FilterKind::Quadtree, FilterKind::Bilinear),
+        FixedDialogs {
+            unavailable: true,
+            ..Default::default()
+        },
+    );
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label_contains("Open glTF…").click();
+    // A new window's first frame only measures it.
+    h.run_steps(4);
+    let b = h
+        .state()
+        .viewer
+        .file_browser
+        .clone()
+        .expect("the in-window dialog");
+    assert_eq!(b.request, DialogRequest::Open);
+    h.get_by_label("Open a glTF file or an image");
+    // Typing a folder's path is a command like any other; then a click enters a folder.
+    h.state_mut()
+        .viewer
+        .apply(Command::BrowserOpenFolder(dir.clone()));
+    h.run_steps(2);
+    h.get_by_label("textures/").click();
+    h.run_steps(2);
+    h.get_by_label("checker.png").click();
+    h.run_steps(2);
+    h.get_by_label("Open").click();
+    for _ in 0..200 {
+        h.run_steps(1);
+        if h.state().viewer.loading().is_none()
+            && h.state().viewer.settings.scene.ends_with("checker.png")
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    h.run_steps(2);
+    assert!(
+        h.state().viewer.file_browser.is_none(),
+        "closed by the answer"
+    );
+    assert_eq!(
+        std::fs::canonicalize(&h.state().viewer.settings.scene).unwrap(),
+        std::fs::canonicalize(&texture).unwrap()
+    );
+    assert_eq!(h.state().title.as_deref(), Some("Footprint — checker.png"));
+
+    // Ctrl+S: the dialog opens on the scene's folder; a typed name gets ".png".
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    let b = h
+        .state()
+        .viewer
+        .file_browser
+        .clone()
+        .expect("the in-window dialog");
+    assert_eq!(b.request, DialogRequest::SaveImage { view: false });
+    assert_eq!(b.folder, std::fs::canonicalize(&textures).unwrap());
+    h.state_mut()
+        .viewer
+        .apply(Command::BrowserSetName("shot".into()));
+    h.run_steps(1);
+    h.get_by_label("Save").click();
+    h.run_steps(2);
+    let shot = textures.join("shot.png");
+    let saved = image::open(&shot).expect("saved as PNG").to_rgba8();
+    assert_eq!(saved.dimensions(), (160, 90));
+    // Again: the file exists, so it asks first.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::S);
+    h.run_steps(2);
+    h.state_mut()
+        .viewer
+        .apply(Command::BrowserSetName("shot.png".into()));
+    h.state_mut().viewer.apply(Command::BrowserChoose);
+    h.run_steps(1);
+    let pending = h.state().viewer.pending_overwrite.clone().expect("asked");
+    assert_eq!(pending.request, DialogRequest::SaveImage { view: false });
+    // Cancel leaves nothing open.
+    h.state_mut().viewer.apply(Command::ConfirmOverwrite(false));
+    h.state_mut().viewer.apply(Command::SaveView);
+    h.state_mut().viewer.apply(Command::BrowserCancel);
+    h.run_steps(1);
+    assert!(h.state().viewer.file_browser.is_none());
 }

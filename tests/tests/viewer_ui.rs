@@ -285,6 +285,7 @@ fn ctrl_s_saves_the_framebuffer_and_asks_before_overwriting() {
     let dialogs = FixedDialogs {
         open: None,
         save: Some(path.clone()),
+        ..Default::default()
     };
     let mut h = harness_with(settings(), dialogs);
     h.key_press_modifiers(Modifiers::COMMAND, Key::S);
@@ -337,6 +338,7 @@ fn a_broken_file_shows_an_error_naming_it_and_keeps_the_scene() {
     let dialogs = FixedDialogs {
         open: Some(broken.clone()),
         save: None,
+        ..Default::default()
     };
     let mut h = harness_with(settings(), dialogs);
     let version_before = h.state().viewer.frame.as_ref().unwrap().version;
@@ -811,6 +813,7 @@ fn saving_the_view_keeps_the_heat_map_as_shown() {
     let dialogs = FixedDialogs {
         open: None,
         save: Some(path.clone()),
+        ..Default::default()
     };
     let mut h = harness_with(settings(), dialogs);
     let plain = h.state().viewer.image_to_save(true).expect("an image");
@@ -846,6 +849,7 @@ fn the_inspector_saves_its_view_and_data_and_shows_the_neighbours() {
     let dialogs = FixedDialogs {
         open: None,
         save: Some(path.clone()),
+        ..Default::default()
     };
     let mut h = harness_with(settings(), dialogs);
     // A ground pixel well inside the image: its eight neighbours are on the same texture.
@@ -959,6 +963,7 @@ fn the_inspector_saves_its_view_at_the_chosen_scale() {
     let dialogs = FixedDialogs {
         open: None,
         save: Some(path.clone()),
+        ..Default::default()
     };
     let mut h = harness_with(settings(), dialogs);
     h.state_mut().viewer.apply(Command::Inspect([160, 150]));
@@ -1005,6 +1010,7 @@ fn a_heat_map_alone_is_saved_as_core_makes_it() {
     let dialogs = FixedDialogs {
         open: None,
         save: Some(path.clone()),
+        ..Default::default()
     };
     let mut h = harness_with(settings(), dialogs);
     // Without a heat map there is nothing to save, and the user is told so.
@@ -1035,7 +1041,10 @@ fn a_heat_map_alone_is_saved_as_core_makes_it() {
     // A second save asks before replacing the file.
     h.state_mut().viewer.apply(Command::SaveHeatMap);
     let pending = h.state().viewer.pending_overwrite.clone().expect("asked");
-    assert!(pending.heat_map);
+    assert_eq!(
+        pending.request,
+        footprint_app::viewer::DialogRequest::SaveHeatMap
+    );
     h.state_mut().viewer.apply(Command::ConfirmOverwrite(true));
     assert!(h.state().viewer.error.is_none());
     assert_eq!(image::open(&path).unwrap().to_rgba8(), expected);

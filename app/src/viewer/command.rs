@@ -153,6 +153,16 @@ pub enum Command {
     SetInspectExportScale(Option<u32>),
     /// Save the heat map alone (its colours at render resolution, no image under it) as PNG.
     SaveHeatMap,
+    /// The in-window file dialog: list this folder (relative to the one shown).
+    BrowserOpenFolder(std::path::PathBuf),
+    /// The in-window file dialog: the folder above.
+    BrowserUp,
+    /// The in-window file dialog: the file name typed or picked.
+    BrowserSetName(String),
+    /// The in-window file dialog: take the file named.
+    BrowserChoose,
+    /// The in-window file dialog: close it, choosing nothing.
+    BrowserCancel,
     /// Answer to "overwrite the file?".
     ConfirmOverwrite(bool),
     /// Close the error window.

@@ -20,31 +20,64 @@ pub trait FileDialogs: Send {
     /// An OpenEXR path to export the values to (the dialog suggests `suggested_name`), or
     /// `None`.
     fn save_exr(&mut self, suggested_name: &str) -> Option<PathBuf>;
+    /// Whether the last call answered `None` without showing a dialog at all (no portal or
+    /// toolkit): the viewer then shows its own in-window dialog instead
+    /// ([`super::file_browser::FileBrowser`]).
+    fn unavailable(&self) -> bool;
 }
 
+/// A dialog that answers "cancelled" faster than this showed nothing: no person closes a
+/// shown dialog within a fifth of a second, and rfd without an xdg-desktop-portal returns at
+/// once (tried under Xvfb: well under a millisecond).
+const SHOWN_DIALOG_MIN: std::time::Duration = std::time::Duration::from_millis(200);
+
 /// The native dialogs (rfd).
-pub struct NativeDialogs;
+#[derive(Default)]
+pub struct NativeDialogs {
+    /// Whether the last dialog returned `None` at once.
+    unavailable: bool,
+}
+
+impl NativeDialogs {
+    /// Runs one rfd dialog and records whether it showed anything.
+    fn ask(&mut self, dialog: impl FnOnce() -> Option<PathBuf>) -> Option<PathBuf> {
+        let start = std::time::Instant::now();
+        let answer = dialog();
+        self.unavailable = answer.is_none() && start.elapsed() < SHOWN_DIALOG_MIN;
+        answer
+    }
+}
 
 impl FileDialogs for NativeDialogs {
     fn open_gltf(&mut self) -> Option<PathBuf> {
-        rfd::FileDialog::new()
-            .add_filter("glTF 2.0 or image", SCENE_FILE_EXTENSIONS)
-            .add_filter("glTF 2.0", &["gltf", "glb"])
-            .pick_file()
+        self.ask(|| {
+            rfd::FileDialog::new()
+                .add_filter("glTF 2.0 or image", SCENE_FILE_EXTENSIONS)
+                .add_filter("glTF 2.0", &["gltf", "glb"])
+                .pick_file()
+        })
     }
 
     fn save_png(&mut self, suggested_name: &str) -> Option<PathBuf> {
-        rfd::FileDialog::new()
-            .add_filter("PNG image", &["png"])
-            .set_file_name(suggested_name)
-            .save_file()
+        self.ask(|| {
+            rfd::FileDialog::new()
+                .add_filter("PNG image", &["png"])
+                .set_file_name(suggested_name)
+                .save_file()
+        })
     }
 
     fn save_exr(&mut self, suggested_name: &str) -> Option<PathBuf> {
-        rfd::FileDialog::new()
-            .add_filter("OpenEXR image", &["exr"])
-            .set_file_name(suggested_name)
-            .save_file()
+        self.ask(|| {
+            rfd::FileDialog::new()
+                .add_filter("OpenEXR image", &["exr"])
+                .set_file_name(suggested_name)
+                .save_file()
+        })
+    }
+
+    fn unavailable(&self) -> bool {
+        self.unavailable
     }
 }
 
@@ -55,18 +88,34 @@ pub struct FixedDialogs {
     pub open: Option<PathBuf>,
     /// What "save" (and "export values") answers.
     pub save: Option<PathBuf>,
+    /// Answer `None` as a desktop without a portal does, so that the viewer falls back to
+    /// its in-window dialog.
+    pub unavailable: bool,
 }
 
 impl FileDialogs for FixedDialogs {
     fn open_gltf(&mut self) -> Option<PathBuf> {
+        if self.unavailable {
+            return None;
+        }
         self.open.clone()
     }
 
     fn save_png(&mut self, _suggested_name: &str) -> Option<PathBuf> {
+        if self.unavailable {
+            return None;
+        }
         self.save.clone()
     }
 
     fn save_exr(&mut self, _suggested_name: &str) -> Option<PathBuf> {
+        if self.unavailable {
+            return None;
+        }
         self.save.clone()
+    }
+
+    fn unavailable(&self) -> bool {
+        self.unavailable
     }
 }

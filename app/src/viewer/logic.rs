@@ -24,6 +24,7 @@ use footprint_core::render::{JobReport, PassPart, PixelHit, PixelRect, Progress,
 
 use super::command::Command;
 use super::dialogs::FileDialogs;
+use super::file_browser::{DialogRequest, FileBrowser};
 use super::presenter::{DisplayFrame, Presenter, encode_frame};
 use super::scene_loading::{LoadedScene, Loading, drop_elsewhere, load_scene, new_renderer};
 use super::settings::{CompareMode, ViewerSettings};
@@ -79,12 +80,8 @@ pub struct ReferenceMetrics {
 pub struct PendingOverwrite {
     /// The file that exists.
     pub path: PathBuf,
-    /// Whether it is the view as shown (or filter A's image).
-    pub view: bool,
-    /// Whether it is the heat map alone (then `view` is ignored).
-    pub heat_map: bool,
-    /// Whether it is the values' OpenEXR (then `view` and `heat_map` are ignored).
-    pub values: bool,
+    /// What was to be written there.
+    pub request: DialogRequest,
 }
 
 /// What an inspection was made for; a different key makes a new one.
@@ -227,6 +224,8 @@ pub struct Viewer {
     pub peek_b: bool,
     /// A save waiting for confirmation.
     pub pending_overwrite: Option<PendingOverwrite>,
+    /// The in-window file dialog, while one is open (where the native one cannot open).
+    pub file_browser: Option<FileBrowser>,
     /// Set by [`Command::Quit`].
     pub quit_requested: bool,
     /// Forces the next job to trace (drops the G-buffer match by a new renderer).
@@ -310,6 +309,7 @@ impl Viewer {
             view: ImageView::default(),
             peek_b: false,
             pending_overwrite: None,
+            file_browser: None,
             quit_requested: false,
             force_retrace: false,
             inspected: None,
@@ -431,11 +431,27 @@ impl Viewer {
     /// Applies one command: the only place state changes.
     pub fn apply(&mut self, command: Command) {
         match command {
-            Command::OpenFile => {
-                if let Some(path) = self.dialogs.open_gltf() {
-                    self.begin_load(&path.to_string_lossy());
+            Command::OpenFile => match self.dialogs.open_gltf() {
+                Some(path) => self.begin_load(&path.to_string_lossy()),
+                None => self.fall_back(DialogRequest::Open, ""),
+            },
+            Command::BrowserOpenFolder(folder) => {
+                if let Some(b) = &mut self.file_browser {
+                    b.open_folder(&folder);
                 }
             }
+            Command::BrowserUp => {
+                if let Some(b) = &mut self.file_browser {
+                    b.up();
+                }
+            }
+            Command::BrowserSetName(name) => {
+                if let Some(b) = &mut self.file_browser {
+                    b.name = name;
+                }
+            }
+            Command::BrowserChoose => self.browser_choose(),
+            Command::BrowserCancel => self.file_browser = None,
             Command::OpenScene(spec) => self.begin_load(&spec),
             Command::ReloadScene => {
                 let spec = self.settings.scene.clone();
@@ -548,13 +564,7 @@ impl Viewer {
                 if let Some(p) = self.pending_overwrite.take()
                     && yes
                 {
-                    if p.values {
-                        self.export_values(Some(p.path));
-                    } else if p.heat_map {
-                        self.save_heat_map(Some(p.path));
-                    } else {
-                        self.save(p.view, Some(p.path));
-                    }
+                    self.write_chosen(p.request, p.path);
                 }
             }
             Command::DismissError => self.error = None,
@@ -592,7 +602,7 @@ impl Viewer {
                 self.shimmer_stop.store(true, Ordering::Relaxed);
                 self.shimmer = None;
             }
-            Command::SaveInspection => self.save_inspection(),
+            Command::SaveInspection => self.save_inspection(None),
             Command::SaveHeatMap => self.save_heat_map(None),
             Command::SetInspectExportScale(s) => {
                 self.inspect_export_px_per_cell = s.map(|s| s.clamp(1, MAX_EXPORT_PX_PER_CELL));

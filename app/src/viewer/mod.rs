@@ -6,7 +6,8 @@
 //!   [`inspection`], [`heat_map`], [`shimmer`], [`reference`] and [`saving`].
 //! - [`command`]: every change the window asks of it, as a [`Command`].
 //! - [`settings`]: what persists ([`ViewerSettings`], serde); [`export`]: PNG files with
-//!   text metadata; [`dialogs`]: where file names come from.
+//!   text metadata; [`dialogs`]: where file names come from, and [`file_browser`] the
+//!   in-window dialog where no native one opens.
 //! - [`ui`]: the window (egui and eframe), which reads the state, draws it and turns input
 //!   into commands.
 //!
@@ -17,6 +18,7 @@
 pub mod command;
 pub mod dialogs;
 pub mod export;
+pub mod file_browser;
 pub mod heat_map;
 pub mod inspection;
 pub mod logic;
@@ -33,6 +35,7 @@ pub use ui::app;
 
 pub use command::Command;
 pub use dialogs::{FileDialogs, FixedDialogs, NativeDialogs};
+pub use file_browser::{BrowserEntry, DialogRequest, FileBrowser};
 pub use footprint_core::inspect::view::{InspectionPicture, MAX_EXPORT_PX_PER_CELL};
 pub use logic::{
     HeatMap, ImageView, MAX_ZOOM, PendingOverwrite, ReferenceMetrics, Shimmer, ViewOptions, Viewer,

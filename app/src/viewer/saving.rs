@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use footprint_core::metrics;
 
 use super::export;
+use super::file_browser::{DialogRequest, FileBrowser};
 use super::logic::{PendingOverwrite, Viewer};
 use super::settings::CompareMode;
 use footprint_core::inspect::view::InspectionPicture;
@@ -121,18 +122,23 @@ impl Viewer {
 
     /// Writes the inspection as JSON (what `footprint inspect` prints for the pixel) next to
     /// the texture view's PNG with its overlays.
-    pub(super) fn save_inspection(&mut self) {
+    pub(super) fn save_inspection(&mut self, chosen: Option<PathBuf>) {
         let (Some(i), Some(_), Some(_)) = (&self.inspection, &self.overlay, &self.level_view)
         else {
             self.error = Some("no textured pixel inspected".into());
             return;
         };
         let [x, y] = i.pixel;
-        let Some(path) = self
-            .dialogs
-            .save_png(&format!("footprint-pixel-{x}-{y}.png"))
-        else {
-            return;
+        let path = match chosen {
+            Some(p) => p,
+            None => {
+                let name = format!("footprint-pixel-{x}-{y}.png");
+                let Some(p) = self.dialogs.save_png(&name) else {
+                    self.fall_back(DialogRequest::SaveInspection, &name);
+                    return;
+                };
+                p
+            }
         };
         let json_path = path.with_extension("json");
         let Some(InspectionPicture { image: picture, .. }) = self.inspection_picture() else {
@@ -167,6 +173,61 @@ impl Viewer {
         }
     }
 
+    /// Where a native dialog answered without showing anything (no portal), opens the
+    /// in-window dialog for `request` instead, on the folder of the scene's file (else the
+    /// most recent file's, else the current folder), with `name` in its name field. A
+    /// dialog the user cancelled changes nothing.
+    pub(super) fn fall_back(&mut self, request: DialogRequest, name: &str) {
+        if !self.dialogs.unavailable() {
+            return;
+        }
+        let folder_of = |spec: &str| {
+            footprint_core::scene::scene_file(spec)
+                .and_then(|f| f.parent())
+                .filter(|p| p.is_dir())
+                .map(std::path::Path::to_owned)
+        };
+        let folder = folder_of(&self.settings.scene)
+            .or_else(|| self.settings.recent_files.iter().find_map(|f| folder_of(f)))
+            .unwrap_or_else(|| PathBuf::from("."));
+        self.file_browser = Some(FileBrowser::new(request, &folder, name));
+    }
+
+    /// The in-window dialog's answer: its file, for what it was opened for; an empty name or
+    /// a missing file to open keeps it open and says so.
+    pub(super) fn browser_choose(&mut self) {
+        let Some(b) = &mut self.file_browser else {
+            return;
+        };
+        let Some(path) = b.chosen() else {
+            b.error = Some(if b.request.is_open() {
+                format!("no file {:?} in {}", b.name.trim(), b.folder.display())
+            } else {
+                "type a file name".to_owned()
+            });
+            return;
+        };
+        let request = b.request;
+        self.file_browser = None;
+        if !request.is_open() && request != DialogRequest::SaveInspection && path.exists() {
+            // Never overwrite without asking, as after the native dialog.
+            self.pending_overwrite = Some(PendingOverwrite { path, request });
+            return;
+        }
+        self.write_chosen(request, path);
+    }
+
+    /// Does what `request` asks with `path`, a dialog's answer the user has confirmed.
+    pub(super) fn write_chosen(&mut self, request: DialogRequest, path: PathBuf) {
+        match request {
+            DialogRequest::Open => self.begin_load(&path.to_string_lossy()),
+            DialogRequest::SaveImage { view } => self.save(view, Some(path)),
+            DialogRequest::SaveHeatMap => self.save_heat_map(Some(path)),
+            DialogRequest::ExportValues => self.export_values(Some(path)),
+            DialogRequest::SaveInspection => self.save_inspection(Some(path)),
+        }
+    }
+
     /// Exports the values per pixel as one OpenEXR (core's `write_values_exr`, the file
     /// `footprint render --values` writes): A, B when the compare has a second filter,
     /// |A − reference| once the reference of the current view is rendered, and A's
@@ -175,15 +236,15 @@ impl Viewer {
         let path = match confirmed {
             Some(p) => p,
             None => {
-                let Some(p) = self.dialogs.save_exr("footprint-values.exr") else {
+                let name = "footprint-values.exr";
+                let Some(p) = self.dialogs.save_exr(name) else {
+                    self.fall_back(DialogRequest::ExportValues, name);
                     return;
                 };
                 if p.exists() {
                     self.pending_overwrite = Some(PendingOverwrite {
                         path: p,
-                        view: false,
-                        heat_map: false,
-                        values: true,
+                        request: DialogRequest::ExportValues,
                     });
                     return;
                 }
@@ -241,15 +302,14 @@ impl Viewer {
                     "footprint.png"
                 };
                 let Some(p) = self.dialogs.save_png(name) else {
+                    self.fall_back(DialogRequest::SaveImage { view }, name);
                     return;
                 };
                 if p.exists() {
                     // Never overwrite without asking.
                     self.pending_overwrite = Some(PendingOverwrite {
                         path: p,
-                        view,
-                        heat_map: false,
-                        values: false,
+                        request: DialogRequest::SaveImage { view },
                     });
                     return;
                 }
@@ -277,18 +337,15 @@ impl Viewer {
         let path = match confirmed {
             Some(p) => p,
             None => {
-                let Some(p) = self
-                    .dialogs
-                    .save_png(&format!("footprint-heat-{}.png", heat.aov.name()))
-                else {
+                let name = format!("footprint-heat-{}.png", heat.aov.name());
+                let Some(p) = self.dialogs.save_png(&name) else {
+                    self.fall_back(DialogRequest::SaveHeatMap, &name);
                     return;
                 };
                 if p.exists() {
                     self.pending_overwrite = Some(PendingOverwrite {
                         path: p,
-                        view: false,
-                        heat_map: true,
-                        values: false,
+                        request: DialogRequest::SaveHeatMap,
                     });
                     return;
                 }

@@ -181,7 +181,7 @@ impl ViewerApp {
             if options.screenshot.is_some() || options.measure.is_some() {
                 Box::new(FixedDialogs::default())
             } else {
-                Box::new(NativeDialogs)
+                Box::new(NativeDialogs::default())
             };
         // `FOOTPRINT_IMAGE_BY_MESH=1` draws the image and the panels' background with
         // egui's meshes, as before the pipeline: for measuring the one against the other in
