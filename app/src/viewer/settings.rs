@@ -9,7 +9,8 @@
 
 use footprint_core::filter::FilterKind;
 use footprint_core::filter::{
-    DEFAULT_ANISO_MAX_ANISOTROPY, FilterOptions, PixelFilter, Reconstruction,
+    ANISO_MAX_ANISOTROPY_CHOICES, DEFAULT_ANISO_MAX_ANISOTROPY, FilterOptions, PixelFilter,
+    Reconstruction,
 };
 use footprint_core::footprint::fragments::FragmentMode;
 use footprint_core::footprint::lod::LodChoice;
@@ -262,6 +263,9 @@ impl ViewerSettings {
     pub fn sanitize(&mut self) {
         self.sample_budget = self.sample_budget.clamp(1, 64);
         self.reference_samples = self.reference_samples.clamp(2, 32);
+        if !ANISO_MAX_ANISOTROPY_CHOICES.contains(&self.max_anisotropy) {
+            self.max_anisotropy = DEFAULT_ANISO_MAX_ANISOTROPY;
+        }
         if !self.split.is_finite() {
             self.split = 0.5;
         }
@@ -355,11 +359,13 @@ mod tests {
     fn stale_or_out_of_range_values_are_dropped_not_fatal() {
         // An older file with fields missing and others out of range still loads.
         let json = r#"{"sample_budget": 100000, "split": 7.5, "recent_files": ["/no/such.glb"],
+                       "max_anisotropy": 3,
                        "size": {"FollowPanel": {"scale": -3.0}}, "unknown_field": 1}"#;
         let mut s: ViewerSettings = serde_json::from_str(json).unwrap();
         s.sanitize();
         assert_eq!(s.sample_budget, 64);
         assert_eq!(s.split, 1.0);
+        assert_eq!(s.max_anisotropy, 16, "a rate no sampler offers");
         assert!(s.recent_files.is_empty());
         assert_eq!(s.size, RenderSize::FollowPanel { scale: 1.0 });
         assert_eq!(s.scene, "builtin:checker");
