@@ -152,7 +152,7 @@ fn quadtree_pixels_match_the_checkerboard_closed_form_within_the_cut_error() {
     let prepared = PreparedTexture::new(Arc::clone(&texture));
     let (lo, hi) = texture.texels().iter().fold(
         (Vec4::splat(f32::MAX), Vec4::splat(f32::MIN)),
-        |(lo, hi), t| (lo.min(*t), hi.max(*t)),
+        |(lo, hi), t| (lo.min(t), hi.max(t)),
     );
     let range = (hi - lo).max_element() as f64;
     let footprints = mesh_pixel_footprints(&scene, &bvh, "ground", 64, 36);

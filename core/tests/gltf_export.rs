@@ -62,7 +62,7 @@ fn max_texel_difference(a: &Scene, b: &Scene) -> f32 {
             (tb.width_px(), tb.height_px())
         );
         for (x, y) in ta.texels().iter().zip(tb.texels()) {
-            worst = worst.max((*x - *y).abs().max_element());
+            worst = worst.max((x - y).abs().max_element());
         }
     }
     worst

@@ -1036,7 +1036,9 @@ fn a_png_header_claiming_100000_square_is_refused_without_allocating() {
 
 #[test]
 fn the_texture_budget_is_checked_from_the_headers_before_decoding() {
-    // Two images that would each be 16384² (5.4 GB with pyramids): over 8 GiB together.
+    // Two 16384² RGBA8 images keep their bytes (2.33 GiB each with its pyramid); a third,
+    // above the cap, is reduced to 16384² in f32 (5.33 GiB): over 8 GiB together
+    // (docs/benchmarks.md, *Memory*).
     let (mut json, bin) = triangle();
     let image = |side: u32| json!({"uri": format!("data:image/png;base64,{}", base64(&png_header_claiming(side, side)))});
     set(&mut json, "/meshes/0/primitives/0/material", json!(0));
@@ -1044,27 +1046,32 @@ fn the_texture_budget_is_checked_from_the_headers_before_decoding() {
         &mut json,
         "/materials",
         json!([{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
-               {"pbrMetallicRoughness": {"baseColorTexture": {"index": 1}}}]),
+               {"pbrMetallicRoughness": {"baseColorTexture": {"index": 1}}},
+               {"pbrMetallicRoughness": {"baseColorTexture": {"index": 2}}}]),
     );
     set(
         &mut json,
         "/textures",
-        json!([{"source": 0}, {"source": 1}]),
+        json!([{"source": 0}, {"source": 1}, {"source": 2}]),
     );
-    set(&mut json, "/images", json!([image(16384), image(30000)]));
+    set(
+        &mut json,
+        "/images",
+        json!([image(16384), image(16384), image(30000)]),
+    );
     let started = std::time::Instant::now();
     let err = expect_json_error(
         "budget.glb",
         &json,
         &bin,
         &[
-            "image 1",
+            "image 2",
             "texture-memory budget",
             &MAX_TEXTURE_MEMORY_BYTES.to_string(),
         ],
     );
     assert!(
-        matches!(err, SceneError::TextureBudget { image: 1, total_bytes, .. }
+        matches!(err, SceneError::TextureBudget { image: 2, total_bytes, .. }
         if total_bytes > MAX_TEXTURE_MEMORY_BYTES)
     );
     assert!(started.elapsed().as_secs_f64() < 1.0);

@@ -492,8 +492,8 @@ impl Ctx<'_> {
                 }
                 Err(other) => return Err(other),
             };
-            let (w, h) = match Texture::peek_dimensions(&name, &bytes) {
-                Ok(size) => size,
+            let (w, h, storage) = match Texture::peek_header(&name, &bytes) {
+                Ok(header) => header,
                 Err(cause) => {
                     let reason = undecodable_reason(&cause);
                     out.insert(index, ImageRead::Unusable(Unusable { name, reason }));
@@ -516,7 +516,7 @@ impl Ctx<'_> {
                 });
             }
             let (fw, fh) = fitted_size(w, h);
-            total_bytes = total_bytes.saturating_add(texture_memory_bytes(fw, fh));
+            total_bytes = total_bytes.saturating_add(texture_memory_bytes(fw, fh, storage));
             if total_bytes > MAX_TEXTURE_MEMORY_BYTES {
                 return Err(SceneError::TextureBudget {
                     path: self.path.to_owned(),

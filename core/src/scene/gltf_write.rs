@@ -458,7 +458,7 @@ fn encode_png(texture: &Texture) -> Result<Vec<u8>, image::ImageError> {
     let texels = texture.texels();
 
     // Try 8 bits and keep them only if the loader's own decode gives every texel back.
-    let rgba8: Vec<u8> = texels.iter().flat_map(|&t| encode_srgb8(t)).collect();
+    let rgba8: Vec<u8> = texels.iter().flat_map(encode_srgb8).collect();
     let img8 = image::RgbaImage::from_raw(w, h, rgba8).expect("w × h × 4 bytes");
     let png8 = png_bytes(&image::DynamicImage::ImageRgba8(img8))?;
     let exact = Texture::decode("8-bit candidate", &png8, ColorSpace::Srgb)
@@ -469,7 +469,7 @@ fn encode_png(texture: &Texture) -> Result<Vec<u8>, image::ImageError> {
 
     let rgba16: Vec<u16> = texels
         .iter()
-        .flat_map(|&t| {
+        .flat_map(|t| {
             let a = t.w.clamp(0.0, 1.0);
             // Straight alpha from premultiplied; a transparent texel's colour is lost, and its
             // premultiplied colour is zero whatever is written.

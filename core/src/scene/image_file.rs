@@ -17,8 +17,8 @@ use std::path::Path;
 use super::{Scene, SceneError};
 use crate::texture::wrap::WrapMode;
 use crate::texture::{
-    ColorSpace, MAX_DECODE_ALLOC_BYTES, MAX_DECODE_SIDE_PX, MAX_TEXTURE_MEMORY_BYTES, Texture,
-    TextureError, fitted_size, texture_memory_bytes,
+    ColorSpace, MAX_DECODE_ALLOC_BYTES, MAX_DECODE_SIDE_PX, MAX_TEXTURE_MEMORY_BYTES, TexelStorage,
+    Texture, TextureError, fitted_size, texture_memory_bytes,
 };
 
 /// The prefix of a scene argument that names an image's test scene with its wrap mode:
@@ -351,12 +351,13 @@ fn load_image_scene(
     let mut warnings = Vec::new();
     let texture = if format == image::ImageFormat::Tga {
         let img = decode_tga(&name, bytes).map_err(texture_error)?;
-        check_budget(path, img.width(), img.height())?;
+        let storage = crate::texture::storage_for(img.color(), img.width(), img.height());
+        check_budget(path, img.width(), img.height(), storage)?;
         Texture::from_dynamic_image(&name, &img, ColorSpace::Srgb).map_err(texture_error)?
     } else {
         // The budget is checked from the header, before the pixels are decoded.
-        let (w, h) = Texture::peek_dimensions(&name, bytes).map_err(texture_error)?;
-        check_budget(path, w, h)?;
+        let (w, h, storage) = Texture::peek_header(&name, bytes).map_err(texture_error)?;
+        check_budget(path, w, h, storage)?;
         // 8-bit and 16-bit images are sRGB-decoded like a glTF base colour texture; the
         // decoder's float images (OpenEXR, Radiance HDR) are linear whatever is asked.
         let fitted =
@@ -379,11 +380,16 @@ fn load_image_scene(
     Ok(scene)
 }
 
-/// Refuses an image whose texture (at its fitted size) and pyramid would exceed the
-/// texture-memory budget.
-fn check_budget(path: &Path, width_px: u32, height_px: u32) -> Result<(), SceneError> {
+/// Refuses an image whose texture (at its fitted size, in `storage`) and pyramid would
+/// exceed the texture-memory budget.
+fn check_budget(
+    path: &Path,
+    width_px: u32,
+    height_px: u32,
+    storage: TexelStorage,
+) -> Result<(), SceneError> {
     let (w, h) = fitted_size(width_px, height_px);
-    let bytes = texture_memory_bytes(w, h);
+    let bytes = texture_memory_bytes(w, h, storage);
     if bytes > MAX_TEXTURE_MEMORY_BYTES {
         return Err(SceneError::ImageBudget {
             path: path.to_owned(),

@@ -1,19 +1,24 @@
-//! Decoded textures: linear-light, premultiplied RGBA `f32` images.
+//! Decoded textures: linear-light, premultiplied RGBA images.
 //!
-//! Every texture in Footprint is stored in linear light with premultiplied alpha, because
+//! Every texture in Footprint is read in linear light with premultiplied alpha, because
 //! averaging (box filters, pyramid parents, bilinear taps) is only meaningful on linear,
 //! premultiplied values: averaging sRGB-encoded bytes darkens edges, and averaging straight
-//! alpha bleeds the colour of transparent texels into opaque ones.
+//! alpha bleeds the colour of transparent texels into opaque ones. An 8-bit image keeps its
+//! bytes and is decoded on read through 256-entry tables, to the same floats
+//! ([`texels`]).
 
 pub mod levels;
 pub mod pyramid;
 pub mod structure;
+pub mod texels;
 pub mod wrap;
 
 use std::path::{Path, PathBuf};
 
 use glam::Vec4;
 
+use crate::texture::texels::TexelBuffer;
+pub use crate::texture::texels::{Decode8, TexelStorage, Texels};
 use crate::texture::wrap::WrapMode;
 
 /// The largest width or height of a stored texture, in pixels.
@@ -41,13 +46,15 @@ pub const MAX_DECODE_ALLOC_BYTES: u64 = 4 << 30;
 pub const MAX_TEXTURE_MEMORY_BYTES: u64 = 8 << 30;
 
 /// The bytes a `width_px × height_px` texture holds once loaded and prepared for filtering:
-/// its f32 RGBA texels plus its full pyramid ([`crate::texture::pyramid::Pyramid::build`]). The
-/// summed-area tables, built lazily per level, are not counted.
-pub fn texture_memory_bytes(width_px: u32, height_px: u32) -> u64 {
-    let texel = std::mem::size_of::<Vec4>() as u64;
+/// its texels in `storage` ([`TexelStorage::bytes_per_texel`]: 4 for an 8-bit image at its
+/// own size, 16 otherwise) plus its full pyramid of f32 RGBA cells
+/// ([`crate::texture::pyramid::Pyramid::build`]). The summed-area tables, built lazily per
+/// level, are not counted.
+pub fn texture_memory_bytes(width_px: u32, height_px: u32, storage: TexelStorage) -> u64 {
+    let cell = std::mem::size_of::<Vec4>() as u64;
     let n = levels::finest_level_for(width_px, height_px);
     let pyramid_cells = levels::level_offset(n + 1) as u64;
-    (width_px as u64 * height_px as u64 + pyramid_cells) * texel
+    width_px as u64 * height_px as u64 * storage.bytes_per_texel() + pyramid_cells * cell
 }
 
 /// The deepest pyramid level among `textures` (each one's [`levels::finest_level_for`] of
@@ -315,7 +322,7 @@ pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
 pub struct Texture {
     width_px: u32,
     height_px: u32,
-    texels: Vec<Vec4>,
+    texels: TexelBuffer,
     name: String,
 }
 
@@ -347,7 +354,7 @@ impl Texture {
         Ok(Self {
             width_px,
             height_px,
-            texels,
+            texels: TexelBuffer::Linear(texels),
             name,
         })
     }
@@ -372,7 +379,36 @@ impl Texture {
         Ok(Self {
             width_px,
             height_px,
-            texels,
+            texels: TexelBuffer::Linear(texels),
+            name,
+        })
+    }
+
+    /// Builds a texture from straight-alpha RGBA bytes (four a texel), row-major from the top, kept as they
+    /// are ([`TexelStorage::Rgba8`]): each read decodes them through [`Decode8`] to exactly the
+    /// texel [`Texture::from_straight_rgba`] makes of `byte / 255`. `space` says whether the
+    /// colour bytes are sRGB-encoded; alpha is always linear.
+    pub fn from_straight_rgba8(
+        name: impl Into<String>,
+        width_px: u32,
+        height_px: u32,
+        rgba: Vec<u8>,
+        space: ColorSpace,
+    ) -> Result<Self, TextureError> {
+        let name = name.into();
+        check_size(&name, width_px, height_px)?;
+        let expected = width_px as usize * height_px as usize * 4;
+        if rgba.len() != expected {
+            return Err(TextureError::BadBuffer {
+                name,
+                expected,
+                actual: rgba.len(),
+            });
+        }
+        Ok(Self {
+            width_px,
+            height_px,
+            texels: TexelBuffer::Rgba8(rgba, Decode8::of(space)),
             name,
         })
     }
@@ -395,6 +431,29 @@ impl Texture {
         let (w, h) = Self::peek_dimensions(name, bytes)?;
         check_size(name, w, h)?;
         Ok(Self::decode_fitted(name, bytes, space)?.texture)
+    }
+
+    /// Reads the width and height from an image's header, and the storage
+    /// [`Texture::decode_fitted`] will give its texels ([`TexelStorage::Rgba8`] for an 8-bit
+    /// image within [`MAX_TEXTURE_SIDE_PX`], whose bytes are kept; f32 otherwise), without
+    /// decoding its pixels: what the texture budget needs.
+    pub fn peek_header(name: &str, bytes: &[u8]) -> Result<(u32, u32, TexelStorage), TextureError> {
+        use image::ImageDecoder as _;
+        guarded(name, || {
+            let mut reader = limited_reader(name, bytes)?;
+            // As in `peek_dimensions`: the side limits are the caller's to check.
+            let mut limits = image::Limits::default();
+            limits.max_alloc = Some(MAX_DECODE_ALLOC_BYTES);
+            reader.limits(limits);
+            let decoder = reader
+                .into_decoder()
+                .map_err(|cause| TextureError::Decode {
+                    name: name.to_owned(),
+                    cause,
+                })?;
+            let (w, h) = decoder.dimensions();
+            Ok((w, h, storage_for(decoder.color_type(), w, h)))
+        })
     }
 
     /// Reads the width and height from an image's header without decoding its pixels.
@@ -444,7 +503,22 @@ impl Texture {
         let (w, h) = (img.width(), img.height());
         check_decode_size(name, w, h)?;
         let (tw, th) = fitted_size(w, h);
-        let texture = convert_and_fit(name, &img, space, tw, th)?;
+        let texture = match img {
+            // The decoded buffer becomes the texture's (no second full-size copy).
+            image::DynamicImage::ImageRgba8(buffer) if (tw, th) == (w, h) => {
+                let mut rgba = buffer.into_raw();
+                rgba.truncate(w as usize * h as usize * 4);
+                Texture::from_straight_rgba8(name, w, h, rgba, space)?
+            }
+            img => match ((tw, th) == (w, h)).then(|| rgba8_bytes(&img)).flatten() {
+                // Grey and RGB are widened to RGBA bytes, the decoded image then dropped.
+                Some(rgba) => {
+                    drop(img);
+                    Texture::from_straight_rgba8(name, w, h, rgba, space)?
+                }
+                None => convert_and_fit(name, &img, space, tw, th)?,
+            },
+        };
         Ok(FittedTexture {
             texture,
             source_width_px: w,
@@ -460,7 +534,12 @@ impl Texture {
         space: ColorSpace,
     ) -> Result<Self, TextureError> {
         check_size(name, img.width(), img.height())?;
-        convert_and_fit(name, img, space, img.width(), img.height())
+        match rgba8_bytes(img) {
+            Some(rgba) => {
+                Texture::from_straight_rgba8(name, img.width(), img.height(), rgba, space)
+            }
+            None => convert_and_fit(name, img, space, img.width(), img.height()),
+        }
     }
 
     /// A one-texel texture of the given straight-alpha linear colour (glTF materials without a
@@ -469,7 +548,7 @@ impl Texture {
         Self {
             width_px: 1,
             height_px: 1,
-            texels: vec![premultiply(straight_linear)],
+            texels: TexelBuffer::Linear(vec![premultiply(straight_linear)]),
             name: name.into(),
         }
     }
@@ -489,21 +568,38 @@ impl Texture {
         &self.name
     }
 
-    /// All texels, row-major from the top.
-    pub fn texels(&self) -> &[Vec4] {
-        &self.texels
+    /// All texels, row-major from the top, each read as linear premultiplied RGBA.
+    pub fn texels(&self) -> Texels<'_> {
+        self.texels.view()
+    }
+
+    /// How the texels are stored (and so the bytes each takes).
+    pub fn storage(&self) -> TexelStorage {
+        self.texels().storage()
+    }
+
+    /// Bytes held by the texels.
+    pub fn size_bytes(&self) -> u64 {
+        self.width_px as u64 * self.height_px as u64 * self.storage().bytes_per_texel()
     }
 
     /// The texel at column `x`, row `y` (from the top).
     #[inline]
     pub fn texel(&self, x: u32, y: u32) -> Vec4 {
-        self.texels[y as usize * self.width_px as usize + x as usize]
+        let i = y as usize * self.width_px as usize + x as usize;
+        match &self.texels {
+            TexelBuffer::Linear(t) => t[i],
+            TexelBuffer::Rgba8(b, table) => {
+                table.texel([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])
+            }
+        }
     }
 
     /// The mean of all texels (premultiplied linear), in f64.
     pub fn mean(&self) -> glam::DVec4 {
-        let sum: glam::DVec4 = self.texels.iter().map(|t| t.as_dvec4()).sum();
-        sum / self.texels.len() as f64
+        let texels = self.texels();
+        let sum: glam::DVec4 = texels.iter().map(|t| t.as_dvec4()).sum();
+        sum / texels.len() as f64
     }
 
     /// Nearest-texel lookup at `uv` (texel i covers [i, i+1)/size), with the given wrap modes.
@@ -624,6 +720,46 @@ pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         s.clone()
     } else {
         "(no message)".to_owned()
+    }
+}
+
+/// The storage [`Texture::decode_fitted`] gives an image of `color` and `width_px ×
+/// height_px`: its own bytes for an 8-bit image that needs no reduction, f32 otherwise.
+pub fn storage_for(color: image::ColorType, width_px: u32, height_px: u32) -> TexelStorage {
+    use image::ColorType as C;
+    let eight_bit = matches!(color, C::L8 | C::La8 | C::Rgb8 | C::Rgba8);
+    if eight_bit && fitted_size(width_px, height_px) == (width_px, height_px) {
+        TexelStorage::Rgba8
+    } else {
+        TexelStorage::LinearF32
+    }
+}
+
+/// The straight-alpha RGBA bytes of an 8-bit image (grey, grey + alpha, RGB or RGBA), or
+/// `None` for any other: grey is widened to r = g = b and a missing alpha to 255, exactly as
+/// the f32 conversion reads them (`straight_row`), so the texels decoded from these bytes
+/// are the ones it makes.
+fn rgba8_bytes(img: &image::DynamicImage) -> Option<Vec<u8>> {
+    use image::DynamicImage as D;
+    let widen = |raw: &[u8], channels: usize| -> Vec<u8> {
+        let texels = img.width() as usize * img.height() as usize;
+        let mut out = Vec::with_capacity(texels * 4);
+        for p in raw.chunks_exact(channels).take(texels) {
+            out.extend_from_slice(&match channels {
+                1 => [p[0], p[0], p[0], u8::MAX],
+                2 => [p[0], p[0], p[0], p[1]],
+                3 => [p[0], p[1], p[2], u8::MAX],
+                _ => [p[0], p[1], p[2], p[3]],
+            });
+        }
+        out
+    };
+    match img {
+        D::ImageLuma8(b) => Some(widen(b.as_raw(), 1)),
+        D::ImageLumaA8(b) => Some(widen(b.as_raw(), 2)),
+        D::ImageRgb8(b) => Some(widen(b.as_raw(), 3)),
+        D::ImageRgba8(b) => Some(widen(b.as_raw(), 4)),
+        _ => None,
     }
 }
 
@@ -924,15 +1060,58 @@ mod tests {
 
     #[test]
     fn texture_memory_counts_texels_and_pyramid() {
+        let f32s = TexelStorage::LinearF32;
         // 1×1: one texel and a one-cell pyramid.
-        assert_eq!(texture_memory_bytes(1, 1), 32);
+        assert_eq!(texture_memory_bytes(1, 1, f32s), 32);
+        assert_eq!(texture_memory_bytes(1, 1, TexelStorage::Rgba8), 20);
         // 16384²: 2^28 texels plus a pyramid capped at level 13.
         let pyramid = levels::level_offset(14) as u64;
         assert_eq!(
-            texture_memory_bytes(16384, 16384),
+            texture_memory_bytes(16384, 16384, f32s),
             ((1u64 << 28) + pyramid) * 16
         );
-        assert!(texture_memory_bytes(16384, 16384) < MAX_TEXTURE_MEMORY_BYTES);
+        assert_eq!(
+            texture_memory_bytes(16384, 16384, TexelStorage::Rgba8),
+            (1u64 << 28) * 4 + pyramid * 16
+        );
+        assert!(texture_memory_bytes(16384, 16384, f32s) < MAX_TEXTURE_MEMORY_BYTES);
+    }
+
+    #[test]
+    fn eight_bit_images_keep_their_bytes_and_others_are_f32() {
+        let png = |img: image::DynamicImage| {
+            let mut bytes = Vec::new();
+            img.write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Png,
+            )
+            .unwrap();
+            bytes
+        };
+        let rgb8 = png(image::DynamicImage::ImageRgb8(
+            image::RgbImage::from_raw(2, 1, vec![10, 20, 30, 40, 50, 60]).unwrap(),
+        ));
+        let t = Texture::decode("rgb8.png", &rgb8, ColorSpace::Srgb).unwrap();
+        assert_eq!(t.storage(), TexelStorage::Rgba8);
+        assert_eq!(t.size_bytes(), 8);
+        assert_eq!(
+            Texture::peek_header("rgb8.png", &rgb8).unwrap(),
+            (2, 1, TexelStorage::Rgba8)
+        );
+        let rgb16 = png(image::DynamicImage::ImageRgb16(
+            image::ImageBuffer::from_raw(1, 1, vec![1u16, 2, 3]).unwrap(),
+        ));
+        let t16 = Texture::decode("rgb16.png", &rgb16, ColorSpace::Srgb).unwrap();
+        assert_eq!(t16.storage(), TexelStorage::LinearF32);
+        assert_eq!(
+            Texture::peek_header("rgb16.png", &rgb16).unwrap(),
+            (1, 1, TexelStorage::LinearF32)
+        );
+        // Above the side cap, an 8-bit image is reduced, and so stored as f32.
+        assert_eq!(
+            storage_for(image::ColorType::Rgba8, MAX_TEXTURE_SIDE_PX + 1, 1),
+            TexelStorage::LinearF32
+        );
     }
 
     #[test]

@@ -18,7 +18,7 @@
 use glam::{DVec4, Vec4};
 use rayon::prelude::*;
 
-use crate::texture::Texture;
+use crate::texture::{Texels, Texture};
 // The level arithmetic lives below the texture (whose budget check needs it) and is part of
 // the pyramid's interface.
 pub use crate::texture::levels::{MAX_LEVEL, finest_level_for, level_offset};
@@ -283,11 +283,15 @@ fn flat_cells(n: u32, cells: &[Vec4]) -> Vec<bool> {
 /// of its pixels). Separable: rows first, then columns, both in f64.
 pub fn resample_area_exact(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4> {
     let mut out = vec![Vec4::ZERO; side as usize * side as usize];
-    resample_area_exact_into(src, w, h, side, &mut out);
+    resample_area_exact_into(Texels::Linear(src), w, h, side, &mut out);
     out
 }
 
-/// [`resample_area_exact`] writing into `out` (`side²` texels).
+/// Output rows per band of [`resample_area_exact_into`]: the horizontal pass of one band
+/// (the source rows under 32 output rows, at most 66 of them, each `side` f64 RGBA) takes
+/// 17 MiB at side 8192.
+const RESAMPLE_BAND_ROWS: usize = 32;
+
 /// The smallest piece a parallel loop of the pyramid build is split into: one row outside
 /// rayon's pool, and no split at all inside it. A build inside a render worker (a texture's
 /// first lookup) must not split: a split lets the worker steal another tile while it builds,
@@ -302,39 +306,51 @@ fn split_min_len() -> usize {
     }
 }
 
-fn resample_area_exact_into(src: &[Vec4], w: u32, h: u32, side: u32, out: &mut [Vec4]) {
+/// [`resample_area_exact`] from texels in any storage, writing into `out` (`side²` texels).
+///
+/// In bands of [`RESAMPLE_BAND_ROWS`] output rows, each with the horizontal pass of only the
+/// source rows it covers: the whole horizontal pass at once is `h × side` f64 RGBA, 4 GiB for
+/// a 16384² image onto 8192², the largest buffer of a load (docs/benchmarks.md, *Memory*).
+/// Every output texel is the same sum in the same order as with one whole pass (a source row
+/// two bands share is computed twice, identically), so the result is the same bit for bit.
+fn resample_area_exact_into(src: Texels<'_>, w: u32, h: u32, side: u32, out: &mut [Vec4]) {
     if w == side && h == side {
-        out.copy_from_slice(src);
+        src.copy_into(out);
         return;
     }
     let horizontal = weights_1d(w, side);
     let vertical = weights_1d(h, side);
-    let (w, h, side_us) = (w as usize, h as usize, side as usize);
-    // Horizontal pass: h rows of `side` f64 values.
-    let mut mid = vec![DVec4::ZERO; h * side_us];
-    mid.par_chunks_mut(side_us)
+    let (w, side_us) = (w as usize, side as usize);
+    out.par_chunks_mut(side_us * RESAMPLE_BAND_ROWS)
         .enumerate()
         .with_min_len(split_min_len())
-        .for_each(|(y, out)| {
-            let row = &src[y * w..(y + 1) * w];
-            for (j, o) in out.iter_mut().enumerate() {
-                let mut acc = DVec4::ZERO;
-                for &(i, wt) in &horizontal[j] {
-                    acc += row[i as usize].as_dvec4() * wt;
+        .for_each(|(band_index, band)| {
+            let first_out = band_index * RESAMPLE_BAND_ROWS;
+            let out_rows = &vertical[first_out..first_out + band.len() / side_us];
+            let first_in = out_rows[0][0].0 as usize;
+            let last_in = out_rows[out_rows.len() - 1].last().expect("a weight").0 as usize;
+            // Horizontal pass of the band's source rows: `side` f64 values each.
+            let mut row = vec![Vec4::ZERO; w];
+            let mut mid = vec![DVec4::ZERO; (last_in - first_in + 1) * side_us];
+            for (k, mid_row) in mid.chunks_mut(side_us).enumerate() {
+                let y = first_in + k;
+                src.slice(y * w..(y + 1) * w).copy_into(&mut row);
+                for (j, o) in mid_row.iter_mut().enumerate() {
+                    let mut acc = DVec4::ZERO;
+                    for &(i, wt) in &horizontal[j] {
+                        acc += row[i as usize].as_dvec4() * wt;
+                    }
+                    *o = acc;
                 }
-                *o = acc;
             }
-        });
-    out.par_chunks_mut(side_us)
-        .enumerate()
-        .with_min_len(split_min_len())
-        .for_each(|(j, out_row)| {
-            for (x, o) in out_row.iter_mut().enumerate() {
-                let mut acc = DVec4::ZERO;
-                for &(i, wt) in &vertical[j] {
-                    acc += mid[i as usize * side_us + x] * wt;
+            for (out_row, weights) in band.chunks_mut(side_us).zip(out_rows) {
+                for (x, o) in out_row.iter_mut().enumerate() {
+                    let mut acc = DVec4::ZERO;
+                    for &(i, wt) in weights {
+                        acc += mid[(i as usize - first_in) * side_us + x] * wt;
+                    }
+                    *o = acc.as_vec4();
                 }
-                *o = acc.as_vec4();
             }
         });
 }
