@@ -329,19 +329,26 @@ fn resample_area_exact_into(src: Texels<'_>, w: u32, h: u32, side: u32, out: &mu
             let out_rows = &vertical[first_out..first_out + band.len() / side_us];
             let first_in = out_rows[0][0].0 as usize;
             let last_in = out_rows[out_rows.len() - 1].last().expect("a weight").0 as usize;
-            // Horizontal pass of the band's source rows: `side` f64 values each.
-            let mut row = vec![Vec4::ZERO; w];
-            let mut mid = vec![DVec4::ZERO; (last_in - first_in + 1) * side_us];
-            for (k, mid_row) in mid.chunks_mut(side_us).enumerate() {
-                let y = first_in + k;
-                src.slice(y * w..(y + 1) * w).copy_into(&mut row);
-                for (j, o) in mid_row.iter_mut().enumerate() {
+            // Horizontal pass of the band's source rows: `side` f64 values each, pushed (not
+            // zeroed first: filling a band with zeros cost more than the walk it saves).
+            let mut row_buffer = Vec::new();
+            let mut mid = Vec::with_capacity((last_in - first_in + 1) * side_us);
+            for y in first_in..=last_in {
+                let row: &[Vec4] = match src.slice(y * w..(y + 1) * w) {
+                    Texels::Linear(row) => row,
+                    bytes => {
+                        row_buffer.resize(w, Vec4::ZERO);
+                        bytes.copy_into(&mut row_buffer);
+                        &row_buffer
+                    }
+                };
+                mid.extend(horizontal.iter().map(|weights| {
                     let mut acc = DVec4::ZERO;
-                    for &(i, wt) in &horizontal[j] {
+                    for &(i, wt) in weights {
                         acc += row[i as usize].as_dvec4() * wt;
                     }
-                    *o = acc;
-                }
+                    acc
+                }));
             }
             for (out_row, weights) in band.chunks_mut(side_us).zip(out_rows) {
                 for (x, o) in out_row.iter_mut().enumerate() {
@@ -444,6 +451,58 @@ mod tests {
         }
         for r in 1..4 {
             assert_eq!(&out[r * 4..r * 4 + 4], &out[..4]);
+        }
+    }
+
+    /// The resampling as one whole horizontal pass, then one vertical pass: what
+    /// [`resample_area_exact_into`] did before it went in bands.
+    fn resample_in_one_pass(src: &[Vec4], w: u32, h: u32, side: u32) -> Vec<Vec4> {
+        let (horizontal, vertical) = (weights_1d(w, side), weights_1d(h, side));
+        let (w, h, side) = (w as usize, h as usize, side as usize);
+        let mut mid = vec![DVec4::ZERO; h * side];
+        for y in 0..h {
+            for j in 0..side {
+                let mut acc = DVec4::ZERO;
+                for &(i, wt) in &horizontal[j] {
+                    acc += src[y * w + i as usize].as_dvec4() * wt;
+                }
+                mid[y * side + j] = acc;
+            }
+        }
+        let mut out = vec![Vec4::ZERO; side * side];
+        for j in 0..side {
+            for x in 0..side {
+                let mut acc = DVec4::ZERO;
+                for &(i, wt) in &vertical[j] {
+                    acc += mid[i as usize * side + x] * wt;
+                }
+                out[j * side + x] = acc.as_vec4();
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn banded_resampling_equals_the_one_pass_bit_for_bit() {
+        // Up and down, bands shared by source rows and not, a partial last band, one row.
+        for (w, h) in [
+            (211, 97),
+            (3, 5),
+            (1000, 3),
+            (5, 1000),
+            (100, 70),
+            (64, 33),
+            (1, 1),
+        ] {
+            let t = random_texture(w, h, (w * 7 + h) as u64);
+            let side = 1 << finest_level_for(w, h);
+            let texels = t.texels().to_vec();
+            let banded = resample_area_exact(&texels, w, h, side);
+            let one_pass = resample_in_one_pass(&texels, w, h, side);
+            let bits = |v: &[Vec4]| -> Vec<[u32; 4]> {
+                v.iter().map(|c| c.to_array().map(f32::to_bits)).collect()
+            };
+            assert_eq!(bits(&banded), bits(&one_pass), "{w}x{h}");
         }
     }
 
