@@ -316,8 +316,9 @@ pub fn encode_srgb8_fast(premultiplied_linear: Vec4) -> [u8; 4] {
     ]
 }
 
-/// A decoded image in linear light with premultiplied alpha, row-major, row 0 at the top
-/// (v = 0 is the image's top edge, as in glTF).
+/// A decoded image, read in linear light with premultiplied alpha, row-major, row 0 at the
+/// top (v = 0 is the image's top edge, as in glTF). Stored as f32 texels, or as an 8-bit
+/// image's own bytes that every read decodes to the same floats ([`TexelStorage`]).
 #[derive(Clone, Debug)]
 pub struct Texture {
     width_px: u32,
