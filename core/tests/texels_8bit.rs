@@ -69,6 +69,75 @@ fn every_byte_decodes_to_the_f32_conversions_value() {
     }
 }
 
+#[test]
+fn grey_grey_alpha_rgb_and_rgba_pngs_keep_their_bytes_and_decode_as_the_f32_path() {
+    // The f32 path read grey as r = g = b and a missing alpha as 1; the widening to RGBA
+    // bytes must give the same texels.
+    let (w, h) = (23u32, 9u32);
+    let byte = |x: u32, y: u32, c: u32| ((x * 37 + y * 101 + c * 71) % 256) as u8;
+    let cases: Vec<(&str, image::DynamicImage, Vec<u8>)> = vec![
+        (
+            "grey",
+            image::DynamicImage::ImageLuma8(image::GrayImage::from_fn(w, h, |x, y| {
+                image::Luma([byte(x, y, 0)])
+            })),
+            (0..h)
+                .flat_map(|y| (0..w).flat_map(move |x| [byte(x, y, 0); 3].into_iter().chain([255])))
+                .collect(),
+        ),
+        (
+            "grey-alpha",
+            image::DynamicImage::ImageLumaA8(image::GrayAlphaImage::from_fn(w, h, |x, y| {
+                image::LumaA([byte(x, y, 0), byte(x, y, 3)])
+            })),
+            (0..h)
+                .flat_map(|y| {
+                    (0..w).flat_map(move |x| [byte(x, y, 0); 3].into_iter().chain([byte(x, y, 3)]))
+                })
+                .collect(),
+        ),
+        (
+            "rgb",
+            image::DynamicImage::ImageRgb8(image::RgbImage::from_fn(w, h, |x, y| {
+                image::Rgb([byte(x, y, 0), byte(x, y, 1), byte(x, y, 2)])
+            })),
+            (0..h)
+                .flat_map(|y| {
+                    (0..w).flat_map(move |x| [byte(x, y, 0), byte(x, y, 1), byte(x, y, 2), 255])
+                })
+                .collect(),
+        ),
+        (
+            "rgba",
+            image::DynamicImage::ImageRgba8(image::RgbaImage::from_fn(w, h, |x, y| {
+                image::Rgba([byte(x, y, 0), byte(x, y, 1), byte(x, y, 2), byte(x, y, 3)])
+            })),
+            (0..h)
+                .flat_map(|y| (0..w).flat_map(move |x| (0..4).map(move |c| byte(x, y, c))))
+                .collect(),
+        ),
+    ];
+    for (what, img, rgba) in cases {
+        let mut png = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .unwrap();
+        for space in [ColorSpace::Srgb, ColorSpace::Linear] {
+            let decoded = Texture::decode(what, &png, space).unwrap();
+            assert_eq!(decoded.storage(), TexelStorage::Rgba8, "{what}");
+            let from_image = Texture::from_dynamic_image(what, &img, space).unwrap();
+            let float = f32_texture(w, h, &rgba, space);
+            for t in [&decoded, &from_image] {
+                let same = t
+                    .texels()
+                    .iter()
+                    .zip(float.texels().iter())
+                    .all(|(a, b)| bits(a) == bits(b));
+                assert!(same, "{what} {space:?}");
+            }
+        }
+    }
+}
+
 /// A number in the *Memory* section's table of docs/benchmarks.md: the row whose first cell
 /// starts with `row`, column `column` (0 = the first cell).
 fn documented(row: &str, column: usize) -> f64 {
