@@ -385,10 +385,11 @@ impl Texture {
         })
     }
 
-    /// Builds a texture from straight-alpha RGBA bytes (four a texel), row-major from the top, kept as they
-    /// are ([`TexelStorage::Rgba8`]): each read decodes them through [`Decode8`] to exactly the
-    /// texel [`Texture::from_straight_rgba`] makes of `byte / 255`. `space` says whether the
-    /// colour bytes are sRGB-encoded; alpha is always linear.
+    /// Builds a texture from straight-alpha RGBA bytes (four a texel), row-major from the
+    /// top, kept as they are ([`TexelStorage::Rgba8`]): each read decodes them through
+    /// [`Decode8`] to exactly the texel [`Texture::from_straight_rgba`] makes of
+    /// `byte / 255`. `space` says whether the colour bytes are sRGB-encoded; alpha is always
+    /// linear.
     pub fn from_straight_rgba8(
         name: impl Into<String>,
         width_px: u32,
