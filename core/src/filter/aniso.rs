@@ -62,7 +62,7 @@ pub fn probe_count(p_max: f64, p_min: f64, max_anisotropy: u32) -> u32 {
 
 /// Where the sampler model looks on a footprint: the centres of its N trilinear probes along
 /// the major axis and the level of detail λ′ they share (in levels above the finest), as
-/// [`aniso`] takes them and the inspector draws them.
+/// the `aniso` filter takes them and the inspector draws them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AnisoProbes {
     /// The probes' centres in unit uv, i/(N + 1) − ½ of the major axis from the centre.

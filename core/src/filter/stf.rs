@@ -85,7 +85,8 @@ fn uniform_in_quad(uv: &[DVec2; 4], u0: f64, u1: f64, u2: f64) -> DVec2 {
 
 /// Where one stochastic sample reads: the point drawn from the kernel, the texel position
 /// on level `k` after the stochastic bilinear jitter, and the cell that position falls in.
-/// What [`stf_footprint`] and [`stf_request`] read, and what the inspector draws.
+/// What the `stf` filter reads (a bare footprint's sample and the renderer's), and what the
+/// inspector draws.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StfDraw {
     /// The point drawn from the kernel, in unit uv (before the bilinear jitter).
@@ -186,7 +187,9 @@ fn square_to_quad(q: &[DVec2; 4], s: f64, t: f64) -> Option<DVec2> {
     (w > 0.0 && p.is_finite()).then_some(p)
 }
 
-/// The draw of the renderer's sample (see [`stf_request`]): where it reads.
+/// The draw of the renderer's sample: where the `stf` filter reads for request `r` (under
+/// the box kernel a uniform point of the footprint quad, under the Gaussian an offset from
+/// the truncated Gaussian through the quad's projective map).
 pub fn stf_request_draw(
     pyramid: &Pyramid,
     options: &FilterOptions,
