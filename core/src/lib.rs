@@ -11,6 +11,7 @@ pub mod filter;
 pub mod footprint;
 pub mod fuzzing;
 pub mod geometry;
+pub mod gpu;
 pub mod inspect;
 pub mod integrate;
 pub mod metrics;

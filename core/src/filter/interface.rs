@@ -266,6 +266,26 @@ pub trait TextureFilter: Send + Sync {
     fn identity(&self) -> Option<String> {
         None
     }
+
+    /// The filter's batch side, for a filter that answers a pass's samples only after it
+    /// has seen all of them (`gpu`: one dispatch per texture, not one per pixel). `None`,
+    /// the default: every sample is answered on its own.
+    fn batch(&self) -> Option<&dyn BatchFilter> {
+        None
+    }
+}
+
+/// A filter that computes a whole pass at once. Before a pass the renderer shades every
+/// sample of the pass with a recording stand-in that hands each request to
+/// [`BatchFilter::record`], then calls [`BatchFilter::run`]; the pass itself then calls
+/// [`TextureFilter::sample`] with the same requests, which reads the batch's answers (and
+/// must still answer a request it did not record, the same way, if more slowly).
+pub trait BatchFilter: Send + Sync {
+    /// Notes one request of the coming pass (called from several threads).
+    fn record(&self, request: &SampleRequest<'_>);
+
+    /// Computes every recorded request; an error stops the job with its message.
+    fn run(&self) -> Result<(), String>;
 }
 
 /// The footprint of a render request: the pixel's (or block's) corner rays on the hit

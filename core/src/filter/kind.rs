@@ -55,6 +55,10 @@ pub enum FilterKind {
     /// Stochastic texture filtering (Pharr et al., I3D 2024): one cell per sample at a
     /// position drawn from the kernel, noisy per pass ([`crate::filter::stf`]).
     Stf,
+    /// The real anisotropic sampler of the adapter wgpu finds (`textureSampleGrad`,
+    /// anisotropy clamp 16, on this project's pyramid as the mip chain; [`crate::gpu`]):
+    /// unavailable where there is none ([`FilterKind::unavailable_reason`]).
+    Gpu,
 }
 
 impl FilterKind {
@@ -67,6 +71,7 @@ impl FilterKind {
         FilterKind::Ewa,
         FilterKind::Aniso,
         FilterKind::Stf,
+        FilterKind::Gpu,
         FilterKind::Sat,
         FilterKind::ClosedForm,
         FilterKind::Reference,
@@ -85,12 +90,22 @@ impl FilterKind {
             FilterKind::ClosedForm => "closed-form",
             FilterKind::Aniso => "aniso",
             FilterKind::Stf => "stf",
+            FilterKind::Gpu => crate::gpu::NAME,
         }
     }
 
     /// Parses a name as written by [`FilterKind::name`].
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.iter().copied().find(|k| k.name() == name)
+    }
+
+    /// Why this filter cannot run here, if it cannot: `gpu` without a wgpu adapter (or with
+    /// [`crate::gpu::DISABLE_VAR`] set). The others always run.
+    pub fn unavailable_reason(self) -> Option<String> {
+        match self {
+            FilterKind::Gpu => crate::gpu::gpu_device().err().map(|e| e.0),
+            _ => None,
+        }
     }
 
     /// The point filter of a point kind (`nearest`, `bilinear`: one lookup at the hit, no
@@ -150,6 +165,10 @@ impl FilterKind {
         options: &FilterOptions,
         cache: &Arc<PyramidCache>,
     ) -> Arc<dyn TextureFilter> {
+        if self == FilterKind::Gpu {
+            // A batch filter: the renderer runs a pass's samples in one dispatch.
+            return Arc::new(crate::gpu::GpuFilter::new(Arc::clone(cache)));
+        }
         Arc::new(FootprintFilter::with_cache(
             self,
             *options,
@@ -283,6 +302,14 @@ impl FootprintFilter {
                 let seed = footprint_seed(&footprint);
                 stf_footprint(pyramid, &footprint, &options, seed, wrap_u, wrap_v)
             }
+            // One footprint, one dispatch (the renderer batches a pass instead); NaN where
+            // the adapter fails, so that no colour stands for an answer (callers ask
+            // `unavailable_reason` first).
+            FilterKind::Gpu => crate::gpu::sample_footprint(prepared, &footprint, wrap_u, wrap_v)
+                .unwrap_or(FilterSample {
+                    color: glam::Vec4::NAN,
+                    stats: FilterStats::default(),
+                }),
         }
     }
 

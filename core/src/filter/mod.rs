@@ -57,7 +57,7 @@ pub mod reference;
 pub mod stf;
 
 pub use interface::{
-    FilterSample, FilterStats, LEVEL_SLOTS, LevelCells, SampleRequest, TextureFilter,
+    BatchFilter, FilterSample, FilterStats, LEVEL_SLOTS, LevelCells, SampleRequest, TextureFilter,
     request_footprint,
 };
 pub use kind::{FilterKind, FootprintFilter, GaussSquare};

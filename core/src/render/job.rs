@@ -9,6 +9,7 @@ use std::time::Instant;
 use glam::{UVec2, Vec4};
 use rayon::prelude::*;
 
+use super::batch::prepare_batches;
 use super::framebuffer::Framebuffer;
 use super::gbuffer::{GBuffer, GBufferTexel};
 use super::report::{JobReport, JobTimeline, PassStats, Progress};
@@ -113,6 +114,13 @@ pub(super) fn run_job(
                     .any(|(&r, &kept)| !kept && pass.part.renders_any(r, t))
             })
             .collect();
+        // A batch filter (`gpu`) sees the pass's requests before the pass asks for them.
+        let batches = prepare_batches(
+            shared, settings, filters, pass, &tiles, gbuffer, shown, keep, &current,
+        );
+        if let Err(message) = batches {
+            stop_with_error(shared, generation, message);
+        }
         let rays_done = AtomicU64::new(0);
         // Tiles are handed out in order (top to bottom), not split in halves as an indexed
         // parallel iterator would: the rows written between two looks then form one narrow
@@ -147,22 +155,7 @@ pub(super) fn run_job(
                         pass.block_px,
                         panic_message(payload.as_ref())
                     );
-                    // Stop the job: its image can no longer be complete.
-                    if shared
-                        .generation
-                        .compare_exchange(
-                            generation,
-                            generation + 1,
-                            Ordering::SeqCst,
-                            Ordering::SeqCst,
-                        )
-                        .is_ok()
-                    {
-                        let mut st = shared.lock();
-                        if st.report.error.is_none() {
-                            st.report.error = Some(message);
-                        }
-                    }
+                    stop_with_error(shared, generation, message);
                     return;
                 }
             };
@@ -236,6 +229,26 @@ pub(super) fn run_job(
     }
     drop(st);
     shared.changed.notify_all();
+}
+
+/// Stops job `generation` with `message` as its report's error: its image can no longer be
+/// complete. A newer job is not touched.
+fn stop_with_error(shared: &Shared, generation: u64, message: String) {
+    if shared
+        .generation
+        .compare_exchange(
+            generation,
+            generation + 1,
+            Ordering::SeqCst,
+            Ordering::SeqCst,
+        )
+        .is_ok()
+    {
+        let mut st = shared.lock();
+        if st.report.error.is_none() {
+            st.report.error = Some(message);
+        }
+    }
 }
 
 /// Marks a finished pass's block size on every framebuffer: all its tiles are in, so every

@@ -14,6 +14,7 @@
 //! [`framebuffer`]s, keeping the hits as a `gbuffer` and what it did as a `report`; this file
 //! only declares them and hands their names on.
 
+mod batch;
 pub mod framebuffer;
 mod gbuffer;
 mod job;
