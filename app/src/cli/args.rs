@@ -58,6 +58,24 @@ pub fn filter_parser() -> impl clap::builder::TypedValueParser<Value = FilterKin
     })
 }
 
+/// Refuses a filter that cannot run on this machine (`gpu` without a wgpu adapter), naming
+/// the flag and the reason: a clear error before any work, never a panic.
+pub(crate) fn require_available(kind: FilterKind, flag: &str) -> anyhow::Result<()> {
+    match kind.unavailable_reason() {
+        Some(reason) => anyhow::bail!("{flag} {}: unavailable here: {reason}", kind.name()),
+        None => Ok(()),
+    }
+}
+
+/// The adapter the `gpu` filter runs on, when one of `kinds` is `gpu` (for the stats and the
+/// files' metadata).
+pub(crate) fn gpu_adapter(kinds: &[FilterKind]) -> Option<String> {
+    kinds
+        .contains(&FilterKind::Gpu)
+        .then(|| footprint_core::gpu::adapter_name().ok())
+        .flatten()
+}
+
 /// The `--k` parser ([`LodChoice::parse`]).
 pub(crate) fn parse_k(s: &str) -> Result<LodChoice, String> {
     LodChoice::parse(s).map_err(|e| e.to_string())

@@ -168,6 +168,7 @@ fn variant(name: &str) -> anyhow::Result<Variant> {
             all.join(", ")
         )
     })?;
+    crate::cli::args::require_available(kind, "--filters")?;
     if pixel_filter == PixelFilter::Gauss && !kind.integrates_box() {
         bail!(
             "--filters: {name:?}: the Gaussian pixel kernel exists for quadtree, sat and closed-form only"
@@ -283,6 +284,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             let fb = frames[i]
                 .take()
                 .expect("every filter rendered at least once");
+            if let Some(adapter) = crate::cli::args::gpu_adapter(&[v.kind]) {
+                let _ = writeln!(notes, "\n{}: sampled by {adapter}.", v.label);
+            }
             if v.kind == FilterKind::ClosedForm {
                 // The closed form reports no fragments; a pixel with fragments fell back.
                 let (hit, fell_back) =

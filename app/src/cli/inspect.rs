@@ -101,6 +101,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             scene.cameras.len().max(1)
         );
     };
+    crate::cli::args::require_available(args.filter, "--filter")?;
     let settings = RenderSettings::new(width_px, height_px, camera);
     let cache = Arc::new(PyramidCache::default());
     let options = args.filter_options.options();

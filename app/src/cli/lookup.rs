@@ -136,12 +136,25 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             let _ = prepared.sat(k);
         }
     }
+    crate::cli::args::require_available(args.filter, "--filter")?;
+    let footprint = |q: &Query| Footprint::parallelogram(q.st, q.d_dx, q.d_dy);
     let lookup = |q: &Query| -> FilterSample {
-        let fp = Footprint::parallelogram(q.st, q.d_dx, q.d_dy);
-        filter.filter_footprint(&prepared, &fp, wrap, wrap)
+        filter.filter_footprint(&prepared, &footprint(q), wrap, wrap)
     };
     let start = Instant::now();
-    let results: Vec<FilterSample> = queries.iter().map(lookup).collect();
+    let results: Vec<FilterSample> = if args.filter == FilterKind::Gpu {
+        // The sampler answers every row in one dispatch (its time includes the upload).
+        let footprints: Vec<Footprint> = queries.iter().map(footprint).collect();
+        footprint_core::gpu::sample_footprints(
+            &prepared,
+            &footprints,
+            (wrap, wrap),
+            options.max_anisotropy,
+        )
+            .map_err(|e| anyhow::anyhow!("--filter gpu: {e}"))?
+    } else {
+        queries.iter().map(lookup).collect()
+    };
     let elapsed = start.elapsed();
 
     // The one atomic writer of the command line (temporary file, then rename); lookup has

@@ -11,7 +11,9 @@ use footprint_core::filter::FilterKind;
 use footprint_core::metrics::{Aov, heat_map};
 use footprint_core::render::{RenderSettings, Renderer, Shading};
 
-use crate::cli::args::{FilterArgs, ImageWrapArgs, Size, filter_parser, parse_size};
+use crate::cli::args::{
+    FilterArgs, ImageWrapArgs, Size, filter_parser, gpu_adapter, parse_size, require_available,
+};
 /// The one atomic writer, shared with the viewer (see [`crate::files`]).
 pub(crate) use crate::files::write_atomically;
 
@@ -42,7 +44,11 @@ box integral over the footprint quad itself (no fragments, no k): analytic for c
 textures (detected from their texels, e.g. the builtin:checker ground), by clipping against
 every texel for small footprints on other textures, and otherwise the quadtree at k = N with
 slabs:64 (not exact; the stats count these fallback pixels). It honours --reconstruction and
---pixel-filter and ignores --k and --fragments.
+--pixel-filter and ignores --k and --fragments. gpu samples the footprint's centre and axes
+with the real anisotropic sampler of the wgpu adapter found here (textureSampleGrad,
+anisotropy clamp 16, on this program's own pyramid as the mip chain); the adapter is named in
+the stats (gpu_adapter), the PNG (tEXt footprint:gpu_adapter) and the --values header. Where
+there is no adapter (or FOOTPRINT_GPU_DISABLE is set) it is refused with the reason.
 
 An image file as the scene (PNG, JPEG, WebP, TGA, OpenEXR, Radiance HDR; known by its
 content, not its name) opens the texture test scene: the image on builtin:grazing's five
@@ -63,7 +69,7 @@ integers), uv.U uv.V (the base-colour uv of the centre ray's hit) and hit (1 on 
 on background). The header holds the settings as string attributes footprint:scene,
 footprint:filter, footprint:filter_b, footprint:kernel, footprint:k, footprint:fragments,
 footprint:reconstruction, footprint:samples, footprint:reference_samples, footprint:camera,
-footprint:seed, footprint:shading and footprint:version.
+footprint:seed, footprint:shading and footprint:version (and footprint:gpu_adapter with gpu).
 
 Exit status: 0 on success, 2 on an unknown scene, a broken file or a bad argument.")]
 pub struct Args {
@@ -170,6 +176,9 @@ struct Stats {
     /// FLIP of the colour image against its render.
     #[serde(skip_serializing_if = "Option::is_none")]
     compare: Option<CompareLine>,
+    /// With `gpu` as --filter or --compare-to: the wgpu adapter that sampled it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gpu_adapter: Option<String>,
 }
 
 #[derive(serde::Serialize)]
@@ -202,6 +211,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             );
         }
     }
+    require_available(args.filter, "--filter")?;
+    if let Some(kind) = args.compare_to {
+        require_available(kind, "--compare-to")?;
+    }
+    let adapter = gpu_adapter(&kinds(args));
     let load_start = Instant::now();
     let scene = super::load_scene(&args.image_wrap.scene_spec(&args.scene)?)?;
     let scene_load_secs = load_start.elapsed().as_secs_f64();
@@ -277,11 +291,28 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             "footprint: closed-form: {n} pixels fell back to the quadtree (k = N, slabs:64; not exact)"
         );
     }
-    write_atomically(&args.output, args.force, |file| {
-        image::DynamicImage::ImageRgba8(image)
-            .write_to(file, image::ImageFormat::Png)
-            .map_err(anyhow::Error::from)
-    })?;
+    match &adapter {
+        // A `gpu` render names its adapter in the PNG (tEXt footprint:gpu_adapter); the
+        // other renders' files are written as they always were.
+        Some(name) => {
+            if !args.force && args.output.exists() {
+                bail!(
+                    "{} already exists (use --force to overwrite it)",
+                    args.output.display()
+                );
+            }
+            crate::viewer::export::write_png(
+                &args.output,
+                &image,
+                &[("footprint:gpu_adapter".to_owned(), name.clone())],
+            )?
+        }
+        None => write_atomically(&args.output, args.force, |file| {
+            image::DynamicImage::ImageRgba8(image)
+                .write_to(file, image::ImageFormat::Png)
+                .map_err(anyhow::Error::from)
+        })?,
+    }
 
     // The compared render, kept for the values file's B and diff layers.
     let mut compared = None;
@@ -342,6 +373,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         mean_cells_read_by_level: means.cells_by_level,
         closed_form_fallback_pixels: fallback_pixels,
         compare,
+        gpu_adapter: adapter.clone(),
         passes: report
             .passes
             .iter()
@@ -373,6 +405,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         stats.rays_per_sec / 1e6
     );
     Ok(())
+}
+
+/// The filters a render runs: --filter and --compare-to.
+fn kinds(args: &Args) -> Vec<FilterKind> {
+    std::iter::once(args.filter)
+        .chain(args.compare_to)
+        .collect()
 }
 
 /// Writes `--values`: the OpenEXR of filter A's framebuffer `a` (and of the `--compare-to`
@@ -415,6 +454,9 @@ fn write_values(
     if let Some(kind) = args.compare_to {
         attributes.push(("footprint:filter_b", kind.name().to_owned()));
         attributes.push(("footprint:diff", format!("|A - B|, B = {}", kind.name())));
+    }
+    if let Some(name) = gpu_adapter(&kinds(args)) {
+        attributes.push(("footprint:gpu_adapter", name));
     }
     let attributes: Vec<(String, String)> = attributes
         .into_iter()

@@ -65,6 +65,9 @@ fn parse_pixel(text: &str) -> Result<[u32; 2], String> {
 
 /// Opens the viewer.
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    if let Some(kind) = args.filter {
+        crate::cli::args::require_available(kind, "--filter")?;
+    }
     let scene = match &args.scene {
         Some(scene) => Some(args.image_wrap.scene_spec(scene)?),
         None if args.image_wrap.wrap.is_some() => {

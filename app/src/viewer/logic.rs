@@ -461,8 +461,10 @@ impl Viewer {
                     self.camera = Some(c);
                 }
             }
-            Command::SetFilterA(f) => self.settings.filter_a = f,
-            Command::SetFilterB(f) => self.settings.filter_b = f,
+            Command::SetFilterA(f) if self.filter_available(f) => self.settings.filter_a = f,
+            Command::SetFilterB(f) if self.filter_available(f) => self.settings.filter_b = f,
+            // Refused, with the reason in the notice (`filter_available`).
+            Command::SetFilterA(_) | Command::SetFilterB(_) => {}
             Command::SwapFilters => {
                 std::mem::swap(&mut self.settings.filter_a, &mut self.settings.filter_b);
             }
@@ -781,6 +783,11 @@ impl Viewer {
     /// The name of each side's filter with its options, for labels and metadata.
     pub fn describe_filter(&self, kind: FilterKind) -> String {
         let s = &self.settings;
+        if kind == FilterKind::Gpu {
+            // The sampler reads none of the options; what decides its image is the adapter.
+            let adapter = footprint_core::gpu::adapter_name().unwrap_or_else(|e| e.0);
+            return format!("{} ({adapter})", kind.name());
+        }
         // The point filters have no options, and the reference's samples are not described.
         if kind.point_filter().is_some() || kind == FilterKind::Reference {
             return kind.name().to_owned();
@@ -793,6 +800,18 @@ impl Viewer {
             d += &format!(", {} texels", s.reconstruction.name());
         }
         d + ")"
+    }
+
+    /// Whether filter `kind` runs here; if not (`gpu` without an adapter), the notice says
+    /// why.
+    fn filter_available(&mut self, kind: FilterKind) -> bool {
+        match kind.unavailable_reason() {
+            Some(reason) => {
+                self.notice = Some(format!("{}: unavailable here: {reason}", kind.name()));
+                false
+            }
+            None => true,
+        }
     }
 
     /// Whether `path` names a file the viewer opens (a dropped file).

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use footprint_core::filter::FilterKind;
 use footprint_core::metrics;
 
 use super::export;
@@ -113,6 +114,15 @@ impl Viewer {
                 },
             ),
         ]
+        .into_iter()
+        .chain(
+            [s.filter_a, s.filter_b]
+                .contains(&FilterKind::Gpu)
+                .then(|| footprint_core::gpu::adapter_name().ok())
+                .flatten()
+                .map(|name| ("footprint:gpu_adapter".into(), name)),
+        )
+        .collect()
     }
 
     /// Writes the inspection as JSON (what `footprint inspect` prints for the pixel) next to

@@ -124,9 +124,10 @@ impl FilterKind {
         matches!(self, FilterKind::Quadtree | FilterKind::Sat)
     }
 
-    /// Whether the filter reads [`FilterOptions::max_anisotropy`] (`aniso`).
+    /// Whether the filter reads [`FilterOptions::max_anisotropy`] (`aniso`, and `gpu` as its
+    /// sampler's anisotropy clamp).
     pub fn reads_max_anisotropy(self) -> bool {
-        self == FilterKind::Aniso
+        matches!(self, FilterKind::Aniso | FilterKind::Gpu)
     }
 
     /// Whether the filter draws random samples, so that one pass is noisy and the
@@ -167,7 +168,7 @@ impl FilterKind {
     ) -> Arc<dyn TextureFilter> {
         if self == FilterKind::Gpu {
             // A batch filter: the renderer runs a pass's samples in one dispatch.
-            return Arc::new(crate::gpu::GpuFilter::new(Arc::clone(cache)));
+            return Arc::new(crate::gpu::GpuFilter::new(options, Arc::clone(cache)));
         }
         Arc::new(FootprintFilter::with_cache(
             self,
@@ -305,8 +306,13 @@ impl FootprintFilter {
             // One footprint, one dispatch (the renderer batches a pass instead); NaN where
             // the adapter fails, so that no colour stands for an answer (callers ask
             // `unavailable_reason` first).
-            FilterKind::Gpu => crate::gpu::sample_footprint(prepared, &footprint, wrap_u, wrap_v)
-                .unwrap_or(FilterSample {
+            FilterKind::Gpu => crate::gpu::sample_footprint(
+                prepared,
+                &footprint,
+                (wrap_u, wrap_v),
+                self.options.max_anisotropy,
+            )
+            .unwrap_or(FilterSample {
                     color: glam::Vec4::NAN,
                     stats: FilterStats::default(),
                 }),

@@ -69,13 +69,12 @@ pub fn gpu_device() -> Result<&'static GpuDevice, GpuUnavailable> {
     }
     DEVICE
         .get_or_init(|| {
-            std::panic::catch_unwind(open)
-                .unwrap_or_else(|payload| {
-                    Err(GpuUnavailable(format!(
-                        "wgpu panicked while opening the adapter: {}",
-                        crate::texture::panic_message(payload.as_ref())
-                    )))
-                })
+            std::panic::catch_unwind(open).unwrap_or_else(|payload| {
+                Err(GpuUnavailable(format!(
+                    "wgpu panicked while opening the adapter: {}",
+                    crate::texture::panic_message(payload.as_ref())
+                )))
+            })
         })
         .as_ref()
         .map_err(Clone::clone)

@@ -9,6 +9,7 @@ use glam::{DVec2, Vec4};
 use crate::filter::interface::{
     BatchFilter, FilterSample, FilterStats, SampleRequest, TextureFilter, request_footprint,
 };
+use crate::filter::options::FilterOptions;
 use crate::filter::prepared::{PreparedTexture, PyramidCache};
 use crate::footprint::Footprint;
 use crate::gpu::device::{GpuDevice, gpu_device};
@@ -45,6 +46,8 @@ struct Answer {
 /// project's pyramid. Its samples report no level and no cells: what the sampler read is
 /// not observable.
 pub struct GpuFilter {
+    /// The sampler's anisotropy clamp, [`FilterOptions::max_anisotropy`].
+    max_anisotropy: u32,
     cache: Arc<PyramidCache>,
     uploads: Mutex<Vec<(Weak<PreparedTexture>, Arc<UploadedPyramid>)>>,
     recorded: Mutex<Vec<Recorded>>,
@@ -58,9 +61,11 @@ impl std::fmt::Debug for GpuFilter {
 }
 
 impl GpuFilter {
-    /// A `gpu` filter reading its pyramids from `cache`.
-    pub fn new(cache: Arc<PyramidCache>) -> Self {
+    /// A `gpu` filter reading its pyramids from `cache`, with `options`' anisotropy clamp
+    /// (the only option it reads).
+    pub fn new(options: &FilterOptions, cache: Arc<PyramidCache>) -> Self {
         Self {
+            max_anisotropy: options.max_anisotropy,
             cache,
             uploads: Mutex::new(Vec::new()),
             recorded: Mutex::new(Vec::new()),
@@ -93,13 +98,8 @@ impl GpuFilter {
         let prepared = self.cache.get(&r.scene.textures[r.binding.texture]);
         let uploaded = self.uploaded(device, &prepared)?;
         let query = query(&request_footprint(r), r.binding.wrap_u, r.binding.wrap_v);
-        let out = sample_grad(
-            device,
-            &uploaded,
-            r.binding.wrap_u,
-            r.binding.wrap_v,
-            &[query],
-        )?;
+        let wraps = (r.binding.wrap_u, r.binding.wrap_v);
+        let out = sample_grad(device, &uploaded, wraps, self.max_anisotropy, &[query])?;
         Ok(out[0])
     }
 }
@@ -143,24 +143,26 @@ fn gpu_sample(color: Vec4) -> FilterSample {
     }
 }
 
-/// A footprint sampled on its own (the registry's single-footprint form: `lookup`, the
-/// inspector), on a fresh upload of `prepared`'s pyramid.
+/// A footprint sampled on its own (the registry's single-footprint form: the inspector), on
+/// a fresh upload of `prepared`'s pyramid, with anisotropy clamp `max_anisotropy`.
 pub fn sample_footprint(
     prepared: &PreparedTexture,
     footprint: &Footprint,
-    wrap_u: WrapMode,
-    wrap_v: WrapMode,
+    (wrap_u, wrap_v): (WrapMode, WrapMode),
+    max_anisotropy: u32,
 ) -> Result<FilterSample, String> {
-    sample_footprints(prepared, std::slice::from_ref(footprint), wrap_u, wrap_v)
+    let footprints = std::slice::from_ref(footprint);
+    sample_footprints(prepared, footprints, (wrap_u, wrap_v), max_anisotropy)
         .map(|mut v| v.remove(0))
 }
 
-/// Footprints on one texture sampled in one dispatch (`lookup`'s rows).
+/// Footprints on one texture sampled in one dispatch (`lookup`'s rows), with anisotropy
+/// clamp `max_anisotropy`.
 pub fn sample_footprints(
     prepared: &PreparedTexture,
     footprints: &[Footprint],
-    wrap_u: WrapMode,
-    wrap_v: WrapMode,
+    (wrap_u, wrap_v): (WrapMode, WrapMode),
+    max_anisotropy: u32,
 ) -> Result<Vec<FilterSample>, String> {
     let device = gpu_device().map_err(|e| e.to_string())?;
     let uploaded = upload(device, prepared.pyramid())?;
@@ -168,7 +170,7 @@ pub fn sample_footprints(
         .iter()
         .map(|f| query(f, wrap_u, wrap_v))
         .collect();
-    let colors = sample_grad(device, &uploaded, wrap_u, wrap_v, &queries)?;
+    let colors = sample_grad(device, &uploaded, (wrap_u, wrap_v), max_anisotropy, &queries)?;
     Ok(colors.into_iter().map(gpu_sample).collect())
 }
 
@@ -180,7 +182,7 @@ impl TextureFilter for GpuFilter {
     fn identity(&self) -> Option<String> {
         // The same adapter gives the same sample for the same request.
         let adapter = gpu_device().ok()?.adapter_name.clone();
-        Some(format!("{NAME}:{adapter}"))
+        Some(format!("{NAME}:{}:{adapter}", self.max_anisotropy))
     }
 
     fn sample(&self, r: &SampleRequest<'_>) -> FilterSample {
@@ -216,7 +218,8 @@ impl BatchFilter for GpuFilter {
     }
 
     fn run(&self) -> Result<(), String> {
-        let recorded = std::mem::take(&mut *self.recorded.lock().unwrap_or_else(|p| p.into_inner()));
+        let recorded =
+            std::mem::take(&mut *self.recorded.lock().unwrap_or_else(|p| p.into_inner()));
         let device = gpu_device().map_err(|e| e.to_string())?;
         // One dispatch per texture and wrap pair.
         let mut groups: HashMap<(usize, (WrapMode, WrapMode)), Vec<&Recorded>> = HashMap::new();
@@ -228,7 +231,8 @@ impl BatchFilter for GpuFilter {
             let prepared = self.cache.get(&group[0].texture);
             let uploaded = self.uploaded(device, &prepared)?;
             let queries: Vec<GpuQuery> = group.iter().map(|r| r.query).collect();
-            let colors = sample_grad(device, &uploaded, wrap_u, wrap_v, &queries)?;
+            let wraps = (wrap_u, wrap_v);
+            let colors = sample_grad(device, &uploaded, wraps, self.max_anisotropy, &queries)?;
             for (r, color) in group.iter().zip(colors) {
                 answers.insert(
                     r.key,

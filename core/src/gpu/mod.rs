@@ -27,8 +27,8 @@ mod pass;
 mod upload;
 
 pub use device::{DISABLE_VAR, FORMAT_VAR, GpuDevice, GpuUnavailable, adapter_name, gpu_device};
-pub use filter::{GpuFilter, query, sample_footprint, sample_footprints};
 pub(crate) use filter::NAME;
+pub use filter::{GpuFilter, query, sample_footprint, sample_footprints};
 pub use pass::{GPU_ANISOTROPY_CLAMP, GpuQuery};
 
 #[cfg(test)]
@@ -47,6 +47,38 @@ pub(crate) mod tests {
                 );
                 None
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod experiment {
+    use super::*;
+    use crate::filter::PreparedTexture;
+    use crate::footprint::Footprint;
+    use crate::texture::wrap::WrapMode;
+    use glam::DVec2;
+    use std::sync::Arc;
+
+    #[test]
+    fn probe_lavapipe() {
+        let Some(_) = tests::device_or_skip("probe") else { return };
+        let tex = Arc::new(crate::testing::random_texture(4, 4, 1));
+        let p = PreparedTexture::new(Arc::clone(&tex));
+        let w = WrapMode::Repeat;
+        let mut fps = Vec::new();
+        for i in 0..8 {
+            let c = DVec2::new((i % 4) as f64 / 4.0 + 0.125, 0.125 + (i / 4) as f64 / 4.0);
+            fps.push(Footprint::parallelogram(c, DVec2::ZERO, DVec2::ZERO));
+        }
+        for clamp in [1, 16] {
+            let got = sample_footprints(&p, &fps, (w, w), clamp).unwrap();
+            for (f, g) in fps.iter().zip(&got) {
+                let want = tex.nearest(f.centre_uv, w, w);
+                eprintln!("clamp {clamp} {:?} got {:?} want {:?}", f.centre_uv, g.color, want);
+            }
+            let one: Vec<_> = fps.iter().map(|f| sample_footprint(&p, f, (w, w), clamp).unwrap().color).collect();
+            eprintln!("one by one: {one:?}");
         }
     }
 }

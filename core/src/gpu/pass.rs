@@ -9,14 +9,15 @@ use crate::gpu::device::{GpuDevice, block_on};
 use crate::gpu::upload::UploadedPyramid;
 use crate::texture::wrap::WrapMode;
 
-/// The sampler's anisotropy clamp: the largest the WebGPU specification allows, and the
-/// `aniso` model's default maximum, so that the two are compared at the same clamp.
+/// The largest anisotropy clamp of a sampler (the WebGPU specification's), and the `aniso`
+/// model's default maximum: the `gpu` filter takes [`FilterOptions::max_anisotropy`]
+/// (crate::filter::FilterOptions) clamped to it, so that the two compare at the same clamp.
 pub const GPU_ANISOTROPY_CLAMP: u16 = 16;
 
-/// Queries per dispatch: 32 MiB of queries and 16 MiB of results, within every adapter's
-/// storage-buffer binding limit (128 MiB by default), and 16,384 workgroups of 64, within
-/// the dispatch limit of 65,535 per dimension.
-const CHUNK_QUERIES: usize = 1 << 20;
+/// Queries per dispatch: 8 MiB of queries and 4 MiB of results, within every adapter's
+/// storage-buffer binding limit (128 MiB by default), and 16,384 workgroups of 64 (four
+/// invocations per query), within the dispatch limit of 65,535 per dimension.
+const CHUNK_QUERIES: usize = 1 << 18;
 
 /// One lookup: the uv, and its derivatives along the pixel's x and y (the footprint's two
 /// axes, [`crate::footprint::Footprint::axes_uv`]), in unit texture coordinates.
@@ -110,12 +111,13 @@ fn address_mode(wrap: WrapMode) -> wgpu::AddressMode {
 
 /// Samples `pyramid` at every query with `textureSampleGrad`, linear magnification,
 /// minification and mip filtering, the wraps given and anisotropy clamp
-/// [`GPU_ANISOTROPY_CLAMP`]; linear premultiplied colours, one per query.
+/// `max_anisotropy` (1 to [`GPU_ANISOTROPY_CLAMP`]); linear premultiplied colours, one per
+/// query.
 pub(crate) fn sample_grad(
     device: &GpuDevice,
     pyramid: &UploadedPyramid,
-    wrap_u: WrapMode,
-    wrap_v: WrapMode,
+    (wrap_u, wrap_v): (WrapMode, WrapMode),
+    max_anisotropy: u32,
     queries: &[GpuQuery],
 ) -> Result<Vec<Vec4>, String> {
     let pass = sample_pass(device)?;
@@ -127,7 +129,7 @@ pub(crate) fn sample_grad(
         mag_filter: wgpu::FilterMode::Linear,
         min_filter: wgpu::FilterMode::Linear,
         mipmap_filter: wgpu::MipmapFilterMode::Linear,
-        anisotropy_clamp: GPU_ANISOTROPY_CLAMP,
+        anisotropy_clamp: max_anisotropy.clamp(1, GPU_ANISOTROPY_CLAMP as u32) as u16,
         ..Default::default()
     });
     let mut out = Vec::with_capacity(queries.len());
@@ -201,7 +203,8 @@ fn sample_chunk(
         let mut cpass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
         cpass.set_pipeline(&pass.pipeline);
         cpass.set_bind_group(0, &bind_group, &[]);
-        cpass.dispatch_workgroups(queries.len().div_ceil(64) as u32, 1, 1);
+        // Four invocations per query (sample.wgsl: a quad per query).
+        cpass.dispatch_workgroups((queries.len() * 4).div_ceil(64) as u32, 1, 1);
     }
     encoder.copy_buffer_to_buffer(&results, 0, &readback, 0, result_bytes);
     device.queue.submit([encoder.finish()]);

@@ -32,7 +32,9 @@ pub(crate) fn upload(device: &GpuDevice, pyramid: &Pyramid) -> Result<UploadedPy
             device.max_texture_side_px()
         ));
     }
-    let scope = device.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let scope = device
+        .device
+        .push_error_scope(wgpu::ErrorFilter::OutOfMemory);
     let texture = device.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("footprint pyramid"),
         size: wgpu::Extent3d {
@@ -230,7 +232,11 @@ mod tests {
             }
         }
         assert_eq!(f16_bits(-0.0), 0x8000);
-        assert_eq!(f16_bits(1.0 + 1.0 / 2048.0), f16_bits(1.0), "a tie goes to even");
+        assert_eq!(
+            f16_bits(1.0 + 1.0 / 2048.0),
+            f16_bits(1.0),
+            "a tie goes to even"
+        );
         assert_eq!(f16_bits(1.0 + 3.0 / 2048.0), f16_bits(1.0 + 2.0 / 1024.0));
         assert_eq!(f16_bits(1.0 + 1.1 / 2048.0), f16_bits(1.0 + 1.0 / 1024.0));
         assert_eq!(f16_bits(70000.0), 0x7c00);
@@ -242,7 +248,10 @@ mod tests {
             let got = f16_to_f32(f16_bits(x));
             let err = (got - x).abs();
             // No other half is nearer than the one chosen.
-            let (below, above) = (f16_to_f32(f16_bits(x).saturating_sub(1)), f16_to_f32(f16_bits(x) + 1));
+            let (below, above) = (
+                f16_to_f32(f16_bits(x).saturating_sub(1)),
+                f16_to_f32(f16_bits(x) + 1),
+            );
             assert!(err <= (below - x).abs() && err <= (above - x).abs(), "{x}");
         }
     }
@@ -251,9 +260,9 @@ mod tests {
     /// level (to the bit in rgba32float, to the half's rounding in rgba16float).
     #[test]
     fn the_uploaded_mip_chain_is_the_pyramid() {
-        let Some(device) = crate::gpu::tests::device_or_skip(
-            "the_uploaded_mip_chain_is_the_pyramid",
-        ) else {
+        let Some(device) =
+            crate::gpu::tests::device_or_skip("the_uploaded_mip_chain_is_the_pyramid")
+        else {
             return;
         };
         let pyramid = Pyramid::build(&crate::testing::random_texture(37, 20, 5));
@@ -268,7 +277,10 @@ mod tests {
                     wgpu::TextureFormat::Rgba32Float => *want,
                     _ => Vec4::from_array(want.to_array().map(|c| f16_to_f32(f16_bits(c)))),
                 };
-                assert_eq!(got.to_array().map(f32::to_bits), want.to_array().map(f32::to_bits));
+                assert_eq!(
+                    got.to_array().map(f32::to_bits),
+                    want.to_array().map(f32::to_bits)
+                );
             }
         }
     }

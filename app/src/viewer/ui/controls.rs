@@ -23,7 +23,22 @@ impl ViewerApp {
                 .selected_text(current.name())
                 .show_ui(ui, |ui| {
                     for &f in FilterKind::ALL {
-                        ui.selectable_value(&mut chosen, f, f.name());
+                        // A filter that cannot run here (`gpu` without an adapter) is shown
+                        // disabled, with the reason.
+                        match f.unavailable_reason() {
+                            Some(reason) => {
+                                ui.add_enabled(false, egui::Button::selectable(false, f.name()))
+                                    .on_disabled_hover_text(format!("unavailable here: {reason}"));
+                            }
+                            None => {
+                                let r = ui.selectable_value(&mut chosen, f, f.name());
+                                if f == FilterKind::Gpu
+                                    && let Ok(adapter) = footprint_core::gpu::adapter_name()
+                                {
+                                    r.on_hover_text(format!("sampled by {adapter}"));
+                                }
+                            }
+                        }
                     }
                 });
             (chosen != current).then_some(chosen)

@@ -68,6 +68,13 @@ impl ViewerApp {
                 }
                 ui.monospace(t);
             }
+            let s = &self.viewer.settings;
+            if [s.filter_a, s.filter_b].contains(&footprint_core::filter::FilterKind::Gpu)
+                && let Ok(adapter) = footprint_core::gpu::adapter_name()
+            {
+                ui.separator();
+                ui.label(format!("gpu: {adapter}"));
+            }
             if let Some(n) = &self.viewer.notice {
                 ui.separator();
                 ui.label(n);
