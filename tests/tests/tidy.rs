@@ -36,6 +36,7 @@ const FLOORS: &[(&str, u32)] = &[
     ("footprint", 4),
     ("bvh", 4),
     ("filter", 5),
+    ("gpu", 5),
     ("testing", 5),
     ("render", 6),
     ("metrics", 7),

@@ -151,7 +151,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             (wrap, wrap),
             options.max_anisotropy,
         )
-            .map_err(|e| anyhow::anyhow!("--filter gpu: {e}"))?
+        .map_err(|e| anyhow::anyhow!("--filter gpu: {e}"))?
     } else {
         queries.iter().map(lookup).collect()
     };

@@ -33,7 +33,8 @@
 //!   apply, and some vendors use a cheaper "brilinear" blend that snaps to one level near
 //!   integer λ′; the texel weights are fixed-point (8 bits of fraction on many parts).
 //! - Per vendor the choice of which of these differs, and it is not documented; a real
-//!   sampler can be compared with this model only by measuring it (a `gpu` filter through wgpu, not built yet).
+//!   sampler can be compared with this model only by measuring it: the `gpu` filter
+//!   ([`crate::gpu`]) does, and its module doc says how lavapipe differs.
 
 use glam::DVec4;
 

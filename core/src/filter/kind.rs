@@ -313,9 +313,9 @@ impl FootprintFilter {
                 self.options.max_anisotropy,
             )
             .unwrap_or(FilterSample {
-                    color: glam::Vec4::NAN,
-                    stats: FilterStats::default(),
-                }),
+                color: glam::Vec4::NAN,
+                stats: FilterStats::default(),
+            }),
         }
     }
 

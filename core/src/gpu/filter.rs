@@ -170,7 +170,13 @@ pub fn sample_footprints(
         .iter()
         .map(|f| query(f, wrap_u, wrap_v))
         .collect();
-    let colors = sample_grad(device, &uploaded, (wrap_u, wrap_v), max_anisotropy, &queries)?;
+    let colors = sample_grad(
+        device,
+        &uploaded,
+        (wrap_u, wrap_v),
+        max_anisotropy,
+        &queries,
+    )?;
     Ok(colors.into_iter().map(gpu_sample).collect())
 }
 
@@ -218,8 +224,13 @@ impl BatchFilter for GpuFilter {
     }
 
     fn run(&self) -> Result<(), String> {
-        let recorded =
+        let mut recorded =
             std::mem::take(&mut *self.recorded.lock().unwrap_or_else(|p| p.into_inner()));
+        // In the order of the pixels (row by row; the bits of non-negative floats sort as
+        // the floats), not of the tiles' threads: a sampler may read other queries' lanes
+        // (lavapipe's anisotropic path does, module doc), and a render must not depend on
+        // which tile finished first.
+        recorded.sort_unstable_by_key(|r| (r.key.0, r.key.1[1], r.key.1[0], r.key.1[2]));
         let device = gpu_device().map_err(|e| e.to_string())?;
         // One dispatch per texture and wrap pair.
         let mut groups: HashMap<(usize, (WrapMode, WrapMode)), Vec<&Recorded>> = HashMap::new();

@@ -52,33 +52,101 @@ pub(crate) mod tests {
 }
 
 #[cfg(test)]
-mod experiment {
-    use super::*;
-    use crate::filter::PreparedTexture;
-    use crate::footprint::Footprint;
-    use crate::texture::wrap::WrapMode;
-    use glam::DVec2;
+mod model_tests {
     use std::sync::Arc;
 
+    use glam::{DVec2, Vec4};
+
+    use super::*;
+    use crate::filter::PreparedTexture;
+    use crate::filter::aniso::aniso;
+    use crate::filter::mip::trilinear;
+    use crate::footprint::Footprint;
+    use crate::texture::wrap::WrapMode;
+
+    /// Random parallelograms over a 64 × 64 texture: centres anywhere (outside [0, 1) too),
+    /// axes from a tenth of a texel to 40 texels, at any angle and ratio.
+    fn footprints(count: usize, seed: u64) -> Vec<Footprint> {
+        let mut rng = crate::testing::Lcg::new(seed);
+        let texel = 1.0 / 64.0;
+        (0..count)
+            .map(|_| {
+                let centre = DVec2::new(rng.next_f64() * 3.0 - 1.0, rng.next_f64() * 3.0 - 1.0);
+                let angle = rng.next_f64() * std::f64::consts::TAU;
+                let long = texel * 0.1 * 400f64.powf(rng.next_f64());
+                let short = long / 16f64.powf(rng.next_f64());
+                let (s, c) = angle.sin_cos();
+                Footprint::parallelogram(centre, DVec2::new(c, s) * long, DVec2::new(-s, c) * short)
+            })
+            .collect()
+    }
+
+    fn max_abs(a: Vec4, b: Vec4) -> f32 {
+        (a - b).abs().max_element()
+    }
+
+    /// At anisotropy clamp 1 the adapter's sampler is the `trilinear` model (the spec's
+    /// isotropic λ = log₂ P_max, linear between levels), within the sampler's own rounding
+    /// of λ and of its weights. Measured on lavapipe over 4,000 footprints: largest error
+    /// 0.021 (repeat); asserted: mean under 0.005, largest under 0.05.
     #[test]
-    fn probe_lavapipe() {
-        let Some(_) = tests::device_or_skip("probe") else { return };
-        let tex = Arc::new(crate::testing::random_texture(4, 4, 1));
-        let p = PreparedTexture::new(Arc::clone(&tex));
-        let w = WrapMode::Repeat;
-        let mut fps = Vec::new();
-        for i in 0..8 {
-            let c = DVec2::new((i % 4) as f64 / 4.0 + 0.125, 0.125 + (i / 4) as f64 / 4.0);
-            fps.push(Footprint::parallelogram(c, DVec2::ZERO, DVec2::ZERO));
+    fn at_clamp_one_the_sampler_is_the_trilinear_model() {
+        let Some(_) = tests::device_or_skip("at_clamp_one_the_sampler_is_the_trilinear_model")
+        else {
+            return;
+        };
+        let prepared = PreparedTexture::new(Arc::new(crate::testing::random_texture(64, 64, 9)));
+        let fps = footprints(4000, 21);
+        for wrap in [
+            WrapMode::Repeat,
+            WrapMode::MirroredRepeat,
+            WrapMode::ClampToEdge,
+        ] {
+            let got = sample_footprints(&prepared, &fps, (wrap, wrap), 1).unwrap();
+            let errors: Vec<f32> = fps
+                .iter()
+                .zip(&got)
+                .map(|(f, g)| max_abs(g.color, trilinear(prepared.pyramid(), f, wrap, wrap).color))
+                .collect();
+            let mean = errors.iter().sum::<f32>() / errors.len() as f32;
+            let worst = errors.iter().copied().fold(0.0f32, f32::max);
+            eprintln!("clamp 1, {wrap:?}: |gpu - trilinear| mean {mean}, largest {worst}");
+            assert!(
+                mean < 0.005 && worst < 0.05,
+                "{wrap:?}: mean {mean}, largest {worst}"
+            );
         }
-        for clamp in [1, 16] {
-            let got = sample_footprints(&p, &fps, (w, w), clamp).unwrap();
-            for (f, g) in fps.iter().zip(&got) {
-                let want = tex.nearest(f.centre_uv, w, w);
-                eprintln!("clamp {clamp} {:?} got {:?} want {:?}", f.centre_uv, g.color, want);
-            }
-            let one: Vec<_> = fps.iter().map(|f| sample_footprint(&p, f, (w, w), clamp).unwrap().color).collect();
-            eprintln!("one by one: {one:?}");
+    }
+
+    /// At clamp 16 the sampler is compared with the `aniso` model: printed, and bounded
+    /// only loosely (mean error under 0.05 on values in [0, 1]), because lavapipe's
+    /// anisotropic path is not the extension's model (module doc, as measured). A query's
+    /// answer does not depend on the batch it is in: alone it is the same, bit for bit.
+    #[test]
+    fn at_clamp_sixteen_the_sampler_is_near_the_aniso_model_and_each_query_stands_alone() {
+        let Some(_) = tests::device_or_skip("at_clamp_sixteen_the_sampler_is_near_the_aniso_model")
+        else {
+            return;
+        };
+        let prepared = PreparedTexture::new(Arc::new(crate::testing::random_texture(64, 64, 9)));
+        let fps = footprints(2000, 22);
+        let wrap = WrapMode::Repeat;
+        let got = sample_footprints(&prepared, &fps, (wrap, wrap), 16).unwrap();
+        let errors: Vec<f32> = fps
+            .iter()
+            .zip(&got)
+            .map(|(f, g)| max_abs(g.color, aniso(prepared.pyramid(), f, 16, wrap, wrap).color))
+            .collect();
+        let mean = errors.iter().sum::<f32>() / errors.len() as f32;
+        let worst = errors.iter().copied().fold(0.0f32, f32::max);
+        eprintln!("clamp 16: |gpu - aniso| mean {mean}, largest {worst}");
+        assert!(mean < 0.05, "{mean}");
+        for (f, g) in fps.iter().zip(&got).step_by(97) {
+            let alone = sample_footprint(&prepared, f, (wrap, wrap), 16).unwrap();
+            assert_eq!(
+                alone.color.to_array().map(f32::to_bits),
+                g.color.to_array().map(f32::to_bits)
+            );
         }
     }
 }

@@ -14,10 +14,14 @@ use crate::texture::wrap::WrapMode;
 /// (crate::filter::FilterOptions) clamped to it, so that the two compare at the same clamp.
 pub const GPU_ANISOTROPY_CLAMP: u16 = 16;
 
-/// Queries per dispatch: 8 MiB of queries and 4 MiB of results, within every adapter's
-/// storage-buffer binding limit (128 MiB by default), and 16,384 workgroups of 64 (four
-/// invocations per query), within the dispatch limit of 65,535 per dimension.
-const CHUNK_QUERIES: usize = 1 << 18;
+/// Invocations per query: its 2 × 2 quad twice, so that a query fills a SIMD vector of 8
+/// lanes (lavapipe's, 256 bits) alone (sample.wgsl, and the module doc of [`crate::gpu`]).
+const INVOCATIONS_PER_QUERY: usize = 8;
+
+/// Queries per dispatch: 4 MiB of queries and 2 MiB of results, within every adapter's
+/// storage-buffer binding limit (128 MiB by default), and 16,384 workgroups of 64
+/// invocations, within the dispatch limit of 65,535 per dimension.
+const CHUNK_QUERIES: usize = 1 << 17;
 
 /// One lookup: the uv, and its derivatives along the pixel's x and y (the footprint's two
 /// axes, [`crate::footprint::Footprint::axes_uv`]), in unit texture coordinates.
@@ -203,8 +207,9 @@ fn sample_chunk(
         let mut cpass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
         cpass.set_pipeline(&pass.pipeline);
         cpass.set_bind_group(0, &bind_group, &[]);
-        // Four invocations per query (sample.wgsl: a quad per query).
-        cpass.dispatch_workgroups((queries.len() * 4).div_ceil(64) as u32, 1, 1);
+        // Eight invocations per query (sample.wgsl: a quad per query, twice).
+        let invocations = queries.len() * INVOCATIONS_PER_QUERY;
+        cpass.dispatch_workgroups(invocations.div_ceil(64) as u32, 1, 1);
     }
     encoder.copy_buffer_to_buffer(&results, 0, &readback, 0, result_bytes);
     device.queue.submit([encoder.finish()]);
