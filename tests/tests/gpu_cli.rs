@@ -62,6 +62,10 @@ fn gpu_renders_every_builtin_names_its_adapter_and_stays_near_the_aniso_model() 
         assert_eq!(s["filter"], "gpu");
         let name = s["gpu_adapter"].as_str().expect("gpu_adapter in the stats");
         assert!(!name.is_empty());
+        assert!(
+            ["rgba32float", "rgba16float"].contains(&s["gpu_format"].as_str().unwrap_or("")),
+            "{s}"
+        );
         let text = footprint_app::viewer::export::read_png_text(&png).unwrap();
         assert!(
             text.contains(&("footprint:gpu_adapter".to_owned(), name.to_owned())),

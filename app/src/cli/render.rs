@@ -179,6 +179,9 @@ struct Stats {
     /// With `gpu` as --filter or --compare-to: the wgpu adapter that sampled it.
     #[serde(skip_serializing_if = "Option::is_none")]
     gpu_adapter: Option<String>,
+    /// With `gpu`: the uploaded pyramid's texel format (`rgba32float` or `rgba16float`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gpu_format: Option<&'static str>,
 }
 
 #[derive(serde::Serialize)]
@@ -373,6 +376,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         mean_cells_read_by_level: means.cells_by_level,
         closed_form_fallback_pixels: fallback_pixels,
         compare,
+        gpu_format: adapter
+            .as_ref()
+            .and_then(|_| footprint_core::gpu::gpu_device().ok())
+            .map(|d| d.format_name()),
         gpu_adapter: adapter.clone(),
         passes: report
             .passes

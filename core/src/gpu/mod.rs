@@ -13,6 +13,27 @@
 //! (`FLOAT32_FILTERABLE`, which lavapipe has), else `rgba16float` (relative error ≤ 2⁻¹¹
 //! per texel, before the sampler's own rounding).
 //!
+//! # Where lavapipe differs from the specification's model, as measured
+//!
+//! On Mesa 22.3.6's lavapipe (llvmpipe, LLVM 15.0.6, 256-bit vectors):
+//!
+//! - At anisotropy clamp 1 the sampler is the `trilinear` model (isotropic λ = log₂ P_max,
+//!   linear between the two levels): over 4,000 random footprints the mean per-channel
+//!   error is 0.0010–0.0014 and the largest 0.021–0.027 by wrap (its λ and weights are
+//!   rounded), so the upload, the uv convention and the wraps agree with the CPU's.
+//! - At clamp 16 it is not the extension's model (`aniso`): mean error 0.038, largest 0.27
+//!   on the same footprints; 23–28 dB against `aniso` on the built-ins at 640 × 360
+//!   (docs/benchmarks.md, "`gpu`: lavapipe's sampler beside the `aniso` model").
+//! - Its anisotropic path does not read the explicit gradients alone: it also takes the
+//!   finite differences of the coordinates across the 2 × 2 quad of invocations, and
+//!   shares work across its 8-lane vector. One query per invocation blurred the image
+//!   (12.9–21.3 dB against `aniso`) and made a sample depend on its neighbours in the batch
+//!   (a render changed from run to run). Each query therefore runs on eight invocations,
+//!   its own quad twice (`sample.wgsl`), and a query's answer is the same alone or in a
+//!   batch, bit for bit.
+//! - Half floats (`FOOTPRINT_GPU_FORMAT=rgba16float`, [`FORMAT_VAR`]) cost 70–72 dB against
+//!   the `rgba32float` render (8-bit PNGs, checker and room at 320 × 180).
+//!
 //! The renderer cannot call the GPU per pixel: the filter is a
 //! [`crate::filter::BatchFilter`], and a job records every request of a pass before the
 //! pass, runs one dispatch per texture, and shades the pass from the answers.
@@ -87,8 +108,9 @@ mod model_tests {
 
     /// At anisotropy clamp 1 the adapter's sampler is the `trilinear` model (the spec's
     /// isotropic λ = log₂ P_max, linear between levels), within the sampler's own rounding
-    /// of λ and of its weights. Measured on lavapipe over 4,000 footprints: largest error
-    /// 0.021 (repeat); asserted: mean under 0.005, largest under 0.05.
+    /// of λ and of its weights. Measured on lavapipe over 4,000 footprints: mean error
+    /// 0.0010–0.0014, largest 0.021–0.027 by wrap; asserted: mean under 0.005, largest
+    /// under 0.05.
     #[test]
     fn at_clamp_one_the_sampler_is_the_trilinear_model() {
         let Some(_) = tests::device_or_skip("at_clamp_one_the_sampler_is_the_trilinear_model")

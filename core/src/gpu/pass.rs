@@ -10,8 +10,9 @@ use crate::gpu::upload::UploadedPyramid;
 use crate::texture::wrap::WrapMode;
 
 /// The largest anisotropy clamp of a sampler (the WebGPU specification's), and the `aniso`
-/// model's default maximum: the `gpu` filter takes [`FilterOptions::max_anisotropy`]
-/// (crate::filter::FilterOptions) clamped to it, so that the two compare at the same clamp.
+/// model's default maximum: the `gpu` filter takes
+/// [`FilterOptions::max_anisotropy`](crate::filter::FilterOptions::max_anisotropy) clamped to
+/// it, so that the two compare at the same clamp.
 pub const GPU_ANISOTROPY_CLAMP: u16 = 16;
 
 /// Invocations per query: its 2 × 2 quad twice, so that a query fills a SIMD vector of 8
