@@ -302,7 +302,11 @@ pub fn filters(data: &[u8]) {
     let samples_per_pixel = 1 + u32::from(input.u8() % 2);
     let scene = Arc::new(scene);
     let bvh = Arc::new(Bvh::build(&scene));
-    for &kind in FilterKind::ALL {
+    // A filter that cannot run here (`gpu` without an adapter) is not rendered.
+    for &kind in FilterKind::ALL
+        .iter()
+        .filter(|k| k.unavailable_reason().is_none())
+    {
         let mut settings = RenderSettings::new(4, 4, camera.clone());
         settings.coarse_blocks_px = vec![2];
         settings.samples_per_pixel = samples_per_pixel;

@@ -212,7 +212,11 @@ fn rendering_with_every_filter_gives_finite_colors_and_fills_stats() {
     let (scene, bvh) = checker_scene();
     for cam in 0..scene.cameras.len() {
         let camera = scene.camera(cam, 16.0 / 9.0).unwrap();
-        for &kind in FilterKind::ALL {
+        // `gpu` where an adapter exists (its own tests say when it is skipped).
+        for &kind in FilterKind::ALL
+            .iter()
+            .filter(|k| k.unavailable_reason().is_none())
+        {
             let mut settings = RenderSettings::new(48, 27, camera.clone());
             settings.coarse_blocks_px = vec![4];
             let options = FilterOptions {
