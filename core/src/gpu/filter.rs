@@ -2,6 +2,7 @@
 //! ([`BatchFilter`]) whose pass is one `textureSampleGrad` dispatch per texture.
 
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, RwLock, Weak};
 
 use glam::{DVec2, Vec4};
@@ -52,6 +53,8 @@ pub struct GpuFilter {
     uploads: Mutex<Vec<(Weak<PreparedTexture>, Arc<UploadedPyramid>)>>,
     recorded: Mutex<Vec<Recorded>>,
     answers: RwLock<HashMap<SampleKey, Answer>>,
+    /// Requests answered on their own because no batch held them.
+    alone: AtomicU64,
 }
 
 impl std::fmt::Debug for GpuFilter {
@@ -70,7 +73,15 @@ impl GpuFilter {
             uploads: Mutex::new(Vec::new()),
             recorded: Mutex::new(Vec::new()),
             answers: RwLock::new(HashMap::new()),
+            alone: AtomicU64::new(0),
         }
+    }
+
+    /// How many requests this filter answered on their own, with a dispatch each, because
+    /// no batch had recorded them (the inspector's; a render's passes record all of theirs,
+    /// so a render adds none).
+    pub fn samples_computed_alone(&self) -> u64 {
+        self.alone.load(Ordering::Relaxed)
     }
 
     /// The pyramid of `prepared` on the device, uploaded on first use.
@@ -199,6 +210,7 @@ impl TextureFilter for GpuFilter {
         if let Some(a) = answer.filter(|a| a.uv_bits == uv_bits) {
             return gpu_sample(a.color);
         }
+        self.alone.fetch_add(1, Ordering::Relaxed);
         // Where the device fails here (it answered the batch just before, so it was lost
         // since), the sample is NaN rather than a colour that looks like an answer.
         gpu_sample(self.sample_alone(r).unwrap_or(Vec4::NAN))
