@@ -164,3 +164,62 @@ fn without_an_adapter_gpu_is_a_clear_error_not_a_panic() {
     }
     assert!(!png.exists());
 }
+
+/// `lookup` runs `gpu` on all its rows in one dispatch, and `inspect` on one pixel: both
+/// answer with colours of the texture's range.
+#[test]
+fn lookup_and_inspect_run_gpu() {
+    if !adapter("lookup_and_inspect_run_gpu") {
+        return;
+    }
+    let dir = scratch_dir("gpu-lookup");
+    let queries = dir.join("q.csv");
+    std::fs::write(
+        &queries,
+        "s,t,dsdx,dtdx,dsdy,dtdy\n0.3,0.6,0.01,0,0,0.01\n0.3,0.6,0.2,0,0,0.01\n1.7,-0.2,0.03,0.02,-0.01,0.04\n",
+    )
+    .unwrap();
+    let texture = footprint_tests::checker_png(&dir, 8);
+    let csv = dir.join("out.csv");
+    let out = run(&[
+        "lookup",
+        "--texture",
+        texture.to_str().unwrap(),
+        "--queries",
+        queries.to_str().unwrap(),
+        "--filter",
+        "gpu",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows: Vec<String> = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    for row in &rows[1..] {
+        let rgba: Vec<f64> = row.split(',').take(4).map(|v| v.parse().unwrap()).collect();
+        assert!(rgba.iter().all(|c| (0.0..=1.0).contains(c)), "{row}");
+    }
+    let out = run(&[
+        "inspect", "--filter", "gpu", "--pixel", "80,80", "--size", "160x90",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rgba = v["rgba"]["gpu"].as_array().unwrap_or_else(|| panic!("{v}"));
+    assert!(
+        rgba.iter()
+            .all(|c| (0.0..=1.0).contains(&c.as_f64().unwrap())),
+        "{v}"
+    );
+}
