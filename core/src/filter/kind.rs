@@ -20,8 +20,8 @@ use crate::filter::quadtree::{
 };
 use crate::filter::reference::{reference_over_quad, reference_rays};
 use crate::filter::stf::{footprint_seed, stf_footprint, stf_request};
+use crate::footprint::Footprint;
 use crate::footprint::lod::LodChoice;
-use crate::footprint::{Footprint, FootprintProjection};
 use crate::texture::wrap::WrapMode;
 
 /// The texture filters selectable by name (`--filter`, the viewer's menu, `bench --filters`):
@@ -338,10 +338,7 @@ impl FootprintFilter {
             },
             l => l,
         };
-        // One plane map and centre hit for the pixel's footprint and the three squares.
-        let projection = FootprintProjection::new(&r.ray, positions, uvs, r.uv);
-        let pixel = projection.project(&r.corner_rays(), r.region_side_px as f64);
-        let k_pixel = lod.choose(&pixel, finest_level);
+        let k_pixel = lod.choose(&request_footprint(r), finest_level);
         let squares = GAUSS_SQUARES.map(|(half_px, weight)| {
             let h = half_px * block;
             let ray = |dx: f64, dy: f64| {
@@ -352,7 +349,7 @@ impl FootprintFilter {
             GaussSquare {
                 half_width_px: h,
                 weight,
-                footprint: projection.project(&corners, 2.0 * h),
+                footprint: Footprint::project(&corners, &r.ray, 2.0 * h, positions, uvs, r.uv),
             }
         });
         (k_pixel, squares)

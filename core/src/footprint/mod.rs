@@ -185,59 +185,19 @@ impl Footprint {
         uvs: [DVec2; 3],
         hit_uv: DVec2,
     ) -> Self {
-        FootprintProjection::new(centre, positions, uvs, hit_uv).project(corners, region_side_px)
-    }
-}
-
-/// The part of [`Footprint::project`] that depends on the hit alone (the triangle's plane and
-/// uv map, the centre ray's uv), made once for several regions about the same hit: the
-/// Gaussian kernel's three squares and the pixel's own footprint share it, where each
-/// [`Footprint::project`] made the map and met the centre ray again. Every region's
-/// footprint is the one [`Footprint::project`] gives, to the bit (the same arithmetic).
-#[derive(Clone, Copy, Debug)]
-pub struct FootprintProjection {
-    /// The plane's uv map; `None` for a degenerate triangle (every footprint a point).
-    map: Option<PlaneUvMap>,
-    /// The ray that hit.
-    centre: Ray,
-    /// The uv of the centre ray's hit on the plane (the hit's own uv where it misses).
-    centre_uv: DVec2,
-    /// The hit's uv, made finite: the point footprint of a degenerate triangle.
-    hit_uv: DVec2,
-}
-
-impl FootprintProjection {
-    /// The projection about the hit of `centre` on the triangle of `positions` and `uvs`
-    /// (its uv `hit_uv` as the tracer found it), as [`Footprint::project`] takes them.
-    pub fn new(centre: &Ray, positions: [Vec3; 3], uvs: [DVec2; 3], hit_uv: DVec2) -> Self {
         let hit_uv = if hit_uv.is_finite() {
             hit_uv
         } else {
             DVec2::ZERO
         };
-        let map = PlaneUvMap::new(positions, uvs);
+        let Some(map) = PlaneUvMap::new(positions, uvs) else {
+            return Self::point(hit_uv);
+        };
         let centre_uv = map
-            .as_ref()
-            .and_then(|map| map.intersect(centre))
+            .intersect(centre)
             .map(|(_, uv)| uv)
             .filter(|uv| uv.is_finite())
             .unwrap_or(hit_uv);
-        Self {
-            map,
-            centre: *centre,
-            centre_uv,
-            hit_uv,
-        }
-    }
-
-    /// The footprint of the square region whose corner rays are `corners` (top-left,
-    /// top-right, bottom-right, bottom-left) and whose side is `region_side_px` pixels:
-    /// [`Footprint::project`] of them about this hit.
-    pub fn project(&self, corners: &[Ray; 4], region_side_px: f64) -> Footprint {
-        let Some(map) = &self.map else {
-            return Footprint::point(self.hit_uv);
-        };
-        let (centre, centre_uv) = (&self.centre, self.centre_uv);
         let mut uv = [DVec2::ZERO; 4];
         let mut exact = true;
         for (out, ray) in uv.iter_mut().zip(corners) {
@@ -250,7 +210,7 @@ impl FootprintProjection {
             }
         }
         if exact {
-            return Footprint {
+            return Self {
                 uv,
                 centre_uv,
                 kind: FootprintKind::Exact,
@@ -268,11 +228,11 @@ impl FootprintProjection {
         let ddx = (dir(&corners[1]) - dir(&corners[0])) / side;
         let ddy = (dir(&corners[3]) - dir(&corners[0])) / side;
         let Some((dx, dy)) = map.uv_derivatives(centre, ddx, ddy) else {
-            return Footprint::point(centre_uv);
+            return Self::point(centre_uv);
         };
         let (mut ax, mut ay) = (dx * side, dy * side);
         clamp_anisotropy(&mut ax, &mut ay, FALLBACK_MAX_ANISOTROPY);
-        let mut f = Footprint::parallelogram(centre_uv, ax, ay);
+        let mut f = Self::parallelogram(centre_uv, ax, ay);
         f.kind = FootprintKind::Differentials;
         f
     }
@@ -298,7 +258,6 @@ pub fn clamp_anisotropy(a: &mut DVec2, b: &mut DVec2, max_anisotropy: f64) {
 }
 
 /// The affine map from the triangle's plane to uv, in f64.
-#[derive(Clone, Copy, Debug)]
 struct PlaneUvMap {
     p0: DVec3,
     normal: DVec3,
