@@ -7,10 +7,8 @@ use std::sync::Arc;
 use glam::UVec2;
 use rayon::prelude::*;
 
-use super::gbuffer::GBuffer;
-use super::settings::{Pass, PixelRect, RenderSettings};
-use super::state::Shared;
-use super::tiles::{is_kept, render_tile};
+use super::settings::Pass;
+use super::tiles::{TileJob, is_kept, render_tile};
 use crate::filter::{BatchFilter, FilterSample, FilterStats, SampleRequest, TextureFilter};
 
 /// Stands in for a batch filter while its pass is recorded: hands each request to
@@ -37,46 +35,36 @@ impl TextureFilter for Recorder {
     }
 }
 
-/// Records and runs the batch filters of `pass` over `tiles` (the tiles the pass renders),
-/// with the same rays, hits and regions the pass's own tiles will give them: the requests
-/// are those the pass then makes. Returns the first error of a batch (or of a panic while
+/// Records and runs the batch filters of `job` for `pass` over `tiles` (the tiles the pass
+/// renders), with the same rays, hits and regions the pass's own tiles will give them: the
+/// requests are those the pass then makes. Returns the first error of a batch (or of a panic while
 /// recording); stops early, with `Ok`, when the job is no longer `current`.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn prepare_batches(
-    shared: &Shared,
-    settings: &RenderSettings,
-    filters: &[Arc<dyn TextureFilter>],
+    job: &TileJob<'_>,
     pass: Pass,
     tiles: &[UVec2],
-    gbuffer: Option<&GBuffer>,
-    shown: &[PixelRect],
-    keep: &[bool],
     current: &(dyn Fn() -> bool + Sync),
 ) -> Result<(), String> {
-    for (i, filter) in filters.iter().enumerate() {
+    for (i, filter) in job.filters.iter().enumerate() {
         let Some(batch) = filter.batch() else {
             continue;
         };
-        if is_kept(keep, i) {
+        if is_kept(job.keep, i) {
             continue;
         }
         let recorder: Arc<dyn TextureFilter> = Arc::new(Recorder(Arc::clone(filter)));
         let recorders = [recorder];
-        let shown_i = [shown.get(i).copied().unwrap_or_default()];
+        let shown_i = [job.shown.get(i).copied().unwrap_or_default()];
         let recorded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             tiles.par_iter().for_each(|&origin| {
                 if current() {
-                    render_tile(
-                        &shared.scene,
-                        &shared.bvh,
-                        settings,
-                        &recorders,
-                        pass,
-                        origin,
-                        gbuffer,
-                        &shown_i,
-                        &[false],
-                    );
+                    let recording = TileJob {
+                        filters: &recorders,
+                        shown: &shown_i,
+                        keep: &[false],
+                        ..*job
+                    };
+                    render_tile(&recording, pass, origin);
                 }
             })
         }));

@@ -15,7 +15,7 @@ use super::gbuffer::{GBuffer, GBufferTexel};
 use super::report::{JobReport, JobTimeline, PassStats, Progress};
 use super::settings::{Pass, PassPart, PixelRect, RenderSettings};
 use super::state::{Shared, State};
-use super::tiles::{is_kept, render_tile, tile_side_px, write_tile};
+use super::tiles::{TileJob, is_kept, render_tile, tile_side_px, write_tile};
 use crate::filter::TextureFilter;
 use crate::texture::panic_message;
 
@@ -115,9 +115,16 @@ pub(super) fn run_job(
             })
             .collect();
         // A batch filter (`gpu`) sees the pass's requests before the pass asks for them.
-        let batches = prepare_batches(
-            shared, settings, filters, pass, &tiles, gbuffer, shown, keep, &current,
-        );
+        let job = TileJob {
+            scene: &shared.scene,
+            bvh: &shared.bvh,
+            settings,
+            filters,
+            gbuffer,
+            shown,
+            keep,
+        };
+        let batches = prepare_batches(&job, pass, &tiles, &current);
         if let Err(message) = batches {
             stop_with_error(shared, generation, message);
         }
@@ -132,17 +139,7 @@ pub(super) fn run_job(
             // A panic in a filter or the tracer is caught per tile, outside the lock: the job
             // stops with an error naming the tile, and the renderer stays usable.
             let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                render_tile(
-                    &shared.scene,
-                    &shared.bvh,
-                    settings,
-                    filters,
-                    pass,
-                    origin,
-                    gbuffer,
-                    shown,
-                    keep,
-                )
+                render_tile(&job, pass, origin)
             }));
             let result = match result {
                 Ok(r) => r,

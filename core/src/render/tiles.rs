@@ -64,22 +64,34 @@ pub(super) struct TileResult {
     pub(super) centre_hits: Vec<GBufferTexel>,
 }
 
-/// Renders one tile of `pass` with every filter of the job. With `gbuffer`, the
-/// full-resolution centre pass reads its hits from it instead of tracing. Filter `i` renders
-/// the pixels that `pass.part` gives it with `shown[i]`; the others hold [`not_rendered`],
-/// which `write_tile` skips by the same rule.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn render_tile(
-    scene: &Scene,
-    bvh: &Bvh,
-    settings: &RenderSettings,
-    filters: &[Arc<dyn TextureFilter>],
-    pass: Pass,
-    origin: UVec2,
-    gbuffer: Option<&GBuffer>,
-    shown: &[PixelRect],
-    keep: &[bool],
-) -> TileResult {
+/// What every tile of one job is rendered with, whatever its pass and place: the scene and
+/// its BVH, the settings, the job's filters, the G-buffer a re-filtering job reads its hits
+/// from, each filter's shown rectangle, and which filters keep their image.
+#[derive(Clone, Copy)]
+pub(super) struct TileJob<'a> {
+    pub(super) scene: &'a Scene,
+    pub(super) bvh: &'a Bvh,
+    pub(super) settings: &'a RenderSettings,
+    pub(super) filters: &'a [Arc<dyn TextureFilter>],
+    pub(super) gbuffer: Option<&'a GBuffer>,
+    pub(super) shown: &'a [PixelRect],
+    pub(super) keep: &'a [bool],
+}
+
+/// Renders the tile at `origin` of `pass` with every filter of `job`. With `job.gbuffer`,
+/// the full-resolution centre pass reads its hits from it instead of tracing. Filter `i`
+/// renders the pixels that `pass.part` gives it with `job.shown[i]`; the others hold
+/// [`not_rendered`], which `write_tile` skips by the same rule.
+pub(super) fn render_tile(job: &TileJob<'_>, pass: Pass, origin: UVec2) -> TileResult {
+    let TileJob {
+        scene,
+        bvh,
+        settings,
+        filters,
+        gbuffer,
+        shown,
+        keep,
+    } = *job;
     let side_px = tile_side_px(settings, pass);
     let size = UVec2::new(
         side_px.min(settings.width_px - origin.x),

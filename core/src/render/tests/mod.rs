@@ -14,7 +14,7 @@ use glam::{UVec2, Vec2, Vec3, Vec4};
 
 use super::job::finish_pass_blocks;
 use super::state::State;
-use super::tiles::{TileResult, jitter, not_rendered, render_tile, write_tile};
+use super::tiles::{TileJob, TileResult, jitter, not_rendered, render_tile, write_tile};
 use super::*;
 use crate::bvh::Bvh;
 use crate::camera::Camera;

@@ -222,15 +222,17 @@ fn the_stats_id_moves_with_the_statistics_and_not_with_jittered_samples() {
             part: PassPart::Whole,
         };
         let t = render_tile(
-            &scene,
-            &bvh,
-            &settings,
-            &filters,
+            &TileJob {
+                scene: &scene,
+                bvh: &bvh,
+                settings: &settings,
+                filters: &filters,
+                gbuffer: None,
+                shown: &shown,
+                keep,
+            },
             pass,
             UVec2::ZERO,
-            None,
-            &shown,
-            keep,
         );
         write_tile(st, &t, pass, &shown, keep);
         finish_pass_blocks(st, pass, keep);
@@ -283,15 +285,17 @@ fn coarse_pass_fills_blocks_completely() {
     settings.tile_blocks = 4;
     for tx in 0..2 {
         let t = render_tile(
-            &scene,
-            &bvh,
-            &settings,
-            &filters,
+            &TileJob {
+                scene: &scene,
+                bvh: &bvh,
+                settings: &settings,
+                filters: &filters,
+                gbuffer: None,
+                shown: &everything(&settings, filters.len()),
+                keep: &[],
+            },
             pass,
             UVec2::new(tx * 32, 0),
-            None,
-            &everything(&settings, filters.len()),
-            &[],
         );
         assert_eq!(t.size, UVec2::new(if tx == 0 { 32 } else { 8 }, 24));
         // Coarse passes do not fill the G-buffer.
@@ -353,15 +357,17 @@ fn coarse_pass_fills_blocks_completely() {
     };
     settings.tile_blocks = 2;
     let t = render_tile(
-        &scene,
-        &bvh,
-        &settings,
-        &filters,
+        &TileJob {
+            scene: &scene,
+            bvh: &bvh,
+            settings: &settings,
+            filters: &filters,
+            gbuffer: None,
+            shown: &everything(&settings, filters.len()),
+            keep: &[],
+        },
         finer,
         UVec2::new(8, 8),
-        None,
-        &everything(&settings, filters.len()),
-        &[],
     );
     write_tile(
         &mut st,

@@ -17,15 +17,17 @@ fn preview_tile(
         part: PassPart::Whole,
     };
     render_tile(
-        scene,
-        bvh,
-        settings,
-        filters,
+        &TileJob {
+            scene,
+            bvh,
+            settings,
+            filters,
+            gbuffer: Some(gbuffer),
+            shown: &everything(settings, filters.len()),
+            keep: &[],
+        },
         pass,
         UVec2::ZERO,
-        Some(gbuffer),
-        &everything(settings, filters.len()),
-        &[],
     )
 }
 

@@ -38,15 +38,17 @@ fn a_shown_part_renders_and_writes_only_each_filters_shown_pixels() {
     let tile = |part, origin| {
         let pass = centre(part);
         render_tile(
-            &scene,
-            &bvh,
-            &settings,
-            &filters,
+            &TileJob {
+                scene: &scene,
+                bvh: &bvh,
+                settings: &settings,
+                filters: &filters,
+                gbuffer: Some(&gbuffer),
+                shown: &shown,
+                keep: &[],
+            },
             pass,
             origin,
-            Some(&gbuffer),
-            &shown,
-            &[],
         )
     };
     let mut parts = test_state(w, h, 2, sentinel);
