@@ -51,7 +51,7 @@ fn the_inspector_opens_with_its_texture_view_and_quad_in_sight() {
         screen.contains_rect(view),
         "the texture view {view:?} is not inside the {WINDOW:?} window"
     );
-    let overlay = h.state().viewer.overlay.clone().expect("inspected");
+    let overlay = h.state().viewer.overlay().cloned().expect("inspected");
     // Every corner of the footprint quad is drawn inside the view.
     for corner in overlay.quad {
         let at = h

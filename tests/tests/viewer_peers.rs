@@ -59,12 +59,12 @@ fn the_max_anisotropy_control_shows_for_aniso_and_sets_the_option() {
         FixedDialogs::default(),
     );
     h.get_by_label("Max anisotropy (aniso)");
-    assert_eq!(h.state().viewer.settings.max_anisotropy, 16);
+    assert_eq!(h.state().viewer.settings().max_anisotropy, 16);
     h.get_by_label("4×").click();
     h.run_steps(3);
     let viewer = &h.state().viewer;
-    assert_eq!(viewer.settings.max_anisotropy, 4);
-    assert_eq!(viewer.settings.filter_options().max_anisotropy, 4);
+    assert_eq!(viewer.settings().max_anisotropy, 4);
+    assert_eq!(viewer.settings().filter_options().max_anisotropy, 4);
     assert!(
         viewer
             .describe_filter(FilterKind::Aniso)
@@ -148,7 +148,7 @@ fn the_inspector_shows_aniso_s_probes_and_stf_s_sample() {
     }
     let h = inspecting(FilterKind::Aniso);
     let app = h.state();
-    let overlay = app.viewer.overlay.clone().expect("an overlay");
+    let overlay = app.viewer.overlay().cloned().expect("an overlay");
     let probes = overlay.probes.expect("aniso's probes");
     assert!(probes.centres.len() > 1, "{probes:?}");
     assert!(overlay.stf_sample.is_none());
@@ -166,7 +166,7 @@ fn the_inspector_shows_aniso_s_probes_and_stf_s_sample() {
 
     let h = inspecting(FilterKind::Stf);
     let app = h.state();
-    let overlay = app.viewer.overlay.clone().expect("an overlay");
+    let overlay = app.viewer.overlay().cloned().expect("an overlay");
     let sample = overlay.stf_sample.expect("stf's sample");
     assert!(overlay.probes.is_none());
     let view = app.texture_view_rect.expect("the texture view was drawn");
@@ -226,7 +226,7 @@ fn export_values_writes_the_exr_render_values_writes() {
     h.get_by_label_contains("Export values…").click();
     h.run_steps(2);
     assert_eq!(
-        h.state().viewer.notice.as_deref(),
+        h.state().viewer.notice(),
         Some(format!("exported {}", path.display()).as_str())
     );
     let layer = read_exr(&path);
@@ -258,8 +258,7 @@ fn export_values_writes_the_exr_render_values_writes() {
     let fb = h
         .state()
         .viewer
-        .scene
-        .as_ref()
+        .scene()
         .unwrap()
         .renderer
         .with_framebuffer(Clone::clone);
@@ -284,7 +283,10 @@ fn export_values_writes_the_exr_render_values_writes() {
     h.run_steps(4);
     h.state_mut().viewer.apply(Command::ExportValues);
     h.run_steps(1);
-    assert!(h.state().viewer.pending_overwrite.is_some(), "asked first");
+    assert!(
+        h.state().viewer.pending_overwrite().is_some(),
+        "asked first"
+    );
     h.state_mut().viewer.apply(Command::ConfirmOverwrite(true));
     h.run_steps(1);
     let names = channel_names(&read_exr(&path));
@@ -316,7 +318,7 @@ fn the_title_names_the_open_scene_and_follows_a_load() {
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    assert_eq!(h.state().viewer.settings.scene, "builtin:room");
+    assert_eq!(h.state().viewer.settings().scene, "builtin:room");
     assert_eq!(h.state().title.as_deref(), Some("Footprint — room"));
 }
 
@@ -349,8 +351,8 @@ fn the_in_window_dialog_opens_and_saves_where_no_native_one_opens() {
     let b = h
         .state()
         .viewer
-        .file_browser
-        .clone()
+        .file_browser()
+        .cloned()
         .expect("the in-window dialog");
     assert_eq!(b.request, DialogRequest::Open);
     h.get_by_label("Open a glTF file or an image");
@@ -367,7 +369,7 @@ fn the_in_window_dialog_opens_and_saves_where_no_native_one_opens() {
     for _ in 0..200 {
         h.run_steps(1);
         if h.state().viewer.loading().is_none()
-            && h.state().viewer.settings.scene.ends_with("checker.png")
+            && h.state().viewer.settings().scene.ends_with("checker.png")
         {
             break;
         }
@@ -375,11 +377,11 @@ fn the_in_window_dialog_opens_and_saves_where_no_native_one_opens() {
     }
     h.run_steps(2);
     assert!(
-        h.state().viewer.file_browser.is_none(),
+        h.state().viewer.file_browser().is_none(),
         "closed by the answer"
     );
     assert_eq!(
-        std::fs::canonicalize(&h.state().viewer.settings.scene).unwrap(),
+        std::fs::canonicalize(&h.state().viewer.settings().scene).unwrap(),
         std::fs::canonicalize(&texture).unwrap()
     );
     assert_eq!(h.state().title.as_deref(), Some("Footprint — checker.png"));
@@ -390,8 +392,8 @@ fn the_in_window_dialog_opens_and_saves_where_no_native_one_opens() {
     let b = h
         .state()
         .viewer
-        .file_browser
-        .clone()
+        .file_browser()
+        .cloned()
         .expect("the in-window dialog");
     assert_eq!(b.request, DialogRequest::SaveImage { view: false });
     assert_eq!(b.folder, std::fs::canonicalize(&textures).unwrap());
@@ -412,12 +414,17 @@ fn the_in_window_dialog_opens_and_saves_where_no_native_one_opens() {
         .apply(Command::BrowserSetName("shot.png".into()));
     h.state_mut().viewer.apply(Command::BrowserChoose);
     h.run_steps(1);
-    let pending = h.state().viewer.pending_overwrite.clone().expect("asked");
+    let pending = h
+        .state()
+        .viewer
+        .pending_overwrite()
+        .cloned()
+        .expect("asked");
     assert_eq!(pending.request, DialogRequest::SaveImage { view: false });
     // Cancel leaves nothing open.
     h.state_mut().viewer.apply(Command::ConfirmOverwrite(false));
     h.state_mut().viewer.apply(Command::SaveView);
     h.state_mut().viewer.apply(Command::BrowserCancel);
     h.run_steps(1);
-    assert!(h.state().viewer.file_browser.is_none());
+    assert!(h.state().viewer.file_browser().is_none());
 }

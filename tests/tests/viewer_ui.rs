@@ -72,7 +72,7 @@ fn fresh_render(
     app: &ViewerApp,
     filter: Arc<dyn footprint_core::filter::TextureFilter>,
 ) -> footprint_core::render::Framebuffer {
-    let scene = Arc::clone(&app.viewer.scene.as_ref().unwrap().scene);
+    let scene = Arc::clone(&app.viewer.scene().unwrap().scene);
     let bvh = Arc::new(Bvh::build(&scene));
     let settings: RenderSettings = app.viewer.render_settings().unwrap();
     render_blocking(scene, bvh, settings, filter).0
@@ -80,8 +80,7 @@ fn fresh_render(
 
 fn side_a(app: &ViewerApp) -> footprint_core::render::Framebuffer {
     app.viewer
-        .scene
-        .as_ref()
+        .scene()
         .unwrap()
         .renderer
         .with_framebuffer(Clone::clone)
@@ -94,19 +93,19 @@ fn opens_on_builtin_checker_and_reaches_the_full_pass() {
     }
     let h = harness();
     let app = h.state();
-    assert_eq!(app.viewer.settings.scene, "builtin:checker");
+    assert_eq!(app.viewer.settings().scene, "builtin:checker");
     let (progress, report) = app.viewer.progress().unwrap();
     assert!(progress.finished, "{progress:?}");
     // Three coarse passes and the full-resolution one.
     assert_eq!(report.passes.len(), 4);
-    let frame = app.viewer.frame.as_ref().unwrap();
+    let frame = app.viewer.frame().unwrap();
     assert_eq!(frame.size, RENDER);
     let tex = app.texture_a().expect("the image was uploaded");
     assert_eq!(tex.size(), [RENDER[0] as usize, RENDER[1] as usize]);
     // The compare opens with quadtree left and bilinear right.
-    assert_eq!(app.viewer.settings.filter_a, FilterKind::Quadtree);
-    assert_eq!(app.viewer.settings.filter_b, FilterKind::Bilinear);
-    assert_eq!(app.viewer.settings.compare, CompareMode::Split);
+    assert_eq!(app.viewer.settings().filter_a, FilterKind::Quadtree);
+    assert_eq!(app.viewer.settings().filter_b, FilterKind::Bilinear);
+    assert_eq!(app.viewer.settings().compare, CompareMode::Split);
     // What is shown is what core renders for that view.
     let fresh = fresh_render(app, FilterKind::Quadtree.build());
     assert_eq!(side_a(app).colors(), fresh.colors());
@@ -123,7 +122,7 @@ fn choosing_a_filter_in_the_menu_refilters_without_tracing() {
     h.get_by_label("ewa").click();
     h.run_steps(3);
     let app = h.state();
-    assert_eq!(app.viewer.settings.filter_a, FilterKind::Ewa);
+    assert_eq!(app.viewer.settings().filter_a, FilterKind::Ewa);
     let (progress, report) = app.viewer.progress().unwrap();
     assert!(progress.finished);
     assert!(report.refiltered, "a filter change must not trace again");
@@ -146,7 +145,7 @@ fn a_refilter_renders_the_pixels_on_screen_first() {
     let columns = |x0, x1| PixelRect { x0, x1, ..whole };
     // Fitted, split in the middle: A's left half and B's right half.
     let app = h.state();
-    assert_eq!(app.viewer.visible_px, Some(whole));
+    assert_eq!(app.viewer.visible_px(), Some(whole));
     assert_eq!(
         app.viewer.shown_regions(w, h_px),
         [columns(0, 160), columns(160, w)]
@@ -173,7 +172,7 @@ fn a_refilter_renders_the_pixels_on_screen_first() {
         h.state_mut().viewer.apply(Command::ZoomIn);
     }
     h.run_steps(3);
-    let visible = h.state().viewer.visible_px.expect("the image is drawn");
+    let visible = h.state().viewer.visible_px().expect("the image is drawn");
     assert!(visible.area() * 4 < whole.area(), "{visible:?}");
     assert!(visible.contains(w / 2, h_px / 2) && !visible.contains(0, 0));
     h.state_mut()
@@ -190,7 +189,7 @@ fn a_refilter_renders_the_pixels_on_screen_first() {
     assert_eq!(shown.rays, visible.area().div_ceil(2));
     let fresh = fresh_render(
         app,
-        FilterKind::Quadtree.build_with(&app.viewer.settings.filter_options()),
+        FilterKind::Quadtree.build_with(&app.viewer.settings().filter_options()),
     );
     assert_eq!(side_a(app).colors(), fresh.colors());
 }
@@ -205,15 +204,15 @@ fn a_fixed_k_changes_the_cells_read_and_refilters() {
     h.get_by_label("fixed").click();
     h.run_steps(3);
     let app = h.state();
-    let LodChoice::Fixed(k) = app.viewer.settings.k else {
-        panic!("k is {:?}", app.viewer.settings.k);
+    let LodChoice::Fixed(k) = app.viewer.settings().k else {
+        panic!("k is {:?}", app.viewer.settings().k);
     };
     assert!(app.viewer.progress().unwrap().1.refiltered);
     let fb = side_a(app);
     let after = footprint_core::metrics::frame_stat_means(&fb);
     // Every textured pixel integrates on k, or on its texture's finest level if that is
     // coarser.
-    let loaded = app.viewer.scene.as_ref().unwrap();
+    let loaded = app.viewer.scene().unwrap();
     let mut checked = 0;
     for (h, st) in fb.hits().iter().zip(fb.stats()) {
         if !h.is_hit() || st.fragments == 0 {
@@ -236,7 +235,7 @@ fn dragging_the_split_line_moves_it() {
         return;
     }
     let mut h = harness();
-    assert_eq!(h.state().viewer.settings.split, 0.5);
+    assert_eq!(h.state().viewer.settings().split, 0.5);
     // The viewport is right of the controls panel; find the line from the panel geometry:
     // the image is fitted and centred, so the line is at the viewport's centre.
     let viewport = h.state().viewport_rect.expect("the viewport was laid out");
@@ -247,7 +246,7 @@ fn dragging_the_split_line_moves_it() {
     h.run_steps(1);
     h.drop_at(Pos2::new(line.x + viewport.width() * 0.2, line.y));
     h.run_steps(2);
-    let split = h.state().viewer.settings.split;
+    let split = h.state().viewer.settings().split;
     assert!(split > 0.6 && split < 0.8, "split {split}");
 }
 
@@ -259,16 +258,16 @@ fn t_flips_between_a_and_b_and_holding_b_peeks() {
     let mut h = harness();
     h.key_press(Key::T);
     h.run_steps(1);
-    assert_eq!(h.state().viewer.settings.compare, CompareMode::OnlyA);
+    assert_eq!(h.state().viewer.settings().compare, CompareMode::OnlyA);
     h.key_press(Key::T);
     h.run_steps(1);
-    assert_eq!(h.state().viewer.settings.compare, CompareMode::OnlyB);
+    assert_eq!(h.state().viewer.settings().compare, CompareMode::OnlyB);
     h.key_down(Key::B);
     h.run_steps(1);
-    assert!(h.state().viewer.peek_b);
+    assert!(h.state().viewer.peek_b());
     h.key_up(Key::B);
     h.run_steps(1);
-    assert!(!h.state().viewer.peek_b);
+    assert!(!h.state().viewer.peek_b());
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -306,14 +305,14 @@ fn ctrl_s_saves_the_framebuffer_and_asks_before_overwriting() {
     let before = std::fs::metadata(&path).unwrap().modified().unwrap();
     h.key_press_modifiers(Modifiers::COMMAND, Key::S);
     h.run_steps(2);
-    assert!(h.state().viewer.pending_overwrite.is_some());
+    assert!(h.state().viewer.pending_overwrite().is_some());
     assert_eq!(
         std::fs::metadata(&path).unwrap().modified().unwrap(),
         before
     );
     h.get_by_label("Cancel").click();
     h.run_steps(2);
-    assert!(h.state().viewer.pending_overwrite.is_none());
+    assert!(h.state().viewer.pending_overwrite().is_none());
     // The view as shown (split) is saved too.
     let view = dir.join("view.png");
     h.state_mut()
@@ -341,20 +340,24 @@ fn a_broken_file_shows_an_error_naming_it_and_keeps_the_scene() {
         ..Default::default()
     };
     let mut h = harness_with(settings(), dialogs);
-    let version_before = h.state().viewer.frame.as_ref().unwrap().version;
+    let version_before = h.state().viewer.frame().unwrap().version;
     h.key_press_modifiers(Modifiers::COMMAND, Key::O);
     h.run_steps(3);
     let app = h.state();
-    let error = app.viewer.error.clone().expect("an error is shown");
+    let error = app
+        .viewer
+        .error()
+        .map(str::to_owned)
+        .expect("an error is shown");
     assert!(error.contains("broken.gltf"), "{error}");
-    assert_eq!(app.viewer.settings.scene, "builtin:checker");
-    assert!(app.viewer.scene.is_some());
-    assert!(app.viewer.frame.as_ref().unwrap().version >= version_before);
+    assert_eq!(app.viewer.settings().scene, "builtin:checker");
+    assert!(app.viewer.scene().is_some());
+    assert!(app.viewer.frame().unwrap().version >= version_before);
     // The error window names the file and closes with OK.
     h.get_by_label_contains("broken.gltf");
     h.get_by_label("OK").click();
     h.run_steps(2);
-    assert!(h.state().viewer.error.is_none());
+    assert!(h.state().viewer.error().is_none());
 }
 
 #[test]
@@ -378,8 +381,8 @@ fn every_hostile_file_shows_its_error_and_the_scene_stays() {
         let app = h.state();
         let error = app
             .viewer
-            .error
-            .clone()
+            .error()
+            .map(str::to_owned)
             .unwrap_or_else(|| panic!("{}: no error shown", case.name));
         assert!(error.contains(&case.files[0].0), "{}: {error}", case.name);
         assert!(
@@ -388,21 +391,22 @@ fn every_hostile_file_shows_its_error_and_the_scene_stays() {
             case.name
         );
         assert_eq!(
-            app.viewer.settings.scene, "builtin:checker",
+            app.viewer.settings().scene,
+            "builtin:checker",
             "{}",
             case.name
         );
         assert!(
-            app.viewer.scene.is_some(),
+            app.viewer.scene().is_some(),
             "{}: the scene was dropped",
             case.name
         );
-        h.state_mut().viewer.error = None;
+        h.state_mut().viewer.apply(Command::DismissError);
     }
     // The kept scene still renders after all of them.
     h.state_mut().viewer.apply(Command::Rerender);
     h.run_steps(3);
-    assert!(h.state().viewer.frame.is_some());
+    assert!(h.state().viewer.frame().is_some());
 }
 
 #[test]
@@ -418,7 +422,7 @@ fn the_help_window_lists_every_shortcut_from_the_commands() {
         .collect();
     h.key_press(Key::F1);
     h.run_steps(2);
-    assert!(h.state().viewer.settings.panels.help);
+    assert!(h.state().viewer.settings().panels.help);
     for (c, before) in Command::listed().iter().zip(closed) {
         assert!(
             count(&h, &c.name()) > before,
@@ -442,16 +446,18 @@ fn the_image_pipeline_shows_the_same_pixels_as_egui_s_image_mesh() {
         }),
         ("A alone, zoomed 8x past the viewport", true, |app| {
             app.viewer.apply(Command::SetCompare(CompareMode::OnlyA));
-            app.viewer.view = footprint_app::viewer::ImageView {
-                zoom: Some(8.0),
-                offset: footprint_core::glam::Vec2::new(300.0, -120.0),
-            };
+            app.viewer
+                .apply(Command::SetImageView(footprint_app::viewer::ImageView {
+                    zoom: Some(8.0),
+                    offset: footprint_core::glam::Vec2::new(300.0, -120.0),
+                }));
         }),
         ("split, zoomed 3x, panned left", true, |app| {
-            app.viewer.view = footprint_app::viewer::ImageView {
-                zoom: Some(3.0),
-                offset: footprint_core::glam::Vec2::new(-250.0, 40.0),
-            };
+            app.viewer
+                .apply(Command::SetImageView(footprint_app::viewer::ImageView {
+                    zoom: Some(3.0),
+                    offset: footprint_core::glam::Vec2::new(-250.0, 40.0),
+                }));
         }),
         ("B alone, 1:1", true, |app| {
             app.viewer.apply(Command::SetCompare(CompareMode::OnlyB));
@@ -570,11 +576,11 @@ fn scene_menu_loads_a_builtin_and_the_scene_changes() {
         .apply(Command::OpenScene("builtin:room".into()));
     h.run_steps(3);
     let app = h.state();
-    assert_eq!(app.viewer.settings.scene, "builtin:room");
+    assert_eq!(app.viewer.settings().scene, "builtin:room");
     assert!(app.viewer.progress().unwrap().0.finished);
     let scene = Scene::load("builtin:room").unwrap();
     assert_eq!(
-        app.viewer.scene.as_ref().unwrap().scene.triangle_count(),
+        app.viewer.scene().unwrap().scene.triangle_count(),
         scene.triangle_count()
     );
 }
@@ -601,9 +607,9 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
     let app = h.state();
     let [x, y] = app
         .viewer
-        .inspected
+        .inspected()
         .expect("the click opened the inspector");
-    let inspection = app.viewer.inspection.clone().expect("inspected");
+    let inspection = app.viewer.inspection().cloned().expect("inspected");
     assert!(inspection.stats.is_some(), "pixel ({x}, {y}) is textured");
     // The same pixel through the real binary, with the same (default) settings.
     let out = footprint_tests::run(&[
@@ -651,7 +657,7 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
     }
     assert_eq!(ours["footprint"]["kind"], cli["footprint"]["kind"]);
     // The overlay draws, level by level, the cells the walk read.
-    let overlay = app.viewer.overlay.clone().unwrap();
+    let overlay = app.viewer.overlay().cloned().unwrap();
     let by_level = &inspection.stats.as_ref().unwrap().cells_by_level.0;
     for (level, &n) in by_level.iter().enumerate() {
         assert_eq!(
@@ -666,14 +672,13 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
     h.get_by_label_contains("Pixel inspector");
     h.key_press(Key::ArrowRight);
     h.run_steps(2);
-    assert_eq!(h.state().viewer.inspected, Some([x + 1, y]));
+    assert_eq!(h.state().viewer.inspected(), Some([x + 1, y]));
     // A what-if k for this pixel alone changes its cells, not the global setting.
-    let k = h.state().viewer.inspection.as_ref().unwrap().k.unwrap();
+    let k = h.state().viewer.inspection().unwrap().k.unwrap();
     let cells_before = h
         .state()
         .viewer
-        .inspection
-        .as_ref()
+        .inspection()
         .unwrap()
         .stats
         .unwrap()
@@ -683,10 +688,10 @@ fn clicking_a_pixel_inspects_what_footprint_inspect_reports() {
         .apply(Command::SetInspectK(Some(k.saturating_sub(2))));
     h.run_steps(2);
     let app = h.state();
-    let what_if = app.viewer.inspection.as_ref().unwrap();
+    let what_if = app.viewer.inspection().unwrap();
     assert_eq!(what_if.k, Some(k.saturating_sub(2)));
     assert_ne!(what_if.stats.unwrap().cells_read, cells_before);
-    assert_eq!(app.viewer.settings.k, LodChoice::default());
+    assert_eq!(app.viewer.settings().k, LodChoice::default());
 }
 
 #[test]
@@ -702,7 +707,7 @@ fn the_reference_gives_psnr_and_flip_for_both_sides() {
     let m = h
         .state()
         .viewer
-        .metrics
+        .metrics()
         .expect("metrics after the reference");
     assert!(m.psnr_a_db.is_finite() && m.psnr_b_db.is_finite(), "{m:?}");
     // The exact filter is closer to the supersampled box than bilinear is.
@@ -714,7 +719,7 @@ fn the_reference_gives_psnr_and_flip_for_both_sides() {
         pitch_rad: 0.0,
     });
     h.run_steps(2);
-    assert!(h.state().viewer.metrics.is_none());
+    assert!(h.state().viewer.metrics().is_none());
 }
 
 #[test]
@@ -724,20 +729,20 @@ fn a_heat_map_overlay_shows_its_legend_without_tracing_again() {
     }
     use footprint_core::metrics::Aov;
     let mut h = harness();
-    let generation = h.state().viewer.job_generation;
+    let generation = h.state().viewer.job_generation();
     h.get_by_label("overlay").click();
     h.run_steps(2);
     h.get_by_label("k").click();
     h.run_steps(3);
     let app = h.state();
-    assert_eq!(app.viewer.settings.overlay, Some(Aov::K));
-    let heat = app.viewer.heat.clone().expect("a heat map");
+    assert_eq!(app.viewer.settings().overlay, Some(Aov::K));
+    let heat = app.viewer.heat().cloned().expect("a heat map");
     assert_eq!(heat.image.dimensions(), (RENDER[0], RENDER[1]));
     // The histogram counts every textured-or-not hit pixel once.
     let hits = side_a(app).hits().iter().filter(|p| p.is_hit()).count() as u64;
     assert_eq!(heat.histogram.iter().map(|b| b.1).sum::<u64>(), hits);
     // No new job: the overlay comes from the framebuffer's statistics.
-    assert_eq!(app.viewer.job_generation, generation);
+    assert_eq!(app.viewer.job_generation(), generation);
     h.get_by_label_contains("(misses black)");
     let status = h.state().status_rect.expect("laid out");
     h.mask(status);
@@ -747,11 +752,8 @@ fn a_heat_map_overlay_shows_its_legend_without_tracing_again() {
         .viewer
         .apply(Command::SetOverlay(Some(Aov::CellsOnLevel(6))));
     h.run_steps(2);
-    assert_eq!(
-        h.state().viewer.heat.as_ref().unwrap().aov,
-        Aov::CellsOnLevel(6)
-    );
-    assert_eq!(h.state().viewer.job_generation, generation);
+    assert_eq!(h.state().viewer.heat().unwrap().aov, Aov::CellsOnLevel(6));
+    assert_eq!(h.state().viewer.job_generation(), generation);
 }
 
 #[test]
@@ -779,13 +781,13 @@ fn heat_maps_are_made_off_the_ui_thread_and_never_stand_for_another_statistic() 
         }
     };
     until(&mut viewer, "the full pass", &|v| {
-        v.progress().is_some_and(|(p, _)| p.finished) && v.frame.is_some()
+        v.progress().is_some_and(|(p, _)| p.finished) && v.frame().is_some()
     });
     viewer.apply(Command::SetOverlay(Some(Aov::K)));
     viewer.update();
-    until(&mut viewer, "the k map", &|v| v.heat.is_some());
-    let renderer = viewer.scene.as_ref().unwrap().renderer.clone();
-    let heat = viewer.heat.clone().unwrap();
+    until(&mut viewer, "the k map", &|v| v.heat().is_some());
+    let renderer = viewer.scene().unwrap().renderer.clone();
+    let heat = viewer.heat().cloned().unwrap();
     assert_eq!(heat.aov, Aov::K);
     assert_eq!(
         heat.image,
@@ -794,10 +796,10 @@ fn heat_maps_are_made_off_the_ui_thread_and_never_stand_for_another_statistic() 
     // Switching the statistic drops the old map at once; the new one follows.
     viewer.apply(Command::SetOverlay(Some(Aov::Cells)));
     viewer.update();
-    assert!(viewer.heat.as_ref().is_none_or(|h| h.aov == Aov::Cells));
-    until(&mut viewer, "the cells map", &|v| v.heat.is_some());
+    assert!(viewer.heat().is_none_or(|h| h.aov == Aov::Cells));
+    until(&mut viewer, "the cells map", &|v| v.heat().is_some());
     assert_eq!(
-        viewer.heat.as_ref().unwrap().image,
+        viewer.heat().unwrap().image,
         renderer.with_framebuffer(|fb| heat_map(fb, Aov::Cells).0)
     );
 }
@@ -822,13 +824,13 @@ fn saving_the_view_keeps_the_heat_map_as_shown() {
         .apply(Command::SetOverlay(Some(Aov::Cells)));
     h.state_mut().viewer.apply(Command::SetOverlayOpacity(0.6));
     h.run_steps(2);
-    let heat = h.state().viewer.heat.clone().expect("a heat map");
+    let heat = h.state().viewer.heat().cloned().expect("a heat map");
     h.state_mut().viewer.apply(Command::SaveView);
     h.run_steps(2);
     assert!(
-        h.state().viewer.error.is_none(),
+        h.state().viewer.error().is_none(),
         "{:?}",
-        h.state().viewer.error
+        h.state().viewer.error()
     );
     let saved = image::open(&path).unwrap().to_rgba8();
     assert_eq!(saved, blend_over(&plain, &heat.image, 0.6).unwrap());
@@ -856,16 +858,16 @@ fn the_inspector_saves_its_view_and_data_and_shows_the_neighbours() {
     h.state_mut().viewer.apply(Command::Inspect([160, 150]));
     h.state_mut().viewer.apply(Command::ToggleNeighbours);
     h.run_steps(2);
-    assert_eq!(h.state().viewer.neighbour_quads.len(), 8);
+    assert_eq!(h.state().viewer.neighbour_quads().len(), 8);
     h.get_by_label("Save view and data…").click();
     h.run_steps(2);
     let app = h.state();
-    assert!(app.viewer.error.is_none(), "{:?}", app.viewer.error);
+    assert!(app.viewer.error().is_none(), "{:?}", app.viewer.error());
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(path.with_extension("json")).unwrap()).unwrap();
     // Compared as the same text parsed back (the file is written through a JSON value, as
     // `footprint inspect` prints it; serde_json's parser is not exact to the last ulp).
-    let value = serde_json::to_value(app.viewer.inspection.as_ref().unwrap()).unwrap();
+    let value = serde_json::to_value(app.viewer.inspection().unwrap()).unwrap();
     let ours = serde_json::to_string_pretty(&value).unwrap();
     assert_eq!(
         json,
@@ -892,7 +894,7 @@ fn shimmer_mode_measures_what_flickers_on_a_dolly() {
     let mut h = harness_with(s, FixedDialogs::default());
     h.state_mut().viewer.apply(Command::RecordShimmer(4));
     h.run_steps(3);
-    let shimmer = h.state().viewer.shimmer.clone().expect("recording");
+    let shimmer = h.state().viewer.shimmer().cloned().expect("recording");
     let st = shimmer.lock().unwrap().clone();
     assert!(st.error.is_none(), "{:?}", st.error);
     assert_eq!((st.done, st.sides[0].len(), st.sides[1].len()), (4, 4, 4));
@@ -918,26 +920,23 @@ fn zoomed_in_the_inspected_pixel_shows_its_cells_inside_it() {
     h.state_mut().viewer.apply(Command::Inspect([x, y]));
     // 128 screen pixels per rendered pixel, the inspected one left of the inspector window.
     let zoom = 128.0f32;
-    h.state_mut().viewer.view = footprint_app::viewer::ImageView {
-        zoom: Some(zoom),
-        offset: footprint_core::glam::Vec2::new(
-            -((x as f32 + 0.5) - RENDER[0] as f32 / 2.0) * zoom - 260.0,
-            -((y as f32 + 0.5) - RENDER[1] as f32 / 2.0) * zoom,
-        ),
-    };
+    h.state_mut()
+        .viewer
+        .apply(Command::SetImageView(footprint_app::viewer::ImageView {
+            zoom: Some(zoom),
+            offset: footprint_core::glam::Vec2::new(
+                -((x as f32 + 0.5) - RENDER[0] as f32 / 2.0) * zoom - 260.0,
+                -((y as f32 + 0.5) - RENDER[1] as f32 / 2.0) * zoom,
+            ),
+        }));
     h.state_mut().viewer.apply(Command::CloseShimmer);
     h.run_steps(3);
     let app = h.state();
-    let map = app
-        .viewer
-        .pixel_map
-        .as_ref()
-        .expect("the hit's uv → pixel map");
+    let map = app.viewer.pixel_map().expect("the hit's uv → pixel map");
     // The quad maps onto the inspected pixel's square.
     let quad = app
         .viewer
-        .inspection
-        .as_ref()
+        .inspection()
         .unwrap()
         .footprint
         .as_ref()
@@ -984,9 +983,9 @@ fn the_inspector_saves_its_view_at_the_chosen_scale() {
         h.state_mut().viewer.apply(Command::SaveInspection);
         h.run_steps(1);
         assert!(
-            h.state().viewer.error.is_none(),
+            h.state().viewer.error().is_none(),
             "{:?}",
-            h.state().viewer.error
+            h.state().viewer.error()
         );
         let png = image::open(&path).unwrap().to_rgba8();
         assert_eq!(png, picture.image, "{px} px per cell");
@@ -996,7 +995,7 @@ fn the_inspector_saves_its_view_at_the_chosen_scale() {
         .viewer
         .apply(Command::SetInspectExportScale(Some(1000)));
     let max = footprint_app::viewer::MAX_EXPORT_PX_PER_CELL;
-    assert_eq!(h.state().viewer.inspect_export_px_per_cell, Some(max));
+    assert_eq!(h.state().viewer.inspect_export_px_per_cell(), Some(max));
 }
 
 #[test]
@@ -1015,7 +1014,7 @@ fn a_heat_map_alone_is_saved_as_core_makes_it() {
     let mut h = harness_with(settings(), dialogs);
     // Without a heat map there is nothing to save, and the user is told so.
     h.state_mut().viewer.apply(Command::SaveHeatMap);
-    assert!(h.state().viewer.error.is_some());
+    assert!(h.state().viewer.error().is_some());
     assert!(!path.exists());
     h.state_mut().viewer.apply(Command::DismissError);
     h.state_mut()
@@ -1028,9 +1027,9 @@ fn a_heat_map_alone_is_saved_as_core_makes_it() {
     h.get_by_label_contains("Save heat map").click();
     h.run_steps(2);
     assert!(
-        h.state().viewer.error.is_none(),
+        h.state().viewer.error().is_none(),
         "{:?}",
-        h.state().viewer.error
+        h.state().viewer.error()
     );
     let saved = image::open(&path).unwrap().to_rgba8();
     let (expected, _) = heat_map(&side_a(h.state()), Aov::Fragments);
@@ -1040,13 +1039,18 @@ fn a_heat_map_alone_is_saved_as_core_makes_it() {
     assert!(image.starts_with("heat map of fragments"), "{image}");
     // A second save asks before replacing the file.
     h.state_mut().viewer.apply(Command::SaveHeatMap);
-    let pending = h.state().viewer.pending_overwrite.clone().expect("asked");
+    let pending = h
+        .state()
+        .viewer
+        .pending_overwrite()
+        .cloned()
+        .expect("asked");
     assert_eq!(
         pending.request,
         footprint_app::viewer::DialogRequest::SaveHeatMap
     );
     h.state_mut().viewer.apply(Command::ConfirmOverwrite(true));
-    assert!(h.state().viewer.error.is_none());
+    assert!(h.state().viewer.error().is_none());
     assert_eq!(image::open(&path).unwrap().to_rgba8(), expected);
 }
 
@@ -1071,14 +1075,13 @@ fn snapshot_of_the_texture_view_alone() {
     h.state_mut().viewer.apply(Command::CloseShimmer);
     h.run_steps(3);
     let app = h.state();
-    let o = app.viewer.overlay.clone().expect("inspected");
+    let o = app.viewer.overlay().cloned().expect("inspected");
     assert_eq!(o.gauss_parts.len(), 3);
     assert!(o.cells.iter().any(|(_, c)| !c.whole), "boundary cells");
     // The kernel's table lists each square's weight.
     let parts = app
         .viewer
-        .inspection
-        .as_ref()
+        .inspection()
         .unwrap()
         .gauss_parts
         .clone()
@@ -1122,7 +1125,7 @@ fn hovering_a_boundary_cell_marks_its_table_row_and_the_reverse() {
     h.state_mut().viewer.apply(Command::SetInspectK(Some(5)));
     h.state_mut().viewer.apply(Command::CloseShimmer);
     h.run_steps(3);
-    let o = h.state().viewer.overlay.clone().expect("inspected");
+    let o = h.state().viewer.overlay().cloned().expect("inspected");
     assert!(o.widened, "bilinear widens the cut");
     let (index, cell) = o
         .cells
@@ -1221,7 +1224,7 @@ fn a_k_heat_map_of_a_point_filter_says_it_has_no_value() {
         .viewer
         .apply(Command::SetOverlay(Some(Aov::K)));
     h.run_steps(3);
-    let heat = h.state().viewer.heat.clone().expect("a heat map");
+    let heat = h.state().viewer.heat().cloned().expect("a heat map");
     assert_eq!(heat.range, None);
     assert!(heat.histogram.is_empty());
     assert!(heat.image.pixels().all(|p| p.0 == [0, 0, 0, 255]));

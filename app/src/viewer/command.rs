@@ -12,6 +12,7 @@ use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::Vec2;
 use footprint_core::render::Shading;
 
+use super::logic::ImageView;
 use super::settings::{CompareMode, RenderSize};
 
 /// A user action.
@@ -94,6 +95,9 @@ pub enum Command {
     },
     /// Pan the image by this many points.
     PanImage(Vec2),
+    /// Zoom and pan the image to this view at once (a zoom outside 1/16 to
+    /// [`super::logic::MAX_ZOOM`], or an offset that is not finite, is refused).
+    SetImageView(ImageView),
     /// The zoom "fit" currently means (sent before the first hand zoom).
     SetFitZoom(f32),
     /// Orbit the camera around its target.

@@ -82,7 +82,7 @@ impl Viewer {
 
     /// The inspector's texture view with its overlays as the saved PNG shows it: a window
     /// framing the footprint (three times its extent, 8 to 256 cells) rather than the view's
-    /// whole window, at [`Viewer::inspect_export_px_per_cell`] output pixels per cell.
+    /// whole window, at [`Viewer::inspect_export_px_per_cell()`] output pixels per cell.
     pub fn inspection_picture(&self) -> Option<InspectionPicture> {
         let (Some(i), Some(o), Some(level_view), Some(scene)) = (
             &self.inspection,

@@ -169,104 +169,104 @@ pub struct ViewOptions {
 /// The viewer's logic and state.
 pub struct Viewer {
     /// What persists.
-    pub settings: ViewerSettings,
+    pub(super) settings: ViewerSettings,
     /// The scene shown (kept while another one loads, and when a load fails).
-    pub scene: Option<LoadedScene>,
+    pub(super) scene: Option<LoadedScene>,
     pub(super) loading: Option<Loading>,
     /// The current view.
-    pub camera: Option<Camera>,
+    pub(super) camera: Option<Camera>,
     /// The last error, shown until dismissed.
-    pub error: Option<String>,
+    pub(super) error: Option<String>,
     /// A short message (a file saved), shown in the status bar.
-    pub notice: Option<String>,
+    pub(super) notice: Option<String>,
     /// The panel size in physical pixels, from the last frame.
-    pub panel_px: [f32; 2],
+    pub(super) panel_px: [f32; 2],
     /// The rendered pixels the viewport showed in the last frame (`None`: all of them, or no
     /// image yet): a re-filter renders what is on screen first.
-    pub visible_px: Option<PixelRect>,
+    pub(super) visible_px: Option<PixelRect>,
     pub(super) job: Option<JobKey>,
     /// When the current job started.
-    pub job_started: Option<Instant>,
+    pub(super) job_started: Option<Instant>,
     /// The current job's generation.
-    pub job_generation: u64,
+    pub(super) job_generation: u64,
     /// Latency of the last job's first image (seconds from start to the first new version).
-    pub first_image_secs: Option<f64>,
+    pub(super) first_image_secs: Option<f64>,
     /// Seconds from the start of the current job to its full-resolution centre pass taken
     /// for display (the traced or re-filtered image at one sample per pixel), once it was.
-    pub centre_image_secs: Option<f64>,
+    pub(super) centre_image_secs: Option<f64>,
     /// Seconds from the start of the current job to the pixels on screen at full resolution
     /// taken for display: the centre pass, or of a re-filter told what is shown its
     /// [`PassPart::Shown`](footprint_core::render::PassPart::Shown) part.
-    pub shown_image_secs: Option<f64>,
+    pub(super) shown_image_secs: Option<f64>,
     /// The current job's first image: the presenter's times of its frame (read, encoded,
     /// handed over) and when the UI took it.
-    pub first_image_times: Option<(Option<[Instant; 4]>, Instant)>,
+    pub(super) first_image_times: Option<(Option<[Instant; 4]>, Instant)>,
     /// The same for the frame that set [`Viewer::shown_image_secs`].
-    pub shown_image_times: Option<(Option<[Instant; 4]>, Instant)>,
+    pub(super) shown_image_times: Option<(Option<[Instant; 4]>, Instant)>,
     pub(super) presenter: Option<Presenter>,
     /// The last frame taken from the presenter (or encoded synchronously).
-    pub frame: Option<DisplayFrame>,
+    pub(super) frame: Option<DisplayFrame>,
     /// Set when `frame` changed and the textures need an upload.
-    pub frame_dirty: bool,
+    pub(super) frame_dirty: bool,
     pub(super) reference_key: Option<ReferenceKey>,
     pub(super) reference_image: Option<(u64, image::RgbaImage)>,
     /// PSNR and FLIP against the reference, once both are ready.
-    pub metrics: Option<ReferenceMetrics>,
+    pub(super) metrics: Option<ReferenceMetrics>,
     pub(super) metrics_for: Option<(u64, u64)>,
     /// Wakes the UI from other threads.
     pub(super) wake: Arc<dyn Fn() + Send + Sync>,
     /// Render to completion before returning from [`Viewer::update`] (tests, no races).
-    pub blocking: bool,
+    pub(super) blocking: bool,
     pub(super) dialogs: Box<dyn FileDialogs>,
     /// Zoom and pan of the image.
-    pub view: ImageView,
+    pub(super) view: ImageView,
     /// Show B while the key is held.
-    pub peek_b: bool,
+    pub(super) peek_b: bool,
     /// A save waiting for confirmation.
-    pub pending_overwrite: Option<PendingOverwrite>,
+    pub(super) pending_overwrite: Option<PendingOverwrite>,
     /// The in-window file dialog, while one is open (where the native one cannot open).
-    pub file_browser: Option<FileBrowser>,
+    pub(super) file_browser: Option<FileBrowser>,
     /// Set by [`Command::Quit`].
-    pub quit_requested: bool,
+    pub(super) quit_requested: bool,
     /// Forces the next job to trace (drops the G-buffer match by a new renderer).
     pub(super) force_retrace: bool,
     /// The pixel the inspector shows.
-    pub inspected: Option<[u32; 2]>,
+    pub(super) inspected: Option<[u32; 2]>,
     /// A what-if k for the inspected pixel alone.
-    pub inspect_k: Option<u32>,
+    pub(super) inspect_k: Option<u32>,
     /// The pyramid level the texture view shows (`None`: the pixel's k).
-    pub inspect_level: Option<u32>,
-    /// The inspection of [`Viewer::inspected`] with filter A (core's `inspect_pixel`).
-    pub inspection: Option<PixelInspection>,
+    pub(super) inspect_level: Option<u32>,
+    /// The inspection of [`Viewer::inspected()`] with filter A (core's `inspect_pixel`).
+    pub(super) inspection: Option<PixelInspection>,
     /// What the texture view draws over the texture.
-    pub overlay: Option<InspectorOverlay>,
+    pub(super) overlay: Option<InspectorOverlay>,
     /// The texture view's image: a window of one pyramid level, the uv rectangle it covers,
     /// its level, and a change counter for the upload.
-    pub level_view: Option<(image::RgbaImage, [f64; 4], u32, u64)>,
+    pub(super) level_view: Option<(image::RgbaImage, [f64; 4], u32, u64)>,
     /// Milliseconds the last inspection took (click to data).
-    pub inspection_ms: f64,
+    pub(super) inspection_ms: f64,
     /// Show the eight neighbouring pixels' footprints in the texture view.
-    pub show_neighbours: bool,
+    pub(super) show_neighbours: bool,
     /// Those footprints, placed next to the inspected one (uv corners).
-    pub neighbour_quads: Vec<[[f64; 2]; 4]>,
+    pub(super) neighbour_quads: Vec<[[f64; 2]; 4]>,
     /// Output pixels per texture cell in the inspector's saved view (`None`: about 512
     /// pixels on a side).
-    pub inspect_export_px_per_cell: Option<u32>,
+    pub(super) inspect_export_px_per_cell: Option<u32>,
     /// The inspected hit's uv → pixel map (draws the cells inside the pixel when zoomed).
-    pub pixel_map: Option<footprint_core::inspect::UvToPixel>,
+    pub(super) pixel_map: Option<footprint_core::inspect::UvToPixel>,
     pub(super) inspection_key: Option<InspectionKey>,
     /// The heat map of filter A's statistic: image, value range (raw units), histogram, and
     /// the (statistic, framebuffer version) it was made for.
-    pub heat: Option<HeatMap>,
+    pub(super) heat: Option<HeatMap>,
     pub(super) heat_pass: (u64, usize),
     /// A heat map being computed off the UI thread: its statistic, the pass it is for, and
     /// where it arrives.
     pub(super) heat_job: Option<(metrics::Aov, (u64, usize), Receiver<HeatMap>)>,
     /// The shimmer recording (shared with its thread).
-    pub shimmer: Option<Arc<Mutex<Shimmer>>>,
+    pub(super) shimmer: Option<Arc<Mutex<Shimmer>>>,
     pub(super) shimmer_stop: Arc<AtomicBool>,
     /// Frames the next shimmer recording takes.
-    pub shimmer_frames: usize,
+    pub(super) shimmer_frames: usize,
 }
 
 impl Viewer {
@@ -345,6 +345,104 @@ impl Viewer {
         self.loading
             .as_ref()
             .map(|l| (l.spec.as_str(), l.started.elapsed().as_secs_f64()))
+    }
+
+    /// What persists: the filters, the compare mode, the scene, the panels.
+    pub fn settings(&self) -> &ViewerSettings {
+        &self.settings
+    }
+
+    /// The scene shown (kept while another one loads, and when a load fails).
+    pub fn scene(&self) -> Option<&LoadedScene> {
+        self.scene.as_ref()
+    }
+
+    /// The last error, shown until dismissed ([`Command::DismissError`]).
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// The short message the status bar shows (a file saved, a filter refused).
+    pub fn notice(&self) -> Option<&str> {
+        self.notice.as_deref()
+    }
+
+    /// The rendered pixels the viewport showed in the last frame (`None`: all of them, or
+    /// no image yet), as the window reported them ([`Command::SetVisiblePixels`]).
+    pub fn visible_px(&self) -> Option<PixelRect> {
+        self.visible_px
+    }
+
+    /// The current main job's generation (a new job, a new number).
+    pub fn job_generation(&self) -> u64 {
+        self.job_generation
+    }
+
+    /// The last frame taken from the presenter (or encoded synchronously).
+    pub fn frame(&self) -> Option<&DisplayFrame> {
+        self.frame.as_ref()
+    }
+
+    /// PSNR and FLIP of A and B against the reference, once both are ready.
+    pub fn metrics(&self) -> Option<ReferenceMetrics> {
+        self.metrics
+    }
+
+    /// Whether B is shown in place of the compare (its key held, [`Command::PeekB`]).
+    pub fn peek_b(&self) -> bool {
+        self.peek_b
+    }
+
+    /// The save waiting for the "overwrite?" answer ([`Command::ConfirmOverwrite`]).
+    pub fn pending_overwrite(&self) -> Option<&PendingOverwrite> {
+        self.pending_overwrite.as_ref()
+    }
+
+    /// The in-window file dialog, while one is open.
+    pub fn file_browser(&self) -> Option<&FileBrowser> {
+        self.file_browser.as_ref()
+    }
+
+    /// The pixel the inspector shows (render pixels from the top-left).
+    pub fn inspected(&self) -> Option<[u32; 2]> {
+        self.inspected
+    }
+
+    /// The inspection of [`Viewer::inspected()`] with filter A (core's `inspect_pixel`).
+    pub fn inspection(&self) -> Option<&PixelInspection> {
+        self.inspection.as_ref()
+    }
+
+    /// What the inspector's texture view draws over the texture.
+    pub fn overlay(&self) -> Option<&InspectorOverlay> {
+        self.overlay.as_ref()
+    }
+
+    /// The eight neighbouring pixels' footprints placed next to the inspected one (uv
+    /// corners), while [`Command::ToggleNeighbours`] has them shown.
+    pub fn neighbour_quads(&self) -> &[[[f64; 2]; 4]] {
+        &self.neighbour_quads
+    }
+
+    /// Output pixels per texture cell in the inspector's saved view (`None`: about 512
+    /// pixels on a side).
+    pub fn inspect_export_px_per_cell(&self) -> Option<u32> {
+        self.inspect_export_px_per_cell
+    }
+
+    /// The inspected hit's uv → pixel map (the cells inside the pixel when zoomed).
+    pub fn pixel_map(&self) -> Option<&footprint_core::inspect::UvToPixel> {
+        self.pixel_map.as_ref()
+    }
+
+    /// The heat map of filter A's statistic, once made for the current frame's statistic.
+    pub fn heat(&self) -> Option<&HeatMap> {
+        self.heat.as_ref()
+    }
+
+    /// The shimmer recording (shared with the thread that records it).
+    pub fn shimmer(&self) -> Option<&Arc<Mutex<Shimmer>>> {
+        self.shimmer.as_ref()
     }
 
     pub(super) fn begin_load(&mut self, spec: &str) {
@@ -534,6 +632,16 @@ impl Viewer {
             Command::PanImage(delta) => {
                 if delta.is_finite() {
                     self.view.offset += delta;
+                }
+            }
+            Command::SetImageView(view) => {
+                // Only a view the zoom gestures reach: a zoom within `zoom_by`'s range and a
+                // finite offset.
+                let zoom_ok = view
+                    .zoom
+                    .is_none_or(|z| (1.0 / 16.0..=MAX_ZOOM).contains(&z));
+                if zoom_ok && view.offset.is_finite() {
+                    self.view = view;
                 }
             }
             Command::SetFitZoom(z) => {
