@@ -197,6 +197,49 @@ pub struct PixelInspection {
     pub stf_sample: Option<InspectedStfSample>,
 }
 
+impl PixelInspection {
+    /// Each pyramid level's share of the quadtree filter's weighted alpha for the pixel
+    /// (index = level, [`LEVEL_SLOTS`](crate::filter::LEVEL_SLOTS) entries, 0 to 1): the
+    /// level's whole strips (`colour_sum` × the cell area 4^-level) and partial cells
+    /// (alpha × overlap area), each piece counted `scale` times, over the fragments'
+    /// Σ `weighted_rgba` alpha. The alpha channel is the colour's coverage weight, so the
+    /// shares say where the pixel's colour was read. `None` without fragments or when that
+    /// alpha is not positive (a transparent footprint has no share to divide).
+    pub fn alpha_share_by_level(&self) -> Option<Vec<f64>> {
+        let fragments = self.fragments.as_ref()?;
+        let total_alpha: f64 = fragments.iter().map(|f| f.weighted_rgba[3]).sum();
+        if total_alpha.is_nan() || total_alpha <= 0.0 {
+            return None;
+        }
+        let level_alpha = |level: u32| -> f64 {
+            fragments
+                .iter()
+                .flat_map(|f| &f.trace.pieces)
+                .map(|piece| {
+                    let whole: f64 = piece
+                        .whole_strips
+                        .iter()
+                        .filter(|s| s.level == level)
+                        .map(|s| s.color_sum[3] / 4f64.powi(s.level as i32))
+                        .sum();
+                    let partial: f64 = piece
+                        .partial_cells
+                        .iter()
+                        .filter(|c| c.level == level)
+                        .map(|c| c.color[3] as f64 * c.overlap_area)
+                        .sum();
+                    (whole + partial) * piece.scale
+                })
+                .sum()
+        };
+        Some(
+            (0..crate::filter::LEVEL_SLOTS as u32)
+                .map(|level| level_alpha(level) / total_alpha)
+                .collect(),
+        )
+    }
+}
+
 /// Inspects pixel `[x, y]` (0-based from the top-left) of the image `settings` describes,
 /// with `filter` and `options`, reading pyramids from `cache`. The pixel must lie inside the
 /// image (`None` otherwise).

@@ -753,3 +753,85 @@ fn the_stf_sample_is_a_point_of_the_quad_and_its_cell_is_what_was_read() {
     }
     assert!(seen > 10, "{seen}");
 }
+
+#[test]
+fn the_alpha_share_by_level_is_each_levels_part_of_the_fragments_alpha() {
+    use crate::geometry::Rect;
+    use crate::integrate::{PartialCell, PieceTrace, Trace, WholeStrip};
+    let strip = |level, alpha_sum| WholeStrip {
+        level,
+        row: 0,
+        col_start: 0,
+        col_end: 2,
+        color_sum: [0.0, 0.0, 0.0, alpha_sum],
+    };
+    let partial = |level, alpha, overlap_area| PartialCell {
+        level,
+        row: 0,
+        col: 0,
+        overlap_area,
+        color: [0.0, 0.0, 0.0, alpha],
+    };
+    let fragment = |alpha, scale, whole_strips, partial_cells| InspectedFragment {
+        rect: [0.0, 0.0, 1.0, 1.0],
+        area: 1.0,
+        weighted_rgba: [0.0, 0.0, 0.0, alpha],
+        cells_read: 0,
+        case: "hand-made",
+        trace: Trace {
+            pieces: vec![PieceTrace {
+                rect: Rect::new(0.0, 0.0, 1.0, 1.0),
+                scale,
+                whole_strips,
+                partial_cells,
+            }],
+        },
+        cut_rect: None,
+        integrated_quad: None,
+    };
+    // By hand: the first fragment reads two whole level-1 cells of alpha 1 (2 × 1/4 = 0.5)
+    // and a level-2 cell of alpha 0.5 over 0.125 (0.0625); the second, counted twice, a
+    // level-2 cell of alpha 1 over 0.0625 (0.125). Level 1 holds 0.5 of 0.6875 = 8/11, level 2
+    // 0.1875 of it = 3/11.
+    let fragments = vec![
+        fragment(
+            0.5625,
+            1.0,
+            vec![strip(1, 2.0)],
+            vec![partial(2, 0.5, 0.125)],
+        ),
+        fragment(0.125, 2.0, vec![], vec![partial(2, 1.0, 0.0625)]),
+    ];
+    let mut i = PixelInspection {
+        pixel: [0, 0],
+        filter: "quadtree".to_owned(),
+        hit: None,
+        texture: None,
+        footprint: None,
+        k: Some(2),
+        fragments: Some(fragments),
+        fragments_area: None,
+        quad_area: None,
+        rgba: None,
+        stats: None,
+        gauss_parts: None,
+        aniso_probes: None,
+        stf_sample: None,
+    };
+    let shares = i.alpha_share_by_level().expect("positive alpha");
+    assert_eq!(shares.len(), crate::filter::LEVEL_SLOTS);
+    assert!((shares[1] - 8.0 / 11.0).abs() < 1e-15, "{shares:?}");
+    assert!((shares[2] - 3.0 / 11.0).abs() < 1e-15, "{shares:?}");
+    for (level, share) in shares.iter().enumerate() {
+        if level != 1 && level != 2 {
+            assert_eq!(*share, 0.0, "level {level}");
+        }
+    }
+    // No alpha to divide, or no fragments: no shares.
+    for f in i.fragments.iter_mut().flatten() {
+        f.weighted_rgba[3] = 0.0;
+    }
+    assert_eq!(i.alpha_share_by_level(), None);
+    i.fragments = None;
+    assert_eq!(i.alpha_share_by_level(), None);
+}

@@ -296,31 +296,12 @@ impl ViewerApp {
                                 ui.strong(h);
                             }
                             ui.end_row();
-                            let total_w: f64 = frags.iter().map(|f| f.weighted_rgba[3]).sum();
+                            let shares = i.alpha_share_by_level();
                             for level in 0..o.whole_by_level.len() {
                                 let (w, p) = (o.whole_by_level[level], o.partial_by_level[level]);
                                 if w + p == 0 {
                                     continue;
                                 }
-                                let share: f64 = frags
-                                    .iter()
-                                    .flat_map(|f| &f.trace.pieces)
-                                    .map(|pc| {
-                                        let whole: f64 = pc
-                                            .whole_strips
-                                            .iter()
-                                            .filter(|s| s.level as usize == level)
-                                            .map(|s| s.color_sum[3] / 4f64.powi(s.level as i32))
-                                            .sum();
-                                        let part: f64 = pc
-                                            .partial_cells
-                                            .iter()
-                                            .filter(|c| c.level as usize == level)
-                                            .map(|c| c.color[3] as f64 * c.overlap_area)
-                                            .sum();
-                                        (whole + part) * pc.scale
-                                    })
-                                    .sum();
                                 let (rect, _) =
                                     ui.allocate_exact_size(Vec2::splat(10.0), Sense::hover());
                                 ui.painter()
@@ -328,10 +309,9 @@ impl ViewerApp {
                                 ui.label(format!("{level}"));
                                 ui.label(w.to_string());
                                 ui.label(p.to_string());
-                                ui.label(if total_w > 0.0 {
-                                    format!("{:.1} % (of alpha)", share / total_w * 100.0)
-                                } else {
-                                    "–".into()
+                                ui.label(match &shares {
+                                    Some(s) => format!("{:.1} % (of alpha)", s[level] * 100.0),
+                                    None => "–".into(),
                                 });
                                 ui.end_row();
                             }
