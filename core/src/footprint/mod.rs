@@ -53,6 +53,15 @@ pub enum FootprintKind {
     Parallelogram,
 }
 
+/// A footprint's quad in the texels of one texture ([`Footprint::texel_quad`]), a type of
+/// its own beside the unit-uv corners of [`Footprint::uv`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexelQuad {
+    /// The corners in texels (texel i spans [i, i+1)), in the order of the pixel corners:
+    /// top-left, top-right, bottom-right, bottom-left.
+    pub corners_texels: [DVec2; 4],
+}
+
 /// A pixel footprint: a quadrilateral in texture space, as plain data.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Footprint {
@@ -115,10 +124,14 @@ impl Footprint {
         f.limited()
     }
 
-    /// The corners in texels of a `width_px`×`height_px` texture (texel i spans [i, i+1)).
-    pub fn texels(&self, width_px: u32, height_px: u32) -> [DVec2; 4] {
+    /// The quad in texels of a `width_px`×`height_px` texture (texel i spans [i, i+1)):
+    /// [`Footprint::uv`] scaled by the size, as a [`TexelQuad`] so that the two kinds of
+    /// corners cannot be mixed up.
+    pub fn texel_quad(&self, width_px: u32, height_px: u32) -> TexelQuad {
         let s = DVec2::new(width_px as f64, height_px as f64);
-        self.uv.map(|p| p * s)
+        TexelQuad {
+            corners_texels: self.uv.map(|p| p * s),
+        }
     }
 
     /// The quad's signed area by the shoelace formula, made positive (unit uv²). Exact for
@@ -369,7 +382,7 @@ mod tests {
         assert!((b.u_min - 0.45).abs() < 1e-7 && (b.v_max - 0.55).abs() < 1e-7);
         let (major, minor) = f.major_minor_in_cells(4);
         assert!((major - 1.6).abs() < 1e-5 && (minor - 1.6).abs() < 1e-5);
-        assert_eq!(f.texels(16, 32)[0].y, f.uv[0].y * 32.0);
+        assert_eq!(f.texel_quad(16, 32).corners_texels[0].y, f.uv[0].y * 32.0);
     }
 
     #[test]

@@ -340,11 +340,11 @@ pub fn inspect_pixel(
         wrap_u: format!("{:?}", binding.wrap_u),
         wrap_v: format!("{:?}", binding.wrap_v),
     }));
-    let texels = footprint.texels(texture.width_px(), texture.height_px());
+    let quad = footprint.texel_quad(texture.width_px(), texture.height_px());
     out.footprint = Some(InspectedFootprint {
         kind: footprint.kind,
         uv: footprint.uv.map(|p| p.to_array()),
-        texels: texels.map(|p| p.to_array()),
+        texels: quad.corners_texels.map(|p| p.to_array()),
         area_uv: footprint.area_uv(),
         area_texels: footprint.area_uv() * texture.width_px() as f64 * texture.height_px() as f64,
     });
