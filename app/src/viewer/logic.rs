@@ -166,7 +166,10 @@ pub struct ViewOptions {
     pub launched: Option<Instant>,
 }
 
-/// The viewer's logic and state.
+/// The viewer's logic and state. Its fields are private to `viewer` (the window under `ui/`
+/// reads them to draw); from outside, the state is read through the named accessors
+/// ([`Viewer::settings()`], [`Viewer::error()`], [`Viewer::inspection()`], …) and changed only
+/// by [`Viewer::apply`].
 pub struct Viewer {
     /// What persists.
     pub(super) settings: ViewerSettings,
