@@ -1005,6 +1005,41 @@ mod tests {
         assert_eq!(scene_title("image:clamp:C.exr"), "C.exr");
     }
 
+    #[test]
+    fn an_image_view_is_taken_only_within_the_zoom_range_and_with_a_finite_offset() {
+        use super::{Command, ImageView, MAX_ZOOM, Viewer};
+        use crate::viewer::dialogs::FixedDialogs;
+        use crate::viewer::settings::ViewerSettings;
+        use footprint_core::glam::Vec2;
+        let mut viewer = Viewer::new(
+            ViewerSettings::default(),
+            std::sync::Arc::new(|| {}),
+            Box::new(FixedDialogs::default()),
+            true,
+        );
+        let view = |zoom, x| ImageView {
+            zoom,
+            offset: Vec2::new(x, -120.0),
+        };
+        for taken in [
+            view(Some(MAX_ZOOM), 300.0),
+            view(None, 0.0),
+            view(Some(1.0 / 16.0), 5.0),
+        ] {
+            viewer.apply(Command::SetImageView(taken));
+            assert_eq!(viewer.view, taken);
+        }
+        for refused in [
+            view(Some(MAX_ZOOM * 2.0), 0.0),
+            view(Some(0.0), 0.0),
+            view(Some(f32::NAN), 0.0),
+            view(Some(2.0), f32::INFINITY),
+        ] {
+            viewer.apply(Command::SetImageView(refused));
+            assert_eq!(viewer.view, view(Some(1.0 / 16.0), 5.0), "{refused:?}");
+        }
+    }
+
     /// The lines of the window's sources (`ui/`) that change the viewer's state other than
     /// through `apply` and `update`: an assignment to `viewer.FIELD` (or a field of it), a
     /// mutating call on one, or a `&mut` borrow of one.
