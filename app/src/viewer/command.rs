@@ -12,7 +12,7 @@ use footprint_core::footprint::lod::LodChoice;
 use footprint_core::glam::Vec2;
 use footprint_core::render::Shading;
 
-use super::logic::ImageView;
+use super::image_view::ImageView;
 use super::settings::{CompareMode, RenderSize};
 
 /// A user action.
@@ -95,8 +95,8 @@ pub enum Command {
     },
     /// Pan the image by this many points.
     PanImage(Vec2),
-    /// Zoom and pan the image to this view at once (a zoom outside 1/16 to
-    /// [`super::logic::MAX_ZOOM`], or an offset that is not finite, is refused).
+    /// Zoom and pan the image to this view at once; a view the zoom gestures cannot reach
+    /// is refused ([`ImageView::is_reachable`]).
     SetImageView(ImageView),
     /// The zoom "fit" currently means (sent before the first hand zoom).
     SetFitZoom(f32),

@@ -25,6 +25,7 @@ use footprint_core::render::{JobReport, PassPart, PixelHit, PixelRect, Progress,
 use super::command::Command;
 use super::dialogs::FileDialogs;
 use super::file_browser::{DialogRequest, FileBrowser};
+use super::image_view::{ImageView, MAX_ZOOM, MIN_ZOOM};
 use super::presenter::{DisplayFrame, Presenter, encode_frame};
 use super::scene_loading::{LoadedScene, Loading, drop_elsewhere, load_scene, new_renderer};
 use super::settings::{CompareMode, ViewerSettings};
@@ -118,27 +119,6 @@ pub struct Shimmer {
     /// Why the recording stopped early.
     pub error: Option<String>,
 }
-
-/// The image view's zoom and pan.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ImageView {
-    /// Physical screen pixels per rendered pixel; `None` fits the image to the panel.
-    pub zoom: Option<f32>,
-    /// Offset of the image centre from the panel centre, in points.
-    pub offset: Vec2,
-}
-
-impl Default for ImageView {
-    fn default() -> Self {
-        Self {
-            zoom: None,
-            offset: Vec2::ZERO,
-        }
-    }
-}
-
-/// The largest magnification (physical pixels per rendered pixel).
-pub const MAX_ZOOM: f32 = 128.0;
 
 /// How the viewer was started.
 #[derive(Clone, Debug, Default)]
@@ -638,12 +618,7 @@ impl Viewer {
                 }
             }
             Command::SetImageView(view) => {
-                // Only a view the zoom gestures reach: a zoom within `zoom_by`'s range and a
-                // finite offset.
-                let zoom_ok = view
-                    .zoom
-                    .is_none_or(|z| (1.0 / 16.0..=MAX_ZOOM).contains(&z));
-                if zoom_ok && view.offset.is_finite() {
+                if view.is_reachable() {
                     self.view = view;
                 }
             }
@@ -745,7 +720,7 @@ impl Viewer {
             return;
         }
         let old = self.view.zoom.unwrap_or(1.0);
-        let new = (old * factor).clamp(1.0 / 16.0, MAX_ZOOM);
+        let new = (old * factor).clamp(MIN_ZOOM, MAX_ZOOM);
         let f = new / old;
         // Keep the image point under the cursor where it is.
         self.view.offset = cursor_from_centre + (self.view.offset - cursor_from_centre) * f;

@@ -4,7 +4,8 @@
 //!   knows no widget, so tests drive it directly. Its parts, each an `impl Viewer` of its own:
 //!   [`scene_loading`], [`presenter`] (the thread that hands the UI its frames),
 //!   [`inspection`], [`heat_map`], [`shimmer`], [`reference`] and [`saving`].
-//! - [`command`]: every change the window asks of it, as a [`Command`].
+//! - [`command`]: every change the window asks of it, as a [`Command`]; [`image_view`]: the
+//!   image's zoom and pan, which a command carries.
 //! - [`settings`]: what persists ([`ViewerSettings`], serde); [`export`]: PNG files with
 //!   text metadata; [`dialogs`]: where file names come from, and [`file_browser`] the
 //!   in-window dialog where no native one opens.
@@ -20,6 +21,7 @@ pub mod dialogs;
 pub mod export;
 pub mod file_browser;
 pub mod heat_map;
+pub mod image_view;
 pub mod inspection;
 pub mod logic;
 pub mod presenter;
@@ -37,9 +39,8 @@ pub use command::Command;
 pub use dialogs::{FileDialogs, FixedDialogs, NativeDialogs};
 pub use file_browser::{BrowserEntry, DialogRequest, FileBrowser};
 pub use footprint_core::inspect::view::{InspectionPicture, MAX_EXPORT_PX_PER_CELL};
-pub use logic::{
-    HeatMap, ImageView, MAX_ZOOM, PendingOverwrite, ReferenceMetrics, Shimmer, ViewOptions, Viewer,
-};
+pub use image_view::{ImageView, MAX_ZOOM, MIN_ZOOM};
+pub use logic::{HeatMap, PendingOverwrite, ReferenceMetrics, Shimmer, ViewOptions, Viewer};
 pub use presenter::{DisplayFrame, Rgba8Image};
 pub use scene_loading::LoadedScene;
 pub use settings::{CompareMode, RenderSize, ViewerSettings};

@@ -101,7 +101,7 @@ pub(super) fn level_text(stats: &footprint_core::filter::FilterStats) -> String 
 /// falls as 1/√n with the passes (docs/viewer.md, "The filters and their options"). `None`
 /// when neither side is stochastic.
 pub(super) fn stochastic_text(
-    settings: &crate::viewer::ViewerSettings,
+    settings: &crate::viewer::settings::ViewerSettings,
     samples_per_pixel: usize,
 ) -> Option<String> {
     let sides: Vec<(&str, footprint_core::filter::FilterKind)> =

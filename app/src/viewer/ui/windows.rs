@@ -70,7 +70,11 @@ impl ViewerApp {
 
 /// The in-window file dialog (`viewer::file_browser`): the folder, Up, its folders and
 /// files, the name field and the answer buttons, every change sent as a command.
-fn file_browser(ctx: &egui::Context, b: &crate::viewer::FileBrowser, out: &mut Vec<Command>) {
+fn file_browser(
+    ctx: &egui::Context,
+    b: &crate::viewer::file_browser::FileBrowser,
+    out: &mut Vec<Command>,
+) {
     egui::Modal::new(egui::Id::unique("file-browser")).show(ctx, |ui| {
         ui.set_width(520.0);
         ui.heading(b.request.title());
