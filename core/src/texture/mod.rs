@@ -339,15 +339,7 @@ impl Texture {
         space: ColorSpace,
     ) -> Result<Self, TextureError> {
         let name = name.into();
-        check_size(&name, width_px, height_px)?;
-        let expected = width_px as usize * height_px as usize * 4;
-        if rgba.len() != expected {
-            return Err(TextureError::BadBuffer {
-                name,
-                expected,
-                actual: rgba.len(),
-            });
-        }
+        check_rgba_buffer(&name, width_px, height_px, rgba.len())?;
         let texels = rgba
             .chunks_exact(4)
             .map(|p| premultiply(decode_rgb(p, space)))
@@ -398,15 +390,7 @@ impl Texture {
         space: ColorSpace,
     ) -> Result<Self, TextureError> {
         let name = name.into();
-        check_size(&name, width_px, height_px)?;
-        let expected = width_px as usize * height_px as usize * 4;
-        if rgba.len() != expected {
-            return Err(TextureError::BadBuffer {
-                name,
-                expected,
-                actual: rgba.len(),
-            });
-        }
+        check_rgba_buffer(&name, width_px, height_px, rgba.len())?;
         Ok(Self {
             width_px,
             height_px,
@@ -649,6 +633,26 @@ impl FittedTexture {
         (self.texture.width_px(), self.texture.height_px())
             != (self.source_width_px, self.source_height_px)
     }
+}
+
+/// Checks a constructor's RGBA buffer: the size within [`MAX_TEXTURE_SIDE_PX`], then four
+/// values a texel (`len` of them in all).
+fn check_rgba_buffer(
+    name: &str,
+    width_px: u32,
+    height_px: u32,
+    len: usize,
+) -> Result<(), TextureError> {
+    check_size(name, width_px, height_px)?;
+    let expected = width_px as usize * height_px as usize * 4;
+    if len != expected {
+        return Err(TextureError::BadBuffer {
+            name: name.to_owned(),
+            expected,
+            actual: len,
+        });
+    }
+    Ok(())
 }
 
 fn check_size(name: &str, width_px: u32, height_px: u32) -> Result<(), TextureError> {
