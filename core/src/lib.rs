@@ -11,7 +11,6 @@ pub mod filter;
 pub mod footprint;
 pub mod fuzzing;
 pub mod geometry;
-pub mod gpu;
 pub mod inspect;
 pub mod integrate;
 pub mod metrics;

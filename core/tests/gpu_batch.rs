@@ -5,15 +5,15 @@
 use std::sync::Arc;
 
 use footprint_core::bvh::Bvh;
+use footprint_core::filter::gpu::GpuFilter;
 use footprint_core::filter::{FilterOptions, PyramidCache, TextureFilter};
 use footprint_core::glam::Vec2;
-use footprint_core::gpu::GpuFilter;
 use footprint_core::render::{RenderSettings, render_blocking, shade_sample};
 use footprint_core::scene::Scene;
 
 #[test]
 fn a_gpu_render_is_its_batches_and_each_pixel_is_its_request_alone() {
-    if let Err(e) = footprint_core::gpu::gpu_device() {
+    if let Err(e) = footprint_core::filter::gpu::gpu_device() {
         footprint_core::testing::skip_unless_ci(
             "a_gpu_render_is_its_batches_and_each_pixel_is_its_request_alone",
             "no wgpu adapter (install mesa-vulkan-drivers)",

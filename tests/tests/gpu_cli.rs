@@ -9,7 +9,7 @@ use footprint_tests::{footprint_bin, run, scratch_dir, workspace_root};
 /// Whether this machine has an adapter for the `gpu` filter; if not, a `skipped:` line (a
 /// failure where CI is set).
 fn adapter(test_name: &str) -> bool {
-    match footprint_core::gpu::adapter_name() {
+    match footprint_core::filter::gpu::adapter_name() {
         Ok(_) => true,
         Err(e) => {
             footprint_core::testing::skip_unless_ci(
@@ -146,7 +146,7 @@ fn without_an_adapter_gpu_is_a_clear_error_not_a_panic() {
     for args in commands {
         let out = Command::new(footprint_bin())
             .args(&args)
-            .env(footprint_core::gpu::DISABLE_VAR, "1")
+            .env(footprint_core::filter::gpu::DISABLE_VAR, "1")
             .current_dir(workspace_root())
             .output()
             .unwrap();
@@ -157,7 +157,7 @@ fn without_an_adapter_gpu_is_a_clear_error_not_a_panic() {
             "{args:?}: {stderr}"
         );
         assert!(
-            stderr.contains(footprint_core::gpu::DISABLE_VAR),
+            stderr.contains(footprint_core::filter::gpu::DISABLE_VAR),
             "{args:?}: {stderr}"
         );
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");

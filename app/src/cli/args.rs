@@ -72,7 +72,7 @@ pub(crate) fn require_available(kind: FilterKind, flag: &str) -> anyhow::Result<
 pub(crate) fn gpu_adapter(kinds: &[FilterKind]) -> Option<String> {
     kinds
         .contains(&FilterKind::Gpu)
-        .then(|| footprint_core::gpu::adapter_name().ok())
+        .then(|| footprint_core::filter::gpu::adapter_name().ok())
         .flatten()
 }
 

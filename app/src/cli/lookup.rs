@@ -146,7 +146,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let results: Vec<FilterSample> = if args.filter == FilterKind::Gpu {
         // The sampler answers every row in one dispatch (its time includes the upload).
         let footprints: Vec<Footprint> = queries.iter().map(footprint).collect();
-        footprint_core::gpu::sample_footprints(
+        footprint_core::filter::gpu::sample_footprints(
             &prepared,
             &footprints,
             (wrap, wrap),

@@ -382,7 +382,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         compare,
         gpu_format: adapter
             .as_ref()
-            .and_then(|_| footprint_core::gpu::gpu_device().ok())
+            .and_then(|_| footprint_core::filter::gpu::gpu_device().ok())
             .map(|d| d.format_name()),
         gpu_adapter: adapter.clone(),
         passes: report

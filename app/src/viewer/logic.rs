@@ -905,7 +905,7 @@ impl Viewer {
         let s = &self.settings;
         if kind == FilterKind::Gpu {
             // The sampler reads none of the options; what decides its image is the adapter.
-            let adapter = footprint_core::gpu::adapter_name().unwrap_or_else(|e| e.0);
+            let adapter = footprint_core::filter::gpu::adapter_name().unwrap_or_else(|e| e.0);
             return format!("{} ({adapter})", kind.name());
         }
         // The point filters have no options, and the reference's samples are not described.

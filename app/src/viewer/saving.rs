@@ -123,7 +123,7 @@ impl Viewer {
         .chain(
             [s.filter_a, s.filter_b]
                 .contains(&FilterKind::Gpu)
-                .then(|| footprint_core::gpu::adapter_name().ok())
+                .then(|| footprint_core::filter::gpu::adapter_name().ok())
                 .flatten()
                 .map(|name| ("footprint:gpu_adapter".into(), name)),
         )

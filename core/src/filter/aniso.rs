@@ -34,7 +34,7 @@
 //!   integer λ′; the texel weights are fixed-point (8 bits of fraction on many parts).
 //! - Per vendor the choice of which of these differs, and it is not documented; a real
 //!   sampler can be compared with this model only by measuring it: the `gpu` filter
-//!   ([`crate::gpu`]) does, and its module doc says how lavapipe differs.
+//!   ([`crate::filter::gpu`]) does, and its module doc says how lavapipe differs.
 
 use glam::{DVec2, DVec4};
 

@@ -56,7 +56,7 @@ pub enum FilterKind {
     /// position drawn from the kernel, noisy per pass ([`crate::filter::stf`]).
     Stf,
     /// The real anisotropic sampler of the adapter wgpu finds (`textureSampleGrad`,
-    /// anisotropy clamp 16, on this project's pyramid as the mip chain; [`crate::gpu`]):
+    /// anisotropy clamp 16, on this project's pyramid as the mip chain; [`crate::filter::gpu`]):
     /// unavailable where there is none ([`FilterKind::unavailable_reason`]).
     Gpu,
 }
@@ -90,7 +90,7 @@ impl FilterKind {
             FilterKind::ClosedForm => "closed-form",
             FilterKind::Aniso => "aniso",
             FilterKind::Stf => "stf",
-            FilterKind::Gpu => crate::gpu::NAME,
+            FilterKind::Gpu => crate::filter::gpu::NAME,
         }
     }
 
@@ -100,10 +100,10 @@ impl FilterKind {
     }
 
     /// Why this filter cannot run here, if it cannot: `gpu` without a wgpu adapter (or with
-    /// [`crate::gpu::DISABLE_VAR`] set). The others always run.
+    /// [`crate::filter::gpu::DISABLE_VAR`] set). The others always run.
     pub fn unavailable_reason(self) -> Option<String> {
         match self {
-            FilterKind::Gpu => crate::gpu::gpu_device().err().map(|e| e.0),
+            FilterKind::Gpu => crate::filter::gpu::gpu_device().err().map(|e| e.0),
             _ => None,
         }
     }
@@ -168,7 +168,10 @@ impl FilterKind {
     ) -> Arc<dyn TextureFilter> {
         if self == FilterKind::Gpu {
             // A batch filter: the renderer runs a pass's samples in one dispatch.
-            return Arc::new(crate::gpu::GpuFilter::new(options, Arc::clone(cache)));
+            return Arc::new(crate::filter::gpu::GpuFilter::new(
+                options,
+                Arc::clone(cache),
+            ));
         }
         Arc::new(FootprintFilter::with_cache(
             self,
@@ -306,7 +309,7 @@ impl FootprintFilter {
             // One footprint, one dispatch (the renderer batches a pass instead); NaN where
             // the adapter fails, so that no colour stands for an answer (callers ask
             // `unavailable_reason` first).
-            FilterKind::Gpu => crate::gpu::sample_footprint(
+            FilterKind::Gpu => crate::filter::gpu::sample_footprint(
                 prepared,
                 &footprint,
                 (wrap_u, wrap_v),

@@ -46,6 +46,7 @@
 
 pub mod aniso;
 pub mod closed_form;
+pub mod gpu;
 pub mod interface;
 pub mod kind;
 pub mod mip;

@@ -33,7 +33,7 @@ impl ViewerApp {
                             None => {
                                 let r = ui.selectable_value(&mut chosen, f, f.name());
                                 if f == FilterKind::Gpu
-                                    && let Ok(adapter) = footprint_core::gpu::adapter_name()
+                                    && let Ok(adapter) = footprint_core::filter::gpu::adapter_name()
                                 {
                                     r.on_hover_text(format!("sampled by {adapter}"));
                                 }

@@ -74,7 +74,7 @@ impl ViewerApp {
             }
             let s = &self.viewer.settings;
             if [s.filter_a, s.filter_b].contains(&footprint_core::filter::FilterKind::Gpu)
-                && let Ok(adapter) = footprint_core::gpu::adapter_name()
+                && let Ok(adapter) = footprint_core::filter::gpu::adapter_name()
             {
                 ui.separator();
                 ui.label(format!("gpu: {adapter}"));

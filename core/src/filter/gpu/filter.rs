@@ -7,15 +7,15 @@ use std::sync::{Arc, Mutex, RwLock, Weak};
 
 use glam::{DVec2, Vec4};
 
+use crate::filter::gpu::device::{GpuDevice, gpu_device};
+use crate::filter::gpu::pass::{GpuQuery, sample_grad};
+use crate::filter::gpu::upload::{UploadedPyramid, upload};
 use crate::filter::interface::{
     BatchFilter, FilterSample, FilterStats, SampleRequest, TextureFilter, request_footprint,
 };
 use crate::filter::options::FilterOptions;
 use crate::filter::prepared::{PreparedTexture, PyramidCache};
 use crate::footprint::Footprint;
-use crate::gpu::device::{GpuDevice, gpu_device};
-use crate::gpu::pass::{GpuQuery, sample_grad};
-use crate::gpu::upload::{UploadedPyramid, upload};
 use crate::texture::wrap::WrapMode;
 
 /// The filter's name, which the registry (`FilterKind::Gpu`) gives it.
@@ -43,7 +43,7 @@ struct Answer {
     color: Vec4,
 }
 
-/// The `gpu` filter: the adapter's own anisotropic sampler ([`crate::gpu`]) on the
+/// The `gpu` filter: the adapter's own anisotropic sampler ([`crate::filter::gpu`]) on the
 /// project's pyramid. Its samples report no level and no cells: what the sampler read is
 /// not observable.
 pub struct GpuFilter {

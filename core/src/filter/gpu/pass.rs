@@ -5,8 +5,8 @@ use std::sync::OnceLock;
 
 use glam::Vec4;
 
-use crate::gpu::device::{GpuDevice, block_on};
-use crate::gpu::upload::UploadedPyramid;
+use crate::filter::gpu::device::{GpuDevice, block_on};
+use crate::filter::gpu::upload::UploadedPyramid;
 use crate::texture::wrap::WrapMode;
 
 /// The largest anisotropy clamp of a sampler (the WebGPU specification's), and the `aniso`
@@ -16,7 +16,7 @@ use crate::texture::wrap::WrapMode;
 pub const GPU_ANISOTROPY_CLAMP: u16 = 16;
 
 /// Invocations per query: its 2 × 2 quad twice, so that a query fills a SIMD vector of 8
-/// lanes (lavapipe's, 256 bits) alone (sample.wgsl, and the module doc of [`crate::gpu`]).
+/// lanes (lavapipe's, 256 bits) alone (sample.wgsl, and the module doc of [`crate::filter::gpu`]).
 const INVOCATIONS_PER_QUERY: usize = 8;
 
 /// Queries per dispatch: 4 MiB of queries and 2 MiB of results, within every adapter's

@@ -4,7 +4,7 @@
 
 use glam::Vec4;
 
-use crate::gpu::device::{GpuDevice, block_on};
+use crate::filter::gpu::device::{GpuDevice, block_on};
 use crate::texture::pyramid::Pyramid;
 
 /// A pyramid on the device: one 2D texture with a mip level per pyramid level.
@@ -150,7 +150,7 @@ pub(crate) fn read_mip(
         },
     );
     device.queue.submit([encoder.finish()]);
-    let bytes = crate::gpu::pass::map_and_read(device, &buffer)?;
+    let bytes = crate::filter::gpu::pass::map_and_read(device, &buffer)?;
     let mut out = Vec::with_capacity((side * side) as usize);
     for row in bytes.chunks_exact(row_bytes as usize) {
         for t in row[..(side * texel) as usize].chunks_exact(texel as usize) {
@@ -261,7 +261,7 @@ mod tests {
     #[test]
     fn the_uploaded_mip_chain_is_the_pyramid() {
         let Some(device) =
-            crate::gpu::tests::device_or_skip("the_uploaded_mip_chain_is_the_pyramid")
+            crate::filter::gpu::tests::device_or_skip("the_uploaded_mip_chain_is_the_pyramid")
         else {
             return;
         };

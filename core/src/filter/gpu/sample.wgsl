@@ -5,7 +5,7 @@
 // uv, uv + ddx, uv + ddy and uv + ddx + ddy, each with the explicit gradients; the first
 // writes the result. A sampler that follows the specification reads only the gradients.
 // Lavapipe's anisotropic path also reads the quad's finite differences and shares work over
-// its 8-lane SIMD vector (measured; the module doc of core/src/gpu): with this layout it
+// its 8-lane SIMD vector (measured; the module doc of core/src/filter/gpu): with this layout it
 // finds the query's own derivatives there, and a query's answer depends on nothing else.
 
 struct Query {
