@@ -570,14 +570,15 @@ impl Texture {
     }
 
     /// The texel at column `x`, row `y` (from the top).
-    #[inline]
+    // Always inlined, with the 8-bit decode out of line: `bilinear` reads four texels a
+    // pixel through here, and as a call it cost bilinear renders 3 % more instructions
+    // (docs/benchmarks.md, "Memory").
+    #[inline(always)]
     pub fn texel(&self, x: u32, y: u32) -> Vec4 {
         let i = y as usize * self.width_px as usize + x as usize;
         match &self.texels {
             TexelBuffer::Linear(t) => t[i],
-            TexelBuffer::Rgba8(b, table) => {
-                table.texel([b[4 * i], b[4 * i + 1], b[4 * i + 2], b[4 * i + 3]])
-            }
+            TexelBuffer::Rgba8(b, table) => rgba8_texel(b, table, i),
         }
     }
 
@@ -633,6 +634,18 @@ impl FittedTexture {
         (self.texture.width_px(), self.texture.height_px())
             != (self.source_width_px, self.source_height_px)
     }
+}
+
+/// Texel `i` of an 8-bit RGBA image's bytes, decoded by `table` ([`Texture::texel`]'s
+/// 8-bit arm, kept out of line so that its f32 arm inlines).
+#[inline(never)]
+fn rgba8_texel(bytes: &[u8], table: &Decode8, i: usize) -> Vec4 {
+    table.texel([
+        bytes[4 * i],
+        bytes[4 * i + 1],
+        bytes[4 * i + 2],
+        bytes[4 * i + 3],
+    ])
 }
 
 /// Checks a constructor's RGBA buffer: the size within [`MAX_TEXTURE_SIDE_PX`], then four
