@@ -61,17 +61,32 @@ pub fn probe_count(p_max: f64, p_min: f64, max_anisotropy: u32) -> u32 {
     }
 }
 
-/// Where the sampler model looks on a footprint: the centres of its N trilinear probes along
-/// the major axis and the level of detail λ′ they share (in levels above the finest), as
-/// the `aniso` filter takes them and the inspector draws them.
-#[derive(Clone, Debug, PartialEq)]
+/// Where the sampler model looks on a footprint: its N trilinear probes along the major
+/// axis and the level of detail λ′ they share (in levels above the finest), as the `aniso`
+/// filter takes them and the inspector draws them. Plain values, no allocation: the filter
+/// builds one per pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnisoProbes {
-    /// The probes' centres in unit uv, i/(N + 1) − ½ of the major axis from the centre.
-    pub centres_uv: Vec<DVec2>,
+    /// N, the number of probes (1 for an isotropic footprint or a maximum of 1).
+    pub count: u32,
+    /// The footprint's centre in unit uv (the one probe when N = 1).
+    pub centre_uv: DVec2,
     /// The major axis in unit uv (the longer of [`Footprint::axes_uv`]).
     pub major_uv: DVec2,
     /// λ′ = log₂(P_max / N) (with one probe the trilinear λ = log₂ P_max, 0 for a point).
     pub lambda: f64,
+}
+
+impl AnisoProbes {
+    /// The probes' centres in unit uv: i/(N + 1) − ½ of the major axis from the centre for
+    /// i = 1…N, or the centre itself when N = 1.
+    pub fn centres_uv(&self) -> impl Iterator<Item = DVec2> + '_ {
+        let n = self.count;
+        (1..=n).map(move |i| match n {
+            1 => self.centre_uv,
+            _ => self.centre_uv + self.major_uv * (i as f64 / (n + 1) as f64 - 0.5),
+        })
+    }
 }
 
 /// The probes of the sampler model on footprint `f` over a pyramid whose finest level is
@@ -81,22 +96,19 @@ pub fn aniso_probes(finest_level: u32, f: &Footprint, max_anisotropy: u32) -> An
     let texels = (1u64 << finest_level) as f64;
     let (px, py) = (a.length() * texels, b.length() * texels);
     let (p_max, p_min, major) = if px >= py { (px, py, a) } else { (py, px, b) };
-    let probes = probe_count(p_max, p_min, max_anisotropy);
-    if probes == 1 {
+    let count = probe_count(p_max, p_min, max_anisotropy);
+    let lambda = if count == 1 {
         // The trilinear lookup's own λ (mip.rs, `trilinear`).
         let rho = a.length().max(b.length()) * texels;
-        return AnisoProbes {
-            centres_uv: vec![f.centre_uv],
-            major_uv: major,
-            lambda: if rho > 0.0 { rho.log2() } else { 0.0 },
-        };
-    }
+        if rho > 0.0 { rho.log2() } else { 0.0 }
+    } else {
+        (p_max / count as f64).log2()
+    };
     AnisoProbes {
-        centres_uv: (1..=probes)
-            .map(|i| f.centre_uv + major * (i as f64 / (probes + 1) as f64 - 0.5))
-            .collect(),
+        count,
+        centre_uv: f.centre_uv,
         major_uv: major,
-        lambda: (p_max / probes as f64).log2(),
+        lambda,
     }
 }
 
@@ -112,21 +124,21 @@ pub(crate) fn aniso(
     wrap_v: WrapMode,
 ) -> FilterSample {
     let probes = aniso_probes(pyramid.finest_level(), f, max_anisotropy);
-    if probes.centres_uv.len() == 1 {
+    if probes.count == 1 {
         // One probe at the centre on log₂ P_max: the trilinear lookup, so it is taken as is.
         return trilinear(pyramid, f, wrap_u, wrap_v);
     }
     let mut sum = DVec4::ZERO;
     let mut by_level = LevelCells::default();
     let mut k = 0.0;
-    for &uv in &probes.centres_uv {
+    for uv in probes.centres_uv() {
         let (color, probe_k, cells) = trilinear_probe(pyramid, probes.lambda, uv, wrap_u, wrap_v);
         sum += color.as_dvec4();
         by_level.merge(&cells);
         k = probe_k;
     }
     FilterSample {
-        color: (sum / probes.centres_uv.len() as f64).as_vec4(),
+        color: (sum / probes.count as f64).as_vec4(),
         stats: FilterStats::integrated(k, 0, by_level.total(), by_level),
     }
 }

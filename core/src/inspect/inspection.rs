@@ -394,7 +394,7 @@ pub fn inspect_pixel(
         // The footprint the filter took (`FootprintFilter::filter_footprint_on`).
         let probes = aniso_probes(finest, &footprint.finite_or_point(), options.max_anisotropy);
         out.aniso_probes = Some(InspectedProbes {
-            centres_uv: probes.centres_uv.iter().map(|p| p.to_array()).collect(),
+            centres_uv: probes.centres_uv().map(|p| p.to_array()).collect(),
             major_uv: probes.major_uv.to_array(),
             lambda: probes.lambda,
             k: chosen.stats.level_read(),
